@@ -1,0 +1,47 @@
+"""VRGrasp's world: 101 procedural objects, a pybullet gripper, an RGBD camera, VRGrasp-v0.
+
+Importing the package registers the Gymnasium environment::
+
+    import gymnasium as gym
+    import grasp_env
+
+    env = gym.make("VRGrasp-v0")
+    obs, info = env.reset(seed=0, options={"object": "mug_03", "elevation": 30})
+
+This package never imports torch; only its `sim` subpackage imports pybullet.
+"""
+
+from gymnasium.envs.registration import register, registry
+
+from grasp_env.objects import (
+    CATEGORIES,
+    OBJECT_COUNTS,
+    ObjectAsset,
+    get_object,
+    list_objects,
+    load_mesh,
+    register_object,
+)
+
+__version__ = "0.1.0"
+
+ENV_IDS = ("VRGrasp-v0",)
+
+__all__ = [
+    "CATEGORIES",
+    "ENV_IDS",
+    "OBJECT_COUNTS",
+    "ObjectAsset",
+    "get_object",
+    "list_objects",
+    "load_mesh",
+    "register_object",
+    "__version__",
+]
+
+if "VRGrasp-v0" not in registry:
+    register(
+        id="VRGrasp-v0",
+        entry_point="grasp_env.envs.vr_grasp_v0:VRGraspEnv",
+        disable_env_checker=False,
+    )

@@ -1,0 +1,353 @@
+"""VRGrasp-v0: one 6-DoF grasp attempt on one everyday object, seen through one RGBD camera.
+
+The environment composes an object set (`grasp_env.objects`), a camera (`grasp_env.camera`) and
+the simulated world with its gripper and trial (`grasp_env.sim`). It never calls pybullet itself.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import EzPickle
+
+from grasp_env.camera import (
+    ELEVATIONS_DEG,
+    CameraConfig,
+    Viewpoint,
+    camera_matrices,
+    linearize_depth,
+    make_viewpoint,
+    render_projection_matrix,
+    segmentation_mask,
+)
+from grasp_env.envs.action import Workspace, action_to_pose, pose_to_action, validate_action
+from grasp_env.objects import ObjectAsset, list_objects, resolve_object
+from grasp_env.sim import FAST, GripperConfig, TrialProtocol, World, get_protocol
+
+__all__ = ["VRGraspEnv"]
+
+RESET_OPTIONS = ("object", "split", "elevation", "azimuth")
+SPLITS = ("train", "test", "all")
+VIEWER_CAMERA = CameraConfig(width=320, height=240, fov_deg=50.0, distance=0.9)
+
+
+class VRGraspEnv(gym.Env, EzPickle):
+    r"""A free-floating parallel-jaw gripper attempts one 6-DoF grasp on an object on a table.
+
+    ## Description
+    The simulated analogue of VR-Grasping-101 (Yan et al., "Learning 6-DOF Grasping Interaction
+    via Deep Geometry-aware 3D Representations"). Each episode an object from one of seven
+    categories (bottle, bowl, cup, plate, mug, sugarbowl, teapot) is placed upright, with a
+    random yaw and a few centimetres of jitter, on a table, and photographed by a single RGBD
+    camera from a chosen elevation and a random azimuth. The agent proposes one pre-grasp pose;
+    the gripper appears there open, closes under force control, lifts 15 cm and shakes. The
+    episode ends after that one trial.
+
+    ## Action Space
+    `Box(-1, 1, (6,), float32)`: position in the workspace box around the placement point
+    (x, y within +-18 cm, z from the table up to 34 cm) and an orientation as approach azimuth,
+    approach polar angle and roll about the approach axis. See `grasp_env.envs.action` for the
+    table and why this parametrization. Convert with `env.unwrapped.pose_to_action(position,
+    quaternion_xyzw)` and `env.unwrapped.action_to_pose(action)` (world frame).
+
+    ## Observation Space
+    A `Dict`:
+
+    | key | shape | dtype | unit / meaning |
+    |---|---|---|---|
+    | `rgb` | (H, W, 3) | uint8 | colour image |
+    | `depth` | (H, W, 1) | float32 | metres along the optical axis; background at `far` |
+    | `mask` | (H, W, 1) | uint8 | 1 on the object, 0 elsewhere |
+    | `view_matrix` | (16,) | float32 | pybullet/OpenGL view matrix, column-major |
+    | `projection_matrix` | (16,) | float32 | pybullet/OpenGL projection matrix, column-major |
+
+    H and W come from `camera` (default 128 x 128). `grasp_env.camera` converts the matrices
+    to OpenCV intrinsics and camera-to-world transforms and back-projects depth to points.
+    `step` returns the same observation as `reset` (the scene before the grasp): the episode is
+    over, and re-rendering would cost time nobody uses.
+
+    ## Rewards
+    1.0 if the grasp succeeds (the object is held between both fingers at least 5 cm above
+    where it rested after the lift and shake), else 0.0.
+
+    ## Starting State
+    `reset(seed=..., options=...)` picks an object uniformly from the split, yaw uniform in
+    [0, 360) degrees, position uniform within `placement_jitter` of the table centre, lets it
+    settle, and renders. Options: `object` (a name like `"mug_03"`, a registered name, or a
+    path to a URDF or mesh file), `split` (`"train"`, `"test"` or `"all"`), `elevation` (degrees;
+    default: one of 15/30/45/60 at random) and `azimuth` (degrees; default: uniform).
+
+    ## Episode End
+    Terminates after the single `step`. There is no truncation.
+
+    ## Arguments
+    - `render_mode`: `None`, `"rgb_array"` (the scene with the gripper from a viewer camera) or
+      `"human"` (pybullet's GUI).
+    - `split`: default object split, `"train"` (80 objects), `"test"` (21 novel) or `"all"`.
+    - `camera`: a `CameraConfig` (resolution, field of view, distance, renderer).
+    - `protocol`: `"fast"` (default) or `"reference"` or a `TrialProtocol`.
+    - `elevations_deg`: elevations drawn from when `elevation` is not given.
+    - `placement_jitter`: half side of the square of placement positions, metres.
+    - `workspace`: the `Workspace` box of reachable positions.
+    - `gripper`: a `GripperConfig`.
+
+    `info` after `step` holds `success`, `outcome` (`"success"`, `"collision"`, `"empty"` or
+    `"dropped"`), the trial's measurements (`lift`, `opening_closed`, `contacts_left`,
+    `contacts_right`, `min_distance`, `steps`) and the pose tried.
+
+    ## Version History
+    - v0: initial release.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 4}
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        split: str = "train",
+        camera: CameraConfig | None = None,
+        protocol: str | TrialProtocol = FAST,
+        elevations_deg: tuple[float, ...] = ELEVATIONS_DEG,
+        placement_jitter: float = 0.03,
+        workspace: Workspace | None = None,
+        gripper: GripperConfig | None = None,
+    ) -> None:
+        EzPickle.__init__(
+            self, render_mode, split, camera, protocol, elevations_deg, placement_jitter,
+            workspace, gripper,
+        )
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be None or one of {self.metadata['render_modes']}, "
+                f"got {render_mode!r}"
+            )
+        _check_split(split)
+        if not (math.isfinite(placement_jitter) and 0.0 <= placement_jitter <= 0.1):
+            raise ValueError(f"placement_jitter must be in [0, 0.1] metres, got {placement_jitter}")
+        if len(elevations_deg) == 0:
+            raise ValueError("elevations_deg must name at least one elevation")
+        self.render_mode = render_mode
+        self.split = split
+        self.camera = camera or CameraConfig()
+        self._viewer_camera = dataclasses.replace(VIEWER_CAMERA, renderer=self.camera.renderer)
+        self.protocol = get_protocol(protocol)
+        self.elevations_deg = tuple(float(e) for e in elevations_deg)
+        self.placement_jitter = float(placement_jitter)
+        self.workspace = workspace or Workspace()
+        self.world = World(self.protocol, gripper, gui=render_mode == "human")
+        # Instance-level copy, so the renderer used is recorded without touching the class.
+        self.metadata = {**type(self).metadata, "renderer": self.camera.renderer}
+
+        h, w = self.camera.height, self.camera.width
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
+        self.observation_space = spaces.Dict(
+            {
+                "rgb": spaces.Box(0, 255, shape=(h, w, 3), dtype=np.uint8),
+                "depth": spaces.Box(0.0, self.camera.far, shape=(h, w, 1), dtype=np.float32),
+                "mask": spaces.Box(0, 1, shape=(h, w, 1), dtype=np.uint8),
+                "view_matrix": spaces.Box(-np.inf, np.inf, shape=(16,), dtype=np.float32),
+                "projection_matrix": spaces.Box(-np.inf, np.inf, shape=(16,), dtype=np.float32),
+            }
+        )
+        self._asset: ObjectAsset | None = None
+        self._origin = np.zeros(3)
+        self._observation: dict[str, np.ndarray] | None = None
+        self._viewpoint: Viewpoint | None = None
+        self._episode_info: dict[str, Any] = {}
+        self._needs_reset = True
+
+    # -- public helpers ---------------------------------------------------------------------
+    @property
+    def asset(self) -> ObjectAsset:
+        """The object of the current episode."""
+        if self._asset is None:
+            raise RuntimeError("call reset() first")
+        return self._asset
+
+    @property
+    def placement_point(self) -> np.ndarray:
+        """(3,) where the object was placed on the table (z = 0), world, metres."""
+        return self._origin.copy()
+
+    @property
+    def viewpoint(self) -> Viewpoint:
+        """The camera viewpoint of the current episode."""
+        if self._viewpoint is None:
+            raise RuntimeError("call reset() first")
+        return self._viewpoint
+
+    def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The settled object's frame: position (3,) metres and quaternion (4,) xyzw, world."""
+        state = self.world.object_state()
+        return np.asarray(state.position), np.asarray(state.quaternion)
+
+    def pose_to_action(self, position: np.ndarray, quaternion: np.ndarray) -> np.ndarray:
+        """Encode a world-frame gripper pose as an action; see `grasp_env.envs.action`."""
+        return pose_to_action(position, quaternion, self._origin, self.workspace)
+
+    def action_to_pose(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Decode an action into a world-frame position (3,) and quaternion (4,) xyzw."""
+        return action_to_pose(action, self._origin, self.workspace)
+
+    def grasp(self, position: np.ndarray, quaternion: np.ndarray) -> dict[str, Any]:
+        """Run one trial at a world-frame pose from the settled scene, without ending the episode.
+
+        Trials start from the same saved state every time, so they are independent of one
+        another; this is what the dataset generator and planners call to label many grasps on
+        one scene.
+
+        Args:
+            position: (3,) gripper position, world, metres.
+            quaternion: (4,) xyzw.
+
+        Returns:
+            The trial's result as a dict (`outcome`, `success`, measurements).
+        """
+        if self._needs_reset and self._observation is None:
+            raise RuntimeError("call reset() before grasp()")
+        position = np.asarray(position, dtype=np.float64)
+        quaternion = np.asarray(quaternion, dtype=np.float64)
+        if position.shape != (3,) or not np.all(np.isfinite(position)):
+            raise ValueError(f"position must be 3 finite numbers, got {position!r}")
+        if quaternion.shape != (4,) or not np.all(np.isfinite(quaternion)):
+            raise ValueError(f"quaternion must be 4 finite numbers (xyzw), got {quaternion!r}")
+        if np.linalg.norm(quaternion) < 1e-9:
+            raise ValueError("quaternion must not be zero")
+        quaternion = quaternion / np.linalg.norm(quaternion)
+        return self.world.run_trial(position, quaternion, self.protocol).to_dict()
+
+    # -- gymnasium API ----------------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Start an episode: pick and place an object, settle it, render the camera view."""
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = sorted(set(options) - set(RESET_OPTIONS))
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {unknown}; allowed: {list(RESET_OPTIONS)}")
+        rng = self.np_random
+        split = options.get("split", self.split)
+        _check_split(split)
+        if options.get("object") is not None:
+            asset = resolve_object(str(options["object"]))
+        else:
+            names = list_objects(None if split == "all" else split)
+            asset = resolve_object(names[int(rng.integers(len(names)))])
+        # Draw every random number in a fixed order, whatever the options, so a seed means the
+        # same placement for every option combination.
+        yaw = float(rng.uniform(0.0, 2.0 * math.pi))
+        jitter = rng.uniform(-self.placement_jitter, self.placement_jitter, size=2)
+        elevation_draw = self.elevations_deg[int(rng.integers(len(self.elevations_deg)))]
+        azimuth_draw = float(rng.uniform(0.0, 360.0))
+        elevation = _option_angle(options, "elevation", elevation_draw, -89.0, 89.9)
+        azimuth = _option_angle(options, "azimuth", azimuth_draw, -720.0, 720.0)
+
+        self._origin = np.array([jitter[0], jitter[1], 0.0])
+        quaternion = (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
+        self.world.load_object(str(asset.urdf_path), tuple(self._origin), quaternion)
+        settled = self.world.settle()
+        self._asset = asset
+        self._viewpoint = make_viewpoint(self._origin, self.camera, elevation, azimuth)
+        self._observation = self._render_observation(self._viewpoint)
+        self._episode_info = {
+            "object": asset.name,
+            "category": asset.category,
+            "split": asset.split,
+            "elevation_deg": elevation,
+            "azimuth_deg": azimuth % 360.0,
+            "yaw_deg": math.degrees(yaw),
+            "placement_point": self._origin.copy(),
+            "settled": settled,
+        }
+        self._needs_reset = False
+        return _copy_obs(self._observation), dict(self._episode_info)
+
+    def step(
+        self, action: np.ndarray
+    ) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
+        """Run the grasp trial the action describes; the episode ends after it."""
+        if self._needs_reset:
+            raise RuntimeError("the episode is over (or never started): call reset() first")
+        action = validate_action(action)
+        position, quaternion = self.action_to_pose(action)
+        result = self.world.run_trial(position, quaternion, self.protocol)
+        self._needs_reset = True
+        info = {
+            **self._episode_info,
+            **result.to_dict(),
+            "position": position,
+            "quaternion": quaternion,
+        }
+        reward = 1.0 if result.success else 0.0
+        if self.render_mode == "human":
+            self.render()
+        return _copy_obs(self._observation), reward, True, False, info
+
+    def render(self) -> np.ndarray | None:
+        """The scene (object, table and the gripper where it is now) from a viewer camera."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
+            return None
+        if self.render_mode == "human":
+            return None  # the GUI window shows the world live
+        target = self._origin + np.array([0.0, 0.0, 0.12])
+        viewer = self._viewer_camera
+        viewpoint = Viewpoint(30.0, 225.0, viewer.distance, tuple(target))
+        return self._render(viewpoint, viewer)[0]
+
+    def close(self) -> None:
+        """Release the simulator; safe to call more than once."""
+        world = getattr(self, "world", None)
+        if world is not None:
+            world.close()
+
+    # -- internals --------------------------------------------------------------------------
+    def _render(
+        self, viewpoint: Viewpoint, cam: CameraConfig
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        # The renderer gets a frustum shifted so it samples pixel centres (TinyRenderer samples
+        # half a pixel off); the observation carries the nominal matrices.
+        view, proj = camera_matrices(viewpoint, cam)
+        render_proj = render_projection_matrix(proj, cam.width, cam.height, cam.renderer)
+        rgb, zbuffer, seg = self.world.render(view, render_proj, cam.width, cam.height,
+                                              cam.renderer)
+        return rgb, zbuffer, seg, view, proj
+
+    def _render_observation(self, viewpoint: Viewpoint) -> dict[str, np.ndarray]:
+        cam = self.camera
+        rgb, zbuffer, seg, view, proj = self._render(viewpoint, cam)
+        depth = linearize_depth(zbuffer, cam.near, cam.far)
+        return {
+            "rgb": rgb,
+            "depth": depth.reshape(cam.height, cam.width, 1).astype(np.float32),
+            "mask": segmentation_mask(seg, self.world.object_id),
+            "view_matrix": np.asarray(view, dtype=np.float32),
+            "projection_matrix": np.asarray(proj, dtype=np.float32),
+        }
+
+
+def _check_split(split: str) -> None:
+    if split not in SPLITS:
+        raise ValueError(f"split must be one of {list(SPLITS)}, got {split!r}")
+
+
+def _option_angle(options: dict, key: str, default: float, low: float, high: float) -> float:
+    if options.get(key) is None:
+        return float(default)
+    try:
+        value = float(options[key])
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"option {key!r} must be a number of degrees, got {options[key]!r}") from err
+    if not (math.isfinite(value) and low <= value <= high):
+        raise ValueError(f"option {key!r} must be degrees in [{low}, {high}], got {value}")
+    return value
+
+
+def _copy_obs(obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    return {key: value.copy() for key, value in obs.items()}

@@ -1,0 +1,232 @@
+"""Grasps computed from an object's mesh: antipodal candidates and pose conversions.
+
+Pure geometry (numpy, scipy, trimesh); no simulator. Used by the demo, by the tests that check
+every object can be grasped, and by the dataset's scripted demonstrator.
+
+A candidate is a pair of surface points whose inward normals are (within a friction cone)
+opposite each other and whose distance fits the gripper; the gripper frame sits at their midpoint
+with +y (the closing axis) along the pair and +z (the approach) perpendicular to it. Every
+function takes a `numpy.random.Generator` for its randomness.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+from scipy.spatial.transform import Rotation
+
+__all__ = [
+    "AntipodalPair",
+    "GraspSet",
+    "antipodal_pairs",
+    "gripper_rotation",
+    "grasps_from_pairs",
+    "transform_grasps",
+]
+
+
+@dataclass(frozen=True)
+class AntipodalPair:
+    """Antipodal contact pairs on a mesh, object frame.
+
+    Attributes:
+        p1: (N, 3) first contact points, metres.
+        p2: (N, 3) second contact points, metres.
+        normals1: (N, 3) outward unit normals at p1.
+        normals2: (N, 3) outward unit normals at p2.
+    """
+
+    p1: np.ndarray
+    p2: np.ndarray
+    normals1: np.ndarray
+    normals2: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.p1)
+
+    @property
+    def centers(self) -> np.ndarray:
+        """(N, 3) midpoints, metres."""
+        return 0.5 * (self.p1 + self.p2)
+
+    @property
+    def widths(self) -> np.ndarray:
+        """(N,) distance between the two contacts, metres."""
+        return np.linalg.norm(self.p2 - self.p1, axis=1)
+
+    @property
+    def axes(self) -> np.ndarray:
+        """(N, 3) unit closing axes, from p1 to p2."""
+        return (self.p2 - self.p1) / np.maximum(self.widths, 1e-12)[:, None]
+
+
+@dataclass(frozen=True)
+class GraspSet:
+    """Gripper poses (the gripper frame: origin between the pads, +z approach, +y closing).
+
+    Attributes:
+        positions: (N, 3) metres.
+        quaternions: (N, 4) xyzw.
+        widths: (N,) width of the grasped section, metres.
+    """
+
+    positions: np.ndarray
+    quaternions: np.ndarray
+    widths: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.positions)
+
+    def __getitem__(self, index) -> GraspSet:
+        return GraspSet(self.positions[index], self.quaternions[index], self.widths[index])
+
+    @property
+    def poses(self) -> np.ndarray:
+        """(N, 7) position + quaternion xyzw."""
+        return np.concatenate([self.positions, self.quaternions], axis=1)
+
+
+def antipodal_pairs(
+    mesh: trimesh.Trimesh,
+    rng: np.random.Generator,
+    n_samples: int = 2000,
+    max_width: float = 0.10,
+    min_width: float = 0.002,
+    friction: float = 0.5,
+) -> AntipodalPair:
+    """Find antipodal contact pairs by casting rays inward from surface samples.
+
+    Each sample point shoots a ray along its inward normal; the first exit through the other
+    side of the material is the partner point. A pair is kept if the line between the points
+    lies inside both friction cones (half-angle atan(friction)) and the width fits the gripper.
+
+    Args:
+        mesh: Watertight mesh, metres.
+        rng: Randomness for the surface samples.
+        n_samples: Surface points to try.
+        max_width: Largest width the gripper can close on, metres.
+        min_width: Smallest width to keep, metres.
+        friction: Friction coefficient setting the cone half-angle.
+
+    Returns:
+        The pairs that passed, object frame.
+    """
+    if n_samples < 1:
+        raise ValueError(f"n_samples must be >= 1, got {n_samples}")
+    seed = int(rng.integers(0, 2**31 - 1))
+    points, faces = trimesh.sample.sample_surface(mesh, n_samples, seed=seed)
+    normals = mesh.face_normals[faces]
+    origins = points - normals * 1e-5
+    hits, ray_index, tri_index = mesh.ray.intersects_location(
+        origins, -normals, multiple_hits=False
+    )
+    if len(hits) == 0:
+        empty = np.zeros((0, 3))
+        return AntipodalPair(empty, empty, empty, empty)
+    p1 = points[ray_index]
+    n1 = normals[ray_index]
+    n2 = mesh.face_normals[tri_index]
+    axis = hits - p1
+    width = np.linalg.norm(axis, axis=1)
+    axis = axis / np.maximum(width, 1e-12)[:, None]
+    cos_cone = math.cos(math.atan(friction))
+    keep = (
+        (width >= min_width)
+        & (width <= max_width)
+        & (np.einsum("ij,ij->i", -n1, axis) >= cos_cone)
+        & (np.einsum("ij,ij->i", n2, axis) >= cos_cone)
+    )
+    return AntipodalPair(p1[keep], hits[keep], n1[keep], n2[keep])
+
+
+def gripper_rotation(closing_axis: np.ndarray, approach: np.ndarray) -> Rotation:
+    """The rotation whose gripper +y is `closing_axis` and +z is `approach` (orthogonalised).
+
+    Args:
+        closing_axis: (N, 3) or (3,) closing directions.
+        approach: (N, 3) or (3,) approach directions; the part along the closing axis is
+            removed.
+
+    Returns:
+        A scipy `Rotation` (stacked for N inputs).
+    """
+    y = np.atleast_2d(np.asarray(closing_axis, dtype=np.float64))
+    z = np.atleast_2d(np.asarray(approach, dtype=np.float64))
+    y = y / np.linalg.norm(y, axis=1, keepdims=True)
+    z = z - np.einsum("ij,ij->i", z, y)[:, None] * y
+    norm = np.linalg.norm(z, axis=1, keepdims=True)
+    if np.any(norm < 1e-9):
+        raise ValueError("approach direction is parallel to the closing axis")
+    z = z / norm
+    x = np.cross(y, z)
+    return Rotation.from_matrix(np.stack([x, y, z], axis=2))
+
+
+def grasps_from_pairs(
+    pairs: AntipodalPair,
+    rng: np.random.Generator,
+    approaches_per_pair: int = 4,
+    max_tilt_deg: float = 90.0,
+    depth_offset: tuple[float, float] = (0.0, 0.0),
+) -> GraspSet:
+    """Turn contact pairs into gripper poses with approach directions from above.
+
+    For each pair the approach is drawn around the closing axis, keeping those that come from
+    the upper hemisphere within `max_tilt_deg` of straight down (90: anything not from below).
+
+    Args:
+        pairs: Antipodal pairs, object frame.
+        rng: Randomness for the approach angles and depth offsets.
+        approaches_per_pair: Approach angles tried per pair.
+        max_tilt_deg: Largest angle between the approach and straight down, degrees.
+        depth_offset: (low, high) shift of the gripper along its approach axis, metres
+            (negative pulls the pads back from the contacts' midpoint).
+
+    Returns:
+        The candidate grasps, object frame, in random order.
+    """
+    if len(pairs) == 0:
+        return GraspSet(np.zeros((0, 3)), np.zeros((0, 4)), np.zeros(0))
+    axes = np.repeat(pairs.axes, approaches_per_pair, axis=0)
+    centers = np.repeat(pairs.centers, approaches_per_pair, axis=0)
+    widths = np.repeat(pairs.widths, approaches_per_pair, axis=0)
+    # Two directions perpendicular to each closing axis.
+    helper = np.where(np.abs(axes[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
+    u = np.cross(axes, helper)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    v = np.cross(axes, u)
+    phi = rng.uniform(0.0, 2.0 * math.pi, size=len(axes))
+    approach = np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * v
+    # Make every approach point downwards (a parallel jaw is symmetric under approach -> -approach
+    # only if the grasp is turned round; here we simply flip the ones that come from below).
+    approach[approach[:, 2] > 0] *= -1.0
+    tilt = np.degrees(np.arccos(np.clip(-approach[:, 2], -1.0, 1.0)))
+    keep = tilt <= max_tilt_deg + 1e-9
+    approach, axes, centers, widths = approach[keep], axes[keep], centers[keep], widths[keep]
+    depth = rng.uniform(depth_offset[0], depth_offset[1], size=len(centers))
+    positions = centers + depth[:, None] * approach
+    rotations = gripper_rotation(axes, approach)
+    order = rng.permutation(len(positions))
+    return GraspSet(positions[order], rotations.as_quat()[order], widths[order])
+
+
+def transform_grasps(
+    grasps: GraspSet, position: np.ndarray, quaternion: np.ndarray
+) -> GraspSet:
+    """Map grasps from the object frame to the world, given the object's pose.
+
+    Args:
+        grasps: Grasps in the object frame.
+        position: (3,) object frame origin in the world, metres.
+        quaternion: (4,) object orientation, xyzw.
+
+    Returns:
+        The same grasps in the world frame.
+    """
+    rot = Rotation.from_quat(quaternion)
+    positions = rot.apply(grasps.positions) + np.asarray(position)
+    quats = (rot * Rotation.from_quat(grasps.quaternions)).as_quat()
+    return GraspSet(positions, quats, grasps.widths.copy())

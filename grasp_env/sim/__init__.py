@@ -1,0 +1,32 @@
+"""The simulator: the one package of VRGrasp that imports pybullet.
+
+`World` owns a pybullet connection with a table, one object and the gripper; `run_trial` turns a
+pre-grasp pose into an outcome under a named `TrialProtocol`.
+"""
+
+from grasp_env.sim.gripper import Gripper, GripperConfig, gripper_urdf
+from grasp_env.sim.trial import (
+    FAST,
+    OUTCOMES,
+    PROTOCOLS,
+    REFERENCE,
+    TrialProtocol,
+    TrialResult,
+    get_protocol,
+)
+from grasp_env.sim.world import ObjectState, World
+
+__all__ = [
+    "FAST",
+    "OUTCOMES",
+    "PROTOCOLS",
+    "REFERENCE",
+    "Gripper",
+    "GripperConfig",
+    "ObjectState",
+    "TrialProtocol",
+    "TrialResult",
+    "World",
+    "get_protocol",
+    "gripper_urdf",
+]

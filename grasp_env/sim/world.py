@@ -1,0 +1,410 @@
+"""The simulated world: one pybullet connection holding a table, one object and the gripper.
+
+`grasp_env.sim` is the only package that imports pybullet. A `World` owns its own
+`BulletClient` (never the module-level client), so any number of worlds live side by side in
+one process. Trials are made independent of history by settling the object once, saving the
+physics state, and restoring it before every trial (bit-identical to a fresh world,
+PHYSICS_NOTES.md).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet
+from pybullet_utils.bullet_client import BulletClient
+
+from grasp_env.sim.gripper import Gripper, GripperConfig
+from grasp_env.sim.trial import (
+    FAST,
+    TrialProtocol,
+    TrialResult,
+    get_protocol,
+    lift_profile,
+    shake_offset,
+)
+
+__all__ = ["World", "ObjectState", "RENDERER_FLAGS"]
+
+RENDERER_FLAGS = {"tiny": pybullet.ER_TINY_RENDERER, "egl": pybullet.ER_BULLET_HARDWARE_OPENGL}
+TABLE_HALF_EXTENT = 0.6  # metres; the table top is the square |x|, |y| <= this at z = 0
+TABLE_FRICTION = 0.6
+
+
+@dataclass(frozen=True)
+class ObjectState:
+    """Where the object is.
+
+    Attributes:
+        position: (3,) origin of the object frame in the world, metres.
+        quaternion: (4,) orientation of the object frame, xyzw.
+        com: (3,) centre of mass in the world, metres.
+    """
+
+    position: tuple[float, float, float]
+    quaternion: tuple[float, float, float, float]
+    com: tuple[float, float, float]
+
+
+class World:
+    """A table, one object and a free-floating gripper in their own pybullet connection.
+
+    Args:
+        protocol: The default trial protocol (its time step and solver iterations are set on
+            the connection when a trial runs).
+        gripper: The gripper's configuration.
+        gui: Open pybullet's GUI instead of a headless (DIRECT) connection.
+    """
+
+    def __init__(
+        self,
+        protocol: str | TrialProtocol = FAST,
+        gripper: GripperConfig | None = None,
+        gui: bool = False,
+    ) -> None:
+        self.protocol = get_protocol(protocol)
+        self._p = BulletClient(pybullet.GUI if gui else pybullet.DIRECT)
+        cid = self._p._client
+        self._step = functools.partial(pybullet.stepSimulation, physicsClientId=cid)
+        self._contacts = functools.partial(pybullet.getContactPoints, physicsClientId=cid)
+        self._closest = functools.partial(pybullet.getClosestPoints, physicsClientId=cid)
+        self._base_pose = functools.partial(
+            pybullet.getBasePositionAndOrientation, physicsClientId=cid
+        )
+        self._base_velocity = functools.partial(pybullet.getBaseVelocity, physicsClientId=cid)
+        self._egl_plugin: int | None = None
+        self._physics_key: tuple[float, int] | None = None
+        self._set_physics(self.protocol)
+        self._p.setGravity(0.0, 0.0, -9.81)
+        self.table = self._make_table()
+        self.gripper = Gripper(self._p, gripper or GripperConfig())
+        self.object_id: int | None = None
+        self._object_inertial_offset = np.zeros(3)
+        self._snapshot: int | None = None
+        self._closed = False
+
+    # -- setup ------------------------------------------------------------------------------
+    def _set_physics(self, protocol: TrialProtocol) -> None:
+        key = (protocol.time_step, int(protocol.solver_iterations))
+        if key == self._physics_key:
+            return
+        self._p.setPhysicsEngineParameter(
+            fixedTimeStep=protocol.time_step,
+            numSolverIterations=int(protocol.solver_iterations),
+            deterministicOverlappingPairs=1,
+            numSubSteps=0,
+        )
+        self._physics_key = key
+
+    def _make_table(self) -> int:
+        p = self._p
+        collision = p.createCollisionShape(pybullet.GEOM_PLANE)
+        visual = p.createVisualShape(
+            pybullet.GEOM_BOX,
+            halfExtents=[TABLE_HALF_EXTENT, TABLE_HALF_EXTENT, 0.005],
+            visualFramePosition=[0, 0, -0.005],
+            rgbaColor=[0.78, 0.7, 0.58, 1.0],
+        )
+        body = p.createMultiBody(0.0, collision, visual, [0, 0, 0])
+        p.changeDynamics(body, -1, lateralFriction=TABLE_FRICTION)
+        return body
+
+    # -- the object -------------------------------------------------------------------------
+    def load_object(
+        self,
+        urdf_path: str,
+        position: tuple[float, float, float],
+        quaternion: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0),
+    ) -> int:
+        """Replace the current object by the one in `urdf_path`, placed with its frame at a pose.
+
+        Args:
+            urdf_path: Path of the object's URDF.
+            position: (3,) where the object frame's origin goes, world, metres.
+            quaternion: (4,) object orientation, xyzw.
+
+        Returns:
+            The pybullet body id.
+        """
+        self.remove_object()
+        body = self._p.loadURDF(str(urdf_path), list(position), list(quaternion))
+        self.object_id = body
+        self._object_inertial_offset = np.asarray(
+            self._p.getDynamicsInfo(body, -1)[3], dtype=np.float64
+        )
+        self._snapshot = None
+        return body
+
+    def remove_object(self) -> None:
+        """Take the current object out of the world (no-op without one)."""
+        if self.object_id is not None:
+            self._p.removeBody(self.object_id)
+            self.object_id = None
+        if self._snapshot is not None:
+            self._p.removeState(self._snapshot)
+            self._snapshot = None
+
+    def object_state(self) -> ObjectState:
+        """The current pose of the object frame and its centre of mass."""
+        self._require_object()
+        com, quat = self._base_pose(self.object_id)
+        rot = np.asarray(self._p.getMatrixFromQuaternion(quat)).reshape(3, 3)
+        origin = np.asarray(com) - rot @ self._object_inertial_offset
+        return ObjectState(tuple(origin.tolist()), tuple(quat), tuple(com))
+
+    def settle(self, max_time: float = 1.5, speed_tolerance: float = 2e-3) -> bool:
+        """Let the object come to rest on the table, then save the state trials start from.
+
+        Args:
+            max_time: Longest simulated time to wait, seconds.
+            speed_tolerance: The object counts as at rest when its linear speed (m/s) and
+                angular speed (rad/s) both stay under this for 0.1 s.
+
+        Returns:
+            True if the object came to rest on the table within `max_time`.
+        """
+        self._require_object()
+        self._set_physics(self.protocol)
+        self.gripper.park()
+        dt = self.protocol.time_step
+        quiet_needed = max(1, int(round(0.1 / dt)))
+        quiet = 0
+        at_rest = False
+        for _ in range(max(1, int(round(max_time / dt)))):
+            self._step()
+            linear, angular = self._base_velocity(self.object_id)
+            if max(map(abs, linear)) < speed_tolerance and max(map(abs, angular)) < speed_tolerance:
+                quiet += 1
+                if quiet >= quiet_needed:
+                    at_rest = True
+                    break
+            else:
+                quiet = 0
+        com = self._base_pose(self.object_id)[0]
+        on_table = com[2] > 0.0 and max(abs(com[0]), abs(com[1])) < TABLE_HALF_EXTENT
+        if self._snapshot is not None:
+            self._p.removeState(self._snapshot)
+        self._snapshot = self._p.saveState()
+        return at_rest and on_table
+
+    def restore(self) -> None:
+        """Return the world to the state saved by the last `settle` (object at rest)."""
+        if self._snapshot is None:
+            raise RuntimeError("World.restore() needs a settled object: call settle() first")
+        self._p.restoreState(self._snapshot)
+
+    def _require_object(self) -> None:
+        if self.object_id is None:
+            raise RuntimeError("no object in the world: call load_object() first")
+
+    # -- the grasp trial --------------------------------------------------------------------
+    def pregrasp_distance(self) -> float:
+        """Smallest signed distance between the gripper and the object or table, metres."""
+        best = math.inf
+        for other in (self.object_id, self.table):
+            for point in self._closest(self.gripper.body, other, 0.002):
+                best = min(best, point[8])
+        return best
+
+    def _finger_contacts(self) -> tuple[int, int]:
+        body, obj = self.gripper.body, self.object_id
+        left = len(self._contacts(body, obj, 0, -1))
+        right = len(self._contacts(body, obj, 1, -1))
+        return left, right
+
+    def run_trial(
+        self,
+        position: np.ndarray,
+        quaternion: np.ndarray,
+        protocol: str | TrialProtocol | None = None,
+    ) -> TrialResult:
+        """Attempt one grasp from the settled state.
+
+        Args:
+            position: (3,) pre-grasp position of the gripper frame (between the pads), world,
+                metres.
+            quaternion: (4,) pre-grasp orientation, xyzw, world frame.
+            protocol: Overrides the world's protocol for this trial.
+
+        Returns:
+            The outcome and its measurements.
+        """
+        proto = self.protocol if protocol is None else get_protocol(protocol)
+        self._set_physics(proto)
+        self.restore()
+        gripper = self.gripper
+        position = np.asarray(position, dtype=np.float64)
+        quaternion = np.asarray(quaternion, dtype=np.float64)
+        gripper.teleport(position, quaternion, gripper.config.max_opening)
+        com_start = self._base_pose(self.object_id)[0][2]
+        min_distance = self.pregrasp_distance()
+        if min_distance < -proto.collision_tolerance:
+            return self._result("collision", com_start, gripper.config.max_opening, 0,
+                                min_distance)
+
+        steps = 0
+        check = proto.check_every
+        # 1. Close until the fingers stall on the object or shut.
+        gripper.drive_fingers(proto.close_speed)
+        shut = gripper.config.max_opening * 0.01
+        stalled_checks = 0
+        for k in range(proto.steps(proto.close_time)):
+            self._step()
+            steps += 1
+            if (k + 1) % check:
+                continue
+            if gripper.opening() <= shut:
+                break
+            speeds = gripper.finger_speeds()
+            if max(abs(speeds[0]), abs(speeds[1])) < 0.05 * proto.close_speed:
+                stalled_checks += 1
+                if proto.early_exit and stalled_checks >= 2:
+                    break
+            else:
+                stalled_checks = 0
+        for _ in range(proto.steps(proto.settle_after_close)):
+            self._step()
+            steps += 1
+        opening_closed = gripper.opening()
+        left, right = self._finger_contacts()
+        if proto.early_exit and (opening_closed <= shut or min(left, right) == 0):
+            return self._result("empty", com_start, opening_closed, steps, min_distance)
+
+        # 2. Lift, 3. shake, 4. hold -- the palm follows a target the constraint pulls it to.
+        lift_steps = proto.steps(proto.lift_time)
+        shake_steps = proto.steps(proto.shake_time) if proto.shake_time > 0 else 0
+        hold_steps = proto.steps(proto.hold_time) if proto.hold_time > 0 else 0
+        up = np.array([0.0, 0.0, proto.lift_height])
+        lost_checks = 0
+        total = lift_steps + shake_steps + hold_steps
+        for k in range(total):
+            if k < lift_steps:
+                target = position + up * lift_profile((k + 1) / lift_steps)
+            elif k < lift_steps + shake_steps:
+                t = (k - lift_steps + 1) * proto.time_step
+                target = position + up + shake_offset(t, proto)
+            else:
+                target = position + up
+            gripper.move_to(target, quaternion)
+            self._step()
+            steps += 1
+            if proto.early_exit and (k + 1) % check == 0:
+                left, right = self._finger_contacts()
+                if min(left, right) == 0:
+                    lost_checks += 1
+                    if lost_checks >= 2:
+                        return self._result("dropped", com_start, opening_closed, steps,
+                                            min_distance)
+                else:
+                    lost_checks = 0
+        left, right = self._finger_contacts()
+        com = self._base_pose(self.object_id)[0]
+        held = min(left, right) > 0 and com[2] - com_start >= proto.success_lift
+        if held:
+            outcome = "success"
+        elif opening_closed <= shut:
+            outcome = "empty"
+        else:
+            outcome = "dropped"
+        return self._result(outcome, com_start, opening_closed, steps, min_distance)
+
+    def _result(
+        self, outcome: str, com_start: float, opening: float, steps: int, min_distance: float
+    ) -> TrialResult:
+        com = self._base_pose(self.object_id)[0]
+        left, right = self._finger_contacts()
+        return TrialResult(
+            outcome=outcome,
+            lift=float(com[2] - com_start),
+            opening_closed=float(opening),
+            contacts_left=int(left),
+            contacts_right=int(right),
+            min_distance=float(min_distance) if math.isfinite(min_distance) else 1.0,
+            steps=int(steps),
+            object_position=tuple(float(v) for v in com),
+        )
+
+    # -- rendering --------------------------------------------------------------------------
+    def render(
+        self,
+        view_matrix: np.ndarray,
+        projection_matrix: np.ndarray,
+        width: int,
+        height: int,
+        renderer: str = "tiny",
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Render the scene through a camera.
+
+        Args:
+            view_matrix: (16,) pybullet/OpenGL view matrix, column-major.
+            projection_matrix: (16,) pybullet/OpenGL projection matrix, column-major.
+            width: Image width, pixels.
+            height: Image height, pixels.
+            renderer: "tiny" (CPU TinyRenderer) or "egl" (GPU, needs the EGL plugin).
+
+        Returns:
+            rgb (H, W, 3) uint8, zbuffer (H, W) float32 in [0, 1] (non-linear OpenGL depth), and
+            segmentation (H, W) int32 holding the body id under each pixel (-1: background).
+        """
+        if renderer not in RENDERER_FLAGS:
+            raise ValueError(f"unknown renderer {renderer!r}; expected one of {sorted(RENDERER_FLAGS)}")
+        if renderer == "egl":
+            self._load_egl()
+        _, _, rgba, zbuffer, seg = self._p.getCameraImage(
+            int(width),
+            int(height),
+            viewMatrix=[float(v) for v in view_matrix],
+            projectionMatrix=[float(v) for v in projection_matrix],
+            renderer=RENDERER_FLAGS[renderer],
+            shadow=0,
+            flags=pybullet.ER_NO_SEGMENTATION_MASK * 0,
+        )
+        rgba = np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)
+        zbuffer = np.asarray(zbuffer, dtype=np.float32).reshape(height, width)
+        seg = np.asarray(seg, dtype=np.int32).reshape(height, width)
+        return np.ascontiguousarray(rgba[..., :3]), zbuffer, seg
+
+    def _load_egl(self) -> None:
+        if self._egl_plugin is not None:
+            return
+        try:
+            import pkgutil
+
+            egl = pkgutil.get_loader("eglRenderer")
+            path = egl.get_filename() if egl is not None else None
+        except ImportError:  # pragma: no cover - depends on the wheel
+            path = None
+        plugin = self._p.loadPlugin(path, "_eglRendererPlugin") if path else -1
+        if plugin < 0:
+            raise RuntimeError(
+                "renderer='egl' needs pybullet's EGL plugin and a GPU with EGL drivers; "
+                "it could not be loaded here. Use renderer='tiny' (the CPU TinyRenderer)."
+            )
+        self._egl_plugin = plugin
+
+    # -- lifetime ---------------------------------------------------------------------------
+    @property
+    def client(self) -> BulletClient:
+        """The connection (for inspection; other modules must not call pybullet through it)."""
+        return self._p
+
+    def close(self) -> None:
+        """Disconnect; calling it again is a no-op."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            if self._egl_plugin is not None:
+                self._p.unloadPlugin(self._egl_plugin)
+            self._p.disconnect()
+        except pybullet.error:
+            pass
+
+    def __del__(self) -> None:  # pragma: no cover - interpreter shutdown order varies
+        try:
+            self.close()
+        except Exception:
+            pass
