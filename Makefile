@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 demo: install
-	$(PY) -m grasp_env.cli demo
+	$(PY) -m vrgrasp.cli demo
 
 test: install
 	$(PY) -m pytest -q
@@ -32,7 +32,7 @@ lint: install
 	$(VENV)/bin/ruff check .
 
 assets: install
-	$(PY) -m grasp_env.cli assets build
+	$(PY) -m vrgrasp.cli assets build
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache *.egg-info

@@ -213,9 +213,7 @@ def grasps_from_pairs(
     return GraspSet(positions[order], rotations.as_quat()[order], widths[order])
 
 
-def transform_grasps(
-    grasps: GraspSet, position: np.ndarray, quaternion: np.ndarray
-) -> GraspSet:
+def transform_grasps(grasps: GraspSet, position: np.ndarray, quaternion: np.ndarray) -> GraspSet:
     """Map grasps from the object frame to the world, given the object's pose.
 
     Args:

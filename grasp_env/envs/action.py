@@ -52,7 +52,9 @@ class Workspace:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.half_extent_xy) and self.half_extent_xy > 0):
             raise ValueError(f"Workspace.half_extent_xy must be > 0, got {self.half_extent_xy}")
-        if not (math.isfinite(self.z_min) and math.isfinite(self.z_max) and self.z_max > self.z_min):
+        if not (
+            math.isfinite(self.z_min) and math.isfinite(self.z_max) and self.z_max > self.z_min
+        ):
             raise ValueError(
                 f"Workspace needs z_max > z_min, got z_min={self.z_min}, z_max={self.z_max}"
             )

@@ -22,6 +22,7 @@ from grasp_env.camera import (
     camera_matrices,
     linearize_depth,
     make_viewpoint,
+    perspective_projection_matrix,
     render_projection_matrix,
     segmentation_mask,
 )
@@ -118,8 +119,15 @@ class VRGraspEnv(gym.Env, EzPickle):
         gripper: GripperConfig | None = None,
     ) -> None:
         EzPickle.__init__(
-            self, render_mode, split, camera, protocol, elevations_deg, placement_jitter,
-            workspace, gripper,
+            self,
+            render_mode,
+            split,
+            camera,
+            protocol,
+            elevations_deg,
+            placement_jitter,
+            workspace,
+            gripper,
         )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -150,8 +158,8 @@ class VRGraspEnv(gym.Env, EzPickle):
                 "rgb": spaces.Box(0, 255, shape=(h, w, 3), dtype=np.uint8),
                 "depth": spaces.Box(0.0, self.camera.far, shape=(h, w, 1), dtype=np.float32),
                 "mask": spaces.Box(0, 1, shape=(h, w, 1), dtype=np.uint8),
-                "view_matrix": spaces.Box(-np.inf, np.inf, shape=(16,), dtype=np.float32),
-                "projection_matrix": spaces.Box(-np.inf, np.inf, shape=(16,), dtype=np.float32),
+                "view_matrix": _view_matrix_space(self.camera, self.placement_jitter),
+                "projection_matrix": _projection_matrix_space(self.camera),
             }
         )
         self._asset: ObjectAsset | None = None
@@ -266,7 +274,7 @@ class VRGraspEnv(gym.Env, EzPickle):
             "settled": settled,
         }
         self._needs_reset = False
-        return _copy_obs(self._observation), dict(self._episode_info)
+        return _copy_obs(self._observation), self._info()
 
     def step(
         self, action: np.ndarray
@@ -279,7 +287,7 @@ class VRGraspEnv(gym.Env, EzPickle):
         result = self.world.run_trial(position, quaternion, self.protocol)
         self._needs_reset = True
         info = {
-            **self._episode_info,
+            **self._info(),
             **result.to_dict(),
             "position": position,
             "quaternion": quaternion,
@@ -308,6 +316,13 @@ class VRGraspEnv(gym.Env, EzPickle):
             world.close()
 
     # -- internals --------------------------------------------------------------------------
+    def _info(self) -> dict[str, Any]:
+        """A fresh copy of the episode's info (callers may keep and modify what they get)."""
+        return {
+            key: value.copy() if isinstance(value, np.ndarray) else value
+            for key, value in self._episode_info.items()
+        }
+
     def _render(
         self, viewpoint: Viewpoint, cam: CameraConfig
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -315,8 +330,9 @@ class VRGraspEnv(gym.Env, EzPickle):
         # half a pixel off); the observation carries the nominal matrices.
         view, proj = camera_matrices(viewpoint, cam)
         render_proj = render_projection_matrix(proj, cam.width, cam.height, cam.renderer)
-        rgb, zbuffer, seg = self.world.render(view, render_proj, cam.width, cam.height,
-                                              cam.renderer)
+        rgb, zbuffer, seg = self.world.render(
+            view, render_proj, cam.width, cam.height, cam.renderer
+        )
         return rgb, zbuffer, seg, view, proj
 
     def _render_observation(self, viewpoint: Viewpoint) -> dict[str, np.ndarray]:
@@ -332,6 +348,29 @@ class VRGraspEnv(gym.Env, EzPickle):
         }
 
 
+def _view_matrix_space(camera: CameraConfig, jitter: float) -> spaces.Box:
+    """Bounds of a look-at view matrix: rotation entries in [-1, 1], the translation column
+    no longer than the eye's distance from the world origin (camera distance + aim point)."""
+    reach = camera.distance + camera.target_height + math.sqrt(2.0) * jitter + 1e-3
+    high = np.ones(16, dtype=np.float32)
+    high[12:15] = reach  # column-major: the translation is entries 12, 13, 14
+    low = -high
+    # The last row is (0, 0, 0, 1); a little slack keeps gymnasium from flagging equal bounds.
+    for index, value in ((3, 0.0), (7, 0.0), (11, 0.0), (15, 1.0)):
+        low[index], high[index] = value - 1e-3, value + 1e-3
+    return spaces.Box(low, high, dtype=np.float32)
+
+
+def _projection_matrix_space(camera: CameraConfig) -> spaces.Box:
+    """The projection matrix is fixed by the camera config: a Box tightly around it."""
+    proj = np.asarray(
+        perspective_projection_matrix(camera.fov_deg, camera.aspect, camera.near, camera.far),
+        dtype=np.float32,
+    )
+    slack = 1e-3 * (np.abs(proj) + 1.0)
+    return spaces.Box(proj - slack, proj + slack, dtype=np.float32)
+
+
 def _check_split(split: str) -> None:
     if split not in SPLITS:
         raise ValueError(f"split must be one of {list(SPLITS)}, got {split!r}")
@@ -343,7 +382,9 @@ def _option_angle(options: dict, key: str, default: float, low: float, high: flo
     try:
         value = float(options[key])
     except (TypeError, ValueError) as err:
-        raise ValueError(f"option {key!r} must be a number of degrees, got {options[key]!r}") from err
+        raise ValueError(
+            f"option {key!r} must be a number of degrees, got {options[key]!r}"
+        ) from err
     if not (math.isfinite(value) and low <= value <= high):
         raise ValueError(f"option {key!r} must be degrees in [{low}, {high}], got {value}")
     return value

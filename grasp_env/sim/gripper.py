@@ -95,7 +95,7 @@ def _box(size: tuple[float, float, float], xyz: tuple[float, float, float], rgba
     geometry = f'<geometry><box size="{sx:.6f} {sy:.6f} {sz:.6f}"/></geometry>'
     origin = f'<origin xyz="{x:.6f} {y:.6f} {z:.6f}" rpy="0 0 0"/>'
     return (
-        f"<visual>{origin}{geometry}<material name=\"m\"><color rgba=\"{rgba}\"/></material>"
+        f'<visual>{origin}{geometry}<material name="m"><color rgba="{rgba}"/></material>'
         f"</visual><collision>{origin}{geometry}</collision>"
     )
 
@@ -137,7 +137,7 @@ def gripper_urdf(config: GripperConfig) -> str:
         y_open = sign * (half + c.finger_thickness / 2.0)
         finger_links.append(
             f'<link name="{side}_finger">{_inertia(c.finger_mass, finger_size)}'
-            f'{_box(finger_size, (0.0, 0.0, 0.0), "0.25 0.25 0.28 1")}</link>'
+            f"{_box(finger_size, (0.0, 0.0, 0.0), '0.25 0.25 0.28 1')}</link>"
             f'<joint name="{side}_joint" type="prismatic"><parent link="palm"/>'
             f'<child link="{side}_finger"/><origin xyz="0 {y_open:.6f} 0" rpy="0 0 0"/>'
             f'<axis xyz="0 {-sign:.1f} 0"/>'
@@ -147,7 +147,7 @@ def gripper_urdf(config: GripperConfig) -> str:
     return (
         '<?xml version="1.0"?><robot name="vrgrasp_gripper">'
         f'<link name="palm">{_inertia(c.palm_mass, palm_size)}'
-        f'{_box(palm_size, (0.0, 0.0, palm_z), "0.55 0.57 0.6 1")}</link>'
+        f"{_box(palm_size, (0.0, 0.0, palm_z), '0.55 0.57 0.6 1')}</link>"
         + "".join(finger_links)
         + "</robot>"
     )
@@ -207,7 +207,10 @@ class Gripper:
         client.changeConstraint(self._carrier, maxForce=config.hold_force)
         # Release the default velocity motors pybullet attaches to every joint.
         self._set_motors(
-            self.body, self.finger_joints, pybullet.VELOCITY_CONTROL, targetVelocities=[0, 0],
+            self.body,
+            self.finger_joints,
+            pybullet.VELOCITY_CONTROL,
+            targetVelocities=[0, 0],
             forces=[0, 0],
         )
 

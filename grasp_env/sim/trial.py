@@ -52,6 +52,14 @@ class TrialProtocol:
         collision_tolerance: A pre-grasp penetration deeper than this is a collision, metres
             (a positive number; surfaces closer than the contact margin count as touching, not
             as colliding).
+        preshape_step: The pre-grasp opening is the widest collision-free one, searched from the
+            gripper's full opening downwards in steps of this size, metres (like a hand that
+            pre-shapes to the object; a plate's rim can only be pinched with a narrow opening
+            because the lower finger must fit between rim and table).
+        min_preshape: The narrowest pre-grasp opening tried, metres.
+        approach_clearance: The open gripper must also be collision-free this far back along
+            its approach axis (checked at the pose, half way and at the full distance), metres,
+            so the pose can be reached from outside: no finger appears inside a closed cavity.
         early_exit: Stop as soon as the outcome is certain (fingers closed on nothing; object
             lost during the lift).
         check_every: Steps between early-exit checks.
@@ -71,6 +79,9 @@ class TrialProtocol:
     hold_time: float = 0.25
     success_lift: float = 0.05
     collision_tolerance: float = 0.0005
+    preshape_step: float = 0.005
+    min_preshape: float = 0.005
+    approach_clearance: float = 0.05
     early_exit: bool = False
     check_every: int = 4
 
@@ -88,7 +99,17 @@ class TrialProtocol:
             value = getattr(self, field)
             if not math.isfinite(value) or value <= 0:
                 raise ValueError(f"TrialProtocol.{field} must be positive, got {value!r}")
-        for field in ("settle_after_close", "shake_amplitude", "shake_time", "hold_time"):
+        for field in ("preshape_step", "min_preshape"):
+            value = getattr(self, field)
+            if not math.isfinite(value) or value <= 0:
+                raise ValueError(f"TrialProtocol.{field} must be positive, got {value!r}")
+        for field in (
+            "settle_after_close",
+            "shake_amplitude",
+            "shake_time",
+            "hold_time",
+            "approach_clearance",
+        ):
             value = getattr(self, field)
             if not math.isfinite(value) or value < 0:
                 raise ValueError(f"TrialProtocol.{field} must be >= 0, got {value!r}")
@@ -162,17 +183,19 @@ class TrialResult:
 
     Attributes:
         outcome: One of `OUTCOMES`.
+        preshape_opening: The pre-grasp opening the gripper took, metres (0 for a collision).
         lift: Rise of the object's centre of mass at the end, metres.
         opening_closed: Distance between the pads after closing, metres.
         contacts_left: Contact points between the left finger and the object at the end.
         contacts_right: Contact points between the right finger and the object at the end.
         min_distance: Smallest signed distance between the open gripper and the scene at the
-            pre-grasp pose, metres (negative: penetration).
+            pre-grasp pose (at the widest opening tried), metres (negative: penetration).
         steps: Physics steps simulated.
         object_position: (3,) final centre of mass of the object, world frame, metres.
     """
 
     outcome: str
+    preshape_opening: float
     lift: float
     opening_closed: float
     contacts_left: int

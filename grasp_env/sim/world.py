@@ -17,6 +17,7 @@ import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
+from grasp_env.sim.bodies import BodyFactory
 from grasp_env.sim.gripper import Gripper, GripperConfig
 from grasp_env.sim.trial import (
     FAST,
@@ -80,6 +81,7 @@ class World:
         self._set_physics(self.protocol)
         self._p.setGravity(0.0, 0.0, -9.81)
         self.table = self._make_table()
+        self._bodies = BodyFactory(self._p)
         self.gripper = Gripper(self._p, gripper or GripperConfig())
         self.object_id: int | None = None
         self._object_inertial_offset = np.zeros(3)
@@ -126,16 +128,20 @@ class World:
             position: (3,) where the object frame's origin goes, world, metres.
             quaternion: (4,) object orientation, xyzw.
 
+        A new body is created every time: reusing a loaded body through saveState /
+        restoreState left contact caches behind that changed the settled pose in the 5th
+        decimal, and a seed must mean the same scene whatever came before. The meshes are
+        parsed once per connection (`grasp_env.sim.bodies`), so this costs well under 1 ms.
+
         Returns:
             The pybullet body id.
         """
         self.remove_object()
-        body = self._p.loadURDF(str(urdf_path), list(position), list(quaternion))
+        body = self._bodies.create(urdf_path, tuple(position), tuple(quaternion))
         self.object_id = body
         self._object_inertial_offset = np.asarray(
             self._p.getDynamicsInfo(body, -1)[3], dtype=np.float64
         )
-        self._snapshot = None
         return body
 
     def remove_object(self) -> None:
@@ -143,6 +149,9 @@ class World:
         if self.object_id is not None:
             self._p.removeBody(self.object_id)
             self.object_id = None
+        self._drop_snapshot()
+
+    def _drop_snapshot(self) -> None:
         if self._snapshot is not None:
             self._p.removeState(self._snapshot)
             self._snapshot = None
@@ -170,13 +179,18 @@ class World:
         self._set_physics(self.protocol)
         self.gripper.park()
         dt = self.protocol.time_step
-        quiet_needed = max(1, int(round(0.1 / dt)))
+        every = 4  # steps between checks: the check costs more Python than a resting step
+        quiet_needed = max(1, int(round(0.1 / (dt * every))))
         quiet = 0
         at_rest = False
-        for _ in range(max(1, int(round(max_time / dt)))):
+        for k in range(max(1, int(round(max_time / dt)))):
             self._step()
+            if (k + 1) % every:
+                continue
             linear, angular = self._base_velocity(self.object_id)
-            if max(map(abs, linear)) < speed_tolerance and max(map(abs, angular)) < speed_tolerance:
+            speed = max(abs(linear[0]), abs(linear[1]), abs(linear[2]))
+            spin = max(abs(angular[0]), abs(angular[1]), abs(angular[2]))
+            if speed < speed_tolerance and spin < speed_tolerance:
                 quiet += 1
                 if quiet >= quiet_needed:
                     at_rest = True
@@ -185,8 +199,7 @@ class World:
                 quiet = 0
         com = self._base_pose(self.object_id)[0]
         on_table = com[2] > 0.0 and max(abs(com[0]), abs(com[1])) < TABLE_HALF_EXTENT
-        if self._snapshot is not None:
-            self._p.removeState(self._snapshot)
+        self._drop_snapshot()
         self._snapshot = self._p.saveState()
         return at_rest and on_table
 
@@ -208,6 +221,72 @@ class World:
             for point in self._closest(self.gripper.body, other, 0.002):
                 best = min(best, point[8])
         return best
+
+    def preshape(
+        self, position: np.ndarray, quaternion: np.ndarray, protocol: TrialProtocol | None = None
+    ) -> tuple[float | None, float]:
+        """The widest opening at which the open gripper fits the scene at a pose.
+
+        Searches from the full opening down in `protocol.preshape_step` steps; an opening fits
+        if the gripper at the pose, and backed off along its approach axis by half and all of
+        `protocol.approach_clearance`, touches neither object nor table (penetration under
+        `collision_tolerance`). Leaves the gripper teleported at the last pose checked.
+
+        Args:
+            position: (3,) gripper position, world, metres.
+            quaternion: (4,) xyzw.
+            protocol: Defaults to the world's protocol.
+
+        Returns:
+            (opening, distance): the opening in metres, or None if none fits; and the signed
+            distance to the scene at the pose with the full opening, metres.
+        """
+        proto = self.protocol if protocol is None else protocol
+        gripper = self.gripper
+        position = np.asarray(position, dtype=np.float64)
+        quaternion = np.asarray(quaternion, dtype=np.float64)
+        rot = np.asarray(self._p.getMatrixFromQuaternion(list(quaternion))).reshape(3, 3)
+        approach = rot[:, 2]
+        backoffs = (0.0, 0.5 * proto.approach_clearance, proto.approach_clearance)
+        if proto.approach_clearance <= 0:
+            backoffs = (0.0,)
+        tol = proto.collision_tolerance
+        opening = gripper.config.max_opening
+        full_distance = None
+        while opening >= proto.min_preshape - 1e-9:
+            fits = True
+            for back in backoffs:
+                gripper.teleport(position - back * approach, quaternion, opening)
+                distance = self.pregrasp_distance()
+                if full_distance is None:
+                    full_distance = distance
+                if distance < -tol:
+                    fits = False
+                    break
+            if fits:
+                return opening, full_distance
+            opening -= proto.preshape_step
+        return None, full_distance
+
+    def pregrasp_collides(
+        self, position: np.ndarray, quaternion: np.ndarray, protocol: TrialProtocol | None = None
+    ) -> bool:
+        """Whether a trial at this pose would end in `collision` (no opening fits).
+
+        A geometric query on the settled scene (no dynamics); the world is left as it was.
+
+        Args:
+            position: (3,) gripper position, world, metres.
+            quaternion: (4,) xyzw.
+            protocol: Defaults to the world's protocol.
+
+        Returns:
+            True if the open gripper cannot be put at the pose at any opening.
+        """
+        self.restore()
+        opening, _ = self.preshape(position, quaternion, protocol)
+        self.restore()
+        return opening is None
 
     def _finger_contacts(self) -> tuple[int, int]:
         body, obj = self.gripper.body, self.object_id
@@ -238,12 +317,11 @@ class World:
         gripper = self.gripper
         position = np.asarray(position, dtype=np.float64)
         quaternion = np.asarray(quaternion, dtype=np.float64)
-        gripper.teleport(position, quaternion, gripper.config.max_opening)
         com_start = self._base_pose(self.object_id)[0][2]
-        min_distance = self.pregrasp_distance()
-        if min_distance < -proto.collision_tolerance:
-            return self._result("collision", com_start, gripper.config.max_opening, 0,
-                                min_distance)
+        preshape, min_distance = self.preshape(position, quaternion, proto)
+        if preshape is None:
+            return self._result("collision", com_start, 0.0, 0.0, 0, min_distance)
+        gripper.teleport(position, quaternion, preshape)
 
         steps = 0
         check = proto.check_every
@@ -271,7 +349,7 @@ class World:
         opening_closed = gripper.opening()
         left, right = self._finger_contacts()
         if proto.early_exit and (opening_closed <= shut or min(left, right) == 0):
-            return self._result("empty", com_start, opening_closed, steps, min_distance)
+            return self._result("empty", com_start, preshape, opening_closed, steps, min_distance)
 
         # 2. Lift, 3. shake, 4. hold -- the palm follows a target the constraint pulls it to.
         lift_steps = proto.steps(proto.lift_time)
@@ -296,8 +374,9 @@ class World:
                 if min(left, right) == 0:
                     lost_checks += 1
                     if lost_checks >= 2:
-                        return self._result("dropped", com_start, opening_closed, steps,
-                                            min_distance)
+                        return self._result(
+                            "dropped", com_start, preshape, opening_closed, steps, min_distance
+                        )
                 else:
                     lost_checks = 0
         left, right = self._finger_contacts()
@@ -309,15 +388,22 @@ class World:
             outcome = "empty"
         else:
             outcome = "dropped"
-        return self._result(outcome, com_start, opening_closed, steps, min_distance)
+        return self._result(outcome, com_start, preshape, opening_closed, steps, min_distance)
 
     def _result(
-        self, outcome: str, com_start: float, opening: float, steps: int, min_distance: float
+        self,
+        outcome: str,
+        com_start: float,
+        preshape: float,
+        opening: float,
+        steps: int,
+        min_distance: float,
     ) -> TrialResult:
         com = self._base_pose(self.object_id)[0]
         left, right = self._finger_contacts()
         return TrialResult(
             outcome=outcome,
+            preshape_opening=float(preshape),
             lift=float(com[2] - com_start),
             opening_closed=float(opening),
             contacts_left=int(left),
@@ -350,7 +436,9 @@ class World:
             segmentation (H, W) int32 holding the body id under each pixel (-1: background).
         """
         if renderer not in RENDERER_FLAGS:
-            raise ValueError(f"unknown renderer {renderer!r}; expected one of {sorted(RENDERER_FLAGS)}")
+            raise ValueError(
+                f"unknown renderer {renderer!r}; expected one of {sorted(RENDERER_FLAGS)}"
+            )
         if renderer == "egl":
             self._load_egl()
         _, _, rgba, zbuffer, seg = self._p.getCameraImage(
@@ -360,7 +448,6 @@ class World:
             projectionMatrix=[float(v) for v in projection_matrix],
             renderer=RENDERER_FLAGS[renderer],
             shadow=0,
-            flags=pybullet.ER_NO_SEGMENTATION_MASK * 0,
         )
         rgba = np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)
         zbuffer = np.asarray(zbuffer, dtype=np.float32).reshape(height, width)

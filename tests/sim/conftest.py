@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-
 BOX_SIZE = (0.05, 0.05, 0.10)
 
 
@@ -12,8 +11,20 @@ def write_box_urdf(directory, size=BOX_SIZE, mass=0.3, margin=0.001):
     sx, sy, sz = size
     corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (0, 1)], dtype=float)
     hull = corners * [sx / 2 - margin, sy / 2 - margin, sz - 2 * margin] + [0, 0, margin]
-    faces = [(1, 3, 7), (1, 7, 5), (2, 6, 8), (2, 8, 4), (1, 2, 4), (1, 4, 3),
-             (5, 7, 8), (5, 8, 6), (1, 5, 6), (1, 6, 2), (3, 4, 8), (3, 8, 7)]
+    faces = [
+        (1, 3, 7),
+        (1, 7, 5),
+        (2, 6, 8),
+        (2, 8, 4),
+        (1, 2, 4),
+        (1, 4, 3),
+        (5, 7, 8),
+        (5, 8, 6),
+        (1, 5, 6),
+        (1, 6, 2),
+        (3, 4, 8),
+        (3, 8, 7),
+    ]
     obj = "o hull_0\n" + "".join(f"v {x:.6f} {y:.6f} {z:.6f}\n" for x, y, z in hull)
     obj += "".join(f"f {a} {b} {c}\n" for a, b, c in faces)
     (directory / "box.obj").write_text(obj)

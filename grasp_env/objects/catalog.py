@@ -1,0 +1,499 @@
+"""The object registry and its on-disk asset cache (OBJ meshes, URDF, meta.json).
+
+This room reads and writes ``<cache>/objects/<name>/`` and never imports pybullet.
+An entry holds ``visual.obj``, ``collision.obj`` (one ``o hull_<i>`` group per
+convex cell: pybullet loads it as a compound of convex hulls), ``object.urdf``
+and ``meta.json``. Entries are written to a temporary folder and moved into
+place, so a crash never leaves half an entry; a stale entry (other recipe hash,
+unreadable meta, a file whose sha256 differs) is rebuilt with a warning.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import json
+import logging
+import multiprocessing
+import os
+import pathlib
+import re
+import shutil
+import tempfile
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+
+import numpy as np
+import platformdirs
+import trimesh
+from tqdm import tqdm
+
+from grasp_env.objects import custom
+from grasp_env.objects.recipes import (
+    CATEGORIES,
+    GENERATOR_VERSION,
+    build_geometry,
+    builtin_names,
+    parse_name,
+    recipe_hash,
+)
+from grasp_env.objects.split import split_of
+
+logger = logging.getLogger(__name__)
+
+SPLITS: tuple[str, ...] = ("train", "test")
+FILES: tuple[str, ...] = ("visual.obj", "collision.obj", "object.urdf")
+_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+_REGISTRY: dict[str, ObjectAsset] = {}
+_URDF_MESH_SCALE: dict[str, np.ndarray] = {}
+
+
+@dataclass(frozen=True)
+class ObjectAsset:
+    """A built object on disk, ready for pybullet.
+
+    Attributes:
+        name: object name, e.g. ``"mug_03"``.
+        category: one of ``CATEGORIES``, or the category given at registration.
+        split: ``"train"``, ``"test"`` or ``"custom"`` (registered objects).
+        urdf_path: the URDF to load.
+        visual_mesh_path: the visual mesh, object frame, metres.
+        mass: kg.
+        com: centre of mass in the object frame, metres.
+        height: z extent of the visual mesh (its base is on z = 0), metres.
+        radius: largest xy distance of the visual mesh from the z axis, metres.
+    """
+
+    name: str
+    category: str
+    split: str
+    urdf_path: pathlib.Path
+    visual_mesh_path: pathlib.Path
+    mass: float
+    com: tuple[float, float, float]
+    height: float
+    radius: float
+
+
+class UnknownObjectError(KeyError, ValueError):
+    """An object name that is neither built in nor registered."""
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+def cache_dir() -> pathlib.Path:
+    """The asset cache root: ``$VRGRASP_CACHE_DIR`` or the user cache folder."""
+    env = os.environ.get("VRGRASP_CACHE_DIR")
+    return pathlib.Path(env) if env else pathlib.Path(platformdirs.user_cache_dir("vrgrasp"))
+
+
+def _entry_dir(name: str) -> pathlib.Path:
+    return cache_dir() / "objects" / name
+
+
+def list_objects(split: str | None = None, category: str | None = None) -> list[str]:
+    """Names of the known objects.
+
+    Args:
+        split: None (all), ``"train"`` or ``"test"``; registered objects are
+            listed only when ``split`` is None.
+        category: None (all) or a category (``CATEGORIES``, or one used by a
+            registered object, e.g. ``"custom"``).
+
+    Returns:
+        Sorted-by-category list of names.
+
+    Raises:
+        ValueError: for an unknown split or category.
+    """
+    if split is not None and split not in SPLITS:
+        raise ValueError(f"split must be None, 'train' or 'test', got {split!r}")
+    extra = sorted({a.category for a in _REGISTRY.values()} | {"custom"} - set(CATEGORIES))
+    if category is not None and category not in CATEGORIES + tuple(extra):
+        allowed = CATEGORIES + tuple(extra)
+        raise ValueError(f"category must be None or one of {allowed}, got {category!r}")
+    names = [n for n in builtin_names() if split is None or split_of(n) == split]
+    names = [n for n in names if category is None or parse_name(n)[0] == category]
+    if split is None:
+        names += [n for n, a in _REGISTRY.items() if category in (None, a.category)]
+    return names
+
+
+def _sha256(path: pathlib.Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _obj_text(groups: list[tuple[str | None, np.ndarray, np.ndarray]]) -> str:
+    """OBJ text of (group name, (V, 3) vertices, (F, 3) faces) blocks."""
+    lines, offset = [], 1
+    for group, verts, faces in groups:
+        if group:
+            lines.append(f"o {group}")
+        lines += [f"v {x:.10g} {y:.10g} {z:.10g}" for x, y, z in verts]
+        lines += [f"f {a} {b} {c}" for a, b, c in np.asarray(faces) + offset]
+        offset += len(verts)
+    return "\n".join(lines) + "\n"
+
+
+def _urdf_text(name: str, mass: float, com: np.ndarray, inertia: np.ndarray, rgba) -> str:
+    # Diagonal inertia in the object frame: pybullet would otherwise rotate the base
+    # frame onto the principal axes (an upright mug then reported a 41-degree tilt).
+    # Our objects are near-axisymmetric, so the dropped off-diagonals are small.
+    ixx, iyy, izz = (float(v) for v in np.diag(inertia))
+    color = " ".join(f"{c:.4f}" for c in rgba)
+    xyz = " ".join(f"{c:.7f}" for c in com)
+    return f"""<?xml version="1.0"?>
+<robot name="{name}">
+  <link name="base">
+    <contact>
+      <lateral_friction value="0.6"/>
+      <spinning_friction value="0.001"/>
+      <rolling_friction value="0.0"/>
+    </contact>
+    <inertial>
+      <origin xyz="{xyz}" rpy="0 0 0"/>
+      <mass value="{mass:.6f}"/>
+      <inertia ixx="{ixx:.9g}" ixy="0" ixz="0" iyy="{iyy:.9g}" iyz="0" izz="{izz:.9g}"/>
+    </inertial>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="visual.obj" scale="1 1 1"/></geometry>
+      <material name="{name}_color"><color rgba="{color}"/></material>
+    </visual>
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="collision.obj" scale="1 1 1"/></geometry>
+    </collision>
+  </link>
+</robot>
+"""
+
+
+def _write_entry(
+    name: str, mesh: trimesh.Trimesh, hulls, mass: float, com, inertia, meta: dict
+) -> ObjectAsset:
+    """Write one cache entry atomically and return its asset."""
+    hull_groups = []
+    for i, pts in enumerate(hulls):
+        hull = trimesh.convex.convex_hull(np.asarray(pts, dtype=float))
+        hull_groups.append((f"hull_{i}", hull.vertices, hull.faces))
+    radius = float(np.linalg.norm(mesh.vertices[:, :2], axis=1).max())
+    root = cache_dir() / "objects"
+    root.mkdir(parents=True, exist_ok=True)
+    tmp = pathlib.Path(tempfile.mkdtemp(prefix=f".tmp-{name}-", dir=root))
+    try:
+        (tmp / "visual.obj").write_text(_obj_text([(None, mesh.vertices, mesh.faces)]))
+        (tmp / "collision.obj").write_text(_obj_text(hull_groups))
+        (tmp / "object.urdf").write_text(_urdf_text(name, mass, com, inertia, meta["color"]))
+        meta = {
+            **meta,
+            "name": name,
+            "mass": float(mass),
+            "com": [float(c) for c in com],
+            "inertia_diag": [float(v) for v in np.diag(inertia)],
+            "height": float(mesh.bounds[1, 2]),
+            "radius": radius,
+            "n_hulls": len(hulls),
+            "generator_version": GENERATOR_VERSION,
+            "sha256": {f: _sha256(tmp / f) for f in FILES},
+        }
+        (tmp / "meta.json").write_text(json.dumps(meta, indent=1, sort_keys=True))
+        dest = root / name
+        if dest.exists():  # a directory cannot be replaced in one step: move it aside first
+            trash = pathlib.Path(tempfile.mkdtemp(prefix=f".old-{name}-", dir=root))
+            os.replace(dest, trash / name)
+            shutil.rmtree(trash, ignore_errors=True)
+        os.replace(tmp, dest)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return _asset_from_meta(dest, meta)
+
+
+def _asset_from_meta(folder: pathlib.Path, meta: dict) -> ObjectAsset:
+    return ObjectAsset(
+        name=meta["name"],
+        category=meta["category"],
+        split=meta["split"],
+        urdf_path=folder / "object.urdf",
+        visual_mesh_path=folder / "visual.obj",
+        mass=float(meta["mass"]),
+        com=tuple(float(c) for c in meta["com"]),
+        height=float(meta["height"]),
+        radius=float(meta["radius"]),
+    )
+
+
+def _read_valid(folder: pathlib.Path, key: str, value: str) -> tuple[dict | None, str]:
+    """meta.json of a valid entry whose ``meta[key] == value``, else (None, reason)."""
+    try:
+        meta = json.loads((folder / "meta.json").read_text())
+    except FileNotFoundError:
+        return None, "no cache entry"
+    except (OSError, ValueError) as exc:
+        return None, f"unreadable meta.json ({exc})"
+    if not isinstance(meta, dict) or meta.get(key) != value:
+        return None, f"{key} changed"
+    for f in FILES:
+        path = folder / f
+        if not path.is_file() or _sha256(path) != meta.get("sha256", {}).get(f):
+            return None, f"{f} is missing or its sha256 differs"
+    return meta, ""
+
+
+def build_object(name: str, force: bool = False) -> ObjectAsset:
+    """Build (or reuse) the cache entry of a built-in object.
+
+    Args:
+        name: built-in object name.
+        force: rebuild even if a valid entry exists.
+
+    Returns:
+        The asset.
+
+    Raises:
+        ValueError: if ``name`` is not a built-in object.
+    """
+    category, index = parse_name(name)
+    folder = _entry_dir(name)
+    digest = recipe_hash(category)
+    if not force:
+        meta, reason = _read_valid(folder, "recipe_hash", digest)
+        if meta is not None:
+            return _asset_from_meta(folder, meta)
+        if folder.exists():
+            logger.warning("rebuilding object %s: %s", name, reason)
+    geo = build_geometry(category, index)
+    mesh = geo.mesh
+    inertia = np.asarray(mesh.moment_inertia) * (geo.mass / float(mesh.mass))
+    meta = {
+        "category": category,
+        "split": split_of(name),
+        "recipe_hash": digest,
+        "params": geo.params,
+        "color": list(geo.color),
+    }
+    return _write_entry(name, mesh, geo.hulls, geo.mass, mesh.center_mass, inertia, meta)
+
+
+def _unknown(name: str) -> UnknownObjectError:
+    known = builtin_names() + list(_REGISTRY)
+    close = difflib.get_close_matches(name, known, n=5, cutoff=0.5)
+    hint = f"; did you mean {', '.join(close)}?" if close else ""
+    return UnknownObjectError(
+        f"unknown object {name!r}{hint} (built-ins are like 'mug_03'; "
+        "register_object() adds your own, resolve_object() accepts a file path)"
+    )
+
+
+def get_object(name: str) -> ObjectAsset:
+    """The asset of a built-in or registered object, building it on first use.
+
+    Args:
+        name: object name.
+
+    Returns:
+        The asset.
+
+    Raises:
+        UnknownObjectError: (a KeyError and ValueError) naming close matches.
+    """
+    if name in _REGISTRY:
+        return _REGISTRY[name]
+    try:
+        parse_name(name)
+    except ValueError:
+        raise _unknown(name) from None
+    return build_object(name)
+
+
+def _build_quiet(name: str) -> ObjectAsset:
+    return build_object(name)
+
+
+def build_all(names=None, workers: int = 1, progress: bool = True) -> list[ObjectAsset]:
+    """Build (or reuse) many built-in objects with a progress bar.
+
+    Args:
+        names: iterable of built-in names; None for all 101.
+        workers: processes (spawn context) when > 1.
+        progress: show a tqdm bar.
+
+    Returns:
+        Assets in the order of ``names``.
+    """
+    names = builtin_names() if names is None else list(names)
+    for n in names:
+        parse_name(n)
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    bar = tqdm(total=len(names), desc="objects", unit="obj", disable=not progress)
+    try:
+        if workers == 1:
+            out = []
+            for n in names:
+                out.append(build_object(n))
+                bar.update()
+            return out
+        with multiprocessing.get_context("spawn").Pool(workers) as pool:
+            out = []
+            for asset in pool.imap(_build_quiet, names):
+                out.append(asset)
+                bar.update()
+            return out
+    finally:
+        bar.close()
+
+
+def register_object(
+    name: str,
+    path: str | os.PathLike,
+    *,
+    category: str = "custom",
+    mass: float | None = None,
+    scale: float = 1.0,
+) -> ObjectAsset:
+    """Register a user object (in this process) from a URDF or a mesh file.
+
+    A ``.urdf`` is referenced in place. A mesh (``.obj/.stl/.glb/.gltf/.ply``,
+    metres) is scaled, placed (base on z = 0, xy centre on the axis), decomposed
+    with CoACD and written to the cache (keyed by the file's sha256 and scale).
+
+    Args:
+        name: new object name (letters, digits, ``_.-``); must not be a built-in.
+        path: the file.
+        category: category reported for it.
+        mass: kg (meshes only); default 1000 kg/m^3 times the volume.
+        scale: factor applied to mesh coordinates (meshes only).
+
+    Returns:
+        The asset (split ``"custom"``).
+
+    Raises:
+        ValueError: bad name, missing file, unsupported extension, bad mesh.
+    """
+    if not isinstance(name, str) or not _NAME_RE.match(name):
+        raise ValueError(f"object name must match {_NAME_RE.pattern}, got {name!r}")
+    if name in builtin_names():
+        raise ValueError(f"{name!r} is a built-in object; choose another name")
+    path = pathlib.Path(path).expanduser().resolve()
+    if not path.is_file():
+        raise ValueError(f"no such file: {path}")
+    suffix = path.suffix.lower()
+    if suffix == ".urdf":
+        if mass is not None or scale != 1.0:
+            raise ValueError("mass and scale apply to meshes only; edit the URDF instead")
+        asset = _urdf_asset(name, path, category)
+    elif suffix in custom.MESH_SUFFIXES:
+        asset = _mesh_asset(name, path, category, mass, scale)
+    else:
+        raise ValueError(
+            f"unsupported file type {suffix!r}; expected .urdf or one of {custom.MESH_SUFFIXES}"
+        )
+    _REGISTRY[name] = asset
+    return asset
+
+
+def _mesh_asset(name: str, path: pathlib.Path, category: str, mass, scale: float) -> ObjectAsset:
+    key = f"{custom.source_hash(path, scale)}:{mass}:{category}"
+    folder = _entry_dir(name)
+    meta, _ = _read_valid(folder, "source_hash", key)
+    if meta is not None:
+        return _asset_from_meta(folder, meta)
+    mesh = custom.load_user_mesh(path, scale)
+    hulls = custom.decompose(mesh)
+    if not hulls:
+        raise ValueError(f"convex decomposition of {path} produced no hulls")
+    mass, com, inertia = custom.mass_properties(mesh, mass)
+    meta = {
+        "category": category,
+        "split": "custom",
+        "source_hash": key,
+        "source": str(path),
+        "scale": scale,
+        "color": [0.7, 0.7, 0.7, 1.0],
+    }
+    return _write_entry(name, mesh, hulls, mass, com, inertia, meta)
+
+
+def _urdf_asset(name: str, path: pathlib.Path, category: str) -> ObjectAsset:
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise ValueError(f"{path} is not valid URDF/XML: {exc}") from exc
+    node = root.find(".//visual/geometry/mesh")
+    if node is None or not node.get("filename"):
+        raise ValueError(f"{path} has no <visual><geometry><mesh filename=...>; one is needed")
+    mesh_path = (path.parent / node.get("filename").removeprefix("file://")).resolve()
+    if not mesh_path.is_file():
+        raise ValueError(f"visual mesh {mesh_path} referenced by {path} does not exist")
+    scale = np.array([float(s) for s in node.get("scale", "1 1 1").split()])
+    mesh = trimesh.load(str(mesh_path), force="mesh")
+    mesh.apply_transform(np.diag([*np.broadcast_to(scale, 3), 1.0]))
+    inertial = root.find(".//inertial")
+    mass_node = None if inertial is None else inertial.find("mass")
+    origin = None if inertial is None else inertial.find("origin")
+    xyz = origin.get("xyz", "0 0 0") if origin is not None else "0 0 0"
+    com = [float(c) for c in xyz.split()]
+    _URDF_MESH_SCALE[name] = scale
+    return ObjectAsset(
+        name=name,
+        category=category,
+        split="custom",
+        urdf_path=path,
+        visual_mesh_path=mesh_path,
+        mass=float(mass_node.get("value", 0.0)) if mass_node is not None else 0.0,
+        com=(com[0], com[1], com[2]),
+        height=float(mesh.bounds[1, 2] - mesh.bounds[0, 2]),
+        radius=float(np.linalg.norm(mesh.vertices[:, :2], axis=1).max()),
+    )
+
+
+def resolve_object(name_or_path: str | os.PathLike) -> ObjectAsset:
+    """An object by name, or by a file path (registered under its stem on the fly).
+
+    Args:
+        name_or_path: a built-in or registered name, or a ``.urdf``/mesh path.
+
+    Returns:
+        The asset.
+
+    Raises:
+        UnknownObjectError: neither a known name nor an existing file.
+        ValueError: the file cannot be registered.
+    """
+    text = os.fspath(name_or_path)
+    if text in _REGISTRY or text in builtin_names():
+        return get_object(text)
+    path = pathlib.Path(text).expanduser()
+    if not path.is_file():
+        raise _unknown(text)
+    stem = path.stem
+    known = _REGISTRY.get(stem)
+    if known is not None and path.resolve() in (known.urdf_path, _source_of(stem)):
+        return known
+    return register_object(stem, path)
+
+
+def _source_of(name: str) -> pathlib.Path | None:
+    meta_path = _entry_dir(name) / "meta.json"
+    try:
+        return pathlib.Path(json.loads(meta_path.read_text())["source"])
+    except (OSError, ValueError, KeyError):
+        return None
+
+
+def load_mesh(name: str) -> trimesh.Trimesh:
+    """The visual mesh of an object in its object frame, metres.
+
+    Args:
+        name: built-in or registered object name.
+
+    Returns:
+        The mesh (a fresh copy).
+    """
+    asset = get_object(name)
+    mesh = trimesh.load(str(asset.visual_mesh_path), force="mesh", process=False)
+    if name in _URDF_MESH_SCALE:
+        mesh.apply_transform(np.diag([*np.broadcast_to(_URDF_MESH_SCALE[name], 3), 1.0]))
+    return mesh

@@ -1,0 +1,40 @@
+"""The novel-object split: which built-in objects are held out for testing.
+
+This room is pure data. The 21 test objects (3 per category) were drawn once with
+``numpy.random.default_rng(SeedSequence([101, 2018, 7]))``: for each category in
+:data:`~grasp_env.objects.recipes.CATEGORIES` order, the first three indices of
+``rng.permutation(count)``, sorted. They are written out so the split never
+changes silently.
+"""
+
+from __future__ import annotations
+
+from grasp_env.objects.recipes import parse_name
+
+TEST_OBJECTS: frozenset[str] = frozenset(
+    (
+        "bottle_06", "bottle_10", "bottle_11",
+        "bowl_06", "bowl_08", "bowl_09",
+        "cup_00", "cup_02", "cup_08",
+        "plate_00", "plate_02", "plate_06",
+        "mug_01", "mug_04", "mug_13",
+        "sugarbowl_02", "sugarbowl_06", "sugarbowl_10",
+        "teapot_10", "teapot_12", "teapot_13",
+    )
+)  # fmt: skip
+
+
+def split_of(name: str) -> str:
+    """Split of a built-in object.
+
+    Args:
+        name: built-in object name, e.g. ``"mug_03"``.
+
+    Returns:
+        ``"test"`` for the 21 novel objects, else ``"train"``.
+
+    Raises:
+        ValueError: if ``name`` is not a built-in object.
+    """
+    parse_name(name)
+    return "test" if name in TEST_OBJECTS else "train"
