@@ -14,7 +14,13 @@ from grasp_env.grasps import GraspSet, antipodal_pairs, grasps_from_pairs, trans
 from grasp_env.objects import load_mesh
 from grasp_env.sim.gripper import GripperConfig
 
-__all__ = ["mesh_grasp_candidates", "rank_candidates", "lift_off_table", "gripper_corners"]
+__all__ = [
+    "depth_variants",
+    "gripper_corners",
+    "lift_off_table",
+    "mesh_grasp_candidates",
+    "rank_candidates",
+]
 
 
 def gripper_corners(config: GripperConfig) -> np.ndarray:
@@ -63,6 +69,32 @@ def lift_off_table(
     return GraspSet(positions, grasps.quaternions.copy(), grasps.widths.copy())
 
 
+def depth_variants(grasps: GraspSet, steps: tuple[float, ...] = (0.0, 0.007, 0.014)) -> GraspSet:
+    """Each grasp followed by copies pulled back further along its approach axis.
+
+    Pulling back moves the contacts towards the fingertips: over a plate's well the inner
+    finger then clears the floor. Order is kept (grasp 0's variants first, then grasp 1's).
+
+    Args:
+        grasps: World-frame grasps.
+        steps: Pull-back distances, metres (keep them under half a pad length).
+
+    Returns:
+        len(steps) * len(grasps) grasps.
+    """
+    if len(grasps) == 0 or len(steps) == 0:
+        return grasps
+    approach = Rotation.from_quat(grasps.quaternions).apply([0.0, 0.0, 1.0])
+    steps_arr = np.asarray(steps, dtype=np.float64)
+    positions = grasps.positions[:, None, :] - steps_arr[None, :, None] * approach[:, None, :]
+    k = len(steps_arr)
+    return GraspSet(
+        positions.reshape(-1, 3),
+        np.repeat(grasps.quaternions, k, axis=0),
+        np.repeat(grasps.widths, k, axis=0),
+    )
+
+
 def mesh_grasp_candidates(
     object_name: str,
     position: np.ndarray,
@@ -86,13 +118,15 @@ def mesh_grasp_candidates(
         max_tilt_deg: Largest angle of the approach from straight down, degrees.
 
     Returns:
-        World-frame candidates, sorted by `rank_candidates`.
+        World-frame candidates, sorted by `rank_candidates`, fingertips lifted clear of the
+        table (`lift_off_table`), each followed by two pulled-back variants
+        (`depth_variants`).
     """
     mesh = load_mesh(object_name)
     pairs = antipodal_pairs(mesh, rng, n_samples=n_samples, max_width=max_width)
     grasps = grasps_from_pairs(pairs, rng, approaches_per_pair, max_tilt_deg=max_tilt_deg)
     order = rank_candidates(grasps, mesh.center_mass)
-    return lift_off_table(transform_grasps(grasps[order], position, quaternion))
+    return depth_variants(lift_off_table(transform_grasps(grasps[order], position, quaternion)))
 
 
 def rank_candidates(grasps: GraspSet, center_of_mass: np.ndarray) -> np.ndarray:

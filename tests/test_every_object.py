@@ -9,7 +9,7 @@ from grasp_env.sim import World
 
 ONE_PER_CATEGORY = [list_objects(category=c)[0] for c in CATEGORIES]
 ALL = list_objects()
-MAX_TRIES = 25  # mesh grasps tried (best-ranked first) before giving up on an object
+MAX_TRIES = 25  # collision-free mesh grasps tried (best-ranked first) before giving up
 
 
 @pytest.fixture(scope="module")

@@ -260,7 +260,13 @@ def bowl(rng: np.random.Generator, parts: Parts) -> dict:
 
 
 def plate(rng: np.random.Generator, parts: Parts) -> dict:
-    """Plate: 15-27 cm across, 1.5-3 cm high, flat well, rising rim, foot ring."""
+    """Plate: 15-27 cm across, 1.5-3 cm high, flat well, a shallow marly, an upturned lip.
+
+    The outer lip rises steeply (62-80 degrees) for at least 7 mm, like a rimmed dinner or
+    pasta plate: that is what a parallel jaw can pinch from above (one finger outside the
+    plate, one over the well). A flat, gently sloping rim cannot be grasped by a rigid
+    two-finger gripper without sliding the plate to the table's edge.
+    """
     p = {
         "style": str(rng.choice(["dinner", "soup", "coupe"])),
         "diameter": _u(rng, 0.155, 0.265),
@@ -269,21 +275,26 @@ def plate(rng: np.random.Generator, parts: Parts) -> dict:
         "foot_frac": _u(rng, 0.35, 0.5),
         "well_frac": _u(rng, 0.55, 0.7),
         "rim_angle_deg": _u(rng, 8.0, 22.0),
+        "lip_angle_deg": _u(rng, 62.0, 80.0),
     }
-    p["height"] = _u(rng, 0.022, 0.029) if p["style"] == "soup" else _u(rng, 0.016, 0.022)
+    p["height"] = _u(rng, 0.024, 0.030) if p["style"] == "soup" else _u(rng, 0.019, 0.025)
     t = p["wall"]
     big = p["diameter"] / 2 - t / 2
     rw = big * p["well_frac"]
     zf = p["foot_h"] + t / 2
     top = p["height"] - t / 2
-    a = np.radians(p["rim_angle_deg"])
+    lip_h = max(0.008, 0.65 * (top - zf))
+    lip_w = lip_h / np.tan(np.radians(p["lip_angle_deg"]))
+    z_lip = top - lip_h  # where the lip starts, at the outer edge of the marly
+    r_lip = big - lip_w
     ctrl = [(0, zf, t), (rw * 0.5, zf, t), (rw * 0.8, zf, t), (rw, zf, t)]
-    if p["style"] == "coupe":
-        ctrl.append((rw + (big - rw) * 0.6, zf + (top - zf) * 0.35, t))
-    else:
-        ctrl.append((rw + (big - rw) * 0.15, zf + (top - zf) * 0.75, t))
-    ctrl.append((big - (big - rw) * 0.25, top - (big - rw) * 0.25 * np.tan(a), t))
-    ctrl.append((big, top, t))
+    if p["style"] == "coupe":  # one smooth curve from the well up into the lip
+        ctrl.append((rw + (r_lip - rw) * 0.7, zf + (z_lip - zf) * 0.3, t))
+    else:  # a straight marly at the rim angle
+        marly = min(np.tan(np.radians(p["rim_angle_deg"])) * (r_lip - rw), z_lip - zf)
+        ctrl.append((rw + (r_lip - rw) * 0.15, zf + 0.2 * (z_lip - zf), t))
+        ctrl.append((r_lip - 0.004, zf + marly * 0.9, t))
+    ctrl += [(r_lip, z_lip, t), (big - 0.3 * lip_w, top - 0.3 * lip_h, t), (big, top, t)]
     line = parts.wall(ctrl)
     foot(parts, line, big * p["foot_frac"], p["foot_h"], _u(rng, 0.004, 0.007))
     return p
