@@ -84,8 +84,8 @@ class CameraConfig:
     fov_deg: float = 45.0
     near: float = 0.1
     far: float = 2.5
-    distance: float = 0.75
-    target_height: float = 0.12
+    distance: float = 0.5
+    target_height: float = 0.09
     renderer: str = "tiny"
 
     def __post_init__(self) -> None:

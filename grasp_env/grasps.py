@@ -120,9 +120,10 @@ def antipodal_pairs(
     points, faces = trimesh.sample.sample_surface(mesh, n_samples, seed=seed)
     normals = mesh.face_normals[faces]
     origins = points - normals * 1e-5
-    hits, ray_index, tri_index = mesh.ray.intersects_location(
-        origins, -normals, multiple_hits=False
-    )
+    with np.errstate(divide="ignore", invalid="ignore"):  # degenerate slivers in the ray test
+        hits, ray_index, tri_index = mesh.ray.intersects_location(
+            origins, -normals, multiple_hits=False
+        )
     if len(hits) == 0:
         empty = np.zeros((0, 3))
         return AntipodalPair(empty, empty, empty, empty)

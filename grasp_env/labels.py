@@ -68,8 +68,10 @@ def sample_trial_poses(
     object_name: str,
     n: int,
     rng: np.random.Generator,
-    position_sigma: float = 0.008,
-    angle_sigma_deg: float = 8.0,
+    position_sigma: float = 0.006,
+    angle_sigma_deg: float = 6.0,
+    skip_collisions: bool = True,
+    max_draws: int = 50,
 ) -> LabelSample:
     """Perturbed mesh grasps on the world's settled object.
 
@@ -80,9 +82,13 @@ def sample_trial_poses(
         rng: Randomness.
         position_sigma: Position noise, metres.
         angle_sigma_deg: Orientation noise, degrees.
+        skip_collisions: Keep only poses the open gripper can take (a pre-grasp collision is
+            labelled by geometry alone, identically under every protocol, so it says nothing
+            about the physics).
+        max_draws: Give up after this many batches of n draws.
 
     Returns:
-        The poses.
+        The poses (fewer than n only if `max_draws` ran out).
     """
     state = world.object_state()
     grasps = mesh_grasp_candidates(
@@ -90,9 +96,29 @@ def sample_trial_poses(
     )
     if len(grasps) == 0:
         raise ValueError(f"no antipodal grasps found on {object_name!r}")
-    pick = rng.integers(0, len(grasps), size=n)
-    noisy = perturb_poses(grasps[pick], rng, position_sigma, angle_sigma_deg)
-    return LabelSample(object_name, noisy.positions, noisy.quaternions)
+    if skip_collisions:  # perturb around grasps the open gripper can take
+        feasible = []
+        for index in rng.permutation(len(grasps))[:3000]:
+            if not world.pregrasp_collides(grasps.positions[index], grasps.quaternions[index]):
+                feasible.append(index)
+                if len(feasible) == 32:
+                    break
+        if feasible:
+            grasps = grasps[np.array(feasible)]
+    positions, quaternions = [], []
+    for _ in range(max_draws):
+        pick = rng.integers(0, len(grasps), size=n)
+        noisy = perturb_poses(grasps[pick], rng, position_sigma, angle_sigma_deg)
+        for pos, quat in zip(noisy.positions, noisy.quaternions, strict=True):
+            if skip_collisions and world.pregrasp_collides(pos, quat):
+                continue
+            positions.append(pos)
+            quaternions.append(quat)
+            if len(positions) == n:
+                return LabelSample(object_name, np.array(positions), np.array(quaternions))
+    return LabelSample(
+        object_name, np.array(positions).reshape(-1, 3), np.array(quaternions).reshape(-1, 4)
+    )
 
 
 def compare_protocols(

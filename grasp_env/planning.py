@@ -130,7 +130,11 @@ def mesh_grasp_candidates(
 
 
 def rank_candidates(grasps: GraspSet, center_of_mass: np.ndarray) -> np.ndarray:
-    """Order grasps by a simple analytic quality: near the centre of mass, from above, thin.
+    """Order grasps by a simple analytic quality.
+
+    Prefers a horizontal closing axis (the jaws squeeze sideways, so gravity pulls along the
+    pads, not out of them), an approach from above (the palm stays clear of the table), a
+    grasp point near the centre of mass in plan view (little torque), and a thin section.
 
     Args:
         grasps: Candidates, object frame.
@@ -141,8 +145,11 @@ def rank_candidates(grasps: GraspSet, center_of_mass: np.ndarray) -> np.ndarray:
     """
     if len(grasps) == 0:
         return np.zeros(0, dtype=np.int64)
-    approach = Rotation.from_quat(grasps.quaternions).apply([0.0, 0.0, 1.0])
+    rotations = Rotation.from_quat(grasps.quaternions)
+    approach = rotations.apply([0.0, 0.0, 1.0])
+    closing = rotations.apply([0.0, 1.0, 0.0])
     downward = -approach[:, 2]  # 1 for straight down, 0 for horizontal
+    level = 1.0 - np.abs(closing[:, 2])  # 1 for a horizontal closing axis
     offset = np.linalg.norm(grasps.positions[:, :2] - np.asarray(center_of_mass)[:2], axis=1)
-    score = 0.5 * downward - 4.0 * offset - 2.0 * grasps.widths
+    score = 1.0 * level + 0.5 * downward - 2.0 * offset - 2.0 * grasps.widths
     return np.argsort(-score, kind="stable")

@@ -17,7 +17,7 @@ import numpy as np
 __all__ = ["run_demo"]
 
 
-def _pick_grasp(env, rng: np.random.Generator, max_checks: int = 60):
+def _pick_grasp(env, rng: np.random.Generator, max_checks: int = 2000):
     """The best-ranked mesh grasp whose pre-grasp pose is collision-free (world frame)."""
     from grasp_env.planning import mesh_grasp_candidates
 
@@ -32,6 +32,42 @@ def _pick_grasp(env, rng: np.random.Generator, max_checks: int = 60):
         if not unwrapped.world.pregrasp_collides(pos, quat):
             return pos, quat
     return None
+
+
+def _tile(obs: dict, view: np.ndarray, far: float) -> np.ndarray:
+    """One object's strip: RGB | depth (colour-mapped) | mask | viewer image, 128 px high."""
+    from matplotlib import colormaps
+    from PIL import Image
+
+    depth = obs["depth"][..., 0]
+    near = float(depth.min())
+    scaled = np.clip((depth - near) / max(min(far, near + 0.6) - near, 1e-6), 0.0, 1.0)
+    depth_rgb = (colormaps["viridis"](scaled)[..., :3] * 255).astype(np.uint8)
+    mask = np.repeat(obs["mask"] * 255, 3, axis=2).astype(np.uint8)
+    h = obs["rgb"].shape[0]
+    w = int(round(view.shape[1] * h / view.shape[0]))
+    viewer = np.asarray(Image.fromarray(view).resize((w, h), Image.BILINEAR))
+    gap = np.full((h, 2, 3), 255, dtype=np.uint8)
+    return np.concatenate([obs["rgb"], gap, depth_rgb, gap, mask, gap, viewer], axis=1)
+
+
+def _save_figure(panels: list, path: Path, plt) -> None:
+    """A grid of strips, three objects a row: what the camera saw and how the grasp ended."""
+    cols = 3
+    rows = (len(panels) + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 1.45 * rows), squeeze=False)
+    for ax in axes.flat:
+        ax.axis("off")
+    for ax, (name, tile, outcome) in zip(axes.flat, panels, strict=False):
+        ax.imshow(tile)
+        ax.set_title(f"{name}: {outcome}", fontsize=8)
+    fig.suptitle(
+        "VRGrasp-v0 novel objects: rgb | depth | mask | the mesh-computed grasp after the lift",
+        fontsize=9,
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
 
 
 def run_demo(out_dir: str | Path = "out/demo", seed: int = 0, objects: list[str] | None = None):
@@ -81,7 +117,7 @@ def run_demo(out_dir: str | Path = "out/demo", seed: int = 0, objects: list[str]
                 "reward": reward,
             }
         )
-        panels.append((name, obs, view, outcome))
+        panels.append((name, _tile(obs, view, env.unwrapped.camera.far), outcome))
         print(f"  {name:14s} elevation {info['elevation_deg']:4.0f} deg  ->  {outcome}")
     elapsed = time.perf_counter() - start
     env.close()
@@ -95,24 +131,7 @@ def run_demo(out_dir: str | Path = "out/demo", seed: int = 0, objects: list[str]
     }
     (out / "demo.json").write_text(json.dumps(summary, indent=2))
 
-    fig, axes = plt.subplots(len(panels), 4, figsize=(8, 2.1 * len(panels)))
-    axes = np.atleast_2d(axes)
-    for row, (name, obs, view, outcome) in zip(axes, panels, strict=False):
-        depth = obs["depth"][..., 0]
-        row[0].imshow(obs["rgb"])
-        row[1].imshow(depth, cmap="viridis", vmin=depth.min(), vmax=min(depth.max(), 1.5))
-        row[2].imshow(obs["mask"][..., 0], cmap="gray")
-        row[3].imshow(view)
-        row[0].set_ylabel(name, fontsize=8)
-        row[3].set_title(outcome, fontsize=8)
-        for ax in row:
-            ax.set_xticks([])
-            ax.set_yticks([])
-    for ax, title in zip(axes[0], ("rgb", "depth (m)", "mask", "grasp"), strict=False):
-        ax.set_title(title if ax is not axes[0][3] else f"grasp: {panels[0][3]}", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(out / "demo.png", dpi=80)
-    plt.close(fig)
+    _save_figure(panels, out / "demo.png", plt)
     print(
         f"{int(successes)}/{len(rows)} novel objects grasped with mesh-computed grasps "
         f"in {elapsed:.1f} s; figure: {out / 'demo.png'}"

@@ -34,7 +34,7 @@ __all__ = ["VRGraspEnv"]
 
 RESET_OPTIONS = ("object", "split", "elevation", "azimuth")
 SPLITS = ("train", "test", "all")
-VIEWER_CAMERA = CameraConfig(width=320, height=240, fov_deg=50.0, distance=0.9)
+VIEWER_CAMERA = CameraConfig(width=320, height=240, fov_deg=50.0, distance=0.65)
 
 
 class VRGraspEnv(gym.Env, EzPickle):
@@ -304,7 +304,7 @@ class VRGraspEnv(gym.Env, EzPickle):
             return None
         if self.render_mode == "human":
             return None  # the GUI window shows the world live
-        target = self._origin + np.array([0.0, 0.0, 0.12])
+        target = self._origin + np.array([0.0, 0.0, 0.14])
         viewer = self._viewer_camera
         viewpoint = Viewpoint(30.0, 225.0, viewer.distance, tuple(target))
         return self._render(viewpoint, viewer)[0]

@@ -9,8 +9,11 @@ PHYSICS_NOTES.md).
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
+import os
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,6 +36,29 @@ __all__ = ["World", "ObjectState", "RENDERER_FLAGS"]
 RENDERER_FLAGS = {"tiny": pybullet.ER_TINY_RENDERER, "egl": pybullet.ER_BULLET_HARDWARE_OPENGL}
 TABLE_HALF_EXTENT = 0.6  # metres; the table top is the square |x|, |y| <= this at z = 0
 TABLE_FRICTION = 0.6
+
+
+@contextlib.contextmanager
+def _silenced_stdout():
+    """Send what C code writes to file descriptor 1 to /dev/null for a moment.
+
+    Keeps a program's stdout clean (a benchmark's JSON, a CLI's table). Does nothing when
+    stdout has no file descriptor (some notebooks).
+    """
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):
+        yield
+        return
+    sys.stdout.flush()
+    saved = os.dup(fd)
+    try:
+        with open(os.devnull, "w") as devnull:
+            os.dup2(devnull.fileno(), fd)
+            yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
 
 
 @dataclass(frozen=True)
@@ -67,7 +93,8 @@ class World:
         gui: bool = False,
     ) -> None:
         self.protocol = get_protocol(protocol)
-        self._p = BulletClient(pybullet.GUI if gui else pybullet.DIRECT)
+        with _silenced_stdout():  # the C library prints "argv[0]=" on connect
+            self._p = BulletClient(pybullet.GUI if gui else pybullet.DIRECT)
         cid = self._p._client
         self._step = functools.partial(pybullet.stepSimulation, physicsClientId=cid)
         self._contacts = functools.partial(pybullet.getContactPoints, physicsClientId=cid)
