@@ -1,9 +1,10 @@
 """Label stability: FAST vs REFERENCE protocol agreement, and label flips under pose noise.
 
 Run: `python benchmarks/label_stability.py` (about 2-4 minutes on one core; `--quick` for a
-smoke run). For objects of every category it draws mesh grasps perturbed by 6 mm / 6 degrees
-(pre-grasp collisions skipped: geometry labels them the same under any protocol), labels each with both protocols, and re-tries each with
-+-0.5 mm / +-1 degree noise to measure how often the label flips. Prints JSON, then one line.
+smoke run). For objects of every category it draws mesh grasps perturbed by 6 mm / 6
+degrees (pre-grasp collisions skipped: geometry labels them the same under any protocol),
+labels each with both protocols, and re-tries each with +-0.5 mm / +-1 degree noise to
+measure how often the label flips. Prints JSON, then one line.
 """
 
 from __future__ import annotations

@@ -349,8 +349,10 @@ class VRGraspEnv(gym.Env, EzPickle):
 
 
 def _view_matrix_space(camera: CameraConfig, jitter: float) -> spaces.Box:
-    """Bounds of a look-at view matrix: rotation entries in [-1, 1], the translation column
-    no longer than the eye's distance from the world origin (camera distance + aim point).
+    """Bounds of a look-at view matrix.
+
+    Rotation entries lie in [-1, 1]; the translation column is no longer than the eye's
+    distance from the world origin (camera distance + aim point).
     """
     reach = camera.distance + camera.target_height + math.sqrt(2.0) * jitter + 1e-3
     high = np.ones(16, dtype=np.float32)
