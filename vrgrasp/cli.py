@@ -14,11 +14,16 @@ __all__ = ["main", "build_parser"]
 
 
 def _assets_build(args: argparse.Namespace) -> int:
-    from grasp_env.objects import build_all, list_objects
+    from grasp_env.objects import build_all, build_object, cache_dir, list_objects
 
     names = args.names or list_objects()
-    assets = build_all(names, workers=args.workers, progress=True, force=args.force)
-    print(f"{len(assets)} objects ready in the cache")
+    if args.force:
+        from tqdm import tqdm
+
+        assets = [build_object(name, force=True) for name in tqdm(names, desc="rebuilding")]
+    else:
+        assets = build_all(names, workers=args.workers, progress=True)
+    print(f"{len(assets)} objects ready in {cache_dir() / 'objects'}")
     return 0
 
 

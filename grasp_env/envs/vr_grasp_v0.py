@@ -147,7 +147,9 @@ class VRGraspEnv(gym.Env, EzPickle):
         self.elevations_deg = tuple(float(e) for e in elevations_deg)
         self.placement_jitter = float(placement_jitter)
         self.workspace = workspace or Workspace()
-        self.world = World(self.protocol, gripper, gui=render_mode == "human")
+        self.world = World(
+            self.protocol, gripper, gui=render_mode == "human", renderer=self.camera.renderer
+        )
         # Instance-level copy, so the renderer used is recorded without touching the class.
         self.metadata = {**type(self).metadata, "renderer": self.camera.renderer}
 

@@ -84,6 +84,9 @@ class World:
             the connection when a trial runs).
         gripper: The gripper's configuration.
         gui: Open pybullet's GUI instead of a headless (DIRECT) connection.
+        renderer: "tiny" (CPU TinyRenderer, always available) or "egl" (pybullet's EGL plugin,
+            GPU-accelerated where a GPU and its EGL driver exist). The EGL plugin only draws
+            bodies created after it is loaded, so it is loaded here, before anything else.
     """
 
     def __init__(
@@ -91,8 +94,14 @@ class World:
         protocol: str | TrialProtocol = FAST,
         gripper: GripperConfig | None = None,
         gui: bool = False,
+        renderer: str = "tiny",
     ) -> None:
+        if renderer not in RENDERER_FLAGS:
+            raise ValueError(
+                f"unknown renderer {renderer!r}; expected one of {sorted(RENDERER_FLAGS)}"
+            )
         self.protocol = get_protocol(protocol)
+        self.renderer = renderer
         with _silenced_stdout():  # the C library prints "argv[0]=" on connect
             self._p = BulletClient(pybullet.GUI if gui else pybullet.DIRECT)
         cid = self._p._client
@@ -104,6 +113,8 @@ class World:
         )
         self._base_velocity = functools.partial(pybullet.getBaseVelocity, physicsClientId=cid)
         self._egl_plugin: int | None = None
+        if renderer == "egl":
+            self._load_egl()
         self._physics_key: tuple[float, int] | None = None
         self._set_physics(self.protocol)
         self._p.setGravity(0.0, 0.0, -9.81)
@@ -447,7 +458,7 @@ class World:
         projection_matrix: np.ndarray,
         width: int,
         height: int,
-        renderer: str = "tiny",
+        renderer: str | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Render the scene through a camera.
 
@@ -456,7 +467,8 @@ class World:
             projection_matrix: (16,) pybullet/OpenGL projection matrix, column-major.
             width: Image width, pixels.
             height: Image height, pixels.
-            renderer: "tiny" (CPU TinyRenderer) or "egl" (GPU, needs the EGL plugin).
+            renderer: "tiny" or "egl"; defaults to the world's. "egl" needs a world created
+                with `renderer="egl"`.
 
         Returns:
             rgb (H, W, 3) uint8, zbuffer (H, W) float32 in [0, 1] (non-linear OpenGL depth), and
@@ -466,8 +478,9 @@ class World:
             raise ValueError(
                 f"unknown renderer {renderer!r}; expected one of {sorted(RENDERER_FLAGS)}"
             )
-        if renderer == "egl":
-            self._load_egl()
+        renderer = self.renderer if renderer is None else renderer
+        if renderer == "egl" and self._egl_plugin is None:
+            raise ValueError("renderer='egl' needs a World created with renderer='egl'")
         _, _, rgba, zbuffer, seg = self._p.getCameraImage(
             int(width),
             int(height),
@@ -491,7 +504,8 @@ class World:
             path = egl.get_filename() if egl is not None else None
         except ImportError:  # pragma: no cover - depends on the wheel
             path = None
-        plugin = self._p.loadPlugin(path, "_eglRendererPlugin") if path else -1
+        with _silenced_stdout():  # the plugin reports its GL vendor on stdout
+            plugin = self._p.loadPlugin(path, "_eglRendererPlugin") if path else -1
         if plugin < 0:
             raise RuntimeError(
                 "renderer='egl' needs pybullet's EGL plugin and a GPU with EGL drivers; "

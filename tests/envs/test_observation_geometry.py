@@ -38,3 +38,25 @@ def test_mask_matches_the_object_silhouette():
     assert depth[mask].max() < far
     assert mask.any() and (~mask).any()
     env.close()
+
+
+def test_egl_renderer_matches_tiny_renderer_geometry():
+    """Where pybullet's EGL plugin loads (a GPU, or Mesa's software EGL), its depth and mask
+    agree with TinyRenderer's; colours differ (the two shade differently)."""
+    from grasp_env.camera import CameraConfig
+
+    try:
+        egl = gym.make("VRGrasp-v0", camera=CameraConfig(renderer="egl"))
+    except RuntimeError as err:
+        pytest.skip(f"EGL plugin unavailable here: {err}")
+    tiny = gym.make("VRGrasp-v0")
+    for elevation in (15, 60):
+        a, _ = tiny.reset(seed=2, options={"object": "teapot_03", "elevation": elevation})
+        b, _ = egl.reset(seed=2, options={"object": "teapot_03", "elevation": elevation})
+        ma, mb = a["mask"][..., 0] > 0, b["mask"][..., 0] > 0
+        assert (ma & mb).sum() / (ma | mb).sum() > 0.97
+        assert np.median(np.abs(a["depth"][ma & mb] - b["depth"][ma & mb])) < 0.001
+        np.testing.assert_array_equal(a["view_matrix"], b["view_matrix"])
+    assert egl.unwrapped.metadata["renderer"] == "egl"
+    tiny.close()
+    egl.close()

@@ -1,0 +1,49 @@
+import json
+
+import gymnasium as gym
+import numpy as np
+import trimesh
+
+from vrgrasp.cli import main
+
+
+def test_assets_list_and_build(capsys):
+    assert main(["assets", "list", "--split", "test", "--json"]) == 0
+    names = json.loads(capsys.readouterr().out)
+    assert len(names) == 21 and "mug_01" in names
+    assert main(["assets", "build", "cup_03"]) == 0
+    assert "1 objects ready" in capsys.readouterr().out
+
+
+def test_unknown_object_exits_2_with_a_message(capsys):
+    assert main(["assets", "build", "mug_99"]) == 2
+    assert "mug_99" in capsys.readouterr().err
+
+
+def test_demo_writes_figure_and_summary(tmp_path, capsys):
+    assert main(["demo", "--out", str(tmp_path), "--objects", "mug_01", "bottle_06"]) == 0
+    summary = json.loads((tmp_path / "demo.json").read_text())
+    assert summary["objects"] == 2
+    assert {r["object"] for r in summary["results"]} == {"mug_01", "bottle_06"}
+    assert all(
+        r["outcome"] in ("success", "collision", "empty", "dropped") for r in summary["results"]
+    )
+    assert (tmp_path / "demo.png").stat().st_size > 10_000
+    assert "novel objects grasped" in capsys.readouterr().out
+
+
+def test_env_accepts_a_mesh_path_as_object(tmp_path):
+    mesh = trimesh.creation.cylinder(radius=0.03, height=0.12, sections=32)
+    mesh.apply_translation([0, 0, 0.06])
+    path = tmp_path / "can.obj"
+    mesh.export(path)
+    env = gym.make("VRGrasp-v0")
+    obs, info = env.reset(seed=0, options={"object": str(path)})
+    assert info["category"] == "custom" and info["settled"]
+    assert obs["mask"].sum() > 50
+    position, _ = env.unwrapped.object_pose()
+    # A top-down grasp across the can: the fingers close on its 6 cm diameter.
+    result = env.unwrapped.grasp(position + [0, 0, 0.10], np.array([1.0, 0.0, 0.0, 0.0]))
+    assert result["outcome"] == "success", result
+    assert abs(result["opening_closed"] - 0.06) < 0.004
+    env.close()
