@@ -151,12 +151,16 @@ REFERENCE = TrialProtocol(
     early_exit=False,
 )
 
+# FAST keeps the reference time step and most of its solver iterations: with 30 iterations a
+# plate pinched at its rim (it swings like a pendulum under the shake) survived 18 of 630 trials
+# the reference dropped (95.9 % agreement); 70 iterations agree on 97.6 % of the same sample
+# (benchmarks/label_stability.py). The speed comes from shorter phases and early exits.
 FAST = TrialProtocol(
     name="fast",
     time_step=1.0 / 240.0,
-    solver_iterations=30,
-    close_speed=0.3,
-    close_time=0.25,
+    solver_iterations=70,
+    close_speed=0.25,
+    close_time=0.3,
     settle_after_close=0.05,
     lift_time=0.3,
     shake_time=0.25,

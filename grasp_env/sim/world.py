@@ -202,13 +202,24 @@ class World:
         origin = np.asarray(com) - rot @ self._object_inertial_offset
         return ObjectState(tuple(origin.tolist()), tuple(quat), tuple(com))
 
-    def settle(self, max_time: float = 1.5, speed_tolerance: float = 2e-3) -> bool:
+    def settle(
+        self,
+        max_time: float = 1.5,
+        window: float = 0.1,
+        position_tolerance: float = 1e-4,
+        angle_tolerance: float = 1e-3,
+    ) -> bool:
         """Let the object come to rest on the table, then save the state trials start from.
+
+        At rest means it moved less than the tolerances over `window` seconds. Displacement,
+        not velocity, is tested: a resting contact can report a small steady solver velocity
+        (a mug measured 3e-3 rad/s) while its pose changes by less than a micrometre.
 
         Args:
             max_time: Longest simulated time to wait, seconds.
-            speed_tolerance: The object counts as at rest when its linear speed (m/s) and
-                angular speed (rad/s) both stay under this for 0.1 s.
+            window: The span over which the pose must hold still, seconds.
+            position_tolerance: Largest centre-of-mass movement over the window, metres.
+            angle_tolerance: Largest rotation over the window, radians.
 
         Returns:
             True if the object came to rest on the table within `max_time`.
@@ -217,24 +228,27 @@ class World:
         self._set_physics(self.protocol)
         self.gripper.park()
         dt = self.protocol.time_step
-        every = 4  # steps between checks: the check costs more Python than a resting step
-        quiet_needed = max(1, int(round(0.1 / (dt * every))))
+        every = 4  # steps between checks: a check costs more Python than a resting step
+        quiet_needed = max(1, int(round(window / (dt * every))))
         quiet = 0
         at_rest = False
+        anchor_pos, anchor_quat = self._base_pose(self.object_id)
         for k in range(max(1, int(round(max_time / dt)))):
             self._step()
             if (k + 1) % every:
                 continue
-            linear, angular = self._base_velocity(self.object_id)
-            speed = max(abs(linear[0]), abs(linear[1]), abs(linear[2]))
-            spin = max(abs(angular[0]), abs(angular[1]), abs(angular[2]))
-            if speed < speed_tolerance and spin < speed_tolerance:
+            pos, quat = self._base_pose(self.object_id)
+            moved = math.dist(pos, anchor_pos)
+            dot = abs(sum(a * b for a, b in zip(quat, anchor_quat, strict=True)))
+            turned = 2.0 * math.acos(min(1.0, dot))
+            if moved < position_tolerance and turned < angle_tolerance:
                 quiet += 1
                 if quiet >= quiet_needed:
                     at_rest = True
                     break
             else:
                 quiet = 0
+                anchor_pos, anchor_quat = pos, quat
         com = self._base_pose(self.object_id)[0]
         on_table = com[2] > 0.0 and max(abs(com[0]), abs(com[1])) < TABLE_HALF_EXTENT
         self._drop_snapshot()

@@ -86,10 +86,21 @@ def test_sb3_check_env():
 
 
 def test_same_seed_same_everything_in_one_process():
-    a, b = _rollout(7), _rollout(7)
-    for (obs_a, *rest_a), (obs_b, *rest_b) in zip(a, b, strict=False):
-        assert _obs_equal(obs_a, obs_b)
-        assert rest_a == rest_b
+    """Two live envs, stepped in turn, give bit-identical observations and trial results."""
+    envs = [gym.make("VRGrasp-v0"), gym.make("VRGrasp-v0")]
+    for env in envs:
+        env.action_space.seed(7)
+    for k, name in enumerate(("mug_00", "bowl_01", "bottle_02", None)):
+        options = {"object": name} if name else None
+        (obs_a, info_a), (obs_b, info_b) = (e.reset(seed=7 + k, options=options) for e in envs)
+        assert _obs_equal(obs_a, obs_b) and info_a["object"] == info_b["object"]
+        step_a, step_b = (e.step(e.action_space.sample()) for e in envs)
+        assert step_a[1:4] == step_b[1:4]
+        assert {k: step_a[4][k] for k in ("outcome", "lift", "steps", "object_position")} == {
+            k: step_b[4][k] for k in ("outcome", "lift", "steps", "object_position")
+        }
+    for env in envs:
+        env.close()
 
 
 def test_same_seed_same_everything_in_spawned_processes():
@@ -116,7 +127,7 @@ def test_history_independence_through_the_env():
     pose = (position + [0.0, 0.0, 0.06], np.array([1.0, 0.0, 0.0, 0.0]))
     first = u.grasp(*pose)
     rng = np.random.default_rng(0)
-    for _ in range(30):
+    for _ in range(200):  # hundreds of unrelated trials, many of them moving the cup
         u.grasp(position + rng.uniform(-0.05, 0.05, 3) + [0, 0, 0.05], rng.normal(size=4))
     assert u.grasp(*pose) == first
     env.close()
