@@ -20,16 +20,10 @@ import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
+from grasp_env.sim import rollout
 from grasp_env.sim.bodies import BodyFactory
 from grasp_env.sim.gripper import Gripper, GripperConfig
-from grasp_env.sim.trial import (
-    FAST,
-    TrialProtocol,
-    TrialResult,
-    get_protocol,
-    lift_profile,
-    shake_offset,
-)
+from grasp_env.sim.trial import FAST, TrialProtocol, TrialResult, get_protocol
 
 __all__ = ["World", "ObjectState", "RENDERER_FLAGS"]
 
@@ -340,11 +334,20 @@ class World:
         self.restore()
         return opening is None
 
-    def _finger_contacts(self) -> tuple[int, int]:
+    def finger_contacts(self) -> tuple[int, int]:
+        """Contact points between (left finger, object) and (right finger, object)."""
         body, obj = self.gripper.body, self.object_id
         left = len(self._contacts(body, obj, 0, -1))
         right = len(self._contacts(body, obj, 1, -1))
         return left, right
+
+    def step(self) -> None:
+        """Advance the physics by one time step."""
+        self._step()
+
+    def object_com(self) -> tuple[float, float, float]:
+        """The object's centre of mass, world, metres."""
+        return self._base_pose(self.object_id)[0]
 
     def run_trial(
         self,
@@ -352,7 +355,7 @@ class World:
         quaternion: np.ndarray,
         protocol: str | TrialProtocol | None = None,
     ) -> TrialResult:
-        """Attempt one grasp from the settled state.
+        """Attempt one grasp from the settled state (see `grasp_env.sim.rollout`).
 
         Args:
             position: (3,) pre-grasp position of the gripper frame (between the pads), world,
@@ -366,103 +369,11 @@ class World:
         proto = self.protocol if protocol is None else get_protocol(protocol)
         self._set_physics(proto)
         self.restore()
-        gripper = self.gripper
-        position = np.asarray(position, dtype=np.float64)
-        quaternion = np.asarray(quaternion, dtype=np.float64)
-        com_start = self._base_pose(self.object_id)[0][2]
-        preshape, min_distance = self.preshape(position, quaternion, proto)
-        if preshape is None:
-            return self._result("collision", com_start, 0.0, 0.0, 0, min_distance)
-        gripper.teleport(position, quaternion, preshape)
-
-        steps = 0
-        check = proto.check_every
-        # 1. Close until the fingers stall on the object or shut.
-        gripper.drive_fingers(proto.close_speed)
-        shut = gripper.config.max_opening * 0.01
-        stalled_checks = 0
-        for k in range(proto.steps(proto.close_time)):
-            self._step()
-            steps += 1
-            if (k + 1) % check:
-                continue
-            if gripper.opening() <= shut:
-                break
-            speeds = gripper.finger_speeds()
-            if max(abs(speeds[0]), abs(speeds[1])) < 0.05 * proto.close_speed:
-                stalled_checks += 1
-                if proto.early_exit and stalled_checks >= 2:
-                    break
-            else:
-                stalled_checks = 0
-        for _ in range(proto.steps(proto.settle_after_close)):
-            self._step()
-            steps += 1
-        opening_closed = gripper.opening()
-        left, right = self._finger_contacts()
-        if proto.early_exit and (opening_closed <= shut or min(left, right) == 0):
-            return self._result("empty", com_start, preshape, opening_closed, steps, min_distance)
-
-        # 2. Lift, 3. shake, 4. hold -- the palm follows a target the constraint pulls it to.
-        lift_steps = proto.steps(proto.lift_time)
-        shake_steps = proto.steps(proto.shake_time) if proto.shake_time > 0 else 0
-        hold_steps = proto.steps(proto.hold_time) if proto.hold_time > 0 else 0
-        up = np.array([0.0, 0.0, proto.lift_height])
-        lost_checks = 0
-        total = lift_steps + shake_steps + hold_steps
-        for k in range(total):
-            if k < lift_steps:
-                target = position + up * lift_profile((k + 1) / lift_steps)
-            elif k < lift_steps + shake_steps:
-                t = (k - lift_steps + 1) * proto.time_step
-                target = position + up + shake_offset(t, proto)
-            else:
-                target = position + up
-            gripper.move_to(target, quaternion)
-            self._step()
-            steps += 1
-            if proto.early_exit and (k + 1) % check == 0:
-                left, right = self._finger_contacts()
-                if min(left, right) == 0:
-                    lost_checks += 1
-                    if lost_checks >= 2:
-                        return self._result(
-                            "dropped", com_start, preshape, opening_closed, steps, min_distance
-                        )
-                else:
-                    lost_checks = 0
-        left, right = self._finger_contacts()
-        com = self._base_pose(self.object_id)[0]
-        held = min(left, right) > 0 and com[2] - com_start >= proto.success_lift
-        if held:
-            outcome = "success"
-        elif opening_closed <= shut:
-            outcome = "empty"
-        else:
-            outcome = "dropped"
-        return self._result(outcome, com_start, preshape, opening_closed, steps, min_distance)
-
-    def _result(
-        self,
-        outcome: str,
-        com_start: float,
-        preshape: float,
-        opening: float,
-        steps: int,
-        min_distance: float,
-    ) -> TrialResult:
-        com = self._base_pose(self.object_id)[0]
-        left, right = self._finger_contacts()
-        return TrialResult(
-            outcome=outcome,
-            preshape_opening=float(preshape),
-            lift=float(com[2] - com_start),
-            opening_closed=float(opening),
-            contacts_left=int(left),
-            contacts_right=int(right),
-            min_distance=float(min_distance) if math.isfinite(min_distance) else 1.0,
-            steps=int(steps),
-            object_position=tuple(float(v) for v in com),
+        return rollout.run_trial(
+            self,
+            np.asarray(position, dtype=np.float64),
+            np.asarray(quaternion, dtype=np.float64),
+            proto,
         )
 
     # -- rendering --------------------------------------------------------------------------
