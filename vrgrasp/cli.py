@@ -47,6 +47,73 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _dataset_generate(args: argparse.Namespace) -> int:
+    from grasp_env.dataset.runner import generate_dataset
+
+    result = generate_dataset(
+        args.preset,
+        args.out,
+        workers=args.workers,
+        backend=args.backend,
+        address=args.address,
+        seed=args.seed,
+        progress=not args.quiet,
+    )
+    totals = result["totals"]
+    state = "complete" if result["complete"] else "INCOMPLETE"
+    print(
+        f"{args.out}: {state}, {len(result['units'])}/{result['n_units']} units, "
+        f"{totals['n_grasps']} grasps, {totals['n_scenes']} scenes, {totals['n_views']} views "
+        f"({result['generated']} units generated now); digest {result['digest']}"
+    )
+    return 0 if result["complete"] else 1
+
+
+def _dataset_verify(args: argparse.Namespace) -> int:
+    from grasp_env.dataset.verify import verify_dataset
+
+    report = verify_dataset(args.dir)
+    print(json.dumps(report, indent=1, sort_keys=True))
+    for error in report["errors"]:
+        print(f"vrgrasp dataset verify: {error}", file=sys.stderr)
+    return 0 if report["ok"] else 1
+
+
+def _dataset_stats(args: argparse.Namespace) -> int:
+    from grasp_env.dataset.stats import dataset_stats, format_table
+
+    stats = dataset_stats(args.dir, png=args.out, seed=args.seed)
+    print(format_table(stats))
+    if args.json:
+        print(json.dumps(stats, indent=1, sort_keys=True))
+    print(f"wrote {stats['png']}")
+    return 0
+
+
+def _add_dataset(sub) -> None:
+    dataset = sub.add_parser("dataset", help="the VRGrasp-101 grasp dataset").add_subparsers(
+        dest="dataset_command", required=True
+    )
+    gen = dataset.add_parser("generate", help="generate (or resume) a dataset")
+    gen.add_argument("--preset", default="small", help="small, full, or a preset JSON path")
+    gen.add_argument("--out", required=True, help="output folder (resumed if it exists)")
+    gen.add_argument("--workers", type=int, default=1, help="parallel processes / Ray CPUs")
+    gen.add_argument("--backend", choices=["local", "ray"], default="local")
+    gen.add_argument("--address", default=None, help="Ray cluster address (ray backend)")
+    gen.add_argument("--seed", type=int, default=None, help="master seed (default: preset's)")
+    gen.add_argument("--quiet", action="store_true", help="no progress bar")
+    gen.set_defaults(func=_dataset_generate)
+    verify = dataset.add_parser("verify", help="check every shard against the manifest")
+    verify.add_argument("dir")
+    verify.set_defaults(func=_dataset_verify)
+    stats = dataset.add_parser("stats", help="success rates, outcomes, perturbations, a PNG")
+    stats.add_argument("dir")
+    stats.add_argument("--out", default=None, help="PNG path (default: DIR/stats.png)")
+    stats.add_argument("--seed", type=int, default=0, help="which sample views to show")
+    stats.add_argument("--json", action="store_true", help="also print the stats as JSON")
+    stats.set_defaults(func=_dataset_stats)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the `vrgrasp` command."""
     parser = argparse.ArgumentParser(prog="vrgrasp", description=__doc__.splitlines()[0])
@@ -71,6 +138,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--objects", nargs="*", default=None, help="object names (default: novel)")
     demo.set_defaults(func=_demo)
+    _add_dataset(sub)
     return parser
 
 

@@ -1,0 +1,206 @@
+"""Dataset presets: how much data, of what kind, as data (JSON), never as code paths.
+
+This room only parses and validates; it imports nothing from the simulator. The shipped presets
+live next to it in ``presets/{small,full}.json``; a user passes a name or a path to their own JSON
+(any field left out takes the default below).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import pathlib
+from dataclasses import asdict, dataclass, fields
+
+from grasp_env.camera import ELEVATIONS_DEG
+
+__all__ = ["DatasetPreset", "load_preset", "PRESET_NAMES", "PRESET_DIR"]
+
+PRESET_DIR = pathlib.Path(__file__).with_name("presets")
+PRESET_NAMES: tuple[str, ...] = ("small", "full")
+DEFAULT_SCALES: tuple[tuple[float, float], ...] = (
+    (0.002, 2.0),
+    (0.005, 5.0),
+    (0.010, 10.0),
+    (0.020, 15.0),
+)
+
+
+@dataclass(frozen=True)
+class DatasetPreset:
+    """What one dataset holds and how it is drawn.
+
+    Attributes:
+        name: A label stored in every shard and the manifest.
+        objects: Object names to use; empty means all 101 built-in objects. Each object's split
+            (train or test) decides how its demonstrations are augmented.
+        styles: Demonstrator styles (`grasp_env.dataset.demonstrator.STYLES`); one work unit is
+            one (object, style) pair.
+        demos_per_unit: Demonstrations (= scenes) per training unit.
+        test_demos_per_unit: Demonstrations per test-object unit.
+        grasps_per_demo: Perturbed grasps per training demonstration (the demonstration grasp
+            itself is stored too, flagged `is_demo`).
+        test_grasps_per_demo: Grasps per test demonstration (the paper: 100).
+        test_successes_per_demo: Of those, successes (the paper: 50; the rest fail).
+        test_max_draws: Perturbations simulated at most per test demonstration before it is
+            dropped for not filling both quotas.
+        perturbation_scales: ((position_sigma_m, angle_sigma_deg), ...) from small to large;
+            perturbed grasps cycle through them.
+        elevations_deg: Camera elevations rendered per scene, degrees.
+        views_per_elevation: Azimuths per elevation (stratified: evenly spaced, random offset).
+        image_width: Render width, pixels.
+        image_height: Render height, pixels.
+        protocol: Trial protocol name (`grasp_env.sim.PROTOCOLS`).
+        placement_jitter: Half side of the square of placement points, metres (the env's).
+        candidate_samples: Surface samples for the antipodal search per unit.
+        max_demo_attempts: Candidates simulated per scene before the scene is given up.
+        max_scenes_per_demo: Scenes tried per demonstration before the unit stops short.
+        master_seed: Default master seed (the CLI's ``--seed`` overrides it).
+    """
+
+    name: str = "custom"
+    objects: tuple[str, ...] = ()
+    styles: tuple[str, ...] = ("top_down", "side", "rim", "handle_or_neck", "oblique")
+    demos_per_unit: int = 10
+    test_demos_per_unit: int = 10
+    grasps_per_demo: int = 20
+    test_grasps_per_demo: int = 100
+    test_successes_per_demo: int = 50
+    test_max_draws: int = 600
+    perturbation_scales: tuple[tuple[float, float], ...] = DEFAULT_SCALES
+    elevations_deg: tuple[float, ...] = ELEVATIONS_DEG
+    views_per_elevation: int = 2
+    image_width: int = 128
+    image_height: int = 128
+    protocol: str = "fast"
+    placement_jitter: float = 0.03
+    candidate_samples: int = 1500
+    max_demo_attempts: int = 90
+    max_scenes_per_demo: int = 6
+    master_seed: int = 0
+
+    def __post_init__(self) -> None:
+        from grasp_env.dataset.demonstrator import STYLES  # the style table lives there
+
+        for key in ("objects", "styles", "elevations_deg"):
+            object.__setattr__(self, key, tuple(getattr(self, key)))
+        scales = tuple((float(p), float(a)) for p, a in self.perturbation_scales)
+        object.__setattr__(self, "perturbation_scales", scales)
+        object.__setattr__(self, "elevations_deg", tuple(float(e) for e in self.elevations_deg))
+        if not self.styles:
+            raise ValueError("DatasetPreset.styles must name at least one style")
+        bad = [s for s in self.styles if s not in STYLES]
+        if bad or len(set(self.styles)) != len(self.styles):
+            raise ValueError(
+                f"DatasetPreset.styles must be distinct names from {STYLES}, got {self.styles}"
+            )
+        if len(set(self.objects)) != len(self.objects):
+            raise ValueError(f"DatasetPreset.objects has duplicates: {self.objects}")
+        ints = (
+            "demos_per_unit",
+            "test_demos_per_unit",
+            "test_grasps_per_demo",
+            "test_max_draws",
+            "views_per_elevation",
+            "image_width",
+            "image_height",
+            "candidate_samples",
+            "max_demo_attempts",
+            "max_scenes_per_demo",
+        )
+        for key in ints:
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"DatasetPreset.{key} must be a positive int, got {value!r}")
+        for key in ("grasps_per_demo", "test_successes_per_demo", "master_seed"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f"DatasetPreset.{key} must be an int >= 0, got {value!r}")
+        if self.test_successes_per_demo > self.test_grasps_per_demo:
+            raise ValueError(
+                "DatasetPreset.test_successes_per_demo must not exceed "
+                f"test_grasps_per_demo ({self.test_grasps_per_demo}), got "
+                f"{self.test_successes_per_demo}"
+            )
+        if self.test_max_draws < self.test_grasps_per_demo:
+            raise ValueError("DatasetPreset.test_max_draws must be >= test_grasps_per_demo")
+        if not scales or any(
+            not (math.isfinite(p) and math.isfinite(a) and p >= 0 and a >= 0) for p, a in scales
+        ):
+            raise ValueError(
+                "DatasetPreset.perturbation_scales must be non-empty pairs "
+                f"(position_m >= 0, angle_deg >= 0), got {self.perturbation_scales}"
+            )
+        if not self.elevations_deg or any(not 0 < e < 90 for e in self.elevations_deg):
+            raise ValueError(
+                f"DatasetPreset.elevations_deg must be in (0, 90), got {self.elevations_deg}"
+            )
+        if not 0.0 <= self.placement_jitter <= 0.1:
+            raise ValueError(
+                f"DatasetPreset.placement_jitter must be in [0, 0.1] m, got {self.placement_jitter}"
+            )
+        from grasp_env.sim.trial import PROTOCOLS  # pure Python module, no pybullet
+
+        if self.protocol not in PROTOCOLS:
+            raise ValueError(
+                f"DatasetPreset.protocol must be one of {sorted(PROTOCOLS)}, got {self.protocol!r}"
+            )
+
+    @property
+    def views_per_scene(self) -> int:
+        """Views rendered per scene."""
+        return len(self.elevations_deg) * self.views_per_elevation
+
+    def to_dict(self) -> dict:
+        """The preset as a JSON-serialisable dict (lists for tuples)."""
+        return json.loads(json.dumps(asdict(self)))
+
+    @classmethod
+    def from_dict(cls, data: dict) -> DatasetPreset:
+        """Build a preset from a dict, refusing unknown keys.
+
+        Raises:
+            ValueError: for unknown keys or invalid values.
+        """
+        if not isinstance(data, dict):
+            raise ValueError(f"a preset must be a JSON object, got {type(data).__name__}")
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown preset key(s) {unknown}; known: {sorted(known)}")
+        data = dict(data)
+        if "perturbation_scales" in data:
+            data["perturbation_scales"] = tuple(tuple(s) for s in data["perturbation_scales"])
+        try:
+            return cls(**data)
+        except TypeError as err:
+            raise ValueError(f"bad preset: {err}") from err
+
+
+def load_preset(preset: str | pathlib.Path | DatasetPreset, **overrides) -> DatasetPreset:
+    """A preset by name (``"small"``, ``"full"``), by JSON path, or passed through.
+
+    Args:
+        preset: The name, a path to a JSON file, or a `DatasetPreset`.
+        **overrides: Fields to replace (e.g. ``master_seed=3``).
+
+    Returns:
+        The validated preset.
+
+    Raises:
+        ValueError: if the name is unknown, the file is missing or the content invalid.
+    """
+    if isinstance(preset, DatasetPreset):
+        data = preset.to_dict()
+    else:
+        text = str(preset)
+        path = PRESET_DIR / f"{text}.json" if text in PRESET_NAMES else pathlib.Path(text)
+        if not path.is_file():
+            raise ValueError(f"preset must be one of {PRESET_NAMES} or a JSON file, got {text!r}")
+        try:
+            data = json.loads(path.read_text())
+        except ValueError as err:
+            raise ValueError(f"preset file {path} is not valid JSON: {err}") from err
+    if isinstance(data, dict):
+        data.update(overrides)
+    return DatasetPreset.from_dict(data)

@@ -1,0 +1,304 @@
+"""Run a preset's work units on local processes or a Ray cluster, resumably; verify the result.
+
+The driver owns the output folder: it cleans leftover temporary files, accepts every shard that
+is complete and valid (also one finished after the last manifest write), runs the remaining
+units and rewrites ``manifest.json`` atomically after each. Local workers (multiprocessing,
+spawn context) write their shards themselves; Ray workers, which may not share the driver's
+file system, send the shard's bytes back and the driver writes them. Both produce the same
+bytes: `run_unit` depends only on (preset, unit, seed).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import logging
+import multiprocessing
+import os
+import pathlib
+import tempfile
+import time
+from collections.abc import Iterator
+from dataclasses import replace
+
+from tqdm import tqdm
+
+from grasp_env.dataset.presets import DatasetPreset, load_preset
+from grasp_env.dataset.storage import (
+    FORMAT_VERSION,
+    GENERATOR_VERSION,
+    MANIFEST,
+    TMP_MARK,
+    CorruptShardError,
+    dataset_digest,
+    file_sha256,
+    load_shard,
+    read_manifest,
+    shard_attrs,
+    write_json_atomic,
+    write_shard,
+)
+from grasp_env.dataset.units import WorkUnit, expected_grasps, plan_units, shard_name
+
+__all__ = ["generate_dataset", "preset_digest", "BACKENDS"]
+
+logger = logging.getLogger(__name__)
+BACKENDS: tuple[str, ...] = ("local", "ray")
+_ENTRY_KEYS = (
+    "n_grasps",
+    "n_scenes",
+    "n_views",
+    "n_success",
+    "content_digest",
+    "object",
+    "category",
+    "split",
+    "style",
+)
+
+
+def preset_digest(preset: DatasetPreset) -> str:
+    """sha256 of the preset's canonical JSON."""
+    return hashlib.sha256(json.dumps(preset.to_dict(), sort_keys=True).encode()).hexdigest()
+
+
+def _unit_attrs(preset: DatasetPreset, unit: WorkUnit) -> dict:
+    return {
+        "unit_id": unit.unit_id,
+        "object": unit.object,
+        "category": unit.category,
+        "split": unit.split,
+        "style": unit.style,
+        "master_seed": preset.master_seed,
+        "preset": preset.name,
+        "preset_digest": preset_digest(preset),
+    }
+
+
+def _make_shard(preset_dict: dict, unit: WorkUnit, path: str) -> tuple[dict, float]:
+    """Run a unit and write its shard at `path`; returns (attrs, seconds)."""
+    from grasp_env.dataset.generate import run_unit  # the simulator, only in workers
+
+    start = time.perf_counter()
+    preset = DatasetPreset.from_dict(preset_dict)
+    data = run_unit(preset, unit, preset.master_seed)
+    groups = {"grasps": data.grasps, "scenes": data.scenes, "views": data.views}
+    attrs = write_shard(path, groups, {**_unit_attrs(preset, unit), "info": data.info})
+    return attrs, time.perf_counter() - start
+
+
+def _local_task(task: tuple) -> tuple[int, dict, float]:
+    preset_dict, unit, path = task
+    attrs, seconds = _make_shard(preset_dict, unit, path)
+    return unit.unit_id, attrs, seconds
+
+
+def _shard_bytes(preset_dict: dict, unit: WorkUnit) -> tuple[bytes, float]:
+    with tempfile.TemporaryDirectory(prefix="vrgrasp-unit-") as tmp:
+        path = os.path.join(tmp, "shard.h5")
+        _, seconds = _make_shard(preset_dict, unit, path)
+        return pathlib.Path(path).read_bytes(), seconds
+
+
+def _run_local(
+    preset: DatasetPreset, todo: list[WorkUnit], shards: pathlib.Path, workers: int
+) -> Iterator[tuple[int, float]]:
+    tasks = [(preset.to_dict(), u, str(shards / shard_name(u))) for u in todo]
+    if workers == 1:
+        for task in tasks:
+            unit_id, _, seconds = _local_task(task)
+            yield unit_id, seconds
+        return
+    with multiprocessing.get_context("spawn").Pool(workers) as pool:
+        for unit_id, _, seconds in pool.imap_unordered(_local_task, tasks, chunksize=1):
+            yield unit_id, seconds
+
+
+def _run_ray(
+    preset: DatasetPreset,
+    todo: list[WorkUnit],
+    shards: pathlib.Path,
+    workers: int,
+    address: str | None,
+) -> Iterator[tuple[int, float]]:
+    try:
+        import ray
+    except ImportError as err:
+        raise ValueError("--backend ray needs Ray: pip install 'vrgrasp[distributed]'") from err
+    started = not ray.is_initialized()
+    if started:
+        env = {k: os.environ[k] for k in ("VRGRASP_CACHE_DIR",) if k in os.environ}
+        kwargs = {"runtime_env": {"env_vars": env}} if env else {}
+        if address:
+            ray.init(address=address, **kwargs)
+        else:
+            ray.init(num_cpus=workers, include_dashboard=False, **kwargs)
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=2)(_shard_bytes)
+        preset_ref = ray.put(preset.to_dict())
+        pending = {remote.remote(preset_ref, u): u for u in todo}
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            unit = pending.pop(done[0])
+            payload, seconds = ray.get(done[0])
+            path = shards / shard_name(unit)
+            tmp = path.with_name(f".{path.name}{TMP_MARK}{os.getpid()}")
+            tmp.write_bytes(payload)
+            with open(tmp, "rb+") as fh:
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+            yield unit.unit_id, seconds
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def _entry(root: pathlib.Path, path: pathlib.Path, attrs: dict) -> dict:
+    entry = {key: attrs[key] for key in _ENTRY_KEYS}
+    entry.update(
+        file=str(path.relative_to(root)), sha256=file_sha256(path), size=path.stat().st_size
+    )
+    return entry
+
+
+def _accept_existing(
+    root: pathlib.Path, preset: DatasetPreset, units: list[WorkUnit], old: dict
+) -> dict[int, dict]:
+    """Entries of the shards already on disk that are complete and valid (others deleted)."""
+    entries = {}
+    digest = preset_digest(preset)
+    for unit in units:
+        path = root / "shards" / shard_name(unit)
+        if not path.exists():
+            continue
+        known = old.get(str(unit.unit_id))
+        if (
+            known
+            and known.get("size") == path.stat().st_size
+            and known.get("sha256") == file_sha256(path)
+        ):
+            entries[unit.unit_id] = known
+            continue
+        try:  # finished after the last manifest write, or unlisted: check it fully
+            attrs = load_shard(path)["attrs"]
+            if attrs.get("unit_id") != unit.unit_id or attrs.get("preset_digest") != digest:
+                raise CorruptShardError(f"shard {path} belongs to another unit or preset")
+            entries[unit.unit_id] = _entry(root, path, attrs)
+        except CorruptShardError as err:
+            logger.warning("regenerating %s: %s", path.name, err)
+            path.unlink()
+    return entries
+
+
+def _manifest(preset: DatasetPreset, units: list[WorkUnit], entries: dict[int, dict]) -> dict:
+    totals = {
+        key: sum(e[key] for e in entries.values())
+        for key in ("n_grasps", "n_scenes", "n_views", "n_success")
+    }
+    return {
+        "format_version": FORMAT_VERSION,
+        "generator_version": GENERATOR_VERSION,
+        "preset": preset.to_dict(),
+        "preset_digest": preset_digest(preset),
+        "master_seed": preset.master_seed,
+        "n_units": len(units),
+        "complete": len(entries) == len(units),
+        "units": {str(k): entries[k] for k in sorted(entries)},
+        "totals": totals,
+        "digest": dataset_digest(entries),
+    }
+
+
+def generate_dataset(
+    preset: str | os.PathLike | DatasetPreset,
+    out: str | os.PathLike,
+    workers: int = 1,
+    backend: str = "local",
+    address: str | None = None,
+    seed: int | None = None,
+    progress: bool = True,
+    unit_ids: list[int] | None = None,
+) -> dict:
+    """Generate (or resume) a dataset.
+
+    Args:
+        preset: A preset name (``"small"``, ``"full"``), a JSON path or a `DatasetPreset`.
+        out: Output folder (created); an existing dataset there is resumed.
+        workers: Local processes, or Ray CPUs for a local Ray instance.
+        backend: ``"local"`` or ``"ray"``.
+        address: Ray cluster address (``ray`` backend only); None starts a local instance.
+        seed: Master seed (default: the preset's ``master_seed``).
+        progress: Show a progress bar with an ETA.
+        unit_ids: Run only these units (the dataset stays incomplete; for benchmarks and
+            for regenerating single units).
+
+    Returns:
+        The manifest, plus ``"generated"`` (units run now) and ``"unit_seconds"``.
+
+    Raises:
+        ValueError: for bad arguments, or a folder holding a different dataset.
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a positive int, got {workers!r}")
+    preset = load_preset(preset)
+    if seed is not None:
+        preset = replace(preset, master_seed=int(seed))
+    root = pathlib.Path(out)
+    shards = root / "shards"
+    shards.mkdir(parents=True, exist_ok=True)
+    old: dict = {}
+    if (root / MANIFEST).exists():
+        manifest = read_manifest(root)
+        if manifest.get("preset_digest") != preset_digest(preset):
+            raise ValueError(
+                f"{root} holds a dataset of another preset or seed; choose another "
+                "--out or the same preset and seed to resume"
+            )
+        old = manifest.get("units", {})
+    for folder in (root, shards):
+        for leftover in folder.glob(f".*{TMP_MARK}*"):
+            with contextlib.suppress(FileNotFoundError):
+                leftover.unlink()
+    units = plan_units(preset)
+    entries = _accept_existing(root, preset, units, old)
+    write_json_atomic(root / MANIFEST, _manifest(preset, units, entries))
+    wanted = set(range(len(units)) if unit_ids is None else unit_ids)
+    if not wanted <= set(range(len(units))):
+        raise ValueError(f"unit_ids must be in [0, {len(units)}), got {sorted(wanted)}")
+    todo = sorted(
+        (u for u in units if u.unit_id not in entries and u.unit_id in wanted),
+        key=lambda u: (not u.is_test, u.unit_id),
+    )  # heavy test units first
+    by_id = {u.unit_id: u for u in units}
+    if todo:  # build the objects once, here: workers sharing a cache must not race to build
+        from grasp_env.objects import build_all
+
+        build_all(sorted({u.object for u in todo}), workers=min(workers, 2), progress=False)
+    seconds: dict[int, float] = {}
+    bar = tqdm(
+        total=sum(expected_grasps(preset, u) for u in todo),
+        unit="grasp",
+        desc=f"dataset {preset.name}",
+        disable=not progress,
+        smoothing=0.1,
+    )
+    try:
+        if backend == "local":
+            stream = _run_local(preset, todo, shards, workers)
+        else:
+            stream = _run_ray(preset, todo, shards, workers, address)
+        for unit_id, took in stream:
+            path = shards / shard_name(by_id[unit_id])
+            entries[unit_id] = _entry(root, path, shard_attrs(path))
+            seconds[unit_id] = took
+            write_json_atomic(root / MANIFEST, _manifest(preset, units, entries))
+            bar.update(expected_grasps(preset, by_id[unit_id]))
+            bar.set_postfix(units=f"{len(entries)}/{len(units)}")
+    finally:
+        bar.close()
+    result = _manifest(preset, units, entries)
+    result.update(generated=len(seconds), unit_seconds=seconds)
+    return result

@@ -1,0 +1,246 @@
+"""Shards and the manifest: write atomically, read, validate, digest (h5py + json, no simulator).
+
+One HDF5 shard per work unit, ``shards/unit_{id:05d}_{object}_{style}.h5``::
+
+    /views   rgb (V,H,W,3) u8, depth (V,H,W) f32 metres along the optical axis, mask (V,H,W) u8,
+             view_matrix (V,16) f32 and projection_matrix (V,16) f32 (pybullet/OpenGL,
+             column-major, the nominal camera), scene (V,) i32, elevation_deg (V,) f32,
+             azimuth_deg (V,) f32
+    /scenes  object_pose (S,7) f64 (settled object frame, world xyz + quat xyzw),
+             placement (S,3) f64 (placement point, z = 0), yaw_deg (S,) f64,
+             demo_pose (S,7) f64, attempt (S,) i32 (scene attempt index: `scene_rng`),
+             demo_tries (S,) i32 (candidates simulated to find the demonstration),
+             demo_relaxed (S,) bool (found by the relaxed style, see the demonstrator)
+    /grasps  pose (G,7) f64 world xyz + quat xyzw, success (G,) bool, outcome (G,) u8 (index
+             into `grasp_env.sim.OUTCOMES`), scene (G,) i32, demo (G,) i32, is_demo (G,) bool,
+             perturb_position_m (G,) f32, perturb_angle_deg (G,) f32, perturb_scale (G,) u8
+             (index into the preset's scales; 255 for the demonstration itself), lift_m (G,) f32,
+             preshape_opening_m (G,) f32
+
+Images are chunked one view per chunk (lzf); every dataset carries a fletcher32 checksum, so a
+flipped byte raises on read. Object creation times are not recorded, so the same content gives
+byte-identical files. Shards are written under a temporary name in the same folder, fsynced and
+renamed: a reader never sees a partial shard. ``manifest.json`` (written the same way after
+every unit) lists every finished unit with its file's sha256, counts and content digest.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+import pathlib
+import uuid
+
+import h5py
+import numpy as np
+
+__all__ = [
+    "FORMAT_VERSION",
+    "GENERATOR_VERSION",
+    "GROUPS",
+    "CorruptShardError",
+    "content_digest",
+    "dataset_digest",
+    "file_sha256",
+    "load_shard",
+    "read_manifest",
+    "shard_attrs",
+    "write_json_atomic",
+    "write_shard",
+]
+
+FORMAT_VERSION = 1
+GENERATOR_VERSION = "1.0"
+GROUPS: tuple[str, ...] = ("grasps", "scenes", "views")
+IMAGE_KEYS = ("rgb", "depth", "mask")
+MANIFEST = "manifest.json"
+TMP_MARK = ".tmp-"
+
+
+class CorruptShardError(ValueError):
+    """A shard (or the manifest) that is missing, incomplete, or does not match the manifest."""
+
+
+def content_digest(groups: dict[str, dict[str, np.ndarray]]) -> str:
+    """sha256 over every array in canonical order (group, then name; name, dtype, shape, bytes)."""
+    h = hashlib.sha256()
+    for group in GROUPS:
+        for name in sorted(groups[group]):
+            array = np.ascontiguousarray(groups[group][name])
+            h.update(f"{group}/{name}|{array.dtype.str}|{array.shape}\n".encode())
+            h.update(array.tobytes())
+    return h.hexdigest()
+
+
+def dataset_digest(entries: dict[int, dict]) -> str:
+    """sha256 over the units' content digests in unit-id order."""
+    h = hashlib.sha256()
+    for unit_id in sorted(entries):
+        h.update(f"{unit_id}:{entries[unit_id]['content_digest']}\n".encode())
+    return h.hexdigest()
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """sha256 of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _group(parent: h5py.Group, name: str) -> h5py.Group:
+    gcpl = h5py.h5p.create(h5py.h5p.GROUP_CREATE)
+    gcpl.set_obj_track_times(False)
+    return h5py.Group(h5py.h5g.create(parent.id, name.encode(), gcpl=gcpl))
+
+
+def _dataset(group: h5py.Group, name: str, array: np.ndarray) -> None:
+    array = np.ascontiguousarray(array)
+    kwargs: dict = {"track_times": False}
+    if array.size:
+        if name in IMAGE_KEYS:
+            kwargs.update(chunks=(1, *array.shape[1:]), compression="lzf")
+        else:
+            kwargs.update(chunks=array.shape)  # one chunk: read as fast as contiguous
+        kwargs["fletcher32"] = True
+    group.create_dataset(name, data=array, **kwargs)
+
+
+def write_shard(
+    path: str | os.PathLike, groups: dict[str, dict[str, np.ndarray]], attrs: dict
+) -> dict:
+    """Write a shard atomically (temporary name in the same folder, fsync, rename).
+
+    Args:
+        path: Final path of the shard.
+        groups: {"grasps": {...}, "scenes": {...}, "views": {...}} arrays (see the module doc).
+        attrs: JSON-serialisable shard attributes (unit, object, style, seed, preset, ...);
+            counts and the content digest are added.
+
+    Returns:
+        The attributes as written (with ``content_digest``, ``n_grasps``, ``n_scenes``,
+        ``n_views``, ``n_success``).
+    """
+    path = pathlib.Path(path)
+    attrs = {
+        **attrs,
+        "format_version": FORMAT_VERSION,
+        "generator_version": GENERATOR_VERSION,
+        "n_grasps": int(len(groups["grasps"]["success"])),
+        "n_scenes": int(len(groups["scenes"]["object_pose"])),
+        "n_views": int(len(groups["views"]["scene"])),
+        "n_success": int(np.count_nonzero(groups["grasps"]["success"])),
+        "content_digest": content_digest(groups),
+    }
+    tmp = path.with_name(f".{path.name}{TMP_MARK}{os.getpid()}-{uuid.uuid4().hex[:8]}")
+    try:
+        with h5py.File(tmp, "w", libver="earliest", track_order=False) as f:
+            for key in sorted(attrs):
+                value = attrs[key]
+                f.attrs[key] = json.dumps(value) if isinstance(value, (dict, list)) else value
+            for group in GROUPS:
+                g = _group(f, group)
+                for name in sorted(groups[group]):
+                    _dataset(g, name, groups[group][name])
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+    return attrs
+
+
+def _attr(value):
+    if isinstance(value, bytes):
+        value = value.decode()
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, str) and value[:1] in "{[":
+        with contextlib.suppress(ValueError):
+            return json.loads(value)
+    return value
+
+
+def shard_attrs(path: str | os.PathLike) -> dict:
+    """A shard's attributes (cheap: the header only).
+
+    Raises:
+        CorruptShardError: if the file is missing or not a readable shard.
+    """
+    try:
+        with h5py.File(path, "r") as f:
+            attrs = {key: _attr(f.attrs[key]) for key in f.attrs}
+    except (OSError, KeyError, ValueError) as err:
+        raise CorruptShardError(f"shard {path} is missing or unreadable: {err}") from err
+    if attrs.get("format_version") != FORMAT_VERSION or "content_digest" not in attrs:
+        raise CorruptShardError(f"shard {path} is incomplete or of another format version")
+    return attrs
+
+
+def load_shard(path: str | os.PathLike, images: bool = True) -> dict:
+    """Read a whole shard into numpy arrays, checking its content digest.
+
+    Args:
+        path: The shard.
+        images: Also read rgb/depth/mask (False skips them and the digest check).
+
+    Returns:
+        {"attrs": {...}, "grasps": {...}, "scenes": {...}, "views": {...}}.
+
+    Raises:
+        CorruptShardError: naming the file, if it is missing, truncated, fails a checksum or
+            its content does not match its recorded digest.
+    """
+    attrs = shard_attrs(path)
+    out: dict = {"attrs": attrs}
+    try:
+        with h5py.File(path, "r") as f:
+            for group in GROUPS:
+                out[group] = {
+                    name: f[group][name][()]
+                    for name in f[group]
+                    if images or name not in IMAGE_KEYS
+                }
+    except (OSError, KeyError, ValueError) as err:
+        raise CorruptShardError(f"shard {path} is corrupt: {err}") from err
+    if images and content_digest(out) != attrs["content_digest"]:
+        raise CorruptShardError(f"shard {path} is corrupt: its content digest does not match")
+    return out
+
+
+def write_json_atomic(path: str | os.PathLike, data: dict) -> None:
+    """Write JSON (sorted keys) under a temporary name, fsync, rename."""
+    path = pathlib.Path(path)
+    tmp = path.with_name(f".{path.name}{TMP_MARK}{os.getpid()}-{uuid.uuid4().hex[:8]}")
+    try:
+        with open(tmp, "w") as fh:
+            json.dump(data, fh, indent=1, sort_keys=True)
+            fh.write("\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+
+
+def read_manifest(root: str | os.PathLike) -> dict:
+    """The dataset's manifest.
+
+    Raises:
+        CorruptShardError: if it is missing or not valid JSON.
+    """
+    path = pathlib.Path(root) / MANIFEST
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError as err:
+        raise CorruptShardError(f"{path} is missing: not a generated dataset") from err
+    except ValueError as err:
+        raise CorruptShardError(f"{path} is not valid JSON: {err}") from err
+    if not isinstance(data, dict) or data.get("format_version") != FORMAT_VERSION:
+        raise CorruptShardError(f"{path} is not a format-{FORMAT_VERSION} manifest")
+    return data
