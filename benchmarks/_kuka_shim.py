@@ -186,6 +186,18 @@ def kuka_data_available() -> bool:
     return os.path.isdir(root) and len(os.listdir(root)) > 0
 
 
+# KukaDiverseObjectEnv's own defaults, spelled out so the benchmark can report them.
+KUKA_CONFIG = {
+    "renders": False,
+    "isDiscrete": False,
+    "removeHeightHack": False,
+    "maxSteps": 8,
+    "width": 48,
+    "height": 48,
+    "isTest": False,
+}
+
+
 def make_kuka_env(seed: int = 0, **kwargs):
     """A headless `KukaDiverseObjectEnv` with its default settings (48x48 RGB, 8 steps).
 
@@ -202,16 +214,7 @@ def make_kuka_env(seed: int = 0, **kwargs):
     if not kuka_data_available():
         raise FileNotFoundError("pybullet_data/random_urdfs is missing from this pybullet wheel")
     cls = load_kuka_class()
-    config = {
-        "renders": False,
-        "isDiscrete": False,
-        "removeHeightHack": False,
-        "maxSteps": 8,
-        "width": 48,
-        "height": 48,
-        "isTest": False,
-    }
-    config.update(kwargs)
+    config = {**KUKA_CONFIG, **kwargs}
     random.seed(seed)
     np.random.seed(seed)
     env = cls(**config)

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-__all__ = ["Workspace", "action_to_pose", "pose_to_action", "validate_action"]
+__all__ = ["Workspace", "action_to_pose", "pose_to_action", "validate_action", "validate_pose"]
 
 
 @dataclass(frozen=True)
@@ -87,6 +87,31 @@ def validate_action(action: np.ndarray) -> np.ndarray:
     return np.clip(arr, -1.0, 1.0)
 
 
+def validate_pose(position: np.ndarray, quaternion: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Check a pose and return it as float64 arrays with a unit quaternion.
+
+    Args:
+        position: (3,) metres.
+        quaternion: (4,) xyzw, any non-zero length.
+
+    Returns:
+        position (3,) and the normalized quaternion (4,).
+
+    Raises:
+        ValueError: If either is malformed, not finite, or the quaternion is zero.
+    """
+    position = np.asarray(position, dtype=np.float64)
+    quaternion = np.asarray(quaternion, dtype=np.float64)
+    if position.shape != (3,) or not np.all(np.isfinite(position)):
+        raise ValueError(f"position must be 3 finite numbers, got {position!r}")
+    if quaternion.shape != (4,) or not np.all(np.isfinite(quaternion)):
+        raise ValueError(f"quaternion must be 4 finite numbers (xyzw), got {quaternion!r}")
+    norm = np.linalg.norm(quaternion)
+    if norm < 1e-9:
+        raise ValueError("quaternion must not be zero")
+    return position, quaternion / norm
+
+
 def action_to_pose(
     action: np.ndarray, origin: np.ndarray, workspace: Workspace
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -131,15 +156,7 @@ def pose_to_action(
     Raises:
         ValueError: If the position lies outside the workspace box or the input is malformed.
     """
-    position = np.asarray(position, dtype=np.float64)
-    quaternion = np.asarray(quaternion, dtype=np.float64)
-    if position.shape != (3,) or not np.all(np.isfinite(position)):
-        raise ValueError(f"position must be 3 finite numbers, got {position!r}")
-    if quaternion.shape != (4,) or not np.all(np.isfinite(quaternion)):
-        raise ValueError(f"quaternion must be 4 finite numbers (xyzw), got {quaternion!r}")
-    norm = np.linalg.norm(quaternion)
-    if norm < 1e-9:
-        raise ValueError("quaternion must not be zero")
+    position, quaternion = validate_pose(position, quaternion)
     low, high = workspace.bounds(origin)
     if np.any(position < low - 1e-9) or np.any(position > high + 1e-9):
         raise ValueError(
@@ -148,7 +165,7 @@ def pose_to_action(
         )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # gimbal lock at polar 0/180 is handled below
-        azimuth, beta, roll = Rotation.from_quat(quaternion / norm).as_euler("ZYZ")
+        azimuth, beta, roll = Rotation.from_quat(quaternion).as_euler("ZYZ")
     polar = math.pi - beta
     if polar < 1e-6 or polar > math.pi - 1e-6:
         # Straight down/up: azimuth and roll describe the same turn; keep it all in roll.

@@ -26,7 +26,13 @@ from grasp_env.camera import (
     render_projection_matrix,
     segmentation_mask,
 )
-from grasp_env.envs.action import Workspace, action_to_pose, pose_to_action, validate_action
+from grasp_env.envs.action import (
+    Workspace,
+    action_to_pose,
+    pose_to_action,
+    validate_action,
+    validate_pose,
+)
 from grasp_env.objects import ObjectAsset, list_objects, resolve_object
 from grasp_env.sim import FAST, GripperConfig, TrialProtocol, World, get_protocol
 
@@ -220,15 +226,7 @@ class VRGraspEnv(gym.Env, EzPickle):
         """
         if self._needs_reset and self._observation is None:
             raise RuntimeError("call reset() before grasp()")
-        position = np.asarray(position, dtype=np.float64)
-        quaternion = np.asarray(quaternion, dtype=np.float64)
-        if position.shape != (3,) or not np.all(np.isfinite(position)):
-            raise ValueError(f"position must be 3 finite numbers, got {position!r}")
-        if quaternion.shape != (4,) or not np.all(np.isfinite(quaternion)):
-            raise ValueError(f"quaternion must be 4 finite numbers (xyzw), got {quaternion!r}")
-        if np.linalg.norm(quaternion) < 1e-9:
-            raise ValueError("quaternion must not be zero")
-        quaternion = quaternion / np.linalg.norm(quaternion)
+        position, quaternion = validate_pose(position, quaternion)
         return self.world.run_trial(position, quaternion, self.protocol).to_dict()
 
     # -- gymnasium API ----------------------------------------------------------------------
