@@ -33,24 +33,31 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=None, help="also write the JSON here")
     parser.add_argument("--quick", action="store_true", help="tiny counts, for a smoke test")
+    parser.add_argument(
+        "--fast-changes",
+        type=json.loads,
+        default={},
+        help="JSON of FAST fields to change, e.g. '{\"solver_iterations\": 30}'",
+    )
     args = parser.parse_args(argv)
     if args.quick:
         args.objects_per_category, args.trials_per_object, args.flip_poses_per_object = 1, 6, 2
 
+    fast = FAST.with_changes(**args.fast_changes)
     rng = np.random.default_rng(args.seed)
     names = [n for c in CATEGORIES for n in list_objects(category=c)[: args.objects_per_category]]
     per_category: dict[str, dict] = {}
     totals = {"n": 0, "agree": 0, "n_contact": 0, "agree_contact": 0, "flips": 0, "trials": 0}
     start = time.perf_counter()
-    world = World(FAST)
+    world = World(fast)
     for name in tqdm(names, desc="objects", file=sys.stderr):
         asset = get_object(name)
         world.load_object(str(asset.urdf_path), (0.0, 0.0, 0.0005))
         world.settle()
         sample = sample_trial_poses(world, name, args.trials_per_object, rng)
-        agreement = compare_protocols(world, sample)
+        agreement = compare_protocols(world, sample, first=fast)
         flip_sample = sample_trial_poses(world, name, args.flip_poses_per_object, rng)
-        flips = flip_rate(world, flip_sample, rng)
+        flips = flip_rate(world, flip_sample, rng, protocol=fast)
         cat = per_category.setdefault(
             asset.category,
             {

@@ -88,6 +88,16 @@ class GraspSet:
         """(N, 7) position + quaternion xyzw."""
         return np.concatenate([self.positions, self.quaternions], axis=1)
 
+    @property
+    def approaches(self) -> np.ndarray:
+        """(N, 3) unit approach directions (the gripper's +z), in the grasps' frame."""
+        return Rotation.from_quat(self.quaternions).apply([0.0, 0.0, 1.0])
+
+    @property
+    def closing_axes(self) -> np.ndarray:
+        """(N, 3) unit closing directions (the gripper's +y), in the grasps' frame."""
+        return Rotation.from_quat(self.quaternions).apply([0.0, 1.0, 0.0])
+
 
 def antipodal_pairs(
     mesh: trimesh.Trimesh,

@@ -15,7 +15,7 @@ from scipy.spatial.transform import Rotation
 
 from grasp_env.grasps import GraspSet
 from grasp_env.planning import mesh_grasp_candidates
-from grasp_env.sim import World, get_protocol
+from grasp_env.sim import TrialProtocol, World, get_protocol
 
 __all__ = ["LabelSample", "sample_trial_poses", "perturb_poses", "compare_protocols", "flip_rate"]
 
@@ -122,7 +122,10 @@ def sample_trial_poses(
 
 
 def compare_protocols(
-    world: World, sample: LabelSample, first: str = "fast", second: str = "reference"
+    world: World,
+    sample: LabelSample,
+    first: str | TrialProtocol = "fast",
+    second: str | TrialProtocol = "reference",
 ) -> dict:
     """Label every pose with two protocols and count agreement.
 
@@ -132,6 +135,7 @@ def compare_protocols(
         and per-protocol success counts.
     """
     a_proto, b_proto = get_protocol(first), get_protocol(second)
+    first, second = a_proto.name, b_proto.name
     outcomes_a, outcomes_b = [], []
     for pos, quat in zip(sample.positions, sample.quaternions, strict=False):
         outcomes_a.append(world.run_trial(pos, quat, a_proto).outcome)
@@ -156,7 +160,7 @@ def flip_rate(
     repeats: int = 4,
     position_noise: float = 0.0005,
     angle_noise_deg: float = 1.0,
-    protocol: str = "fast",
+    protocol: str | TrialProtocol = "fast",
 ) -> dict:
     """How often a label changes when the pose moves by +-0.5 mm / +-1 degree.
 

@@ -59,7 +59,7 @@ def lift_off_table(
     corners = gripper_corners(config)
     lowest = np.stack([rotations.apply(c)[:, 2] for c in corners], axis=1).min(axis=1)
     lowest = lowest + grasps.positions[:, 2]
-    approach = rotations.apply([0.0, 0.0, 1.0])
+    approach = grasps.approaches
     down = -approach[:, 2]
     need = np.clip(clearance - lowest, 0.0, None)
     # Moving back by d along -approach raises everything by d * down.
@@ -84,7 +84,7 @@ def depth_variants(grasps: GraspSet, steps: tuple[float, ...] = (0.0, 0.007, 0.0
     """
     if len(grasps) == 0 or len(steps) == 0:
         return grasps
-    approach = Rotation.from_quat(grasps.quaternions).apply([0.0, 0.0, 1.0])
+    approach = grasps.approaches
     steps_arr = np.asarray(steps, dtype=np.float64)
     positions = grasps.positions[:, None, :] - steps_arr[None, :, None] * approach[:, None, :]
     k = len(steps_arr)
@@ -145,11 +145,8 @@ def rank_candidates(grasps: GraspSet, center_of_mass: np.ndarray) -> np.ndarray:
     """
     if len(grasps) == 0:
         return np.zeros(0, dtype=np.int64)
-    rotations = Rotation.from_quat(grasps.quaternions)
-    approach = rotations.apply([0.0, 0.0, 1.0])
-    closing = rotations.apply([0.0, 1.0, 0.0])
-    downward = -approach[:, 2]  # 1 for straight down, 0 for horizontal
-    level = 1.0 - np.abs(closing[:, 2])  # 1 for a horizontal closing axis
+    downward = -grasps.approaches[:, 2]  # 1 for straight down, 0 for horizontal
+    level = 1.0 - np.abs(grasps.closing_axes[:, 2])  # 1 for a horizontal closing axis
     offset = np.linalg.norm(grasps.positions[:, :2] - np.asarray(center_of_mass)[:2], axis=1)
     score = 1.0 * level + 0.5 * downward - 2.0 * offset - 2.0 * grasps.widths
     return np.argsort(-score, kind="stable")

@@ -37,7 +37,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import trimesh
-from scipy.spatial.transform import Rotation
 
 from grasp_env.grasps import GraspSet, antipodal_pairs, grasps_from_pairs
 
@@ -85,9 +84,8 @@ def candidate_features(grasps: GraspSet, mesh: trimesh.Trimesh, seed: int) -> Ca
     Returns:
         The features.
     """
-    rot = Rotation.from_quat(grasps.quaternions)
-    approach = rot.apply([0.0, 0.0, 1.0])
-    closing = rot.apply([0.0, 1.0, 0.0])
+    approach = grasps.approaches
+    closing = grasps.closing_axes
     top = max(float(mesh.bounds[1, 2]), 1e-6)
     centers = grasps.positions
     radial = np.linalg.norm(centers[:, :2], axis=1)

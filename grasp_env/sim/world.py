@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import importlib.util
 import math
 import os
 import sys
@@ -422,13 +423,10 @@ class World:
     def _load_egl(self) -> None:
         if self._egl_plugin is not None:
             return
-        try:
-            import pkgutil
-
-            egl = pkgutil.get_loader("eglRenderer")
-            path = egl.get_filename() if egl is not None else None
-        except ImportError:  # pragma: no cover - depends on the wheel
-            path = None
+        # The plugin ships in the pybullet wheel as the extension module `eglRenderer`.
+        # (pkgutil.get_loader, pybullet's own recipe, is deprecated since Python 3.12.)
+        spec = importlib.util.find_spec("eglRenderer")
+        path = spec.origin if spec is not None else None
         with _silenced_stdout():  # the plugin reports its GL vendor on stdout
             plugin = self._p.loadPlugin(path, "_eglRendererPlugin") if path else -1
         if plugin < 0:

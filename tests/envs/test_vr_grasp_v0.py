@@ -61,28 +61,27 @@ def test_registered_and_spaces():
     env.close()
 
 
-def test_gymnasium_check_env():
-    from gymnasium.utils.env_checker import check_env
-
+def _assert_no_unexpected_warnings(check) -> None:
+    """Run a checker on a fresh env; fail on any warning outside ALLOWED_WARNINGS."""
     env = VRGraspEnv()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        check_env(env, skip_render_check=True)
+        check(env)
     bad = [w for w in caught if not any(a in str(w.message) for a in ALLOWED_WARNINGS)]
-    assert not bad, [str(w.message) for w in bad]
     env.close()
+    assert not bad, [str(w.message) for w in bad]
+
+
+def test_gymnasium_check_env():
+    from gymnasium.utils.env_checker import check_env
+
+    _assert_no_unexpected_warnings(lambda env: check_env(env, skip_render_check=True))
 
 
 def test_sb3_check_env():
     from stable_baselines3.common.env_checker import check_env
 
-    env = VRGraspEnv()
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        check_env(env, warn=True)
-    bad = [w for w in caught if not any(a in str(w.message) for a in ALLOWED_WARNINGS)]
-    assert not bad, [str(w.message) for w in bad]
-    env.close()
+    _assert_no_unexpected_warnings(lambda env: check_env(env, warn=True))
 
 
 def test_same_seed_same_everything_in_one_process():

@@ -46,6 +46,9 @@ def test_labels_rarely_flip_under_tiny_pose_noise():
     world.settle()
     sample = sample_trial_poses(world, "mug_05", 10, rng)
     result = flip_rate(world, sample, rng, repeats=3)
+    # The measure must see flips when there are some: 3 cm / 20 degrees of noise flips many.
+    coarse = flip_rate(world, sample, rng, repeats=3, position_noise=0.03, angle_noise_deg=20.0)
     world.close()
     assert result["trials"] == 30
     assert result["flip_rate"] <= 0.1
+    assert coarse["flip_rate"] > result["flip_rate"] and coarse["flips"] >= 3
