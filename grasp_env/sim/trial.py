@@ -151,10 +151,12 @@ REFERENCE = TrialProtocol(
     early_exit=False,
 )
 
-# FAST keeps the reference time step and most of its solver iterations: with 30 iterations a
-# plate pinched at its rim (it swings like a pendulum under the shake) survived 18 of 630 trials
-# the reference dropped (95.9 % agreement); 70 iterations agree on 97.6 % of the same sample
-# (benchmarks/label_stability.py). The speed comes from shorter phases and early exits.
+# FAST keeps the reference time step and most of its solver iterations. With 30 iterations (and
+# closing at 0.3 m/s) it agreed with REFERENCE on 96.2 % of the 560 trials of
+# `python benchmarks/label_stability.py --fast-changes '{"solver_iterations": 30,
+# "close_speed": 0.3, "close_time": 0.25}'` (plates 87.5 %: pinched at the rim, a plate swings
+# under the shake); as set here, 97.1 % (plates 92.5 %). The speed comes from shorter phases
+# and early exits.
 FAST = TrialProtocol(
     name="fast",
     time_step=1.0 / 240.0,
