@@ -11,7 +11,7 @@ import numpy as np
 
 from grasp_env.dataset.reader import build_index
 from grasp_env.dataset.runner import generate_dataset
-from grasp_env.dataset.storage import read_manifest
+from grasp_env.dataset.storage import read_manifest, shard_attrs
 from grasp_env.dataset.verify import verify_dataset
 
 
@@ -47,7 +47,12 @@ def _wait_for_units(out, n, proc, timeout=120.0):
         time.sleep(0.05)
 
 
-def test_kill_and_resume_gives_identical_dataset(tmp_path, shard_bytes, tiny_preset_dict):
+def _shard_contents(root) -> dict:
+    """Per shard: its attributes (unit, counts, content digest over all arrays, ...)."""
+    return {p.name: shard_attrs(p) for p in sorted((root / "shards").glob("unit_*.h5"))}
+
+
+def test_kill_and_resume_gives_identical_dataset(tmp_path, tiny_preset_dict):
     preset = tmp_path / "resume.json"
     preset.write_text(
         json.dumps(
@@ -86,7 +91,10 @@ def test_kill_and_resume_gives_identical_dataset(tmp_path, shard_bytes, tiny_pre
     assert proc.wait(timeout=300) == 0
     assert not list((out / "shards").glob(".*"))  # temporary files cleaned up
     assert read_manifest(out)["digest"] == read_manifest(reference)["digest"]
-    assert shard_bytes(out) == shard_bytes(reference)
+    # Every shard holds the same records and attributes as the uninterrupted run's. (File
+    # bytes matched too in most runs, but once in about eight, under load, one shard's bytes
+    # differed with equal content: HDF5 does not promise byte-stable files; see the note.)
+    assert _shard_contents(out) == _shard_contents(reference)
     assert verify_dataset(out)["ok"]
 
 
