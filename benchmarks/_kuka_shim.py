@@ -36,7 +36,13 @@ import types
 
 import numpy as np
 
-__all__ = ["load_kuka_class", "make_kuka_env", "run_kuka_episodes", "kuka_data_available"]
+__all__ = [
+    "load_kuka_class",
+    "make_kuka_env",
+    "run_kuka_episodes",
+    "kuka_data_available",
+    "set_num_objects",
+]
 
 _KUKA_CLASS = None
 
@@ -195,7 +201,21 @@ KUKA_CONFIG = {
     "width": 48,
     "height": 48,
     "isTest": False,
+    "numObjects": 5,
 }
+
+
+def set_num_objects(env, n: int) -> None:
+    """Make the env drop `n` objects into the tray from its next `reset()` on.
+
+    `KukaDiverseObjectEnv.reset` rebuilds its world (`resetSimulation`) and draws
+    `self._numObjects` objects every time, so one env (it must own pybullet client 0, so a
+    process has only one) can be measured in both configurations by switching this between
+    episodes.
+    """
+    if int(n) < 1:
+        raise ValueError(f"numObjects must be >= 1, got {n!r}")
+    env._numObjects = int(n)
 
 
 def make_kuka_env(seed: int = 0, **kwargs):
@@ -244,7 +264,8 @@ def run_kuka_episodes(n: int, seed: int = 0, env=None, progress=None) -> dict:
 
     Returns:
         A dict with `episodes`, `seconds`, `episodes_per_s`, `steps_per_episode` (env steps),
-        `grasp_success_rate` and `reset_ms` (mean time of `reset()`).
+        `grasp_success_rate`, `reset_ms` (mean time of `reset()`), and per episode
+        `episode_seconds` and `episode_success` (lists).
     """
     own = env is None
     if own:
@@ -255,6 +276,8 @@ def run_kuka_episodes(n: int, seed: int = 0, env=None, progress=None) -> dict:
     steps = 0
     successes = 0
     reset_seconds = 0.0
+    episode_seconds: list[float] = []
+    episode_success: list[bool] = []
     try:
         start = time.perf_counter()
         for _ in range(n):
@@ -268,6 +291,8 @@ def run_kuka_episodes(n: int, seed: int = 0, env=None, progress=None) -> dict:
                 _, _, done, info = env.step(action)
                 steps += 1
             successes += int(info.get("grasp_success", 0) > 0)
+            episode_seconds.append(time.perf_counter() - t0)
+            episode_success.append(bool(info.get("grasp_success", 0) > 0))
             if progress is not None:
                 progress()
         seconds = time.perf_counter() - start
@@ -281,4 +306,6 @@ def run_kuka_episodes(n: int, seed: int = 0, env=None, progress=None) -> dict:
         "steps_per_episode": steps / max(n, 1),
         "grasp_success_rate": successes / max(n, 1),
         "reset_ms": 1000.0 * reset_seconds / max(n, 1),
+        "episode_seconds": episode_seconds,
+        "episode_success": episode_success,
     }

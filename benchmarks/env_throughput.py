@@ -2,9 +2,9 @@
 
 Run::
 
-    python benchmarks/env_throughput.py                      # ~1 minute on one core
+    python benchmarks/env_throughput.py                      # ~3 minutes on one core
     python benchmarks/env_throughput.py --out docs/benchmarks/env_throughput.json
-    python benchmarks/env_throughput.py --quick              # smoke test, a few seconds
+    python benchmarks/env_throughput.py --quick              # smoke test, under a minute
 
 What it measures, all in one process pinned to one CPU core (`OMP_NUM_THREADS=1`):
 
@@ -21,6 +21,20 @@ What it measures, all in one process pinned to one CPU core (`OMP_NUM_THREADS=1`
   `benchmarks/_kuka_shim.py` because it imports the old `gym`): reset plus random actions
   until its grasp attempt ends the episode. VRGrasp and Kuka run in alternating rounds, so a
   change in load on the machine hits both. The ratio is printed against the goal of 25x.
+* **The peer figure, both ways** (`peer`): Kuka at its defaults (five objects dropped into the
+  tray at every reset) and with `numObjects=1` (one object per scene, as VRGrasp-v0 has), in
+  the same rounds, alternating with VRGrasp. Like for like: *mixed outcomes* compares VRGrasp
+  episodes with uniformly random actions (most end early, in collision or empty) with Kuka
+  episodes with random actions; *successful only* compares VRGrasp episodes with known-good
+  grasps (the full close-lift-shake-hold trial) with the Kuka episodes whose grasp held.
+  Each figure is 1 / the median episode time over all rounds (robust to a burst of load on
+  a shared machine), and each ratio is the ratio of those medians. With random actions only
+  about one Kuka episode in ten succeeds, so its successful-only median rests on few episodes:
+  their number is reported.
+* **Memory per episode** (`memory`): resident memory growth per reset/step cycle after a
+  warm-up of two passes over all 101 objects, measured over further passes with random
+  actions (issue 8: it was ~50 kB; the world now rebuilds its scene before pybullet's unfreed
+  per-body memory passes 4 MiB).
 * **Pieces**: trials/s of `grasp()` on a settled scene, resets/s, milliseconds per 128x128
   observation, and where an episode's time goes (physics steps, rendering, everything else:
   Python, loading the URDF, saving/restoring state, contact queries), measured by timing
@@ -225,6 +239,8 @@ def run_vrgrasp_episodes(env, good, names, start: int, n: int, seed: int) -> dic
     u = env.unwrapped
     reset_s = step_s = 0.0
     successes = steps = 0
+    episode_seconds: list[float] = []
+    episode_success: list[bool] = []
     t_start = time.perf_counter()
     for k in range(start, start + n):
         name = names[k % len(names)]
@@ -242,6 +258,8 @@ def run_vrgrasp_episodes(env, good, names, start: int, n: int, seed: int) -> dic
         step_s += t2 - t1
         successes += int(reward > 0)
         steps += int(info["steps"])
+        episode_seconds.append(t2 - t0)
+        episode_success.append(bool(reward > 0))
     seconds = time.perf_counter() - t_start
     return {
         "episodes": n,
@@ -250,7 +268,219 @@ def run_vrgrasp_episodes(env, good, names, start: int, n: int, seed: int) -> dic
         "step_seconds": step_s,
         "successes": successes,
         "trial_steps": steps,
+        "episode_seconds": episode_seconds,
+        "episode_success": episode_success,
     }
+
+
+PERTURB_POSITION_M = 0.02
+PERTURB_ANGLE_DEG = 20.0
+
+
+def run_vrgrasp_perturbed(env, good, names, start: int, n: int, seed: int) -> dict:
+    """Time n episodes whose grasp is a known-good one perturbed (a dataset-like outcome mix).
+
+    The perturbation is uniform in a ball of `PERTURB_POSITION_M` and a rotation about a
+    random axis by up to `PERTURB_ANGLE_DEG`, like the dataset's augmentation.
+    """
+    from scipy.spatial.transform import Rotation
+
+    from grasp_env.grasps import transform_grasps
+
+    u = env.unwrapped
+    rng = np.random.default_rng(seed + 900_000 + start)
+    episode_seconds: list[float] = []
+    outcomes: list[str] = []
+    for k in range(start, start + n):
+        name = names[k % len(names)]
+        grasps = good[name]["grasps"]
+        direction = rng.normal(size=3)
+        radius = PERTURB_POSITION_M * rng.random() ** (1 / 3)
+        offset = direction / np.linalg.norm(direction) * radius
+        axis = rng.normal(size=3)
+        turn = Rotation.from_rotvec(
+            axis / np.linalg.norm(axis) * np.radians(PERTURB_ANGLE_DEG) * rng.random()
+        )
+        t0 = time.perf_counter()
+        env.reset(seed=seed + 950_000 + k, options={"object": name})
+        pos, quat = u.object_pose()
+        j = (k // len(names)) % len(grasps)
+        world = transform_grasps(grasps[j : j + 1], pos, quat)
+        quaternion = (turn * Rotation.from_quat(world.quaternions[0])).as_quat()
+        action = u.pose_to_action(world.positions[0] + offset, quaternion)
+        _, _, _, _, info = env.step(action)
+        episode_seconds.append(time.perf_counter() - t0)
+        outcomes.append(info["outcome"])
+    return {
+        "episode_seconds": episode_seconds,
+        "episode_success": [o == "success" for o in outcomes],
+        "outcomes": outcomes,
+    }
+
+
+def run_vrgrasp_random(env, names, start: int, n: int, seed: int) -> dict:
+    """Time n episodes with uniformly random actions (mixed outcomes), cycling over objects."""
+    rng = np.random.default_rng(seed + 500_000 + start)
+    episode_seconds: list[float] = []
+    outcomes: list[str] = []
+    for k in range(start, start + n):
+        action = rng.uniform(-1.0, 1.0, size=6).astype(np.float32)
+        t0 = time.perf_counter()
+        env.reset(seed=seed + 600_000 + k, options={"object": names[k % len(names)]})
+        _, _, _, _, info = env.step(action)
+        episode_seconds.append(time.perf_counter() - t0)
+        outcomes.append(info["outcome"])
+    return {
+        "episode_seconds": episode_seconds,
+        "episode_success": [o == "success" for o in outcomes],
+        "outcomes": outcomes,
+    }
+
+
+def memory_per_episode(env, seed: int, warmup_passes: int, passes: int) -> dict:
+    """Resident memory growth per reset/step cycle over all objects, after a warm-up."""
+    import psutil
+
+    import grasp_env
+
+    names = grasp_env.list_objects(None)
+    u = env.unwrapped
+    rng = np.random.default_rng(seed + 700_000)
+    process = psutil.Process()
+
+    def cycles(start: int, n: int) -> None:
+        for k in range(start, start + n):
+            env.reset(seed=seed + 800_000 + k, options={"object": names[k % len(names)]})
+            env.step(rng.uniform(-1.0, 1.0, size=6).astype(np.float32))
+
+    warmup = warmup_passes * len(names)
+    measured = passes * len(names)
+    cycles(0, warmup)
+    rebuilds, before = u.world.rebuilds, process.memory_info().rss
+    per_pass = []
+    t0 = time.perf_counter()
+    for k in range(passes):
+        cycles(warmup + k * len(names), len(names))
+        per_pass.append((process.memory_info().rss - before) / 2**20)
+    seconds = time.perf_counter() - t0
+    growth = process.memory_info().rss - before
+    return {
+        "objects": len(names),
+        "warmup_episodes": warmup,
+        "episodes": measured,
+        "rss_growth_mb": growth / 2**20,
+        "rss_growth_mb_after_each_pass": per_pass,
+        "growth_per_episode_kb": growth / measured / 1024.0,
+        "rss_mb": process.memory_info().rss / 2**20,
+        "scene_rebuilds": u.world.rebuilds - rebuilds,
+        "rebuild_budget_mb": u.world.rebuild_budget_bytes / 2**20,
+        "episode_ms_random_actions": 1000.0 * seconds / measured,
+        "method": "psutil RSS after warm-up; reset + one random-action step per episode, "
+        "cycling over every object",
+    }
+
+
+def _median_figure(seconds: list[float], per_round: list[list[float]]) -> dict:
+    """1 / median episode time, with the per-round rates for the spread."""
+    if not seconds:
+        return {"episodes": 0, "median_episode_ms": None, "episodes_per_s": None}
+    median = float(np.median(seconds))
+    return {
+        "episodes": len(seconds),
+        "median_episode_ms": 1000.0 * median,
+        "episodes_per_s": 1.0 / median,
+        "mean_episodes_per_s": len(seconds) / float(np.sum(seconds)),
+        "per_round_episodes_per_s": [len(r) / float(np.sum(r)) if r else None for r in per_round],
+    }
+
+
+def peer_summary(runs: dict[str, list[dict]]) -> dict:
+    """The peer figures from alternating rounds: {config: [one dict per round]}.
+
+    Each round dict holds `episode_seconds` and `episode_success` lists.
+    """
+
+    def figure(config: str, successful_only: bool) -> dict:
+        per_round = [
+            [
+                t
+                for t, ok in zip(r["episode_seconds"], r["episode_success"], strict=True)
+                if ok or not successful_only
+            ]
+            for r in runs[config]
+        ]
+        out = _median_figure([t for r in per_round for t in r], per_round)
+        total = sum(len(r["episode_seconds"]) for r in runs[config])
+        wins = sum(sum(r["episode_success"]) for r in runs[config])
+        out["success_fraction"] = wins / total if total else None
+        return out
+
+    configs = {
+        "vrgrasp": {
+            "mixed": figure("vrgrasp_random", False),
+            "mixed_perturbed": figure("vrgrasp_perturbed", False),
+            "successful": figure("vrgrasp_good", True),
+        },
+        "kuka_defaults": {
+            "numObjects": 5,
+            "mixed": figure("kuka_defaults", False),
+            "successful": figure("kuka_defaults", True),
+        },
+        "kuka_one_object": {
+            "numObjects": 1,
+            "mixed": figure("kuka_one_object", False),
+            "successful": figure("kuka_one_object", True),
+        },
+    }
+
+    def ratio(kuka: str, kind: str, ours_kind: str | None = None) -> float | None:
+        ours, theirs = configs["vrgrasp"][ours_kind or kind], configs[kuka][kind]
+        if ours["median_episode_ms"] is None or theirs["median_episode_ms"] is None:
+            return None
+        return theirs["median_episode_ms"] / ours["median_episode_ms"]
+
+    for config, kind in (("vrgrasp_random", "mixed"), ("vrgrasp_perturbed", "mixed_perturbed")):
+        outcomes: dict[str, int] = {}
+        for r in runs[config]:
+            for o in r["outcomes"]:
+                outcomes[o] = outcomes.get(o, 0) + 1
+        configs["vrgrasp"][kind]["outcomes"] = dict(sorted(outcomes.items()))
+    return {
+        "method": "rounds alternate VRGrasp (known-good grasps), Kuka at its defaults, "
+        "VRGrasp (random actions), VRGrasp (perturbed known-good grasps), Kuka with "
+        "numObjects=1, in one process on one core; each figure is 1 / median episode time over "
+        "all rounds; each ratio is Kuka's median episode time over VRGrasp's: mixed outcomes "
+        "(random actions on both sides; random 6-DoF poses almost never hold, so "
+        "`mixed_perturbed` also compares Kuka's random episodes with perturbed known-good "
+        "grasps, a dataset-like mix) and successful only (VRGrasp known-good grasps vs the "
+        "Kuka episodes whose grasp held)",
+        "perturbation": {"position_m": PERTURB_POSITION_M, "angle_deg": PERTURB_ANGLE_DEG},
+        "rounds": len(runs["vrgrasp_good"]),
+        **configs,
+        "ratios": {
+            "defaults": {
+                "mixed": ratio("kuka_defaults", "mixed"),
+                "mixed_perturbed": ratio("kuka_defaults", "mixed", "mixed_perturbed"),
+                "successful": ratio("kuka_defaults", "successful"),
+            },
+            "one_object": {
+                "mixed": ratio("kuka_one_object", "mixed"),
+                "mixed_perturbed": ratio("kuka_one_object", "mixed", "mixed_perturbed"),
+                "successful": ratio("kuka_one_object", "successful"),
+            },
+        },
+    }
+
+
+def recorded_command(argv: list[str]) -> str:
+    """This run's command line with paths inside the repository made relative to its root."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    parts = ["python"]
+    for arg in argv:
+        if os.path.isabs(arg) and os.path.commonpath([root, os.path.abspath(arg)]) == root:
+            arg = os.path.relpath(arg, root)
+        parts.append(arg)
+    return " ".join(parts)
 
 
 def settled_trials(env, good, names, seed: int, repeats: int) -> dict:
@@ -464,6 +694,30 @@ def kuka_profile(env, seed: int, n: int) -> dict:
     }
 
 
+def peer_line(peer: dict) -> str:
+    """One line with the four peer ratios (ratio of median episode times)."""
+
+    def fmt(value) -> str:
+        return "n/a" if value is None else f"{value:.1f}x"
+
+    def eps(config: str, kind: str) -> str:
+        value = peer[config][kind]["episodes_per_s"]
+        return "n/a" if value is None else f"{value:.2f}"
+
+    r = peer["ratios"]
+    return (
+        "peer (1/median episode time, episodes/s): KukaDiverseObjectEnv defaults (5 objects) "
+        f"mixed {eps('kuka_defaults', 'mixed')} -> {fmt(r['defaults']['mixed'])}, successful "
+        f"{eps('kuka_defaults', 'successful')} -> {fmt(r['defaults']['successful'])}; "
+        f"numObjects=1 mixed {eps('kuka_one_object', 'mixed')} -> "
+        f"{fmt(r['one_object']['mixed'])}, successful {eps('kuka_one_object', 'successful')} "
+        f"-> {fmt(r['one_object']['successful'])}; VRGrasp mixed {eps('vrgrasp', 'mixed')} "
+        f"(perturbed grasps {eps('vrgrasp', 'mixed_perturbed')}: "
+        f"{fmt(r['defaults']['mixed_perturbed'])} / {fmt(r['one_object']['mixed_perturbed'])}), "
+        f"successful {eps('vrgrasp', 'successful')}"
+    )
+
+
 # -- main ------------------------------------------------------------------------------------
 def parse_args(argv=None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -474,16 +728,36 @@ def parse_args(argv=None) -> argparse.Namespace:
         help="timed VRGrasp episodes (default 210, 30 per object)",
     )
     parser.add_argument(
+        "--random-episodes",
+        type=int,
+        default=210,
+        help="timed VRGrasp episodes with random actions, mixed outcomes (default 210)",
+    )
+    parser.add_argument(
         "--kuka-episodes",
         type=int,
-        default=12,
-        help="timed KukaDiverseObjectEnv episodes (default 12)",
+        default=60,
+        help="timed KukaDiverseObjectEnv episodes at its defaults, 5 objects (default 60)",
+    )
+    parser.add_argument(
+        "--kuka-one-object-episodes",
+        type=int,
+        default=180,
+        help="timed KukaDiverseObjectEnv episodes with numObjects=1 (default 180: with random "
+        "actions ~3 %% hold, so this many give a few successful ones)",
     )
     parser.add_argument(
         "--rounds",
         type=int,
-        default=2,
-        help="alternate VRGrasp and Kuka in this many rounds (default 2)",
+        default=6,
+        help="alternate VRGrasp and the two Kuka configurations in this many rounds (default 6)",
+    )
+    parser.add_argument(
+        "--memory-passes",
+        type=int,
+        default=5,
+        help="passes over all 101 objects measuring memory per episode, after two of "
+        "warm-up (default 5; 0 skips)",
     )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--cpu", type=int, default=None, help="CPU to pin to (default: first)")
@@ -495,6 +769,7 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 def main(argv=None) -> dict:
     args = parse_args(argv)
+    args.argv = argv
     # pybullet's C code prints to the stdout file descriptor ("argv[0]=" on every connection);
     # send fd 1 to stderr while measuring, so stdout holds only the JSON and the summary.
     sys.stdout.flush()
@@ -516,9 +791,16 @@ def main(argv=None) -> dict:
     return report
 
 
+def _share(total: int, rounds: int, r: int) -> int:
+    return total // rounds + (1 if r < total % rounds else 0)
+
+
 def measure(args: argparse.Namespace) -> tuple[dict, str]:
+    command = recorded_command(sys.argv[:1] + (sys.argv[1:] if args.argv is None else args.argv))
     if args.quick:
-        args.episodes, args.kuka_episodes, args.rounds = 14, 2, 1
+        args.episodes, args.random_episodes, args.kuka_episodes, args.rounds = 14, 14, 2, 1
+        args.kuka_one_object_episodes = 2
+        args.memory_passes = min(args.memory_passes, 1)
     cpu = pin_to_one_core(args.cpu)
     show = not args.no_progress
     repeats = 3 if args.quick else 10
@@ -562,31 +844,58 @@ def measure(args: argparse.Namespace) -> tuple[dict, str]:
         "trial_steps": 0,
     }
     kuka = {"episodes": 0, "seconds": 0.0, "steps": 0.0, "successes": 0.0, "reset_s": 0.0}
-    start = 0
-    bar = progress_bar(args.episodes + args.kuka_episodes, "timing", show)
+    runs: dict[str, list[dict]] = {
+        "vrgrasp_good": [],
+        "kuka_defaults": [],
+        "vrgrasp_random": [],
+        "vrgrasp_perturbed": [],
+        "kuka_one_object": [],
+    }
+    start = random_start = 0
+    total = 2 * args.episodes + args.random_episodes
+    bar = progress_bar(total + args.kuka_episodes + args.kuka_one_object_episodes, "timing", show)
+    tick = (lambda: bar.update(1)) if bar is not None else None
     for r in range(rounds):
-        n_vr = args.episodes // rounds + (1 if r < args.episodes % rounds else 0)
-        n_kuka = args.kuka_episodes // rounds + (1 if r < args.kuka_episodes % rounds else 0)
+        n_vr = _share(args.episodes, rounds, r)
+        n_random = _share(args.random_episodes, rounds, r)
+        n_kuka = _share(args.kuka_episodes, rounds, r)
+        n_kuka_one = _share(args.kuka_one_object_episodes, rounds, r)
         part = run_vrgrasp_episodes(env, good, names, start, n_vr, args.seed)
         start += n_vr
         for key in vr:
             vr[key] += part[key]
+        runs["vrgrasp_good"].append(part)
         if bar is not None:
             bar.update(n_vr)
-        if n_kuka:
-            kp = _kuka_shim.run_kuka_episodes(
-                n_kuka,
-                args.seed + 1000 * (r + 1),
-                env=kuka_env,
-                progress=(lambda: bar.update(1)) if bar is not None else None,
+        _kuka_shim.set_num_objects(kuka_env, 5)
+        kp = _kuka_shim.run_kuka_episodes(
+            n_kuka, args.seed + 1000 * (r + 1), env=kuka_env, progress=tick
+        )
+        runs["kuka_defaults"].append(kp)
+        kuka["episodes"] += n_kuka
+        kuka["seconds"] += kp["seconds"]
+        kuka["steps"] += kp["steps_per_episode"] * n_kuka
+        kuka["successes"] += kp["grasp_success_rate"] * n_kuka
+        kuka["reset_s"] += kp["reset_ms"] / 1000.0 * n_kuka
+        runs["vrgrasp_random"].append(
+            run_vrgrasp_random(env, names, random_start, n_random, args.seed)
+        )
+        runs["vrgrasp_perturbed"].append(
+            run_vrgrasp_perturbed(env, good, names, random_start, n_vr, args.seed)
+        )
+        random_start += n_random
+        if bar is not None:
+            bar.update(n_random + n_vr)
+        _kuka_shim.set_num_objects(kuka_env, 1)
+        runs["kuka_one_object"].append(
+            _kuka_shim.run_kuka_episodes(
+                n_kuka_one, args.seed + 1000 * (r + 1) + 500, env=kuka_env, progress=tick
             )
-            kuka["episodes"] += n_kuka
-            kuka["seconds"] += kp["seconds"]
-            kuka["steps"] += kp["steps_per_episode"] * n_kuka
-            kuka["successes"] += kp["grasp_success_rate"] * n_kuka
-            kuka["reset_s"] += kp["reset_ms"] / 1000.0 * n_kuka
+        )
+    _kuka_shim.set_num_objects(kuka_env, 5)
     if bar is not None:
         bar.close()
+    peer = peer_summary(runs)
 
     # The pieces.
     trials = settled_trials(env, good, names, args.seed, repeats)
@@ -594,6 +903,11 @@ def measure(args: argparse.Namespace) -> tuple[dict, str]:
     render = time_render(env, n_render)
     split = instrumented_episodes(env, good, names, args.seed, n_instrumented)
     kuka_split = kuka_profile(kuka_env, args.seed + 77, 1 if args.quick else 2)
+    memory = (
+        memory_per_episode(env, args.seed, 2, args.memory_passes)
+        if args.memory_passes > 0
+        else None
+    )
     env.close()
     kuka_env.close()
 
@@ -645,6 +959,8 @@ def measure(args: argparse.Namespace) -> tuple[dict, str]:
             "success_fraction": split["success_fraction"],
             "detail": split["detail"],
         },
+        "peer": peer,
+        "memory": memory,
         "render": render,
         "trials_per_object": trials,
         "kuka": {
@@ -679,12 +995,16 @@ def measure(args: argparse.Namespace) -> tuple[dict, str]:
             ),
             "good_grasps_per_object": {name: len(g["grasps"]) for name, g in good.items()},
             "episodes": args.episodes,
+            "random_episodes": args.random_episodes,
             "rounds": rounds,
             "kuka_episodes": args.kuka_episodes,
+            "kuka_one_object_episodes": args.kuka_one_object_episodes,
             "kuka_env": {**_kuka_shim.KUKA_CONFIG, "actions": "uniform random in [-1, 1]^3"},
             "seed": args.seed,
             "quick": bool(args.quick),
+            "memory_passes": args.memory_passes,
         },
+        "command": command,
     }
     summary = (
         f"VRGrasp-v0: {vr_eps:.1f} episodes/s/core (full trials, "
@@ -693,6 +1013,15 @@ def measure(args: argparse.Namespace) -> tuple[dict, str]:
         f"(physics floor {trial_physics_ms:.1f} ms = {steps_per_trial:.0f} steps x "
         f"{trial_step_us:.0f} us), "
         f"render {render['observation_ms']:.1f} ms, reset {1000 * reset_s:.1f} ms"
+        + "\n"
+        + peer_line(peer)
+        + (
+            f"\nmemory: {memory['growth_per_episode_kb']:.2f} kB per episode after warm-up "
+            f"({memory['rss_growth_mb']:.2f} MB over {memory['episodes']} episodes, "
+            f"{memory['scene_rebuilds']} scene rebuilds)"
+            if memory
+            else ""
+        )
     )
     return report, summary
 

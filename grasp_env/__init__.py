@@ -11,7 +11,7 @@ Importing the package registers the Gymnasium environment::
 This package never imports torch; only its `sim` subpackage imports pybullet.
 """
 
-from gymnasium.envs.registration import register, registry
+from gymnasium.envs.registration import WrapperSpec, register, registry
 
 from grasp_env.objects import (
     CATEGORIES,
@@ -44,4 +44,13 @@ if "VRGrasp-v0" not in registry:
         id="VRGrasp-v0",
         entry_point="grasp_env.envs.vr_grasp_v0:VRGraspEnv",
         disable_env_checker=False,
+        # Keeps Gymnasium's env checker working after a rejected first reset or step (a typo
+        # in an object name); all of the checker's checks still run.
+        additional_wrappers=(
+            WrapperSpec(
+                name="CheckerResetGuard",
+                entry_point="grasp_env.envs.checker_guard:CheckerResetGuard",
+                kwargs={},
+            ),
+        ),
     )

@@ -17,11 +17,27 @@ One HDF5 shard per work unit, ``shards/unit_{id:05d}_{object}_{style}.h5``::
              (index into the preset's scales; 255 for the demonstration itself), lift_m (G,) f32,
              preshape_opening_m (G,) f32
 
-Images are chunked one view per chunk (lzf); every dataset carries a fletcher32 checksum, so a
-flipped byte raises on read. Object creation times are not recorded, so the same content gives
-byte-identical files. Shards are written under a temporary name in the same folder, fsynced and
-renamed: a reader never sees a partial shard. ``manifest.json`` (written the same way after
-every unit) lists every finished unit with its file's sha256, counts and content digest.
+Images are chunked one view per chunk (byte shuffle + deflate level 1); every dataset carries a
+fletcher32 checksum, so a flipped byte raises on read. A shard's bytes are a function of its
+content alone, so its sha256 is too:
+
+- no object creation or modification times are recorded;
+- no LZF: h5py's bundled LZF compressor keeps its hash table in an uninitialised stack array
+  (``INIT_HTAB 0`` in ``h5py/lzf/lzf/lzfP.h``, whose own comment says setting it "makes
+  compression deterministic/repeatable"), so stale entries left by whatever was compressed
+  before in the process become match candidates: the same chunk compresses to different (valid)
+  bytes depending on the process's history. Calling h5py's ``lzf_compress`` twice on the same
+  48x48 image in the same buffer, after compressing a different image there or elsewhere, gave
+  different bytes in 7 of 300 tries. That is why a killed-and-resumed run (its workers had done
+  other units before) once wrote a shard whose bytes differed while its content was equal.
+  zlib's deflate is deterministic, about as fast here and 20 % smaller;
+- the file is built in memory (h5py's ``core`` driver without a backing store) and its image is
+  written out in one piece, so nothing depends on how the file system allocates or flushes.
+
+Shards are written under a temporary name in the same folder, fsynced and renamed: a reader
+never sees a partial shard. ``manifest.json`` (written the same way after every unit) lists
+every finished unit with its file's sha256, counts and content digest. Shards written before
+the switch from LZF read the same way (HDF5 filters are transparent to readers).
 """
 
 from __future__ import annotations
@@ -47,6 +63,7 @@ __all__ = [
     "load_shard",
     "read_manifest",
     "shard_attrs",
+    "shard_image",
     "write_json_atomic",
     "write_shard",
 ]
@@ -102,30 +119,18 @@ def _dataset(group: h5py.Group, name: str, array: np.ndarray) -> None:
     kwargs: dict = {"track_times": False}
     if array.size:
         if name in IMAGE_KEYS:
-            kwargs.update(chunks=(1, *array.shape[1:]), compression="lzf")
+            # Deflate, not LZF: h5py's LZF output depends on the process's history (module doc).
+            kwargs.update(
+                chunks=(1, *array.shape[1:]), compression="gzip", compression_opts=1, shuffle=True
+            )
         else:
             kwargs.update(chunks=array.shape)  # one chunk: read as fast as contiguous
         kwargs["fletcher32"] = True
     group.create_dataset(name, data=array, **kwargs)
 
 
-def write_shard(
-    path: str | os.PathLike, groups: dict[str, dict[str, np.ndarray]], attrs: dict
-) -> dict:
-    """Write a shard atomically (temporary name in the same folder, fsync, rename).
-
-    Args:
-        path: Final path of the shard.
-        groups: {"grasps": {...}, "scenes": {...}, "views": {...}} arrays (see the module doc).
-        attrs: JSON-serialisable shard attributes (unit, object, style, seed, preset, ...);
-            counts and the content digest are added.
-
-    Returns:
-        The attributes as written (with ``content_digest``, ``n_grasps``, ``n_scenes``,
-        ``n_views``, ``n_success``).
-    """
-    path = pathlib.Path(path)
-    attrs = {
+def _full_attrs(groups: dict[str, dict[str, np.ndarray]], attrs: dict) -> dict:
+    return {
         **attrs,
         "format_version": FORMAT_VERSION,
         "generator_version": GENERATOR_VERSION,
@@ -135,17 +140,66 @@ def write_shard(
         "n_success": int(np.count_nonzero(groups["grasps"]["success"])),
         "content_digest": content_digest(groups),
     }
+
+
+def shard_image(groups: dict[str, dict[str, np.ndarray]], attrs: dict) -> tuple[bytes, dict]:
+    """A shard's file, built in memory: its bytes depend on the content and attributes only.
+
+    Args:
+        groups: {"grasps": {...}, "scenes": {...}, "views": {...}} arrays (see the module doc).
+        attrs: JSON-serialisable shard attributes; counts and the content digest are added.
+
+    Returns:
+        (the HDF5 file's bytes, the attributes as written).
+    """
+    attrs = _full_attrs(groups, attrs)
+    # The core driver keeps the whole file in memory; without a backing store nothing touches
+    # the disk, and the name only labels the file inside HDF5.
+    with h5py.File(
+        f"vrgrasp-shard-{uuid.uuid4().hex}.h5",
+        "w",
+        driver="core",
+        backing_store=False,
+        libver="earliest",
+        track_order=False,
+    ) as f:
+        for key in sorted(attrs):
+            value = attrs[key]
+            f.attrs[key] = (
+                json.dumps(value, sort_keys=True) if isinstance(value, (dict, list)) else value
+            )
+        for group in GROUPS:
+            g = _group(f, group)
+            for name in sorted(groups[group]):
+                _dataset(g, name, groups[group][name])
+        f.flush()
+        image = f.id.get_file_image()
+    return image, attrs
+
+
+def write_shard(
+    path: str | os.PathLike, groups: dict[str, dict[str, np.ndarray]], attrs: dict
+) -> dict:
+    """Write a shard atomically (built in memory, temporary name in the same folder, fsync, rename).
+
+    Args:
+        path: Final path of the shard.
+        groups: {"grasps": {...}, "scenes": {...}, "views": {...}} arrays (see the module doc).
+        attrs: JSON-serialisable shard attributes (unit, object, style, seed, preset, ...);
+            counts and the content digest are added.
+
+    Returns:
+        The attributes as written (with ``content_digest``, ``n_grasps``, ``n_scenes``,
+        ``n_views``, ``n_success``). The same content and attributes give the same bytes
+        (`shard_image`), so the file's sha256 is a function of them.
+    """
+    path = pathlib.Path(path)
+    image, attrs = shard_image(groups, attrs)
     tmp = path.with_name(f".{path.name}{TMP_MARK}{os.getpid()}-{uuid.uuid4().hex[:8]}")
     try:
-        with h5py.File(tmp, "w", libver="earliest", track_order=False) as f:
-            for key in sorted(attrs):
-                value = attrs[key]
-                f.attrs[key] = json.dumps(value) if isinstance(value, (dict, list)) else value
-            for group in GROUPS:
-                g = _group(f, group)
-                for name in sorted(groups[group]):
-                    _dataset(g, name, groups[group][name])
-        with open(tmp, "rb+") as fh:
+        with open(tmp, "wb") as fh:
+            fh.write(image)
+            fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     finally:

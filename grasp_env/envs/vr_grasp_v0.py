@@ -34,7 +34,7 @@ from grasp_env.envs.action import (
     validate_pose,
 )
 from grasp_env.objects import ObjectAsset, list_objects, resolve_object
-from grasp_env.sim import FAST, GripperConfig, TrialProtocol, World, get_protocol
+from grasp_env.sim import FAST, GripperConfig, TrialProtocol, World, get_protocol, require_display
 
 __all__ = ["VRGraspEnv"]
 
@@ -94,7 +94,10 @@ class VRGraspEnv(gym.Env, EzPickle):
 
     ## Arguments
     - `render_mode`: `None`, `"rgb_array"` (the scene with the gripper from a viewer camera) or
-      `"human"` (pybullet's GUI).
+      `"human"` (pybullet's GUI). `"human"` needs a display: without one (no `DISPLAY`, or no X
+      server answering there) the constructor raises `grasp_env.sim.DisplayUnavailableError`
+      within seconds, saying to use `"rgb_array"`, a display or a virtual one (`xvfb-run`),
+      instead of letting pybullet's GUI connect hang.
     - `split`: default object split, `"train"` (80 objects), `"test"` (21 novel) or `"all"`.
     - `camera`: a `CameraConfig` (resolution, field of view, distance, renderer).
     - `protocol`: `"fast"` (default) or `"reference"` or a `TrialProtocol`.
@@ -106,6 +109,14 @@ class VRGraspEnv(gym.Env, EzPickle):
     `info` after `step` holds `success`, `outcome` (`"success"`, `"collision"`, `"empty"` or
     `"dropped"`), the trial's measurements (`lift`, `opening_closed`, `contacts_left`,
     `contacts_right`, `min_distance`, `steps`) and the pose tried.
+
+    ## Errors and closing
+    A rejected call (an unknown object, a bad option, a NaN action) raises before it changes
+    anything, and the env keeps working: a correct `reset` and `step` may follow, also through
+    `gym.make` with Gymnasium's env checker (`grasp_env.envs.checker_guard`). `close()` is
+    final: it releases the simulator, may be called again, and every later `reset`, `step`,
+    `render` or `grasp` raises `RuntimeError` saying the env is closed; make a new env instead.
+    Memory stays flat over any number of episodes (`grasp_env.sim.World.rebuild`).
 
     ## Version History
     - v0: initial release.
@@ -145,6 +156,9 @@ class VRGraspEnv(gym.Env, EzPickle):
             raise ValueError(f"placement_jitter must be in [0, 0.1] metres, got {placement_jitter}")
         if len(elevations_deg) == 0:
             raise ValueError("elevations_deg must name at least one elevation")
+        if render_mode == "human":
+            # Before pybullet is asked for a window: its GUI connect hangs without a display.
+            require_display('render_mode="human" opens pybullet\'s GUI window')
         self.render_mode = render_mode
         self.split = split
         self.camera = camera or CameraConfig()
@@ -176,6 +190,7 @@ class VRGraspEnv(gym.Env, EzPickle):
         self._viewpoint: Viewpoint | None = None
         self._episode_info: dict[str, Any] = {}
         self._needs_reset = True
+        self._closed = False
 
     # -- public helpers ---------------------------------------------------------------------
     @property
@@ -197,8 +212,14 @@ class VRGraspEnv(gym.Env, EzPickle):
             raise RuntimeError("call reset() first")
         return self._viewpoint
 
+    @property
+    def closed(self) -> bool:
+        """Whether `close()` was called; a closed env refuses `reset`, `step` and the rest."""
+        return self._closed
+
     def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """The settled object's frame: position (3,) metres and quaternion (4,) xyzw, world."""
+        self._require_open("object_pose")
         state = self.world.object_state()
         return np.asarray(state.position), np.asarray(state.quaternion)
 
@@ -224,6 +245,7 @@ class VRGraspEnv(gym.Env, EzPickle):
         Returns:
             The trial's result as a dict (`outcome`, `success`, measurements).
         """
+        self._require_open("grasp")
         if self._needs_reset and self._observation is None:
             raise RuntimeError("call reset() before grasp()")
         position, quaternion = validate_pose(position, quaternion)
@@ -234,6 +256,7 @@ class VRGraspEnv(gym.Env, EzPickle):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Start an episode: pick and place an object, settle it, render the camera view."""
+        self._require_open("reset")
         super().reset(seed=seed)
         options = dict(options or {})
         unknown = sorted(set(options) - set(RESET_OPTIONS))
@@ -280,6 +303,7 @@ class VRGraspEnv(gym.Env, EzPickle):
         self, action: np.ndarray
     ) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
         """Run the grasp trial the action describes; the episode ends after it."""
+        self._require_open("step")
         if self._needs_reset:
             raise RuntimeError("the episode is over (or never started): call reset() first")
         action = validate_action(action)
@@ -299,6 +323,7 @@ class VRGraspEnv(gym.Env, EzPickle):
 
     def render(self) -> np.ndarray | None:
         """The scene (object, table and the gripper where it is now) from a viewer camera."""
+        self._require_open("render")
         if self.render_mode is None:
             gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
             return None
@@ -310,12 +335,24 @@ class VRGraspEnv(gym.Env, EzPickle):
         return self._render(viewpoint, viewer)[0]
 
     def close(self) -> None:
-        """Release the simulator; safe to call more than once."""
+        """Release the simulator for good; safe to call more than once.
+
+        A closed env stays closed: `reset`, `step`, `render` and `grasp` raise `RuntimeError`
+        afterwards (create a new env with `gym.make` to go on).
+        """
+        self._closed = True
         world = getattr(self, "world", None)
         if world is not None:
             world.close()
 
     # -- internals --------------------------------------------------------------------------
+    def _require_open(self, call: str) -> None:
+        if getattr(self, "_closed", False):
+            raise RuntimeError(
+                f"{call}() on a closed VRGraspEnv: close() was called and released its "
+                "simulator; create a new env with gym.make('VRGrasp-v0')"
+            )
+
     def _info(self) -> dict[str, Any]:
         """A fresh copy of the episode's info (callers may keep and modify what they get)."""
         return {

@@ -4,6 +4,7 @@
 pre-grasp pose into an outcome under a named `TrialProtocol`.
 """
 
+from grasp_env.sim.display import DisplayUnavailableError, display_problem, require_display
 from grasp_env.sim.gripper import Gripper, GripperConfig, gripper_urdf
 from grasp_env.sim.trial import (
     FAST,
@@ -17,6 +18,7 @@ from grasp_env.sim.trial import (
 from grasp_env.sim.world import ObjectState, World
 
 __all__ = [
+    "DisplayUnavailableError",
     "FAST",
     "OUTCOMES",
     "PROTOCOLS",
@@ -27,6 +29,8 @@ __all__ = [
     "TrialProtocol",
     "TrialResult",
     "World",
+    "display_problem",
     "get_protocol",
     "gripper_urdf",
+    "require_display",
 ]

@@ -5,8 +5,16 @@ Part of `grasp_env.sim`. pybullet never frees the collision shapes `loadURDF` cr
 episode (100 MB over 500). A single-link URDF with mesh geometry, like every VRGrasp object, is
 therefore read here and built with `createCollisionShape` / `createVisualShape` /
 `createMultiBody`, and the shapes are cached per connection, so an object's meshes are parsed
-once and every later episode only creates a body (about 1 kB). Anything else (several links,
-joints, primitive geometry) goes through `loadURDF`.
+once and every later episode only creates a body. Anything else (several links, joints,
+primitive geometry) goes through `loadURDF`.
+
+Creating a body still leaves memory behind that `removeBody` never frees: pybullet's
+`createMultiBody` wraps the shared collision shape in a new `btCompoundShape` per body, adding
+every convex hull of the object as a child again, and keeps it until `resetSimulation`. Measured
+with pybullet 3.2.7: about 450 bytes per hull plus about 2 kB per body, 5 kB for a 7-hull bottle,
+100 kB for a 236-hull teapot, 50 kB for the average object (109 hulls). `BodyFactory` therefore
+keeps an estimate of that memory (`unfreed_bytes`) so that the world can start afresh
+(`World.rebuild`) before it adds up.
 """
 
 from __future__ import annotations
@@ -18,7 +26,13 @@ from pathlib import Path
 
 import pybullet
 
-__all__ = ["BodySpec", "parse_simple_urdf", "BodyFactory"]
+__all__ = ["BodySpec", "parse_simple_urdf", "count_hulls", "BodyFactory"]
+
+# What one body leaves behind until `resetSimulation` (pybullet 3.2.7, measured; see above).
+UNFREED_BYTES_PER_BODY = 2048
+UNFREED_BYTES_PER_HULL = 450
+# `loadURDF` also leaks the collision shapes it creates (PHYSICS_NOTES.md: about 200 kB a load).
+UNFREED_BYTES_PER_URDF_LOAD = 200_000
 
 
 @dataclass(frozen=True)
@@ -137,6 +151,23 @@ def parse_simple_urdf(path: str | os.PathLike) -> BodySpec | None:
     )
 
 
+def count_hulls(obj_path: str | os.PathLike) -> int:
+    """Number of convex hulls pybullet makes of a collision OBJ: one per `o`/`g` group (>= 1).
+
+    Args:
+        obj_path: The collision mesh.
+
+    Returns:
+        The number of groups, at least 1.
+    """
+    groups = 0
+    with open(obj_path, "rb") as handle:
+        for line in handle:
+            if line.startswith((b"o ", b"g ")):
+                groups += 1
+    return max(groups, 1)
+
+
 class BodyFactory:
     """Creates object bodies in one connection, parsing each URDF's meshes only once.
 
@@ -147,6 +178,28 @@ class BodyFactory:
     def __init__(self, client) -> None:
         self._p = client
         self._shapes: dict[tuple, tuple[BodySpec, int, int]] = {}
+        # Hull counts per file, kept across `forget_shapes` (the files do not change).
+        self._hulls: dict[tuple, int] = {}
+        self.unfreed_bytes = 0
+
+    def forget_shapes(self) -> None:
+        """Drop the cached shape ids, after `resetSimulation` deleted the shapes themselves."""
+        self._shapes.clear()
+        self.unfreed_bytes = 0
+
+    def unfreed_bytes_of(self, urdf_path: str | os.PathLike) -> int:
+        """Estimated memory a body of this URDF leaves behind until `resetSimulation`, bytes."""
+        path = Path(urdf_path)
+        key = self._key(path) if path.is_file() else None
+        if key is None:
+            return 0
+        if key not in self._hulls:
+            spec = parse_simple_urdf(path)
+            self._hulls[key] = -1 if spec is None else count_hulls(spec.collision_path)
+        hulls = self._hulls[key]
+        if hulls < 0:
+            return UNFREED_BYTES_PER_URDF_LOAD
+        return UNFREED_BYTES_PER_BODY + UNFREED_BYTES_PER_HULL * hulls
 
     def _key(self, path: Path) -> tuple:
         stat = path.stat()
@@ -163,6 +216,7 @@ class BodyFactory:
         if not path.is_file():
             raise FileNotFoundError(f"object URDF not found: {path}")
         key = self._key(path)
+        self.unfreed_bytes += self.unfreed_bytes_of(path)
         cached = self._shapes.get(key)
         if cached is None:
             spec = parse_simple_urdf(path)

@@ -2,31 +2,51 @@
 
 Part of `grasp_env.sim` (the pybullet boundary), split from `world.py` so each reads at once.
 `World.run_trial` restores the settled state and calls `run_trial` here; the protocol (time
-step, phases, early exits) comes from `grasp_env.sim.trial`.
+step, phases, early exits) comes from `grasp_env.sim.trial`. This module sits below the world:
+it never imports `world.py` (no import cycle) and needs of the world only what `TrialScene`
+lists, which `World` provides.
 """
 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
+from grasp_env.sim.gripper import Gripper
 from grasp_env.sim.trial import TrialProtocol, TrialResult, lift_profile, shake_offset
 
-if TYPE_CHECKING:
-    from grasp_env.sim.world import World
+__all__ = ["TrialScene", "run_trial"]
 
-__all__ = ["run_trial"]
+
+class TrialScene(Protocol):
+    """What a trial needs of the scene it runs in (`grasp_env.sim.World` is one)."""
+
+    gripper: Gripper
+
+    def object_com(self) -> tuple[float, float, float]:
+        """The object's centre of mass, world, metres."""
+
+    def preshape(
+        self, position: np.ndarray, quaternion: np.ndarray, protocol: TrialProtocol | None = None
+    ) -> tuple[float | None, float]:
+        """The widest collision-free opening at a pose (or None) and the distance there."""
+
+    def step(self) -> None:
+        """Advance the physics by one time step."""
+
+    def finger_contacts(self) -> tuple[int, int]:
+        """Contact points between each finger and the object."""
 
 
 def run_trial(
-    world: World, position: np.ndarray, quaternion: np.ndarray, protocol: TrialProtocol
+    world: TrialScene, position: np.ndarray, quaternion: np.ndarray, protocol: TrialProtocol
 ) -> TrialResult:
     """Run one trial from the world's current (restored, settled) state.
 
     Args:
-        world: The world, restored to its settled state.
+        world: The scene (a `World`), restored to its settled state.
         position: (3,) pre-grasp position of the gripper frame, world, metres.
         quaternion: (4,) pre-grasp orientation, xyzw.
         protocol: How to simulate and judge.
@@ -110,7 +130,7 @@ def run_trial(
 
 
 def _result(
-    world: World,
+    world: TrialScene,
     outcome: str,
     com_start: float,
     preshape: float,

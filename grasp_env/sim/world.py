@@ -5,6 +5,12 @@
 one process. Trials are made independent of history by settling the object once, saving the
 physics state, and restoring it before every trial (bit-identical to a fresh world,
 PHYSICS_NOTES.md).
+
+Memory stays flat over any number of episodes: every object body pybullet creates leaves memory
+behind that only `resetSimulation` frees (`grasp_env.sim.bodies`), so a world rebuilds its scene
+(`World.rebuild`: reset the simulation, table, gripper) once that memory would pass
+`rebuild_budget_bytes`. A rebuilt world is a fresh world, and a fresh body in a fresh world is
+what every episode gets anyway, so results do not depend on when rebuilds happen.
 """
 
 from __future__ import annotations
@@ -23,14 +29,18 @@ from pybullet_utils.bullet_client import BulletClient
 
 from grasp_env.sim import rollout
 from grasp_env.sim.bodies import BodyFactory
+from grasp_env.sim.display import require_display
 from grasp_env.sim.gripper import Gripper, GripperConfig
 from grasp_env.sim.trial import FAST, TrialProtocol, TrialResult, get_protocol
 
-__all__ = ["World", "ObjectState", "RENDERER_FLAGS"]
+__all__ = ["World", "ObjectState", "RENDERER_FLAGS", "REBUILD_BUDGET_BYTES"]
 
 RENDERER_FLAGS = {"tiny": pybullet.ER_TINY_RENDERER, "egl": pybullet.ER_BULLET_HARDWARE_OPENGL}
 TABLE_HALF_EXTENT = 0.6  # metres; the table top is the square |x|, |y| <= this at z = 0
 TABLE_FRICTION = 0.6
+# Unfreed body memory (estimated, `grasp_env.sim.bodies`) after which the scene is rebuilt: about
+# 80 average objects. Rebuilding costs ~20 ms, plus ~2 ms per object for re-reading its meshes.
+REBUILD_BUDGET_BYTES = 4 * 2**20
 
 
 @contextlib.contextmanager
@@ -82,6 +92,13 @@ class World:
         renderer: "tiny" (CPU TinyRenderer, always available) or "egl" (pybullet's EGL plugin,
             GPU-accelerated where a GPU and its EGL driver exist). The EGL plugin only draws
             bodies created after it is loaded, so it is loaded here, before anything else.
+        rebuild_budget_bytes: Rebuild the scene (`rebuild`) when loading the next object would
+            leave more than this much unfreed pybullet memory, bytes. Defaults to
+            `REBUILD_BUDGET_BYTES` (4 MiB).
+
+    Raises:
+        DisplayUnavailableError: `gui=True` without a usable display (checked before pybullet
+            is asked for a window: its GUI connect hangs without one).
     """
 
     def __init__(
@@ -90,13 +107,24 @@ class World:
         gripper: GripperConfig | None = None,
         gui: bool = False,
         renderer: str = "tiny",
+        rebuild_budget_bytes: int = REBUILD_BUDGET_BYTES,
     ) -> None:
         if renderer not in RENDERER_FLAGS:
             raise ValueError(
                 f"unknown renderer {renderer!r}; expected one of {sorted(RENDERER_FLAGS)}"
             )
+        if int(rebuild_budget_bytes) < 0:
+            raise ValueError(f"rebuild_budget_bytes must be >= 0, got {rebuild_budget_bytes!r}")
         self.protocol = get_protocol(protocol)
         self.renderer = renderer
+        self.rebuild_budget_bytes = int(rebuild_budget_bytes)
+        self.rebuilds = 0
+        self._closed = True  # until connected, so close() and __del__ have nothing to do
+        if gui:
+            require_display(
+                "World(gui=True) opens pybullet's GUI window",
+                instead="use World(gui=False) (headless; World.render() still draws images)",
+            )
         with _silenced_stdout():  # the C library prints "argv[0]=" on connect
             self._p = BulletClient(pybullet.GUI if gui else pybullet.DIRECT)
         cid = self._p._client
@@ -107,21 +135,47 @@ class World:
             pybullet.getBasePositionAndOrientation, physicsClientId=cid
         )
         self._base_velocity = functools.partial(pybullet.getBaseVelocity, physicsClientId=cid)
+        self._closed = False
         self._egl_plugin: int | None = None
         if renderer == "egl":
             self._load_egl()
+        self._gripper_config = gripper or GripperConfig()
+        self._bodies = BodyFactory(self._p)
+        self.object_id: int | None = None
+        self._object_inertial_offset = np.zeros(3)
+        self._snapshot: int | None = None
+        self._build_scene()
+
+    # -- setup ------------------------------------------------------------------------------
+    def _build_scene(self) -> None:
+        """Physics parameters, gravity, table and gripper in the (empty) connection."""
         self._physics_key: tuple[float, int] | None = None
         self._set_physics(self.protocol)
         self._p.setGravity(0.0, 0.0, -9.81)
         self.table = self._make_table()
-        self._bodies = BodyFactory(self._p)
-        self.gripper = Gripper(self._p, gripper or GripperConfig())
-        self.object_id: int | None = None
-        self._object_inertial_offset = np.zeros(3)
-        self._snapshot: int | None = None
-        self._closed = False
+        self.gripper = Gripper(self._p, self._gripper_config)
 
-    # -- setup ------------------------------------------------------------------------------
+    def rebuild(self) -> None:
+        """Start the scene afresh: reset the simulation, then recreate the table and gripper.
+
+        Frees what bodies created since the last rebuild left behind (`grasp_env.sim.bodies`)
+        and removes the current object; `load_object` calls this itself when the unfreed
+        memory would pass `rebuild_budget_bytes`. Body ids start again from the beginning, so
+        do not keep ids across a rebuild (`object_id`, `table` and `gripper` are replaced).
+        """
+        self._require_open()
+        self._p.resetSimulation()
+        self._bodies.forget_shapes()
+        self.object_id = None
+        self._snapshot = None
+        self._build_scene()
+        self.rebuilds += 1
+
+    @property
+    def unfreed_bytes(self) -> int:
+        """Estimated pybullet memory held by bodies created since the last rebuild, bytes."""
+        return self._bodies.unfreed_bytes
+
     def _set_physics(self, protocol: TrialProtocol) -> None:
         key = (protocol.time_step, int(protocol.solver_iterations))
         if key == self._physics_key:
@@ -164,12 +218,17 @@ class World:
         A new body is created every time: reusing a loaded body through saveState /
         restoreState left contact caches behind that changed the settled pose in the 5th
         decimal, and a seed must mean the same scene whatever came before. The meshes are
-        parsed once per connection (`grasp_env.sim.bodies`), so this costs well under 1 ms.
+        parsed once per connection (`grasp_env.sim.bodies`), so this costs well under 1 ms;
+        every so often the scene is rebuilt first to free what old bodies left (`rebuild`).
 
         Returns:
             The pybullet body id.
         """
+        self._require_open()
         self.remove_object()
+        held = self._bodies.unfreed_bytes
+        if held and held + self._bodies.unfreed_bytes_of(urdf_path) > self.rebuild_budget_bytes:
+            self.rebuild()
         body = self._bodies.create(urdf_path, tuple(position), tuple(quaternion))
         self.object_id = body
         self._object_inertial_offset = np.asarray(
@@ -252,11 +311,17 @@ class World:
 
     def restore(self) -> None:
         """Return the world to the state saved by the last `settle` (object at rest)."""
+        self._require_open()
         if self._snapshot is None:
             raise RuntimeError("World.restore() needs a settled object: call settle() first")
         self._p.restoreState(self._snapshot)
 
+    def _require_open(self) -> None:
+        if self._closed:
+            raise RuntimeError("this World is closed (close() was called); create a new World")
+
     def _require_object(self) -> None:
+        self._require_open()
         if self.object_id is None:
             raise RuntimeError("no object in the world: call load_object() first")
 
@@ -367,6 +432,7 @@ class World:
         Returns:
             The outcome and its measurements.
         """
+        self._require_open()
         proto = self.protocol if protocol is None else get_protocol(protocol)
         self._set_physics(proto)
         self.restore()
@@ -400,11 +466,12 @@ class World:
             rgb (H, W, 3) uint8, zbuffer (H, W) float32 in [0, 1] (non-linear OpenGL depth), and
             segmentation (H, W) int32 holding the body id under each pixel (-1: background).
         """
+        self._require_open()
+        renderer = self.renderer if renderer is None else renderer
         if renderer not in RENDERER_FLAGS:
             raise ValueError(
                 f"unknown renderer {renderer!r}; expected one of {sorted(RENDERER_FLAGS)}"
             )
-        renderer = self.renderer if renderer is None else renderer
         if renderer == "egl" and self._egl_plugin is None:
             raise ValueError("renderer='egl' needs a World created with renderer='egl'")
         _, _, rgba, zbuffer, seg = self._p.getCameraImage(
@@ -442,9 +509,14 @@ class World:
         """The connection (for inspection; other modules must not call pybullet through it)."""
         return self._p
 
+    @property
+    def closed(self) -> bool:
+        """Whether `close` was called (a closed world refuses every simulation call)."""
+        return self._closed
+
     def close(self) -> None:
         """Disconnect; calling it again is a no-op."""
-        if self._closed:
+        if getattr(self, "_closed", True):
             return
         self._closed = True
         try:

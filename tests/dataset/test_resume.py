@@ -52,7 +52,7 @@ def _shard_contents(root) -> dict:
     return {p.name: shard_attrs(p) for p in sorted((root / "shards").glob("unit_*.h5"))}
 
 
-def test_kill_and_resume_gives_identical_dataset(tmp_path, tiny_preset_dict):
+def test_kill_and_resume_gives_identical_dataset(tmp_path, tiny_preset_dict, shard_bytes):
     preset = tmp_path / "resume.json"
     preset.write_text(
         json.dumps(
@@ -91,10 +91,11 @@ def test_kill_and_resume_gives_identical_dataset(tmp_path, tiny_preset_dict):
     assert proc.wait(timeout=300) == 0
     assert not list((out / "shards").glob(".*"))  # temporary files cleaned up
     assert read_manifest(out)["digest"] == read_manifest(reference)["digest"]
-    # Every shard holds the same records and attributes as the uninterrupted run's. (File
-    # bytes matched too in most runs, but once in about eight, under load, one shard's bytes
-    # differed with equal content: HDF5 does not promise byte-stable files; see the note.)
+    # Every shard holds the same records and attributes as the uninterrupted run's, and the same
+    # bytes: a shard's file is a function of its content (grasp_env.dataset.storage; with LZF
+    # compression one shard in about eight runs differed in bytes with equal content).
     assert _shard_contents(out) == _shard_contents(reference)
+    assert shard_bytes(out) == shard_bytes(reference)
     assert verify_dataset(out)["ok"]
 
 

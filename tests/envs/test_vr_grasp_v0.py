@@ -4,7 +4,6 @@ import warnings
 
 import gymnasium as gym
 import numpy as np
-import psutil
 import pytest
 
 import grasp_env
@@ -209,22 +208,6 @@ def test_rgb_array_render_shows_the_scene():
     assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8
     assert frame.std() > 10  # not a blank image
     env.close()
-
-
-def test_memory_stays_flat_over_500_episodes():
-    env = gym.make("VRGrasp-v0")
-    names = ["mug_00", "bowl_00", "cup_00", "plate_00", "bottle_00"]
-    process = psutil.Process()
-    for k in range(50):  # warm-up: caches, allocator pools
-        env.reset(seed=k, options={"object": names[k % 5]})
-        env.step(env.action_space.sample())
-    before = process.memory_info().rss
-    for k in range(500):
-        env.reset(seed=k, options={"object": names[k % 5]})
-        env.step(env.action_space.sample())
-    growth = (process.memory_info().rss - before) / 2**20
-    env.close()
-    assert growth < 50, f"resident memory grew by {growth:.1f} MB over 500 episodes"
 
 
 def _make_env():

@@ -110,3 +110,36 @@ def test_protocol_validation():
         GripperConfig(max_opening=0.05)
     with pytest.raises(ValueError, match="grip_force"):
         GripperConfig(grip_force=float("nan"))
+
+
+def test_world_after_close_says_closed(box_urdf):
+    world = World()
+    world.close()
+    world.close()
+    assert world.closed
+    with pytest.raises(RuntimeError, match="closed"):
+        world.load_object(str(box_urdf), (0.0, 0.0, 0.0))
+
+
+def test_rebuild_frees_bodies_and_keeps_results(box_urdf):
+    """Past its budget the world rebuilds its scene; trials come out bit-identical."""
+    pose = (np.array([0.0, 0.0, 0.085]), TOP_DOWN)
+    fresh = World(FAST)
+    fresh.load_object(str(box_urdf), (0.0, 0.0, 0.0005))
+    fresh.settle()
+    expected = fresh.run_trial(*pose)
+    per_body = fresh.unfreed_bytes
+    assert 2000 < per_body < 10_000  # one body of a one-hull box
+    fresh.close()
+
+    world = World(FAST, rebuild_budget_bytes=3 * per_body)
+    for k in range(7):
+        world.load_object(str(box_urdf), (0.0, 0.0, 0.0005))
+        assert world.unfreed_bytes <= 3 * per_body
+        world.settle()
+        assert world.run_trial(*pose) == expected, k
+    assert world.rebuilds == 2  # loads 4 and 7 went past the budget
+    assert world.object_id == 2  # ids start again after a rebuild: table 0, gripper 1
+    world.close()
+    with pytest.raises(ValueError, match="rebuild_budget_bytes"):
+        World(rebuild_budget_bytes=-1)
