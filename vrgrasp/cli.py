@@ -139,6 +139,9 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--objects", nargs="*", default=None, help="object names (default: novel)")
     demo.set_defaults(func=_demo)
     _add_dataset(sub)
+    from vrgrasp.critic_cli import add_critic
+
+    add_critic(sub)
     return parser
 
 

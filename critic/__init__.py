@@ -1,0 +1,22 @@
+"""The geometry-aware grasp critic (PyTorch): shape network, projection layer, outcome networks.
+
+    import critic
+    c = critic.load("geometry-aware")           # or "baseline", or a checkpoint path
+    p = c.score(obs, poses)                     # (N, 7) world poses -> (N,) probabilities
+    occupancy, lower = c.predict_shape(obs)     # (32, 32, 32) in the world-aligned grid
+
+This package imports torch and never pybullet; it reads data through `grasp_env.dataset` and
+cameras through `grasp_env.camera`.
+"""
+
+from grasp_env import __version__
+
+__all__ = ["GraspCritic", "load", "__version__"]
+
+
+def __getattr__(name: str):
+    if name in ("GraspCritic", "load"):
+        from critic import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

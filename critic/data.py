@@ -1,0 +1,317 @@
+"""The critic's data room: a generated dataset packed into per-scene tensors (numpy, torch).
+
+The critic reads the dataset only through `grasp_env.dataset` (the manifest, `load_shard` with
+its checksums). Training draws a scene, encodes one of its views once and scores all of the
+scene's grasps (about 29 per training scene, 100 per evaluation scene), and supervises the
+shape network with other views of the same scene, so the unit of data is the scene, not the
+grasp. `pack_scenes` turns the shards into `SceneSet`: every kept view at 64 x 64 (RGB by 2 x 2
+averaging, depth and mask by taking one pixel of each 2 x 2 block, so the projection layer's
+rays line up with them exactly: stride 2, offset 1 of the 128 x 128 original) plus the
+grasps. The pack is cached beside the dataset under ``critic_cache/``, keyed by the dataset's
+content digest and the packing parameters; a cache that does not load is rebuilt.
+
+Memory: about 24 kB per view, 0.6 GB for the 23,490 training views of ``full``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import pathlib
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from grasp_env.dataset import load_shard
+from grasp_env.dataset.storage import read_manifest
+from grasp_env.objects import CATEGORIES
+
+__all__ = ["IMAGE_SIZE", "PIXEL_OFFSET", "PIXEL_STRIDE", "SceneSet", "pack_scenes", "prepare_views"]
+
+IMAGE_SIZE: int = 64
+"""Side of the images the critic's networks see, pixels."""
+PIXEL_STRIDE: int = 2
+"""Subsampling of the dataset's 128 x 128 views to `IMAGE_SIZE` (depth and mask)."""
+PIXEL_OFFSET: int = 1
+"""Which pixel of each 2 x 2 block depth and mask keep (see `critic.projection`)."""
+PACK_VERSION = 1
+
+
+@dataclass
+class SceneSet:
+    """Scenes, their views and their grasps, as flat tensors with index arrays.
+
+    Attributes:
+        rgb: (V, 3, 64, 64) uint8.
+        depth: (V, 64, 64) float16, metres along the optical axis (background: the far plane).
+        mask: (V, 64, 64) uint8 in {0, 1}.
+        view_matrix: (V, 16) float32, OpenGL, column-major, of the 128 x 128 camera.
+        projection_matrix: (V, 16) float32, same.
+        view_elevation: (V,) float32, degrees.
+        view_scene: (V,) int64, the scene of each view.
+        scene_object: (S,) int64 index into `objects`.
+        scene_pose: (S, 7) float64, the settled object's pose (ground truth, evaluation only).
+        grasp_pose: (G, 7) float32, world xyz metres + quaternion xyzw.
+        grasp_success: (G,) float32 in {0, 1}.
+        grasp_scene: (G,) int64.
+        grasp_outcome: (G,) int64 (index into `grasp_env.sim.OUTCOMES`).
+        grasp_perturb_m: (G,) float32, position perturbation from the demonstration, metres.
+        grasp_perturb_deg: (G,) float32, angular perturbation, degrees.
+        objects: object names; categories: their categories.
+        width, height: the original camera's image size, pixels.
+        digest: the source dataset's content digest; meta: packing parameters.
+    """
+
+    rgb: torch.Tensor
+    depth: torch.Tensor
+    mask: torch.Tensor
+    view_matrix: torch.Tensor
+    projection_matrix: torch.Tensor
+    view_elevation: torch.Tensor
+    view_scene: torch.Tensor
+    scene_object: torch.Tensor
+    scene_pose: torch.Tensor
+    grasp_pose: torch.Tensor
+    grasp_success: torch.Tensor
+    grasp_scene: torch.Tensor
+    grasp_outcome: torch.Tensor
+    grasp_perturb_m: torch.Tensor
+    grasp_perturb_deg: torch.Tensor
+    objects: list[str]
+    categories: list[str]
+    width: int
+    height: int
+    digest: str
+    meta: dict = field(default_factory=dict)
+    _scene_views: list | None = field(default=None, repr=False)
+    _scene_grasps: list | None = field(default=None, repr=False)
+
+    @property
+    def n_scenes(self) -> int:
+        """Number of scenes."""
+        return len(self.scene_object)
+
+    def scene_category(self) -> np.ndarray:
+        """(S,) int64 index into `grasp_env.CATEGORIES` of each scene's object."""
+        cat = np.array([CATEGORIES.index(c) for c in self.categories], np.int64)
+        return cat[self.scene_object.numpy()]
+
+    def views_of(self, scene: int, elevations: tuple[float, ...] | None = None) -> np.ndarray:
+        """(K,) indices of the scene's views, optionally only those at `elevations` (degrees)."""
+        if self._scene_views is None:
+            self._scene_views = _group_by(self.view_scene.numpy(), self.n_scenes)
+        views = self._scene_views[scene]
+        if elevations is not None:
+            elev = self.view_elevation.numpy()[views]
+            views = views[np.isclose(elev[:, None], np.asarray(elevations)[None]).any(1)]
+        return views
+
+    def grasps_of(self, scene: int) -> np.ndarray:
+        """(G_s,) indices of the scene's grasps."""
+        if self._scene_grasps is None:
+            self._scene_grasps = _group_by(self.grasp_scene.numpy(), self.n_scenes)
+        return self._scene_grasps[scene]
+
+
+def _group_by(keys: np.ndarray, n: int) -> list[np.ndarray]:
+    order = np.argsort(keys, kind="stable")
+    bounds = np.searchsorted(keys[order], np.arange(n + 1))
+    return [order[bounds[i] : bounds[i + 1]] for i in range(n)]
+
+
+def prepare_views(rgb: np.ndarray, depth: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Reduce 128 x 128 views to what the critic sees (`IMAGE_SIZE`).
+
+    Args:
+        rgb: (V, H, W, 3) uint8.
+        depth: (V, H, W) float32 metres.
+        mask: (V, H, W) uint8.
+
+    Returns:
+        rgb (V, 3, h, w) uint8 (2 x 2 means), depth (V, h, w) float16 and mask (V, h, w) uint8
+        (pixel ``(2i + 1, 2j + 1)`` of the original), ``h = H // 2``.
+
+    Raises:
+        ValueError: for images whose size is not twice `IMAGE_SIZE`.
+    """
+    if rgb.ndim != 4 or rgb.shape[-1] != 3 or rgb.shape[1:3] != (2 * IMAGE_SIZE,) * 2:
+        raise ValueError(
+            f"views must be (V, {2 * IMAGE_SIZE}, {2 * IMAGE_SIZE}, 3) RGB, got {rgb.shape}"
+        )
+    v, h, w, _ = rgb.shape
+    small = rgb.reshape(v, h // 2, 2, w // 2, 2, 3).astype(np.float32).mean((2, 4))
+    rgb_small = np.rint(small).astype(np.uint8).transpose(0, 3, 1, 2)
+    depth_small = depth[:, PIXEL_OFFSET::PIXEL_STRIDE, PIXEL_OFFSET::PIXEL_STRIDE]
+    mask_small = mask[:, PIXEL_OFFSET::PIXEL_STRIDE, PIXEL_OFFSET::PIXEL_STRIDE]
+    return (
+        np.ascontiguousarray(rgb_small),
+        np.ascontiguousarray(depth_small.astype(np.float16)),
+        np.ascontiguousarray((mask_small > 0).astype(np.uint8)),
+    )
+
+
+def _cache_key(digest: str, split: str, elevations, objects) -> str:
+    spec = {
+        "digest": digest,
+        "split": split,
+        "elevations": None if elevations is None else sorted(float(e) for e in elevations),
+        "objects": None if objects is None else sorted(objects),
+        "version": PACK_VERSION,
+        "image_size": IMAGE_SIZE,
+    }
+    return hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def pack_scenes(
+    root: str | os.PathLike,
+    split: str,
+    elevations: tuple[float, ...] | None = None,
+    objects: list[str] | None = None,
+    cache: bool = True,
+    allow_incomplete: bool = False,
+    progress: bool = True,
+) -> SceneSet:
+    """Pack a dataset's scenes for the critic (cached beside the dataset).
+
+    Args:
+        root: The dataset folder (as written by ``vrgrasp dataset generate``).
+        split: ``"train"`` or ``"test"`` (the novel objects).
+        elevations: Keep only views at these elevations (degrees); None keeps all.
+        objects: Keep only these objects; None keeps all of the split.
+        cache: Read and write ``root/critic_cache/``.
+        allow_incomplete: Pack the finished units of an unfinished dataset.
+        progress: Show a progress bar.
+
+    Returns:
+        The scenes.
+
+    Raises:
+        ValueError: for a bad split, an incomplete dataset (unless allowed), or no scenes.
+        grasp_env.dataset.CorruptShardError: naming a shard that fails its checks.
+    """
+    if split not in ("train", "test"):
+        raise ValueError(f"split must be 'train' or 'test', got {split!r}")
+    root = pathlib.Path(root)
+    manifest = read_manifest(root)
+    if not manifest.get("complete") and not allow_incomplete:
+        raise ValueError(
+            f"{root} is incomplete ({len(manifest['units'])}/{manifest['n_units']} units); "
+            "finish it (vrgrasp dataset generate resumes) or pass allow_incomplete"
+        )
+    entries = {
+        int(k): e
+        for k, e in manifest["units"].items()
+        if e["split"] == split and (objects is None or e["object"] in objects)
+    }
+    if not entries:
+        raise ValueError(f"{root} holds no {split!r} units for objects={objects}")
+    h = hashlib.sha256()
+    for k in sorted(entries):
+        h.update(f"{k}:{entries[k]['content_digest']}\n".encode())
+    digest = h.hexdigest()
+    path = root / "critic_cache" / f"{split}-{_cache_key(digest, split, elevations, objects)}.pt"
+    if cache and path.is_file():
+        try:
+            return _from_state(torch.load(path, weights_only=False))
+        except Exception:  # noqa: BLE001 - any unreadable cache is rebuilt from the shards
+            path.unlink(missing_ok=True)
+    scenes = _pack(root, entries, elevations, digest, progress)
+    scenes.meta = {"split": split, "elevations": elevations, "units": len(entries)}
+    if cache:
+        path.parent.mkdir(exist_ok=True)
+        tmp = path.with_suffix(f".tmp-{os.getpid()}")
+        torch.save(_to_state(scenes), tmp)
+        os.replace(tmp, path)
+    return scenes
+
+
+def _pack(root, entries, elevations, digest, progress) -> SceneSet:
+    lists: dict[str, list] = {k: [] for k in _ARRAYS}
+    objects: list[str] = []
+    categories: list[str] = []
+    n_scenes = 0
+    width = height = 0
+    for key in tqdm(sorted(entries), desc="packing scenes", disable=not progress, unit="shard"):
+        shard = load_shard(root / entries[key]["file"])
+        name = shard["attrs"]["object"]
+        if name not in objects:
+            objects.append(name)
+            categories.append(shard["attrs"]["category"])
+        views, scenes_g, grasps = shard["views"], shard["scenes"], shard["grasps"]
+        keep = np.ones(len(views["scene"]), bool)
+        if elevations is not None:
+            keep = np.isclose(views["elevation_deg"][:, None], np.asarray(elevations)[None]).any(1)
+        height, width = views["depth"].shape[1:3]
+        rgb, depth, mask = prepare_views(
+            views["rgb"][keep], views["depth"][keep], views["mask"][keep]
+        )
+        lists["rgb"].append(rgb)
+        lists["depth"].append(depth)
+        lists["mask"].append(mask)
+        lists["view_matrix"].append(views["view_matrix"][keep].astype(np.float32))
+        lists["projection_matrix"].append(views["projection_matrix"][keep].astype(np.float32))
+        lists["view_elevation"].append(views["elevation_deg"][keep].astype(np.float32))
+        lists["view_scene"].append(views["scene"][keep].astype(np.int64) + n_scenes)
+        s = len(scenes_g["object_pose"])
+        lists["scene_object"].append(np.full(s, objects.index(name), np.int64))
+        lists["scene_pose"].append(scenes_g["object_pose"].astype(np.float64))
+        lists["grasp_pose"].append(grasps["pose"].astype(np.float32))
+        lists["grasp_success"].append(grasps["success"].astype(np.float32))
+        lists["grasp_scene"].append(grasps["scene"].astype(np.int64) + n_scenes)
+        lists["grasp_outcome"].append(grasps["outcome"].astype(np.int64))
+        lists["grasp_perturb_m"].append(grasps["perturb_position_m"].astype(np.float32))
+        lists["grasp_perturb_deg"].append(grasps["perturb_angle_deg"].astype(np.float32))
+        n_scenes += s
+    arrays = {k: torch.from_numpy(np.concatenate(v)) for k, v in lists.items()}
+    return SceneSet(
+        **arrays,
+        objects=objects,
+        categories=categories,
+        width=int(width),
+        height=int(height),
+        digest=digest,
+    )
+
+
+_ARRAYS = (
+    "rgb",
+    "depth",
+    "mask",
+    "view_matrix",
+    "projection_matrix",
+    "view_elevation",
+    "view_scene",
+    "scene_object",
+    "scene_pose",
+    "grasp_pose",
+    "grasp_success",
+    "grasp_scene",
+    "grasp_outcome",
+    "grasp_perturb_m",
+    "grasp_perturb_deg",
+)
+
+
+def _to_state(scenes: SceneSet) -> dict:
+    state = {k: getattr(scenes, k) for k in _ARRAYS}
+    state.update(
+        objects=scenes.objects,
+        categories=scenes.categories,
+        width=scenes.width,
+        height=scenes.height,
+        digest=scenes.digest,
+        meta=scenes.meta,
+        version=PACK_VERSION,
+    )
+    return state
+
+
+def _from_state(state: dict) -> SceneSet:
+    if state.get("version") != PACK_VERSION:
+        raise ValueError("stale critic cache")
+    state = dict(state)
+    state.pop("version")
+    return SceneSet(**state)

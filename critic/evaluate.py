@@ -1,0 +1,486 @@
+"""The critic's evaluation room: the paper's Tables I and II, shape IoU, calibration, figures.
+
+Every grasp of the novel objects' balanced evaluation set is scored from each view of its
+scene at each elevation (15 and 45 seen in training, 30 and 60 novel), as the paper does, and
+the accuracy (threshold 0.5) is reported per category and overall, next to the paper's
+numbers. Also: accuracy on training objects, ROC-AUC, calibration (reliability diagram),
+accuracy by perturbation size, and the shape network's IoU against the voxelized true mesh
+with the paper's Fig. 4 (input view, predicted and true occupancy).
+
+    vrgrasp critic evaluate --data data/full --out docs
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import time
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from critic.api import GraspCritic
+from critic.data import SceneSet
+from critic.inputs import pose_batch, pose_rotations
+from critic.train import _views
+from critic.voxelize import TRUE_OCCUPIED, voxelize_object
+
+__all__ = [
+    "PAPER",
+    "accuracy_table",
+    "roc_auc",
+    "score_scenes",
+    "shape_iou",
+    "write_report",
+]
+
+PAPER = {
+    "seen": {"baseline": 71.4, "geometry-aware": 77.3},
+    "novel": {"baseline": 69.5, "geometry-aware": 75.3},
+}
+"""The paper's overall accuracies (%) on its own data, seen and novel elevations (DGGN)."""
+ELEVATION_GROUPS = {"seen": (15.0, 45.0), "novel": (30.0, 60.0)}
+
+
+def score_scenes(
+    critic: GraspCritic,
+    scenes: SceneSet,
+    elevations: tuple[float, ...] | None = None,
+    scene_ids: np.ndarray | None = None,
+    views_per_batch: int = 16,
+    progress: bool = True,
+) -> dict[str, np.ndarray]:
+    """Score every grasp of the scenes from every view of the scenes at the elevations.
+
+    Args:
+        critic: The critic.
+        scenes: Packed scenes (`critic.data.pack_scenes`).
+        elevations: Views to use (degrees); None: all.
+        scene_ids: Scenes to use; None: all.
+        views_per_batch: Views encoded per network call.
+        progress: Show a progress bar.
+
+    Returns:
+        Flat arrays, one row per (view, grasp): "probability", "success", "elevation",
+        "category" (index into `grasp_env.CATEGORIES`), "scene", "grasp", "perturb_m",
+        "perturb_deg".
+    """
+    ids = np.arange(scenes.n_scenes) if scene_ids is None else np.asarray(scene_ids)
+    views = np.concatenate([scenes.views_of(int(s), elevations) for s in ids])
+    category = scenes.scene_category()
+    rows: dict[str, list] = {k: [] for k in ("probability", "view", "grasp")}
+    model, device = critic.model, critic.device
+    bar = tqdm(total=len(views), desc=f"scoring {critic.kind}", disable=not progress, unit="view")
+    with torch.inference_mode():
+        for start in range(0, len(views), views_per_batch):
+            chunk = views[start : start + views_per_batch]
+            batch = _views(scenes, chunk)
+            encoded = model.encode(**{k: v.to(device) for k, v in batch.items()})
+            for b, v in enumerate(chunk):
+                grasps = scenes.grasps_of(int(scenes.view_scene[v]))
+                pose = scenes.grasp_pose[torch.from_numpy(grasps)]
+                rotation = torch.from_numpy(pose_rotations(pose[:, 3:].numpy()))
+                one = {k: t[b : b + 1] for k, t in batch.items()}
+                per_pose = pose_batch(pose[None, :, :3], rotation[None], one)
+                enc = {k: t[b : b + 1] for k, t in encoded.items()}
+                logits = model.score(enc, **{k: t.to(device) for k, t in per_pose.items()})
+                rows["probability"].append(torch.sigmoid(logits[0].double()).cpu().numpy())
+                rows["view"].append(np.full(len(grasps), v))
+                rows["grasp"].append(grasps)
+            bar.update(len(chunk))
+    bar.close()
+    view = np.concatenate(rows["view"])
+    grasp = np.concatenate(rows["grasp"])
+    scene = scenes.view_scene.numpy()[view]
+    return {
+        "probability": np.concatenate(rows["probability"]),
+        "success": scenes.grasp_success.numpy()[grasp],
+        "elevation": scenes.view_elevation.numpy()[view],
+        "category": category[scene],
+        "scene": scene,
+        "grasp": grasp,
+        "perturb_m": scenes.grasp_perturb_m.numpy()[grasp],
+        "perturb_deg": scenes.grasp_perturb_deg.numpy()[grasp],
+    }
+
+
+def roc_auc(probability: np.ndarray, label: np.ndarray) -> float:
+    """Area under the ROC curve (rank statistic, ties averaged); nan with one class only."""
+    from scipy.stats import rankdata
+
+    pos = label > 0.5
+    n_pos, n_neg = int(pos.sum()), int((~pos).sum())
+    if n_pos == 0 or n_neg == 0:
+        return float("nan")
+    ranks = rankdata(probability)
+    return float((ranks[pos].sum() - n_pos * (n_pos + 1) / 2) / (n_pos * n_neg))
+
+
+def accuracy_table(scored: dict[str, np.ndarray]) -> dict:
+    """Accuracy (%) per elevation and category, overall, ROC-AUC, and the two groups.
+
+    Returns:
+        {"by_elevation": {e: {"all": acc, "auc": auc, "n": rows, category: acc, ...}},
+        "by_group": {"seen"|"novel": {"all": acc, category: acc, ...}}}.
+    """
+    from grasp_env import CATEGORIES
+
+    correct = (scored["probability"] > 0.5) == (scored["success"] > 0.5)
+    out: dict = {"by_elevation": {}, "by_group": {}}
+
+    def summary(sel: np.ndarray) -> dict:
+        row = {"all": 100.0 * float(correct[sel].mean()), "n": int(sel.sum())}
+        row["auc"] = roc_auc(scored["probability"][sel], scored["success"][sel])
+        for c, name in enumerate(CATEGORIES):
+            cat = sel & (scored["category"] == c)
+            if cat.any():
+                row[name] = 100.0 * float(correct[cat].mean())
+        return row
+
+    for e in sorted(np.unique(scored["elevation"])):
+        out["by_elevation"][f"{e:g}"] = summary(np.isclose(scored["elevation"], e))
+    for group, elevs in ELEVATION_GROUPS.items():
+        sel = np.isclose(scored["elevation"][:, None], np.asarray(elevs)[None]).any(1)
+        if sel.any():
+            out["by_group"][group] = summary(sel)
+    return out
+
+
+def calibration(scored: dict[str, np.ndarray], bins: int = 10) -> dict:
+    """Reliability diagram data: per probability bin the mean prediction and success rate."""
+    p, y = scored["probability"], scored["success"]
+    edges = np.linspace(0.0, 1.0, bins + 1)
+    which = np.clip(np.digitize(p, edges) - 1, 0, bins - 1)
+    rows = []
+    for b in range(bins):
+        sel = which == b
+        if sel.any():
+            rows.append(
+                {
+                    "bin": b,
+                    "mean_p": float(p[sel].mean()),
+                    "rate": float(y[sel].mean()),
+                    "n": int(sel.sum()),
+                }
+            )
+    ece = sum(r["n"] * abs(r["mean_p"] - r["rate"]) for r in rows) / max(len(p), 1)
+    return {"bins": rows, "ece": float(ece)}
+
+
+def by_perturbation(scored: dict[str, np.ndarray]) -> list[dict]:
+    """Accuracy (%) by the position perturbation from the demonstration (mm bins)."""
+    edges_mm = [0.0, 1e-6, 4.0, 8.0, 12.0, 16.0, 25.0]
+    mm = 1000.0 * scored["perturb_m"]
+    correct = (scored["probability"] > 0.5) == (scored["success"] > 0.5)
+    rows = []
+    for lo, hi in zip(edges_mm[:-1], edges_mm[1:], strict=True):
+        sel = (mm >= lo) & (mm < hi)
+        if sel.any():
+            rows.append(
+                {
+                    "mm": [lo, hi],
+                    "accuracy": 100.0 * float(correct[sel].mean()),
+                    "success_rate": float(scored["success"][sel].mean()),
+                    "n": int(sel.sum()),
+                }
+            )
+    return rows
+
+
+def shape_iou(
+    critic: GraspCritic,
+    scenes: SceneSet,
+    scene_ids: np.ndarray,
+    elevations: tuple[float, ...] = (15.0, 30.0, 45.0, 60.0),
+    progress: bool = True,
+) -> dict:
+    """IoU of the predicted occupancy (> 0.5) against the voxelized true mesh.
+
+    One view per scene and elevation; the truth is `voxelize_object` at or above
+    `TRUE_OCCUPIED`.
+
+    Returns:
+        {"by_elevation": {e: mean IoU}, "by_category": {c: mean IoU}, "mean": IoU,
+        "examples": [(scene, view, predicted (32,32,32), true (32,32,32))] for the figure}.
+    """
+    from critic.models import GeometryAwareNet
+    from grasp_env import CATEGORIES
+
+    if not isinstance(critic.model, GeometryAwareNet):
+        raise ValueError("shape IoU needs the geometry-aware critic")
+    category = scenes.scene_category()
+    ious: dict[str, list] = {}
+    cats: dict[str, list] = {}
+    examples = []
+    for s in tqdm(scene_ids, desc="shape IoU", disable=not progress, unit="scene"):
+        s = int(s)
+        truth = None
+        for e in elevations:
+            views = scenes.views_of(s, (e,))
+            if not len(views):
+                continue
+            v = int(views[0])
+            batch = _views(scenes, np.array([v]))
+            if truth is None:
+                name = scenes.objects[int(scenes.scene_object[s])]
+                placement = batch["placement"][0].double().numpy()
+                truth = voxelize_object(name, scenes.scene_pose[s].numpy(), placement)
+            with torch.inference_mode():
+                _, volume = critic.model.shape(batch["image"], batch["camera"], batch["lifted"])
+            pred = torch.sigmoid(volume[0, 0]).numpy() > 0.5
+            true = truth >= TRUE_OCCUPIED
+            iou = float((pred & true).sum() / max((pred | true).sum(), 1))
+            ious.setdefault(f"{e:g}", []).append(iou)
+            cats.setdefault(CATEGORIES[category[s]], []).append(iou)
+            if len(examples) < 64:
+                examples.append((s, v, pred, true))
+    every = [x for v in ious.values() for x in v]
+    return {
+        "by_elevation": {k: float(np.mean(v)) for k, v in ious.items()},
+        "by_category": {k: float(np.mean(v)) for k, v in cats.items()},
+        "mean": float(np.mean(every)) if every else float("nan"),
+        "n": len(every),
+        "examples": examples,
+    }
+
+
+# -- the report ------------------------------------------------------------------------------
+
+
+def _table_md(results: dict, group: str, title: str) -> str:
+    from grasp_env import CATEGORIES
+
+    kinds = [k for k in ("baseline", "geometry-aware") if k in results]
+    lines = [
+        f"**{title}**",
+        "",
+        "| category | " + " | ".join(kinds) + " |",
+        "|---" * (len(kinds) + 1) + "|",
+    ]
+    for name in (*CATEGORIES, "all"):
+        cells = []
+        for k in kinds:
+            row = results[k]["accuracy"]["by_group"].get(group, {})
+            cells.append(f"{row[name]:.1f}" if name in row else "-")
+        label = "**all**" if name == "all" else name
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    paper = " | ".join(f"{PAPER[group][k]:.1f}" for k in kinds)
+    lines.append(f"| paper (its data), all | {paper} |")
+    return "\n".join(lines)
+
+
+def _elevation_md(results: dict) -> str:
+    kinds = [k for k in ("baseline", "geometry-aware") if k in results]
+    elevs = sorted(results[kinds[0]]["accuracy"]["by_elevation"], key=float)
+    head = "| critic | " + " | ".join(f"{e} deg" for e in elevs) + " | AUC (all) | train objects |"
+    lines = [head, "|---" * (len(elevs) + 3) + "|"]
+    for k in kinds:
+        acc = results[k]["accuracy"]["by_elevation"]
+        auc = np.nanmean([acc[e]["auc"] for e in elevs])
+        train = results[k].get("train_accuracy")
+        train_s = f"{train:.1f}" if train is not None else "-"
+        lines.append(
+            f"| {k} | "
+            + " | ".join(f"{acc[e]['all']:.1f}" for e in elevs)
+            + f" | {auc:.3f} | {train_s} |"
+        )
+    return "\n".join(lines)
+
+
+def _plots(results: dict, out: pathlib.Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    for kind, res in results.items():
+        bins = res["calibration"]["bins"]
+        axes[0].plot([b["mean_p"] for b in bins], [b["rate"] for b in bins], "o-", label=kind)
+        pert = res["perturbation"]
+        axes[1].plot(
+            [np.mean(r["mm"]) for r in pert], [r["accuracy"] for r in pert], "o-", label=kind
+        )
+        acc = res["accuracy"]["by_elevation"]
+        elevs = sorted(acc, key=float)
+        axes[2].plot([float(e) for e in elevs], [acc[e]["all"] for e in elevs], "o-", label=kind)
+    axes[0].plot([0, 1], [0, 1], "k:", lw=1)
+    axes[0].set(
+        xlabel="predicted probability", ylabel="success rate", title="calibration (novel objects)"
+    )
+    axes[1].set(
+        xlabel="position perturbation (mm)", ylabel="accuracy (%)", title="accuracy by perturbation"
+    )
+    axes[2].set(
+        xlabel="camera elevation (deg)",
+        ylabel="accuracy (%)",
+        title="accuracy by elevation (15, 45 seen)",
+    )
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "images" / "critic_eval.png", dpi=110)
+    plt.close(fig)
+
+
+def _shape_figure(examples: list, scenes: SceneSet, out: pathlib.Path, n: int = 4) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    chosen, seen = [], set()
+    for ex in examples:  # one example per object
+        obj = int(scenes.scene_object[ex[0]])
+        if obj not in seen:
+            seen.add(obj)
+            chosen.append(ex)
+        if len(chosen) == n:
+            break
+    fig = plt.figure(figsize=(9, 2.6 * len(chosen)))
+    for row, (s, v, pred, true) in enumerate(chosen):
+        ax = fig.add_subplot(len(chosen), 3, 3 * row + 1)
+        ax.imshow(scenes.rgb[v].permute(1, 2, 0).numpy())
+        ax.set_title(
+            f"{scenes.objects[int(scenes.scene_object[s])]}, {scenes.view_elevation[v]:.0f} deg",
+            fontsize=9,
+        )
+        ax.axis("off")
+        for col, (grid, title) in enumerate(((pred, "predicted"), (true, "true")), start=2):
+            ax3 = fig.add_subplot(len(chosen), 3, 3 * row + col, projection="3d")
+            occupied = np.argwhere(grid)
+            ax3.scatter(
+                occupied[:, 0],
+                occupied[:, 1],
+                occupied[:, 2],
+                s=2,
+                c=occupied[:, 2],
+                cmap="viridis",
+            )
+            ax3.set(xlim=(0, 32), ylim=(0, 32), zlim=(0, 32), title=f"{title} occupancy")
+            ax3.set_axis_off()
+    fig.tight_layout()
+    fig.savefig(out / "images" / "critic_shapes.png", dpi=100)
+    plt.close(fig)
+
+
+def write_report(
+    critics: dict[str, GraspCritic],
+    test: SceneSet,
+    train: SceneSet | None,
+    out: str | pathlib.Path = "docs",
+    shape_scenes: int = 84,
+    train_scenes: int = 300,
+    seed: int = 0,
+    progress: bool = True,
+    command: str = "vrgrasp critic evaluate",
+) -> dict:
+    """Evaluate critics and write ``critic_results.md``, plots and JSON under `out`.
+
+    Args:
+        critics: {"baseline": ..., "geometry-aware": ...} (either may be missing).
+        test: The novel objects' packed scenes (all elevations).
+        train: Training scenes for the training-object accuracy, or None.
+        out: The docs folder (``images/`` and ``benchmarks/`` beneath it).
+        shape_scenes: Novel scenes used for the shape IoU.
+        train_scenes: Training scenes scored for the training-object accuracy.
+        seed: Seed of the scene subsets.
+        progress: Show progress bars.
+        command: The command line recorded in the report.
+
+    Returns:
+        The results (also written as ``benchmarks/critic_eval.json``).
+    """
+    out = pathlib.Path(out)
+    (out / "images").mkdir(parents=True, exist_ok=True)
+    (out / "benchmarks").mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(seed)
+    results: dict = {}
+    for kind, critic in critics.items():
+        t0 = time.perf_counter()
+        scored = score_scenes(critic, test, progress=progress)
+        res = {
+            "accuracy": accuracy_table(scored),
+            "calibration": calibration(scored),
+            "perturbation": by_perturbation(scored),
+            "rows": int(len(scored["probability"])),
+        }
+        if train is not None:
+            ids = rng.choice(train.n_scenes, size=min(train_scenes, train.n_scenes), replace=False)
+            tr = score_scenes(critic, train, scene_ids=np.sort(ids), progress=progress)
+            res["train_accuracy"] = 100.0 * float(
+                ((tr["probability"] > 0.5) == (tr["success"] > 0.5)).mean()
+            )
+        res["eval_seconds"] = round(time.perf_counter() - t0, 1)
+        results[kind] = res
+    shape = None
+    if "geometry-aware" in critics:
+        ids = _per_object_scenes(test, shape_scenes, rng)
+        shape = shape_iou(critics["geometry-aware"], test, ids, progress=progress)
+        _shape_figure(shape["examples"], test, out)
+    _plots(results, out)
+    report = {
+        "command": command,
+        "critics": results,
+        "shape_iou": None if shape is None else {k: v for k, v in shape.items() if k != "examples"},
+        "paper": PAPER,
+        "test_digest": test.digest,
+    }
+    (out / "benchmarks" / "critic_eval.json").write_text(json.dumps(report, indent=1) + "\n")
+    (out / "critic_results.md").write_text(_markdown(report, results))
+    return report
+
+
+def _per_object_scenes(scenes: SceneSet, total: int, rng: np.random.Generator) -> np.ndarray:
+    objects = scenes.scene_object.numpy()
+    per = max(1, total // max(len(scenes.objects), 1))
+    ids = []
+    for o in range(len(scenes.objects)):
+        own = np.flatnonzero(objects == o)
+        ids.extend(rng.choice(own, size=min(per, len(own)), replace=False).tolist())
+    return np.sort(np.asarray(ids, np.int64))
+
+
+def _markdown(report: dict, results: dict) -> str:
+    parts = [
+        "# The grasp critic on novel objects",
+        "",
+        f"Written by `{report['command']}`. Each grasp of the 21 novel objects' balanced "
+        "evaluation set (50 % successful per demonstration) is scored from every view of its "
+        "scene at the elevation; accuracy at threshold 0.5, in %. The paper's numbers are on "
+        "its own (unpublished) data and are given for scale, not as a like-for-like "
+        "comparison.",
+        "",
+        _table_md(results, "seen", "Table I: seen elevations (15, 45 degrees)"),
+        "",
+        _table_md(results, "novel", "Table II: novel elevations (30, 60 degrees)"),
+        "",
+        "**Per elevation**",
+        "",
+        _elevation_md(results),
+        "",
+    ]
+    shape = report.get("shape_iou")
+    if shape:
+        by_e = ", ".join(
+            f"{e} deg {v:.3f}"
+            for e, v in sorted(shape["by_elevation"].items(), key=lambda kv: float(kv[0]))
+        )
+        by_c = ", ".join(f"{c} {v:.3f}" for c, v in shape["by_category"].items())
+        parts += [
+            f"**Shape IoU** (predicted > 0.5 vs the voxelized true mesh, >= {TRUE_OCCUPIED} "
+            f"occupied, {shape['n']} views of novel objects): mean {shape['mean']:.3f}; "
+            f"{by_e}; {by_c}.",
+            "",
+            "![Predicted vs true occupancy](images/critic_shapes.png)",
+            "",
+        ]
+    parts += ["![Calibration, perturbation, elevation](images/critic_eval.png)", ""]
+    for kind, res in results.items():
+        parts.append(
+            f"- {kind}: expected calibration error {res['calibration']['ece']:.3f}; "
+            f"{res['rows']} scored (view, grasp) pairs; evaluation took {res['eval_seconds']} s."
+        )
+    return "\n".join(parts) + "\n"

@@ -1,0 +1,551 @@
+r"""The critic's training room: the paper's two stages, resumable, on one process or under torchrun.
+
+Stage 1 (`train_shape`) learns the shape network from 2D supervision only: for each training
+scene one input view, and 4 random views of the same scene whose silhouettes and foreground
+depth the projection layer renders from the predicted occupancy; loss
+``lambda_M * L2(silhouette) + lambda_D * L1(foreground depth, metres)`` with the paper's
+lambda_M = 10 and lambda_D = 0.5, Adam. Stage 2 (`train_outcome`) learns an outcome network
+(baseline or geometry-aware) with binary cross-entropy, Adam, the shape network frozen
+(default) or fine-tuned.
+
+One process::
+
+    vrgrasp critic train-shape --data data/full --out runs/shape
+    vrgrasp critic train-outcome --model geometry-aware --shape runs/shape/checkpoint.pt \\
+        --data data/full --out runs/geometry-aware
+
+Several processes (DistributedDataParallel; gloo on CPU, nccl on CUDA), unchanged::
+
+    torchrun --standalone --nproc_per_node 2 -m vrgrasp.cli critic train-shape ...
+
+Every step draws its batch from ``default_rng([seed, step, rank])``, so a run killed and
+started again with the same command continues from its last checkpoint and ends where an
+unbroken run would (the model, the optimizer and the step are in the checkpoint). A
+checkpoint is one dict: stage, model kind, model config, training config, state dicts,
+step, metrics, elapsed time, package and torch versions, and the data digest.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import pathlib
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+import torch.distributed as dist
+import torch.nn.functional as F
+from tqdm import tqdm
+
+from critic.data import PIXEL_OFFSET, PIXEL_STRIDE, SceneSet, pack_scenes
+from critic.inputs import pose_batch, pose_rotations, view_batch
+from critic.models import GeometryAwareNet, OutcomeConfig, ShapeConfig, ShapeNet, build_outcome
+from critic.projection import project, subsample
+
+__all__ = [
+    "CHECKPOINT_NAME",
+    "OutcomeTrainConfig",
+    "ShapeTrainConfig",
+    "load_checkpoint",
+    "outcome_batch",
+    "shape_batch",
+    "train_outcome",
+    "train_shape",
+]
+
+CHECKPOINT_NAME = "checkpoint.pt"
+TRAIN_ELEVATIONS = (15.0, 45.0)
+
+
+@dataclass(frozen=True)
+class ShapeTrainConfig:
+    """Stage 1: the shape network from silhouettes and depth.
+
+    Attributes:
+        data: The dataset folder.
+        out: Run folder (checkpoint, TensorBoard logs, metrics).
+        steps: Optimizer steps.
+        batch_scenes: Scenes per step (per process).
+        supervision_views: Views per scene the prediction is projected to (the paper: 4).
+        lr: Adam learning rate.
+        lambda_mask: Weight of the silhouette L2 loss (the paper: 10).
+        lambda_depth: Weight of the foreground depth L1 loss, metres (the paper: 0.5).
+        target_stride: Supervision pixels: every n-th of the 64 x 64 views (2: 32 x 32).
+        ray_samples: Occupancy samples per ray in the projection layer.
+        elevations: Elevations (degrees) whose views are used.
+        seed: Seed of the initialization and of every batch.
+        checkpoint_every: Steps between checkpoints.
+        log_every: Steps between logged metrics.
+        allow_incomplete: Train on the finished units of an unfinished dataset.
+        model: The shape network.
+    """
+
+    data: str = "data/full"
+    out: str = "runs/shape"
+    steps: int = 1500
+    batch_scenes: int = 16
+    supervision_views: int = 4
+    lr: float = 1e-3
+    lambda_mask: float = 10.0
+    lambda_depth: float = 0.5
+    target_stride: int = 2
+    ray_samples: int = 32
+    elevations: tuple[float, ...] = TRAIN_ELEVATIONS
+    seed: int = 0
+    checkpoint_every: int = 100
+    log_every: int = 10
+    allow_incomplete: bool = False
+    model: ShapeConfig = field(default_factory=ShapeConfig)
+
+
+@dataclass(frozen=True)
+class OutcomeTrainConfig:
+    """Stage 2: an outcome network from labelled grasps.
+
+    Attributes:
+        data: The dataset folder.
+        out: Run folder.
+        shape_checkpoint: Stage 1's checkpoint (geometry-aware only).
+        fine_tune: Train the shape network too (at `shape_lr_scale` of the learning rate).
+        steps: Optimizer steps.
+        batch_scenes: Scenes per step (per process); all their grasps are scored.
+        grasps_per_scene: Grasps drawn per scene (with replacement only if it has fewer).
+        lr: Adam learning rate.
+        shape_lr_scale: Learning-rate factor of the shape network when fine-tuned.
+        weight_decay: Adam weight decay.
+        balance: Weight the loss so both classes count equally (the evaluation is balanced).
+        elevations: Elevations (degrees) whose views are used.
+        seed: Seed of the initialization and of every batch.
+        checkpoint_every: Steps between checkpoints.
+        log_every: Steps between logged metrics.
+        allow_incomplete: Train on the finished units of an unfinished dataset.
+        model: The outcome network.
+    """
+
+    data: str = "data/full"
+    out: str = "runs/geometry-aware"
+    shape_checkpoint: str | None = None
+    fine_tune: bool = False
+    steps: int = 2000
+    batch_scenes: int = 16
+    grasps_per_scene: int = 30
+    lr: float = 1e-3
+    shape_lr_scale: float = 0.1
+    weight_decay: float = 0.0
+    balance: bool = True
+    elevations: tuple[float, ...] = TRAIN_ELEVATIONS
+    seed: int = 0
+    checkpoint_every: int = 100
+    log_every: int = 10
+    allow_incomplete: bool = False
+    model: OutcomeConfig = field(default_factory=OutcomeConfig)
+
+
+# -- batches ---------------------------------------------------------------------------------
+
+
+def _pick_views(
+    scenes: SceneSet, scene_ids: np.ndarray, elevations, rng: np.random.Generator, k: int
+) -> np.ndarray:
+    """(B, k) view indices per scene, drawn without replacement where the scene has enough."""
+    out = np.empty((len(scene_ids), k), np.int64)
+    for b, s in enumerate(scene_ids):
+        views = scenes.views_of(int(s), elevations)
+        out[b] = rng.choice(views, size=k, replace=len(views) < k)
+    return out
+
+
+def _views(scenes: SceneSet, index: np.ndarray) -> dict[str, torch.Tensor]:
+    ix = torch.from_numpy(index)
+    return view_batch(
+        scenes.rgb[ix],
+        scenes.depth[ix].float(),
+        scenes.mask[ix],
+        scenes.view_matrix[ix],
+        scenes.projection_matrix[ix],
+        scenes.width,
+        scenes.height,
+    )
+
+
+def _usable_scenes(scenes: SceneSet, elevations) -> np.ndarray:
+    return np.array(
+        [s for s in range(scenes.n_scenes) if len(scenes.views_of(s, elevations))], np.int64
+    )
+
+
+def shape_batch(
+    scenes: SceneSet, config: ShapeTrainConfig, rng: np.random.Generator, pool: np.ndarray
+) -> dict[str, torch.Tensor]:
+    """One stage-1 batch: input views and the supervision views of the same scenes.
+
+    Returns:
+        `view_batch` of the B input views plus "target_view" and "target_projection" (B, K, 16)
+        and "target_mask", "target_depth" (B, K, h, w) at the projection layer's pixels.
+    """
+    scene_ids = rng.choice(pool, size=config.batch_scenes, replace=len(pool) < config.batch_scenes)
+    inputs = _pick_views(scenes, scene_ids, config.elevations, rng, 1)[:, 0]
+    targets = _pick_views(scenes, scene_ids, config.elevations, rng, config.supervision_views)
+    batch = _views(scenes, inputs)
+    t = torch.from_numpy(targets)
+    batch["target_view"] = scenes.view_matrix[t]
+    batch["target_projection"] = scenes.projection_matrix[t]
+    batch["target_mask"] = subsample(scenes.mask[t], config.target_stride).float()
+    batch["target_depth"] = subsample(scenes.depth[t], config.target_stride).float()
+    return batch
+
+
+def _target_pixels(target_stride: int) -> tuple[int, int]:
+    """Stride and offset in the full image of the supervision pixels."""
+    return PIXEL_STRIDE * target_stride, PIXEL_STRIDE * (target_stride // 2) + PIXEL_OFFSET
+
+
+def shape_loss(
+    net: torch.nn.Module, batch: dict, config: ShapeTrainConfig, width: int, height: int
+) -> tuple[torch.Tensor, dict[str, float]]:
+    """Stage-1 loss of a batch and its metrics (silhouette IoU, depth error in mm)."""
+    _, volume = net(batch["image"], batch["camera"], batch["lifted"])
+    occupancy = ShapeNet.occupancy(volume)
+    stride, offset = _target_pixels(config.target_stride)
+    silhouette, depth = project(
+        occupancy,
+        batch["lower"],
+        batch["target_view"],
+        batch["target_projection"],
+        width,
+        height,
+        stride=stride,
+        offset=offset,
+        n_samples=config.ray_samples,
+    )
+    mask, target_depth = batch["target_mask"], batch["target_depth"]
+    mask_loss = F.mse_loss(silhouette, mask)
+    fg = mask.sum().clamp(min=1.0)
+    depth_err = ((depth - target_depth).abs() * mask).sum() / fg
+    loss = config.lambda_mask * mask_loss + config.lambda_depth * depth_err
+    with torch.no_grad():
+        pred = silhouette > 0.5
+        truth = mask > 0.5
+        iou = (pred & truth).sum() / (pred | truth).sum().clamp(min=1)
+    return loss, {
+        "loss": float(loss.detach()),
+        "mask_l2": float(mask_loss.detach()),
+        "depth_l1_mm": 1000.0 * float(depth_err.detach()),
+        "silhouette_iou": float(iou),
+    }
+
+
+def outcome_batch(
+    scenes: SceneSet,
+    scene_ids: np.ndarray,
+    view_ids: np.ndarray,
+    grasp_ids: np.ndarray,
+) -> dict[str, torch.Tensor]:
+    """Views, poses and labels for scoring grasps (B scenes x G grasps).
+
+    Args:
+        scenes: The packed scenes.
+        scene_ids: (B,) scenes (for reference only; the views and grasps carry them).
+        view_ids: (B,) the view each scene is scored from.
+        grasp_ids: (B, G) grasps of those scenes.
+
+    Returns:
+        `view_batch` + `pose_batch` + "success" (B, G) float32.
+    """
+    del scene_ids
+    batch = _views(scenes, view_ids)
+    g = torch.from_numpy(grasp_ids)
+    pose = scenes.grasp_pose[g]
+    rotation = torch.from_numpy(pose_rotations(pose[..., 3:].reshape(-1, 4).numpy()))
+    batch.update(pose_batch(pose[..., :3], rotation.reshape(*g.shape, 3, 3), batch))
+    batch["success"] = scenes.grasp_success[g]
+    return batch
+
+
+def _train_outcome_batch(
+    scenes: SceneSet, config: OutcomeTrainConfig, rng: np.random.Generator, pool: np.ndarray
+) -> dict[str, torch.Tensor]:
+    scene_ids = rng.choice(pool, size=config.batch_scenes, replace=len(pool) < config.batch_scenes)
+    views = _pick_views(scenes, scene_ids, config.elevations, rng, 1)[:, 0]
+    grasps = np.empty((len(scene_ids), config.grasps_per_scene), np.int64)
+    for b, s in enumerate(scene_ids):
+        own = scenes.grasps_of(int(s))
+        grasps[b] = rng.choice(
+            own, size=config.grasps_per_scene, replace=len(own) < config.grasps_per_scene
+        )
+    return outcome_batch(scenes, scene_ids, views, grasps)
+
+
+def outcome_logits(net: torch.nn.Module, batch: dict) -> torch.Tensor:
+    """(B, G) success logits of a `outcome_batch`."""
+    return net(
+        image=batch["image"],
+        camera=batch["camera"],
+        pose=batch["pose"],
+        lifted=batch["lifted"],
+        crop=batch["crop"],
+    )
+
+
+# -- the loop --------------------------------------------------------------------------------
+
+
+def _distributed() -> tuple[int, int]:
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world > 1 and not dist.is_initialized():
+        backend = "nccl" if torch.cuda.is_available() else "gloo"
+        dist.init_process_group(backend)
+    rank = dist.get_rank() if dist.is_initialized() else 0
+    if world > 1:
+        local = int(os.environ.get("LOCAL_WORLD_SIZE", str(world)))
+        torch.set_num_threads(max(1, (os.cpu_count() or 1) // local))
+    return rank, world
+
+
+def _unwrap(model: torch.nn.Module) -> torch.nn.Module:
+    return model.module if hasattr(model, "module") else model
+
+
+def _save_atomic(obj: dict, path: pathlib.Path) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path: str | os.PathLike) -> dict:
+    """Read a checkpoint written by this module.
+
+    Raises:
+        FileNotFoundError: if it does not exist.
+        ValueError: naming the file, if it is corrupt or not a VRGrasp critic checkpoint.
+    """
+    path = pathlib.Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no checkpoint at {path}")
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as err:  # noqa: BLE001 - torch raises many types for a damaged file
+        raise ValueError(f"checkpoint {path} is corrupt or unreadable: {err}") from err
+    if not isinstance(ckpt, dict) or ckpt.get("format") != "vrgrasp-critic":
+        raise ValueError(f"{path} is not a VRGrasp critic checkpoint")
+    return ckpt
+
+
+def _config_dict(config) -> dict:
+    return json.loads(json.dumps(dataclasses.asdict(config)))
+
+
+def _run(
+    stage: str,
+    kind: str,
+    config,
+    model: torch.nn.Module,
+    optimizer: torch.optim.Optimizer,
+    scenes: SceneSet,
+    step_fn: Callable[[torch.nn.Module, np.random.Generator], tuple[torch.Tensor, dict]],
+    model_config,
+    progress: bool,
+    extra: dict | None = None,
+) -> dict:
+    rank, world = _distributed()
+    out = pathlib.Path(config.out)
+    ckpt_path = out / CHECKPOINT_NAME
+    start, elapsed, history = 0, 0.0, []
+    if ckpt_path.is_file():
+        ckpt = load_checkpoint(ckpt_path)
+        if ckpt["train_config"] != _config_dict(config) or ckpt["world_size"] != world:
+            raise ValueError(
+                f"{ckpt_path} was written by another configuration; resume with the same "
+                "command, or choose another --out"
+            )
+        model.load_state_dict(ckpt["model"])
+        optimizer.load_state_dict(ckpt["optimizer"])
+        start, elapsed, history = ckpt["step"], ckpt["elapsed_s"], ckpt["history"]
+    net: torch.nn.Module = model
+    if world > 1:
+        net = torch.nn.parallel.DistributedDataParallel(model)
+    writer = None
+    if rank == 0:
+        out.mkdir(parents=True, exist_ok=True)
+        from torch.utils.tensorboard import SummaryWriter
+
+        writer = SummaryWriter(str(out / "tb"), purge_step=start)
+        if start == 0:
+            table = "\n".join(f"|{k}|{v}|" for k, v in _config_dict(config).items())
+            writer.add_text("config", "|key|value|\n|-|-|\n" + table)
+
+    def checkpoint(step: int, metrics: dict) -> None:
+        if rank != 0:
+            return
+        import critic
+
+        _save_atomic(
+            {
+                "format": "vrgrasp-critic",
+                "stage": stage,
+                "kind": kind,
+                "model_config": _config_dict(model_config),
+                "train_config": _config_dict(config),
+                "model": _unwrap(net).state_dict(),
+                "optimizer": optimizer.state_dict(),
+                "step": step,
+                "metrics": metrics,
+                "history": history,
+                "elapsed_s": elapsed,
+                "world_size": world,
+                "version": critic.__version__,
+                "torch": torch.__version__,
+                "data_digest": scenes.digest,
+                **(extra or {}),
+            },
+            ckpt_path,
+        )
+
+    bar = tqdm(
+        total=config.steps, initial=start, desc=f"{stage} {kind}", disable=not progress or rank
+    )
+    running: dict[str, float] = {}
+    metrics: dict = history[-1] if history else {}
+    for step in range(start, config.steps):
+        t0 = time.perf_counter()
+        rng = np.random.default_rng([config.seed, step, rank])
+        net.train()
+        loss, values = step_fn(net, rng)
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        elapsed += time.perf_counter() - t0
+        for k, v in values.items():
+            running[k] = running.get(k, 0.0) + v
+        bar.update(1)
+        if (step + 1) % config.log_every == 0 or step + 1 == config.steps:
+            n = (step % config.log_every) + 1
+            metrics = {k: v / n for k, v in running.items()}
+            metrics.update(step=step + 1, elapsed_s=round(elapsed, 1))
+            running = {}
+            history.append(metrics)
+            bar.set_postfix({k: f"{v:.3g}" for k, v in metrics.items() if k != "step"})
+            if writer is not None:
+                for k, v in metrics.items():
+                    if k != "step":
+                        writer.add_scalar(f"{stage}/{k}", v, step + 1)
+        if (step + 1) % config.checkpoint_every == 0 or step + 1 == config.steps:
+            checkpoint(step + 1, metrics)
+    bar.close()
+    if writer is not None:
+        writer.close()
+    if world > 1:
+        dist.barrier()
+    return {"checkpoint": str(ckpt_path), "metrics": metrics, "elapsed_s": elapsed}
+
+
+def _load_scenes(config, progress: bool) -> SceneSet:
+    rank = int(os.environ.get("RANK", "0"))
+    if int(os.environ.get("WORLD_SIZE", "1")) > 1:
+        _distributed()
+        if rank != 0:
+            dist.barrier()  # rank 0 writes the pack cache first
+    scenes = pack_scenes(
+        config.data,
+        "train",
+        config.elevations,
+        allow_incomplete=config.allow_incomplete,
+        progress=progress and rank == 0,
+    )
+    if dist.is_initialized() and rank == 0:
+        dist.barrier()
+    return scenes
+
+
+def train_shape(config: ShapeTrainConfig, progress: bool = True) -> dict:
+    """Run (or resume) stage 1; returns {"checkpoint", "metrics", "elapsed_s"}."""
+    scenes = _load_scenes(config, progress)
+    pool = _usable_scenes(scenes, config.elevations)
+    torch.manual_seed(config.seed)
+    model = ShapeNet(config.model)
+    optimizer = torch.optim.Adam(model.parameters(), lr=config.lr)
+
+    def step(net, rng):
+        batch = shape_batch(scenes, config, rng, pool)
+        return shape_loss(net, batch, config, scenes.width, scenes.height)
+
+    return _run("shape", "shape", config, model, optimizer, scenes, step, config.model, progress)
+
+
+def _balance_weights(scenes: SceneSet) -> tuple[float, float]:
+    p = float(scenes.grasp_success.mean())
+    return 0.5 / max(p, 1e-6), 0.5 / max(1.0 - p, 1e-6)
+
+
+def outcome_loss(
+    net: torch.nn.Module, batch: dict, weights: tuple[float, float] | None
+) -> tuple[torch.Tensor, dict[str, float]]:
+    """Stage-2 loss (weighted BCE) of a batch and its metrics."""
+    logits = outcome_logits(net, batch)
+    target = batch["success"]
+    w = None
+    if weights is not None:
+        w = target * weights[0] + (1.0 - target) * weights[1]
+    loss = F.binary_cross_entropy_with_logits(logits, target, weight=w)
+    with torch.no_grad():
+        acc = ((logits > 0).float() == target).float().mean()
+    return loss, {"loss": float(loss.detach()), "accuracy": float(acc)}
+
+
+def train_outcome(config: OutcomeTrainConfig, progress: bool = True) -> dict:
+    """Run (or resume) stage 2 for the baseline or the geometry-aware network."""
+    scenes = _load_scenes(config, progress)
+    pool = _usable_scenes(scenes, config.elevations)
+    torch.manual_seed(config.seed)
+    model = build_outcome(config.model)
+    extra: dict = {}
+    params: list = []
+    if isinstance(model, GeometryAwareNet):
+        if config.shape_checkpoint is None:
+            raise ValueError("the geometry-aware network needs --shape (a stage-1 checkpoint)")
+        shape = load_checkpoint(config.shape_checkpoint)
+        if shape["stage"] != "shape" or shape["model_config"] != _config_dict(config.model.shape):
+            raise ValueError(
+                f"{config.shape_checkpoint} is not a shape checkpoint of this configuration"
+            )
+        model.shape.load_state_dict(shape["model"])
+        model.shape.requires_grad_(config.fine_tune)
+        extra["shape_source"] = {
+            "path": str(config.shape_checkpoint),
+            "step": shape["step"],
+            "metrics": shape["metrics"],
+            "elapsed_s": shape["elapsed_s"],
+        }
+        rest = [p for n, p in model.named_parameters() if not n.startswith("shape.")]
+        params = [{"params": rest}]
+        if config.fine_tune:
+            params.append(
+                {"params": list(model.shape.parameters()), "lr": config.lr * config.shape_lr_scale}
+            )
+    else:
+        params = [{"params": list(model.parameters())}]
+    optimizer = torch.optim.Adam(params, lr=config.lr, weight_decay=config.weight_decay)
+    weights = _balance_weights(scenes) if config.balance else None
+
+    def step(net, rng):
+        if isinstance(_unwrap(net), GeometryAwareNet) and not config.fine_tune:
+            _unwrap(net).shape.eval()
+        batch = _train_outcome_batch(scenes, config, rng, pool)
+        return outcome_loss(net, batch, weights)
+
+    return _run(
+        "outcome",
+        config.model.kind,
+        config,
+        model,
+        optimizer,
+        scenes,
+        step,
+        config.model,
+        progress,
+        extra,
+    )

@@ -1,0 +1,166 @@
+"""`vrgrasp critic ...`: train the shape and outcome networks, evaluate, export weights.
+
+Imports torch only when a critic command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+
+__all__ = ["add_critic"]
+
+
+def _common(p: argparse.ArgumentParser, out_default: str) -> None:
+    p.add_argument("--data", default="data/full", help="dataset folder (default: data/full)")
+    p.add_argument("--out", default=out_default, help=f"run folder (default: {out_default})")
+    p.add_argument("--steps", type=int, default=None, help="optimizer steps")
+    p.add_argument("--batch-scenes", type=int, default=None, help="scenes per step")
+    p.add_argument("--lr", type=float, default=None, help="Adam learning rate")
+    p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--checkpoint-every", type=int, default=None)
+    p.add_argument(
+        "--allow-incomplete", action="store_true", help="use an unfinished dataset's units"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _overrides(args: argparse.Namespace, names: tuple[str, ...]) -> dict:
+    out = {"data": args.data, "out": args.out, "allow_incomplete": args.allow_incomplete}
+    for name in names:
+        value = getattr(args, name, None)
+        if value is not None:
+            out[name] = value
+    return out
+
+
+_TRAIN_KEYS = ("steps", "batch_scenes", "lr", "seed", "checkpoint_every")
+
+
+def _train_shape(args: argparse.Namespace) -> int:
+    from critic.train import ShapeTrainConfig, train_shape
+
+    config = ShapeTrainConfig(**_overrides(args, _TRAIN_KEYS))
+    result = train_shape(config, progress=not args.quiet)
+    print(json.dumps(result, indent=1))
+    return 0
+
+
+def _train_outcome(args: argparse.Namespace) -> int:
+    from critic.models import OutcomeConfig
+    from critic.train import OutcomeTrainConfig, train_outcome
+
+    kw = _overrides(args, (*_TRAIN_KEYS, "grasps_per_scene"))
+    kw.update(
+        shape_checkpoint=args.shape, fine_tune=args.fine_tune, model=OutcomeConfig(kind=args.model)
+    )
+    result = train_outcome(OutcomeTrainConfig(**kw), progress=not args.quiet)
+    print(json.dumps(result, indent=1))
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    import critic
+    from critic.api import SHIPPED, record_metrics
+    from critic.data import pack_scenes
+    from critic.evaluate import write_report
+
+    critics = {}
+    for spec in args.critics:
+        c = critic.load(spec)
+        critics[c.kind] = c
+    test = pack_scenes(args.data, "test", progress=not args.quiet)
+    train = None
+    if args.train_scenes > 0:
+        train = pack_scenes(args.data, "train", (15.0, 45.0), progress=not args.quiet)
+    command = "vrgrasp critic evaluate " + " ".join(shlex.quote(a) for a in sys.argv[3:])
+    report = write_report(
+        critics,
+        test,
+        train,
+        out=args.out,
+        shape_scenes=args.shape_scenes,
+        train_scenes=args.train_scenes,
+        progress=not args.quiet,
+        command=command.strip(),
+    )
+    for spec in args.critics:
+        if args.record and spec in SHIPPED:
+            loaded = critic.load(spec)
+            kind = loaded.kind
+            res = report["critics"][kind]
+            metrics = {
+                "novel_objects_accuracy_by_elevation": {
+                    e: round(v["all"], 2) for e, v in res["accuracy"]["by_elevation"].items()
+                },
+                "novel_objects_accuracy_by_group": {
+                    g: round(v["all"], 2) for g, v in res["accuracy"]["by_group"].items()
+                },
+                "train_objects_accuracy": res.get("train_accuracy"),
+                "ece": res["calibration"]["ece"],
+                "test_digest": report["test_digest"],
+                "command": report["command"],
+            }
+            if kind == "geometry-aware" and report.get("shape_iou"):
+                metrics["shape_iou"] = report["shape_iou"]["mean"]
+            record_metrics(loaded.meta["path"], metrics)
+    for kind, res in report["critics"].items():
+        groups = res["accuracy"]["by_group"]
+        print(
+            f"{kind}: novel objects, seen elevations {groups['seen']['all']:.1f} %, novel "
+            f"elevations {groups['novel']['all']:.1f} %"
+        )
+    print(f"wrote {args.out}/critic_results.md")
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from critic.api import export_weights
+
+    recipe = json.loads(args.recipe) if args.recipe else {}
+    path = export_weights(args.checkpoint, args.out, recipe=recipe)
+    print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB) and {path.with_suffix('.json')}")
+    return 0
+
+
+def add_critic(sub) -> None:
+    """Add the ``critic`` subcommands to the `vrgrasp` parser."""
+    critic = sub.add_parser("critic", help="the geometry-aware grasp critic").add_subparsers(
+        dest="critic_command", required=True
+    )
+    shape = critic.add_parser("train-shape", help="stage 1: the shape network from 2D views")
+    _common(shape, "runs/shape")
+    shape.set_defaults(func=_train_shape)
+
+    outcome = critic.add_parser("train-outcome", help="stage 2: an outcome network")
+    _common(outcome, "runs/outcome")
+    outcome.add_argument("--model", choices=["baseline", "geometry-aware"], required=True)
+    outcome.add_argument("--shape", default=None, help="stage-1 checkpoint (geometry-aware)")
+    outcome.add_argument("--fine-tune", action="store_true", help="train the shape network too")
+    outcome.add_argument("--grasps-per-scene", type=int, default=None)
+    outcome.set_defaults(func=_train_outcome)
+
+    evaluate = critic.add_parser("evaluate", help="Tables I/II, shape IoU, plots into docs/")
+    evaluate.add_argument("--data", default="data/full")
+    evaluate.add_argument(
+        "--critics",
+        nargs="+",
+        default=["baseline", "geometry-aware"],
+        help="shipped names or checkpoint paths",
+    )
+    evaluate.add_argument("--out", default="docs", help="docs folder (default: docs)")
+    evaluate.add_argument("--shape-scenes", type=int, default=84)
+    evaluate.add_argument("--train-scenes", type=int, default=300)
+    evaluate.add_argument(
+        "--record", action="store_true", help="store the figures in the shipped weights' cards"
+    )
+    evaluate.add_argument("--quiet", action="store_true")
+    evaluate.set_defaults(func=_evaluate)
+
+    export = critic.add_parser("export", help="a stage-2 checkpoint as shippable weights")
+    export.add_argument("checkpoint")
+    export.add_argument("--out", required=True, help="e.g. critic/weights/geometry-aware.pt")
+    export.add_argument("--recipe", default=None, help="JSON recording how it was made")
+    export.set_defaults(func=_export)
