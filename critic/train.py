@@ -316,6 +316,16 @@ def _save_atomic(obj: dict, path: pathlib.Path) -> None:
     os.replace(tmp, path)
 
 
+def _state_digest(model: torch.nn.Module) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    for name, tensor in sorted(model.state_dict().items()):
+        h.update(name.encode())
+        h.update(tensor.detach().cpu().contiguous().numpy().tobytes())
+    return h.hexdigest()
+
+
 def load_checkpoint(path: str | os.PathLike) -> dict:
     """Read a checkpoint written by this module.
 
@@ -379,6 +389,10 @@ def _run(
             writer.add_text("config", "|key|value|\n|-|-|\n" + table)
 
     def checkpoint(step: int, metrics: dict) -> None:
+        digests = [_state_digest(model)]
+        if world > 1:  # every rank's parameters, so a reader can check that they agree
+            digests = [None] * world
+            dist.all_gather_object(digests, _state_digest(model))
         if rank != 0:
             return
         import critic
@@ -397,6 +411,7 @@ def _run(
                 "history": history,
                 "elapsed_s": elapsed,
                 "world_size": world,
+                "rank_digests": digests,
                 "version": critic.__version__,
                 "torch": torch.__version__,
                 "data_digest": scenes.digest,

@@ -1,0 +1,151 @@
+"""The public critic: loading, scoring invariances, shapes, and every bad input."""
+
+import numpy as np
+import pytest
+import torch
+
+import critic
+from critic.api import export_weights, read_card, record_metrics
+
+
+@pytest.fixture(scope="module")
+def observation():
+    import gymnasium as gym
+
+    env = gym.make("VRGrasp-v0")
+    obs, _ = env.reset(seed=3, options={"object": "mug_00", "elevation": 30})
+    env.close()
+    return obs
+
+
+def _poses(n, seed=0):
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(seed)
+    position = rng.uniform([-0.08, -0.08, 0.01], [0.08, 0.08, 0.2], size=(n, 3))
+    quaternion = Rotation.random(n, random_state=seed).as_quat()
+    return np.concatenate([position, quaternion], axis=1)
+
+
+@pytest.fixture(scope="module", params=["baseline", "ga"])
+def loaded(request, trained_runs):
+    return critic.load(trained_runs[request.param])
+
+
+def test_scores_are_probabilities_independent_of_order_and_batching(loaded, observation):
+    poses = _poses(300)
+    p = loaded.score(observation, poses)
+    assert p.shape == (300,) and p.dtype == np.float64
+    assert ((p >= 0) & (p <= 1)).all()
+    order = np.random.default_rng(1).permutation(300)
+    assert np.allclose(loaded.score(observation, poses[order]), p[order], atol=1e-6)
+    assert np.allclose(loaded.score(observation, poses, batch_size=7), p, atol=1e-6)
+    assert loaded.score(observation, poses[:1]).shape == (1,)
+    assert loaded.score(observation, np.zeros((0, 7))).shape == (0,)
+
+
+def test_a_changed_observation_is_encoded_again(loaded, observation):
+    poses = _poses(20)
+    before = loaded.score(observation, poses)
+    other = dict(observation)
+    other["depth"] = observation["depth"] + 0.05
+    assert not np.allclose(loaded.score(other, poses), before)
+    assert np.array_equal(loaded.score(observation, poses), before)
+
+
+def test_load_twice_and_export_round_trip(trained_runs, observation, tmp_path):
+    poses = _poses(64)
+    a = critic.load(trained_runs["ga"]).score(observation, poses)
+    b = critic.load(trained_runs["ga"]).score(observation, poses)
+    assert np.array_equal(a, b)
+    path = export_weights(trained_runs["ga"], tmp_path / "ga.pt", recipe={"steps": 3})
+    exported = critic.load(path)
+    c = exported.score(observation, poses)
+    assert np.array_equal(c, critic.load(path).score(observation, poses))
+    assert np.abs(c - a).max() < 0.02  # float16 weights
+    card = read_card(path)
+    assert card["recipe"] == {"steps": 3} and card["kind"] == "geometry-aware"
+    record_metrics(path, {"novel": 50.0})
+    assert critic.load(path).metrics == {"novel": 50.0}
+
+
+def test_predict_shape(trained_runs, observation):
+    occupancy, lower = critic.load(trained_runs["ga"]).predict_shape(observation)
+    assert occupancy.shape == (32, 32, 32) and occupancy.dtype == np.float32
+    assert ((occupancy >= 0) & (occupancy <= 1)).all()
+    assert lower.shape == (3,) and lower[2] == pytest.approx(-0.01)
+    with pytest.raises(ValueError, match="no shape network"):
+        critic.load(trained_runs["baseline"]).predict_shape(observation)
+
+
+@pytest.mark.parametrize(
+    "change, error, match",
+    [
+        (lambda o: o.pop("depth"), ValueError, "lacks"),
+        (lambda o: o.update(rgb=o["rgb"][:64]), ValueError, r"rgb.*\(128, 128, 3\) uint8"),
+        (lambda o: o.update(rgb=o["rgb"].astype(np.float32)), ValueError, "uint8"),
+        (lambda o: o.update(depth=o["depth"].astype(np.int32)), ValueError, "float"),
+        (lambda o: o.update(depth=np.full_like(o["depth"], np.nan)), ValueError, "non-finite"),
+        (lambda o: o.update(view_matrix=o["view_matrix"][:12]), ValueError, "16 finite"),
+        (lambda o: o.update(mask=o["mask"][:5]), ValueError, "mask"),
+    ],
+)
+def test_bad_observations_are_refused(loaded, observation, change, error, match):
+    obs = {k: np.array(v) for k, v in observation.items()}
+    change(obs)
+    with pytest.raises(error, match=match):
+        loaded.score(obs, _poses(2))
+
+
+def test_observation_must_be_a_dict(loaded):
+    with pytest.raises(TypeError, match="dict"):
+        loaded.score([1, 2, 3], _poses(2))
+
+
+@pytest.mark.parametrize(
+    "poses, match",
+    [
+        (np.zeros((3, 6)), r"\(N, 7\)"),
+        (np.zeros((2, 3, 7)), r"\(N, 7\)"),
+        (np.concatenate([np.zeros((1, 3)), [[0, 0, 0, 2.0]]], 1), "norm 2.0000"),
+        (np.array([[np.nan, 0, 0, 0, 0, 0, 1.0]]), "non-finite"),
+    ],
+)
+def test_bad_poses_are_refused(loaded, observation, poses, match):
+    with pytest.raises(ValueError, match=match):
+        loaded.score(observation, poses)
+
+
+def test_bad_batch_size(loaded, observation):
+    with pytest.raises(ValueError, match="batch_size"):
+        loaded.score(observation, _poses(2), batch_size=0)
+
+
+def test_bad_files_are_refused_with_their_name(trained_runs, tmp_path):
+    garbage = tmp_path / "garbage.pt"
+    garbage.write_bytes(b"not a checkpoint" * 100)
+    with pytest.raises(ValueError, match="garbage.pt"):
+        critic.load(garbage)
+    with pytest.raises(FileNotFoundError):
+        critic.load(tmp_path / "missing.pt")
+    with pytest.raises(ValueError, match="'shape' checkpoint"):
+        critic.load(trained_runs["shape"])
+
+    ckpt = torch.load(trained_runs["ga"], weights_only=False)
+    other = dict(ckpt, model_config={**ckpt["model_config"], "hidden": [64]})
+    torch.save(other, tmp_path / "other.pt")
+    with pytest.raises(ValueError, match="another configuration"):
+        critic.load(tmp_path / "other.pt")
+    old = dict(ckpt, version="0.0.1")
+    torch.save(old, tmp_path / "old.pt")
+    with pytest.raises(ValueError, match="0.0.1"):
+        critic.load(tmp_path / "old.pt")
+
+
+def test_damaged_weights_fail_their_checksum(trained_runs, tmp_path):
+    path = export_weights(trained_runs["baseline"], tmp_path / "b.pt")
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+    with pytest.raises(ValueError, match="corrupt"):
+        critic.load(path)

@@ -1,0 +1,130 @@
+"""Training: losses fall, a killed run resumes to the same end, torchrun ranks agree."""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from critic import train as T
+from critic.models import OutcomeConfig, ShapeNet, build_outcome
+
+
+def _fit(net, loss_of, steps=12, lr=1e-3):
+    opt = torch.optim.Adam([p for p in net.parameters() if p.requires_grad], lr=lr)
+    losses = []
+    for _ in range(steps):
+        loss = loss_of(net)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        losses.append(float(loss.detach()))
+    return losses
+
+
+def test_shape_steps_lower_the_loss_on_a_fixed_batch(train_scenes):
+    torch.manual_seed(0)
+    config = T.ShapeTrainConfig(batch_scenes=3)
+    pool = T._usable_scenes(train_scenes, config.elevations)
+    batch = T.shape_batch(train_scenes, config, np.random.default_rng(0), pool)
+    net = ShapeNet(config.model)
+    losses = _fit(net, lambda n: T.shape_loss(n, batch, config, 128, 128)[0], steps=30, lr=2e-3)
+    assert losses[-1] < 0.7 * losses[0]
+
+
+@pytest.mark.parametrize("kind", ["baseline", "geometry-aware"])
+def test_outcome_steps_lower_the_loss_on_a_fixed_batch(train_scenes, kind):
+    torch.manual_seed(0)
+    config = T.OutcomeTrainConfig(batch_scenes=3, grasps_per_scene=8)
+    pool = T._usable_scenes(train_scenes, config.elevations)
+    batch = T._train_outcome_batch(train_scenes, config, np.random.default_rng(0), pool)
+    net = build_outcome(OutcomeConfig(kind=kind))
+    losses = _fit(net, lambda n: T.outcome_loss(n, batch, None)[0], steps=30)
+    assert losses[-1] < 0.7 * losses[0]
+
+
+def _shape_config(data, out, **kw):
+    return T.ShapeTrainConfig(
+        data=str(data), out=str(out), steps=4, batch_scenes=2, checkpoint_every=2, log_every=1,
+        **kw,
+    )
+
+
+def test_killed_run_resumes_to_where_an_unbroken_run_ends(critic_dataset, tmp_path, monkeypatch):
+    T.train_shape(_shape_config(critic_dataset, tmp_path / "unbroken"), progress=False)
+    calls = {"n": 0}
+    real = T.shape_loss
+
+    def dies_at_third_step(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt("killed")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(T, "shape_loss", dies_at_third_step)
+    with pytest.raises(KeyboardInterrupt):
+        T.train_shape(_shape_config(critic_dataset, tmp_path / "killed"), progress=False)
+    assert T.load_checkpoint(tmp_path / "killed" / T.CHECKPOINT_NAME)["step"] == 2
+    monkeypatch.setattr(T, "shape_loss", real)
+    T.train_shape(_shape_config(critic_dataset, tmp_path / "killed"), progress=False)
+    a = T.load_checkpoint(tmp_path / "unbroken" / T.CHECKPOINT_NAME)
+    b = T.load_checkpoint(tmp_path / "killed" / T.CHECKPOINT_NAME)
+    assert a["step"] == b["step"] == 4
+    for name, tensor in a["model"].items():
+        assert torch.equal(tensor, b["model"][name]), name
+    assert a["history"] == [{**h, "elapsed_s": h["elapsed_s"]} for h in a["history"]]
+    assert [h["loss"] for h in a["history"]] == [h["loss"] for h in b["history"]]
+
+
+def test_resume_with_another_configuration_is_refused(critic_dataset, tmp_path):
+    T.train_shape(_shape_config(critic_dataset, tmp_path), progress=False)
+    with pytest.raises(ValueError, match="another configuration"):
+        T.train_shape(_shape_config(critic_dataset, tmp_path, lr=3e-4), progress=False)
+
+
+def test_checkpoint_records_what_made_it(trained_runs):
+    ckpt = T.load_checkpoint(trained_runs["ga"])
+    assert ckpt["stage"] == "outcome" and ckpt["kind"] == "geometry-aware"
+    assert ckpt["version"] and ckpt["torch"] == torch.__version__
+    assert len(ckpt["data_digest"]) == 64
+    assert ckpt["shape_source"]["step"] == 3
+    assert set(ckpt["metrics"]) >= {"loss", "accuracy", "step", "elapsed_s"}
+
+
+def test_geometry_aware_needs_a_shape_checkpoint(critic_dataset, tmp_path, trained_runs):
+    with pytest.raises(ValueError, match="needs --shape"):
+        T.train_outcome(T.OutcomeTrainConfig(data=str(critic_dataset), out=str(tmp_path)),
+                        progress=False)
+    with pytest.raises(ValueError, match="not a shape checkpoint"):
+        T.train_outcome(
+            T.OutcomeTrainConfig(data=str(critic_dataset), out=str(tmp_path / "b"),
+                                 shape_checkpoint=trained_runs["baseline"]),
+            progress=False,
+        )
+
+
+def test_frozen_shape_network_is_not_changed(trained_runs):
+    shape = T.load_checkpoint(trained_runs["shape"])["model"]
+    ga = T.load_checkpoint(trained_runs["ga"])["model"]
+    for name, tensor in shape.items():
+        assert torch.equal(ga[f"shape.{name}"], tensor), name
+
+
+def test_torchrun_two_processes_agree(critic_dataset, tmp_path):
+    out = tmp_path / "ddp"
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    cmd = [
+        sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
+        "-m", "vrgrasp.cli", "critic", "train-shape", "--data", str(critic_dataset),
+        "--out", str(out), "--steps", "2", "--batch-scenes", "2", "--quiet",
+    ]
+    result = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    ckpt = T.load_checkpoint(out / T.CHECKPOINT_NAME)
+    assert ckpt["world_size"] == 2 and ckpt["step"] == 2
+    assert len(ckpt["rank_digests"]) == 2
+    assert ckpt["rank_digests"][0] == ckpt["rank_digests"][1]
+    # and training moved the parameters
+    assert ckpt["rank_digests"][0] != T._state_digest(ShapeNet(T.ShapeTrainConfig().model))
