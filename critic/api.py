@@ -159,6 +159,7 @@ class GraspCritic:
         self.kind: str = meta["kind"]
         self._cache_key: bytes | None = None
         self._cache: dict | None = None
+        self._needs_crop = isinstance(model, GeometryAwareNet)
 
     def __repr__(self) -> str:
         return f"GraspCritic(kind={self.kind!r}, device={str(self.device)!r})"
@@ -227,7 +228,9 @@ class GraspCritic:
                 chunk = slice(start, start + batch_size)
                 position = torch.from_numpy(arr[chunk, :3].astype(np.float32))[None]
                 rotation = torch.from_numpy(rotation_all[chunk])[None]
-                per_pose = self._to_device(pose_batch(position, rotation, views))
+                per_pose = self._to_device(
+                    pose_batch(position, rotation, views, with_crop=self._needs_crop)
+                )
                 logits = self.model.score(encoded, **per_pose)
                 out[chunk] = torch.sigmoid(logits[0].double()).cpu().numpy()
         return out
@@ -351,7 +354,7 @@ def export_weights(
         "train_elapsed_s": data["elapsed_s"],
         "train_metrics": data["metrics"],
         "shape_source": data.get("shape_source"),
-        "recipe": recipe or {},
+        "recipe": {**_default_recipe(), **(recipe or {})},
     }
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp")
@@ -363,6 +366,17 @@ def export_weights(
     card["metrics"] = {}
     _write_card(out, card)
     return out
+
+
+def _default_recipe() -> dict:
+    import platform
+
+    return {
+        "make": "make critic-weights",
+        "hardware": f"{os.cpu_count()} CPU cores ({platform.machine()}), "
+        + ("CUDA" if torch.cuda.is_available() else "no GPU"),
+        "torch_threads": torch.get_num_threads(),
+    }
 
 
 def _card_path(weights: pathlib.Path) -> pathlib.Path:

@@ -484,3 +484,27 @@ def _markdown(report: dict, results: dict) -> str:
             f"{res['rows']} scored (view, grasp) pairs; evaluation took {res['eval_seconds']} s."
         )
     return "\n".join(parts) + "\n"
+
+
+CHECK_PRESET = pathlib.Path(__file__).resolve().parent / "weights" / "check_preset.json"
+"""A small novel-object evaluation set (7 objects, one per category, 560 balanced grasps) that
+`check_accuracy` generates deterministically; the shipped weights record their accuracy on it."""
+
+
+def make_check_set(root: str | pathlib.Path, workers: int = 1, progress: bool = False) -> str:
+    """Generate (or resume) the check set into `root`; returns its dataset digest."""
+    from grasp_env.dataset.runner import generate_dataset
+
+    result = generate_dataset(CHECK_PRESET, root, workers=workers, progress=progress)
+    if not result["complete"]:
+        raise RuntimeError(f"the check set in {root} did not complete")
+    return result["digest"]
+
+
+def check_accuracy(critic: GraspCritic, root: str | pathlib.Path) -> float:
+    """Accuracy (%) of a critic on the check set in `root`, every view at every elevation."""
+    from critic.data import pack_scenes
+
+    scenes = pack_scenes(root, "test", cache=False, progress=False)
+    scored = score_scenes(critic, scenes, progress=False)
+    return 100.0 * float(((scored["probability"] > 0.5) == (scored["success"] > 0.5)).mean())

@@ -262,7 +262,10 @@ def view_batch(
 
 
 def pose_batch(
-    position: torch.Tensor, rotation: torch.Tensor, views: dict[str, torch.Tensor]
+    position: torch.Tensor,
+    rotation: torch.Tensor,
+    views: dict[str, torch.Tensor],
+    with_crop: bool = True,
 ) -> dict[str, torch.Tensor]:
     """The per-pose inputs of the outcome networks.
 
@@ -270,16 +273,17 @@ def pose_batch(
         position: (B, N, 3) gripper origins, world, metres.
         rotation: (B, N, 3, 3) gripper axes as columns, world (`pose_rotations`).
         views: `view_batch` of the B views the poses are scored from.
+        with_crop: Also the crop coordinates (only the geometry-aware network reads them).
 
     Returns:
         {"pose": (B, N, 18), "crop": (B, N, 4, 8, 6, 3) `grid_sample` coordinates}.
     """
     from critic.grid import sample_coords
 
+    pose = pose_input(position, rotation, views["view_matrix"], views["placement"])
+    if not with_crop:
+        return {"pose": pose}
     points = crop_points(position, rotation)
     b = position.shape[0]
     crop = sample_coords(points.reshape(b, -1, 3), views["lower"]).reshape(points.shape)
-    return {
-        "pose": pose_input(position, rotation, views["view_matrix"], views["placement"]),
-        "crop": crop,
-    }
+    return {"pose": pose, "crop": crop}

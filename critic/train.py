@@ -58,7 +58,19 @@ __all__ = [
 ]
 
 CHECKPOINT_NAME = "checkpoint.pt"
+BEST_NAME = "best.pt"
 TRAIN_ELEVATIONS = (15.0, 45.0)
+VALIDATION_OBJECTS: tuple[str, ...] = (
+    "bottle_00",
+    "bowl_00",
+    "cup_01",
+    "plate_01",
+    "mug_00",
+    "sugarbowl_00",
+    "teapot_00",
+)
+"""Training objects held out of stage 2 to choose its checkpoint (the first of each category);
+the novel objects are never looked at during training."""
 
 
 @dataclass(frozen=True)
@@ -123,6 +135,10 @@ class OutcomeTrainConfig:
         checkpoint_every: Steps between checkpoints.
         log_every: Steps between logged metrics.
         allow_incomplete: Train on the finished units of an unfinished dataset.
+        validation_objects: Training objects held out to pick the best step (balanced accuracy
+            on one view of each of their scenes); () trains on all and keeps the last step.
+        val_every: Steps between validations (a multiple of `checkpoint_every` keeps resumed
+            runs identical).
         model: The outcome network.
     """
 
@@ -142,6 +158,8 @@ class OutcomeTrainConfig:
     checkpoint_every: int = 100
     log_every: int = 10
     allow_incomplete: bool = False
+    validation_objects: tuple[str, ...] = VALIDATION_OBJECTS
+    val_every: int = 500
     model: OutcomeConfig = field(default_factory=OutcomeConfig)
 
 
@@ -360,11 +378,13 @@ def _run(
     model_config,
     progress: bool,
     extra: dict | None = None,
+    validate: Callable[[torch.nn.Module], dict] | None = None,
+    val_every: int = 0,
 ) -> dict:
     rank, world = _distributed()
     out = pathlib.Path(config.out)
     ckpt_path = out / CHECKPOINT_NAME
-    start, elapsed, history = 0, 0.0, []
+    start, elapsed, history, best = 0, 0.0, [], {}
     if ckpt_path.is_file():
         ckpt = load_checkpoint(ckpt_path)
         if ckpt["train_config"] != _config_dict(config) or ckpt["world_size"] != world:
@@ -375,6 +395,7 @@ def _run(
         model.load_state_dict(ckpt["model"])
         optimizer.load_state_dict(ckpt["optimizer"])
         start, elapsed, history = ckpt["step"], ckpt["elapsed_s"], ckpt["history"]
+        best = ckpt.get("best", {})
     net: torch.nn.Module = model
     if world > 1:
         net = torch.nn.parallel.DistributedDataParallel(model)
@@ -388,13 +409,13 @@ def _run(
             table = "\n".join(f"|{k}|{v}|" for k, v in _config_dict(config).items())
             writer.add_text("config", "|key|value|\n|-|-|\n" + table)
 
-    def checkpoint(step: int, metrics: dict) -> None:
-        digests = [_state_digest(model)]
-        if world > 1:  # every rank's parameters, so a reader can check that they agree
-            digests = [None] * world
-            dist.all_gather_object(digests, _state_digest(model))
-        if rank != 0:
-            return
+    def record(
+        step: int,
+        metrics: dict,
+        path: pathlib.Path,
+        optimizer_state: bool,
+        more: dict | None = None,
+    ) -> None:
         import critic
 
         _save_atomic(
@@ -405,20 +426,30 @@ def _run(
                 "model_config": _config_dict(model_config),
                 "train_config": _config_dict(config),
                 "model": _unwrap(net).state_dict(),
-                "optimizer": optimizer.state_dict(),
+                "optimizer": optimizer.state_dict() if optimizer_state else None,
                 "step": step,
                 "metrics": metrics,
                 "history": history,
+                "best": best,
                 "elapsed_s": elapsed,
                 "world_size": world,
-                "rank_digests": digests,
                 "version": critic.__version__,
                 "torch": torch.__version__,
                 "data_digest": scenes.digest,
                 **(extra or {}),
+                **(more or {}),
             },
-            ckpt_path,
+            path,
         )
+
+    def checkpoint(step: int, metrics: dict) -> None:
+        digests = [_state_digest(model)]
+        if world > 1:  # every rank's parameters, so a reader can check that they agree
+            digests = [None] * world
+            dist.all_gather_object(digests, _state_digest(model))
+        if rank != 0:
+            return
+        record(step, metrics, ckpt_path, True, {"rank_digests": digests})
 
     bar = tqdm(
         total=config.steps, initial=start, desc=f"{stage} {kind}", disable=not progress or rank
@@ -448,6 +479,23 @@ def _run(
                 for k, v in metrics.items():
                     if k != "step":
                         writer.add_scalar(f"{stage}/{k}", v, step + 1)
+        if (
+            validate is not None
+            and rank == 0
+            and ((step + 1) % val_every == 0 or step + 1 == config.steps)
+        ):
+            net.eval()
+            val = validate(_unwrap(net))
+            val["step"] = step + 1
+            metrics = {**metrics, **{f"val_{k}": v for k, v in val.items() if k != "step"}}
+            history.append({"step": step + 1, **{f"val_{k}": v for k, v in val.items()}})
+            if writer is not None:
+                for k, v in val.items():
+                    if k != "step":
+                        writer.add_scalar(f"{stage}/val_{k}", v, step + 1)
+            if not best or val["balanced_accuracy"] > best["balanced_accuracy"]:
+                best = dict(val)
+                record(step + 1, metrics, out / BEST_NAME, False)
         if (step + 1) % config.checkpoint_every == 0 or step + 1 == config.steps:
             checkpoint(step + 1, metrics)
     bar.close()
@@ -455,7 +503,10 @@ def _run(
         writer.close()
     if world > 1:
         dist.barrier()
-    return {"checkpoint": str(ckpt_path), "metrics": metrics, "elapsed_s": elapsed}
+    result = {"checkpoint": str(ckpt_path), "metrics": metrics, "elapsed_s": elapsed}
+    if best:
+        result.update(best=str(out / BEST_NAME), best_val=best)
+    return result
 
 
 def _load_scenes(config, progress: bool) -> SceneSet:
@@ -491,8 +542,10 @@ def train_shape(config: ShapeTrainConfig, progress: bool = True) -> dict:
     return _run("shape", "shape", config, model, optimizer, scenes, step, config.model, progress)
 
 
-def _balance_weights(scenes: SceneSet) -> tuple[float, float]:
-    p = float(scenes.grasp_success.mean())
+def _balance_weights(scenes: SceneSet, pool: np.ndarray) -> tuple[float, float]:
+    """Loss weights of successes and failures that make the training scenes' classes equal."""
+    grasps = np.concatenate([scenes.grasps_of(int(s)) for s in pool])
+    p = float(scenes.grasp_success[torch.from_numpy(grasps)].mean())
     return 0.5 / max(p, 1e-6), 0.5 / max(1.0 - p, 1e-6)
 
 
@@ -511,10 +564,36 @@ def outcome_loss(
     return loss, {"loss": float(loss.detach()), "accuracy": float(acc)}
 
 
+def _split_validation(
+    scenes: SceneSet, pool: np.ndarray, objects: tuple[str, ...]
+) -> tuple[np.ndarray, np.ndarray]:
+    held = [i for i, name in enumerate(scenes.objects) if name in objects]
+    is_held = np.isin(scenes.scene_object.numpy()[pool], held)
+    return pool[~is_held], pool[is_held]
+
+
+def validation_accuracy(
+    net: torch.nn.Module, scenes: SceneSet, scene_ids: np.ndarray, elevations
+) -> dict[str, float]:
+    """Balanced accuracy and loss of an outcome network on one view of each scene."""
+    probs, labels = [], []
+    with torch.inference_mode():
+        for chunk in np.array_split(scene_ids, max(1, len(scene_ids) // 16)):
+            for s in chunk:
+                view = scenes.views_of(int(s), elevations)[:1]
+                grasps = scenes.grasps_of(int(s))[None]
+                batch = outcome_batch(scenes, np.array([s]), view, grasps)
+                probs.append(torch.sigmoid(outcome_logits(net, batch))[0].numpy())
+                labels.append(batch["success"][0].numpy())
+    p, y = np.concatenate(probs), np.concatenate(labels) > 0.5
+    pred = p > 0.5
+    tpr = float((pred & y).sum() / max(y.sum(), 1))
+    tnr = float((~pred & ~y).sum() / max((~y).sum(), 1))
+    return {"balanced_accuracy": 100.0 * (tpr + tnr) / 2, "n": int(len(p))}
+
+
 def train_outcome(config: OutcomeTrainConfig, progress: bool = True) -> dict:
     """Run (or resume) stage 2 for the baseline or the geometry-aware network."""
-    scenes = _load_scenes(config, progress)
-    pool = _usable_scenes(scenes, config.elevations)
     torch.manual_seed(config.seed)
     model = build_outcome(config.model)
     extra: dict = {}
@@ -544,13 +623,25 @@ def train_outcome(config: OutcomeTrainConfig, progress: bool = True) -> dict:
     else:
         params = [{"params": list(model.parameters())}]
     optimizer = torch.optim.Adam(params, lr=config.lr, weight_decay=config.weight_decay)
-    weights = _balance_weights(scenes) if config.balance else None
+    scenes = _load_scenes(config, progress)
+    pool, val_scenes = _split_validation(
+        scenes, _usable_scenes(scenes, config.elevations), config.validation_objects
+    )
+    if not len(pool):
+        raise ValueError("no training scenes are left after holding out validation_objects")
+    weights = _balance_weights(scenes, pool) if config.balance else None
 
     def step(net, rng):
         if isinstance(_unwrap(net), GeometryAwareNet) and not config.fine_tune:
             _unwrap(net).shape.eval()
         batch = _train_outcome_batch(scenes, config, rng, pool)
         return outcome_loss(net, batch, weights)
+
+    validate = None
+    if len(val_scenes):
+
+        def validate(net):
+            return validation_accuracy(net, scenes, val_scenes, config.elevations)
 
     return _run(
         "outcome",
@@ -563,4 +654,6 @@ def train_outcome(config: OutcomeTrainConfig, progress: bool = True) -> dict:
         config.model,
         progress,
         extra,
+        validate,
+        config.val_every,
     )

@@ -125,6 +125,23 @@ def _export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check(args: argparse.Namespace) -> int:
+    import critic
+    from critic.api import record_metrics
+    from critic.evaluate import check_accuracy, make_check_set
+
+    digest = make_check_set(args.data, workers=args.workers, progress=not args.quiet)
+    for spec in args.critics:
+        c = critic.load(spec)
+        accuracy = check_accuracy(c, args.data)
+        print(f"{c.kind}: {accuracy:.2f} % on the check set ({args.data}, digest {digest[:12]})")
+        if args.record:
+            metrics = dict(c.metrics)
+            metrics["check"] = {"accuracy": round(accuracy, 3), "digest": digest}
+            record_metrics(c.meta["path"], metrics)
+    return 0
+
+
 def add_critic(sub) -> None:
     """Add the ``critic`` subcommands to the `vrgrasp` parser."""
     critic = sub.add_parser("critic", help="the geometry-aware grasp critic").add_subparsers(
@@ -158,6 +175,14 @@ def add_critic(sub) -> None:
     )
     evaluate.add_argument("--quiet", action="store_true")
     evaluate.set_defaults(func=_evaluate)
+
+    check = critic.add_parser("check", help="accuracy on the small deterministic check set")
+    check.add_argument("--data", default="out/critic_check", help="where the set is generated")
+    check.add_argument("--critics", nargs="+", default=["baseline", "geometry-aware"])
+    check.add_argument("--workers", type=int, default=2)
+    check.add_argument("--record", action="store_true", help="store it in the weights' cards")
+    check.add_argument("--quiet", action="store_true")
+    check.set_defaults(func=_check)
 
     export = critic.add_parser("export", help="a stage-2 checkpoint as shippable weights")
     export.add_argument("checkpoint")

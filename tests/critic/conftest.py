@@ -62,6 +62,8 @@ def trained_runs(critic_dataset, tmp_path_factory):
                 grasps_per_scene=8,
                 shape_checkpoint=shape,
                 log_every=1,
+                validation_objects=("mug_00",),
+                val_every=3,
                 model=OutcomeConfig(kind=kind),
             ),
             progress=False,

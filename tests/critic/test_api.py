@@ -64,7 +64,8 @@ def test_load_twice_and_export_round_trip(trained_runs, observation, tmp_path):
     assert np.array_equal(c, critic.load(path).score(observation, poses))
     assert np.abs(c - a).max() < 0.02  # float16 weights
     card = read_card(path)
-    assert card["recipe"] == {"steps": 3} and card["kind"] == "geometry-aware"
+    assert card["recipe"]["steps"] == 3 and card["kind"] == "geometry-aware"
+    assert card["recipe"]["make"] == "make critic-weights"
     record_metrics(path, {"novel": 50.0})
     assert critic.load(path).metrics == {"novel": 50.0}
 

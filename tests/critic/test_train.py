@@ -47,7 +47,12 @@ def test_outcome_steps_lower_the_loss_on_a_fixed_batch(train_scenes, kind):
 
 def _shape_config(data, out, **kw):
     return T.ShapeTrainConfig(
-        data=str(data), out=str(out), steps=4, batch_scenes=2, checkpoint_every=2, log_every=1,
+        data=str(data),
+        out=str(out),
+        steps=4,
+        batch_scenes=2,
+        checkpoint_every=2,
+        log_every=1,
         **kw,
     )
 
@@ -95,12 +100,16 @@ def test_checkpoint_records_what_made_it(trained_runs):
 
 def test_geometry_aware_needs_a_shape_checkpoint(critic_dataset, tmp_path, trained_runs):
     with pytest.raises(ValueError, match="needs --shape"):
-        T.train_outcome(T.OutcomeTrainConfig(data=str(critic_dataset), out=str(tmp_path)),
-                        progress=False)
+        T.train_outcome(
+            T.OutcomeTrainConfig(data=str(critic_dataset), out=str(tmp_path)), progress=False
+        )
     with pytest.raises(ValueError, match="not a shape checkpoint"):
         T.train_outcome(
-            T.OutcomeTrainConfig(data=str(critic_dataset), out=str(tmp_path / "b"),
-                                 shape_checkpoint=trained_runs["baseline"]),
+            T.OutcomeTrainConfig(
+                data=str(critic_dataset),
+                out=str(tmp_path / "b"),
+                shape_checkpoint=trained_runs["baseline"],
+            ),
             progress=False,
         )
 
@@ -116,9 +125,25 @@ def test_torchrun_two_processes_agree(critic_dataset, tmp_path):
     out = tmp_path / "ddp"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     cmd = [
-        sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
-        "-m", "vrgrasp.cli", "critic", "train-shape", "--data", str(critic_dataset),
-        "--out", str(out), "--steps", "2", "--batch-scenes", "2", "--quiet",
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--standalone",
+        "--nproc_per_node",
+        "2",
+        "-m",
+        "vrgrasp.cli",
+        "critic",
+        "train-shape",
+        "--data",
+        str(critic_dataset),
+        "--out",
+        str(out),
+        "--steps",
+        "2",
+        "--batch-scenes",
+        "2",
+        "--quiet",
     ]
     result = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
@@ -128,3 +153,18 @@ def test_torchrun_two_processes_agree(critic_dataset, tmp_path):
     assert ckpt["rank_digests"][0] == ckpt["rank_digests"][1]
     # and training moved the parameters
     assert ckpt["rank_digests"][0] != T._state_digest(ShapeNet(T.ShapeTrainConfig().model))
+
+
+def test_validation_picks_the_best_step_on_held_out_training_objects(trained_runs):
+    best = T.load_checkpoint(trained_runs["ga"].replace(T.CHECKPOINT_NAME, T.BEST_NAME))
+    assert best["best"]["step"] == best["step"] == 3
+    assert 0.0 <= best["best"]["balanced_accuracy"] <= 100.0
+    assert best["optimizer"] is None
+
+
+def test_validation_objects_never_train(train_scenes):
+    pool = T._usable_scenes(train_scenes, T.TRAIN_ELEVATIONS)
+    train_ids, val_ids = T._split_validation(train_scenes, pool, ("mug_00",))
+    names = [train_scenes.objects[int(train_scenes.scene_object[s])] for s in train_ids]
+    assert "mug_00" not in names and len(val_ids) > 0
+    assert len(train_ids) + len(val_ids) == len(pool)
