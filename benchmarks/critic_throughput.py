@@ -1,7 +1,10 @@
-"""Critic throughput on the CPU: poses scored per second with one image, image encoding
-latency, training samples per second in each stage, peak memory. Prints JSON, then one line.
+r"""Critic throughput on the CPU: poses scored per second, encoding, training, memory.
 
-    python benchmarks/critic_throughput.py --data data/small --out docs/benchmarks/critic_throughput.json
+Poses scored per second with one image, image encoding latency, training samples per second
+in each stage, peak memory. Prints JSON, then one line::
+
+    python benchmarks/critic_throughput.py --data data/full \
+        --out docs/benchmarks/critic_throughput.json
 
 Uses the shipped weights (`critic.load`); speed does not depend on the weights' values, so
 before weights exist it falls back to freshly initialized networks (and says so).

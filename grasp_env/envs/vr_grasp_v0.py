@@ -251,6 +251,26 @@ class VRGraspEnv(gym.Env, EzPickle):
         position, quaternion = validate_pose(position, quaternion)
         return self.world.run_trial(position, quaternion, self.protocol).to_dict()
 
+    def end_episode(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """End the current episode without running a grasp trial.
+
+        For wrappers that compute the reward elsewhere (`agents.CriticReward` scores the pose
+        with a learned critic instead of the simulator): the episode is over afterwards, as
+        after `step`, and the next call must be `reset`.
+
+        Returns:
+            The episode's observation (the scene before the grasp, as `step` returns it) and
+            its info (as `reset` returned it; no trial fields).
+
+        Raises:
+            RuntimeError: If the env is closed or no episode is running.
+        """
+        self._require_open("end_episode")
+        if self._needs_reset:
+            raise RuntimeError("the episode is over (or never started): call reset() first")
+        self._needs_reset = True
+        return _copy_obs(self._observation), self._info()
+
     # -- gymnasium API ----------------------------------------------------------------------
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

@@ -1,0 +1,42 @@
+"""Agents that use the critic: the CEM grasp planner, heuristic baselines, the critic as a reward.
+
+    import agents
+    planner = agents.CEMPlanner(critic, seed=0)      # any scorer: critic, heuristic, your own
+    pose = planner.plan(obs)                          # (7,) world pose; planner.last_history
+    env = gym.make("VRGraspCritic-v0", critic="geometry-aware")   # reward = critic probability
+
+Importing the package registers ``VRGraspCritic-v0`` (`agents.wrappers.make_critic_env`).
+Dependencies point one way: `agents` imports `critic` and `grasp_env`, never the reverse; torch
+is imported only when a critic is loaded by name or path.
+"""
+
+from gymnasium.envs.registration import register, registry
+
+from agents.cem import CEMConfig, CEMIteration, CEMPlanner, CEMResult
+from agents.heuristics import AntipodalPlanner, AntipodalScorer, RandomPlanner
+from agents.sampling import ProposalConfig
+from agents.scoring import PoseBumpScorer, Scorer, check_scores, score_poses
+from agents.wrappers import CriticReward, make_critic_env
+
+ENV_IDS = ("VRGraspCritic-v0",)
+
+__all__ = [
+    "ENV_IDS",
+    "AntipodalPlanner",
+    "AntipodalScorer",
+    "CEMConfig",
+    "CEMIteration",
+    "CEMPlanner",
+    "CEMResult",
+    "CriticReward",
+    "PoseBumpScorer",
+    "ProposalConfig",
+    "RandomPlanner",
+    "Scorer",
+    "check_scores",
+    "make_critic_env",
+    "score_poses",
+]
+
+if "VRGraspCritic-v0" not in registry:
+    register(id="VRGraspCritic-v0", entry_point="agents.wrappers:make_critic_env")

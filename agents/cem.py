@@ -1,0 +1,282 @@
+"""The cross-entropy-method grasp planner: search 6-DoF grasp poses for the one a scorer rates best.
+
+Works with any `agents.scoring.Scorer` (a trained critic, a heuristic, a user's own). Sees the
+object only through the observation (its back-projected depth points, `agents.geometry`).
+
+The search:
+
+1. ``initial_samples`` proposals around the object's visible points (`agents.sampling`),
+   scored; the best ``elite_fraction`` of them are the elites.
+2. A Gaussian is fitted to the elites over a 6-vector per pose: the position (metres) and the
+   rotation vector of the pose relative to the elites' mean rotation (radians, in the gripper's
+   own frame: ``R = R_mean * exp(delta)``). Before fitting, each elite is rolled by 180 degrees
+   about its approach axis if that brings it closer to the best elite (the same grasp with the
+   fingers swapped), so the two halves of a symmetric mode do not average to a bad pose. A
+   covariance floor (``position_std_floor``, ``rotation_std_floor``) keeps the search from
+   collapsing before it has converged.
+3. ``iterations`` times: ``samples_per_iteration`` poses drawn from the Gaussian (positions
+   clipped to the box around the object and above the table), scored, elites refitted.
+
+The returned pose is the best one scored in any round. Every draw comes from the planner's
+`numpy.random.Generator` (seeded), so two planners with one seed plan alike.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from agents.geometry import CloudCache
+from agents.sampling import ProposalConfig, clip_positions, position_bounds, sample_proposals
+from agents.scoring import FLIP, Scorer, score_poses
+
+__all__ = ["CEMConfig", "CEMIteration", "CEMPlanner", "CEMResult"]
+
+
+def _positive_int(name: str, value: object, minimum: int = 1) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"CEMConfig.{name} must be an int >= {minimum}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class CEMConfig:
+    """The CEM planner's knobs.
+
+    The number of poses scored per plan is ``initial_samples + iterations *
+    samples_per_iteration`` (1,500 by default: 75 ms for a critic scoring 20K poses/s).
+
+    Attributes:
+        initial_samples: Proposals scored in the first round. Defaults to 600.
+        samples_per_iteration: Poses drawn from the Gaussian in each later round.
+            Defaults to 300.
+        iterations: Rounds after the first (0: rank the proposals only). Defaults to 3.
+        elite_fraction: Share of a round's poses the Gaussian is refitted on, in (0, 1]; at
+            least `min_elites` are kept. Defaults to 0.1.
+        min_elites: Fewest elites per round, >= 2. Defaults to 8.
+        position_std_floor: Smallest standard deviation of the position, metres, added to
+            the fitted covariance's diagonal. Defaults to 0.003.
+        rotation_std_floor: Smallest standard deviation of each rotation-vector component,
+            radians. Defaults to 0.04.
+        proposals: Where the first round's proposals come from and the box every pose is
+            kept in (near the object, above the table).
+    """
+
+    initial_samples: int = 600
+    samples_per_iteration: int = 300
+    iterations: int = 3
+    elite_fraction: float = 0.1
+    min_elites: int = 8
+    position_std_floor: float = 0.003
+    rotation_std_floor: float = 0.04
+    proposals: ProposalConfig = field(default_factory=ProposalConfig)
+
+    def __post_init__(self) -> None:
+        _positive_int("initial_samples", self.initial_samples)
+        _positive_int("samples_per_iteration", self.samples_per_iteration)
+        _positive_int("iterations", self.iterations, minimum=0)
+        _positive_int("min_elites", self.min_elites, minimum=2)
+        if not (isinstance(self.elite_fraction, (int, float)) and 0.0 < self.elite_fraction <= 1.0):
+            raise ValueError(
+                f"CEMConfig.elite_fraction must be in (0, 1], got {self.elite_fraction!r}"
+            )
+        for name in ("position_std_floor", "rotation_std_floor"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+                raise ValueError(f"CEMConfig.{name} must be a number > 0, got {value!r}")
+        if not isinstance(self.proposals, ProposalConfig):
+            raise TypeError(
+                f"CEMConfig.proposals must be a ProposalConfig, got {type(self.proposals).__name__}"
+            )
+
+    @property
+    def total_samples(self) -> int:
+        """Poses scored per plan."""
+        return self.initial_samples + self.iterations * self.samples_per_iteration
+
+    def elite_count(self, n: int) -> int:
+        """Elites kept from a round of ``n`` poses."""
+        return min(n, max(self.min_elites, math.ceil(self.elite_fraction * n)))
+
+
+@dataclass(frozen=True)
+class CEMIteration:
+    """One round of the search (round 0 scores the proposals).
+
+    Attributes:
+        samples: (N, 7) poses scored, world, xyz metres + quaternion xyzw.
+        scores: (N,) their scores.
+        elite_indices: (K,) indices into `samples` of the elites, best first.
+        elite_mean: (7,) the fitted Gaussian's mean pose (position, mean rotation).
+        elite_cov: (6, 6) its covariance over (position metres, rotation vector radians).
+        best_pose: (7,) the best pose scored so far (this round included).
+        best_score: Its score.
+    """
+
+    samples: np.ndarray
+    scores: np.ndarray
+    elite_indices: np.ndarray
+    elite_mean: np.ndarray
+    elite_cov: np.ndarray
+    best_pose: np.ndarray
+    best_score: float
+
+
+@dataclass(frozen=True)
+class CEMResult:
+    """What one plan found.
+
+    Attributes:
+        pose: (7,) the best pose scored, world, xyz metres + quaternion xyzw.
+        score: Its score.
+        history: One `CEMIteration` per round.
+        elapsed_s: Wall time of the plan, seconds.
+        scorer_s: Of which inside the scorer, seconds.
+    """
+
+    pose: np.ndarray
+    score: float
+    history: tuple[CEMIteration, ...]
+    elapsed_s: float
+    scorer_s: float
+
+    @property
+    def scored(self) -> int:
+        """Poses scored."""
+        return sum(len(it.samples) for it in self.history)
+
+    @property
+    def overhead_s(self) -> float:
+        """Time spent in the planner itself (sampling, fitting, checks), seconds."""
+        return self.elapsed_s - self.scorer_s
+
+
+def _fit(elites: np.ndarray, floor: np.ndarray) -> tuple[np.ndarray, Rotation, np.ndarray]:
+    """Gaussian over (position, rotation vector about the mean rotation) of (K, 7) elites."""
+    best = Rotation.from_quat(elites[0, 3:])
+    rotations = Rotation.from_quat(elites[:, 3:])
+    direct = (best.inv() * rotations).magnitude()
+    flipped = (best.inv() * rotations * FLIP).magnitude()
+    quats = np.where((flipped < direct)[:, None], (rotations * FLIP).as_quat(), rotations.as_quat())
+    rotations = Rotation.from_quat(quats)
+    mean_rotation = best * Rotation.from_rotvec((best.inv() * rotations).as_rotvec().mean(axis=0))
+    x = np.concatenate([elites[:, :3], (mean_rotation.inv() * rotations).as_rotvec()], axis=1)
+    mean = x.mean(axis=0)
+    cov = (x - mean).T @ (x - mean) / len(x) + np.diag(floor**2)
+    return mean, mean_rotation, cov
+
+
+class CEMPlanner:
+    """Cross-entropy-method search over 6-DoF grasp poses, ranked by a scorer.
+
+    Args:
+        scorer: Anything with ``score(observation, poses) -> (N,) probabilities``.
+        config: The knobs; defaults to `CEMConfig()`.
+        seed: Seeds the planner's generator; successive plans continue its stream.
+
+    Attributes:
+        last_result: The `CEMResult` of the latest plan (None before the first).
+    """
+
+    def __init__(self, scorer: Scorer, config: CEMConfig | None = None, seed: int = 0) -> None:
+        if not callable(getattr(scorer, "score", None)):
+            raise TypeError(
+                f"scorer must have a score(observation, poses) method, got {type(scorer).__name__}"
+            )
+        config = CEMConfig() if config is None else config
+        if not isinstance(config, CEMConfig):
+            raise TypeError(f"config must be a CEMConfig, got {type(config).__name__}")
+        self.scorer = scorer
+        self.config = config
+        self.rng = np.random.default_rng(seed)
+        self.last_result: CEMResult | None = None
+        self._clouds = CloudCache()
+        c = config
+        self._floor = np.array([c.position_std_floor] * 3 + [c.rotation_std_floor] * 3)
+
+    def __repr__(self) -> str:
+        return f"CEMPlanner(scorer={type(self.scorer).__name__}, config={self.config})"
+
+    @property
+    def last_history(self) -> tuple[CEMIteration, ...]:
+        """The rounds of the latest plan (empty before the first)."""
+        return () if self.last_result is None else self.last_result.history
+
+    @property
+    def last_score(self) -> float | None:
+        """The score of the latest plan's pose (None before the first)."""
+        return None if self.last_result is None else self.last_result.score
+
+    def plan(self, observation: Mapping) -> np.ndarray:
+        """The best grasp pose found for an observation.
+
+        Args:
+            observation: VRGrasp-v0's observation dict.
+
+        Returns:
+            (7,) float64 world pose, xyz metres + quaternion xyzw.
+
+        Raises:
+            ValueError: For a malformed observation, one whose mask is empty, or a scorer
+                whose output is malformed.
+        """
+        return self.search(observation).pose
+
+    def search(self, observation: Mapping) -> CEMResult:
+        """Run the search; returns the best pose, its score and the history (`CEMResult`)."""
+        start = time.perf_counter()
+        config = self.config
+        cloud = self._clouds.get(observation)
+        bounds = position_bounds(cloud, config.proposals)
+        samples = sample_proposals(cloud, config.initial_samples, self.rng, config.proposals)
+        history: list[CEMIteration] = []
+        best_pose, best_score, scorer_s = samples[0], -math.inf, 0.0
+        gaussian: tuple[np.ndarray, Rotation, np.ndarray] | None = None
+        for _ in range(config.iterations + 1):
+            if gaussian is not None:
+                samples = self._draw(*gaussian, config.samples_per_iteration, bounds)
+            tick = time.perf_counter()
+            scores = score_poses(self.scorer, observation, samples)
+            scorer_s += time.perf_counter() - tick
+            order = np.argsort(-scores, kind="stable")
+            elites = order[: config.elite_count(len(samples))]
+            if scores[elites[0]] > best_score:
+                best_pose, best_score = samples[elites[0]].copy(), float(scores[elites[0]])
+            gaussian = mean, rotation, cov = _fit(samples[elites], self._floor)
+            history.append(
+                CEMIteration(
+                    samples=samples,
+                    scores=scores,
+                    elite_indices=elites,
+                    elite_mean=np.concatenate([mean[:3], rotation.as_quat()]),
+                    elite_cov=cov,
+                    best_pose=best_pose,
+                    best_score=best_score,
+                )
+            )
+        self.last_result = CEMResult(
+            pose=best_pose,
+            score=best_score,
+            history=tuple(history),
+            elapsed_s=time.perf_counter() - start,
+            scorer_s=scorer_s,
+        )
+        return self.last_result
+
+    def _draw(
+        self,
+        mean: np.ndarray,
+        rotation: Rotation,
+        cov: np.ndarray,
+        n: int,
+        bounds: tuple[np.ndarray, np.ndarray],
+    ) -> np.ndarray:
+        """(n, 7) poses from the Gaussian, positions clipped into the bounds."""
+        # The covariance holds the floor on its diagonal, so it is positive definite.
+        x = mean + self.rng.standard_normal((n, 6)) @ np.linalg.cholesky(cov).T
+        rotations = rotation * Rotation.from_rotvec(x[:, 3:])
+        return np.concatenate([clip_positions(x[:, :3], bounds), rotations.as_quat()], axis=1)

@@ -1,0 +1,212 @@
+"""Agents' geometry room: what an observation shows of the object, as points and normals.
+
+Pure numpy on top of `grasp_env.camera` (no simulator, no torch). Planners and heuristic scorers
+see the object only as the observation shows it: the depth pixels under the mask, back-projected
+into the world (no ground truth). `ObjectCloud.from_observation` does that once; `CloudCache`
+keeps the last one so a scorer asked many times about one observation pays for it once.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from grasp_env.camera import (
+    cam2world_cv,
+    depth_to_points_cam,
+    intrinsic_cv,
+    near_far,
+    project_points,
+)
+
+__all__ = ["TABLE_HEIGHT", "CloudCache", "ObjectCloud", "observation_key"]
+
+TABLE_HEIGHT: float = 0.0
+"""The table top is the world plane z = 0 (VRGrasp-v0 places objects at z = 0), metres."""
+
+_OBSERVATION_KEYS = ("depth", "mask", "view_matrix", "projection_matrix")
+# Neighbouring pixels further apart in depth than this belong to different surfaces (an edge),
+# so no normal is estimated across them, metres.
+_EDGE_JUMP = 0.01
+
+
+def _checked(observation: Mapping) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    if not isinstance(observation, Mapping):
+        raise TypeError(
+            f"observation must be VRGrasp-v0's observation dict, got {type(observation).__name__}"
+        )
+    missing = [key for key in _OBSERVATION_KEYS if key not in observation]
+    if missing:
+        raise ValueError(f"observation lacks {missing}; pass VRGrasp-v0's observation dict")
+    depth = np.asarray(observation["depth"], dtype=np.float64)
+    if depth.ndim == 3 and depth.shape[2] == 1:
+        depth = depth[:, :, 0]
+    mask = np.asarray(observation["mask"])
+    if mask.ndim == 3 and mask.shape[2] == 1:
+        mask = mask[:, :, 0]
+    if depth.ndim != 2 or mask.shape != depth.shape:
+        raise ValueError(
+            f"observation['depth'] and ['mask'] must be (H, W, 1) of one size, got "
+            f"{np.shape(observation['depth'])} and {np.shape(observation['mask'])}"
+        )
+    view = np.asarray(observation["view_matrix"], dtype=np.float64)
+    proj = np.asarray(observation["projection_matrix"], dtype=np.float64)
+    if view.shape != (16,) or proj.shape != (16,):
+        raise ValueError(
+            f"view_matrix and projection_matrix must be (16,), got {view.shape} and {proj.shape}"
+        )
+    return depth, mask != 0, view, proj
+
+
+def observation_key(observation: Mapping) -> bytes:
+    """A digest of the parts of an observation the geometry depends on (depth, mask, matrices)."""
+    h = hashlib.blake2b(digest_size=16)
+    for key in _OBSERVATION_KEYS:
+        h.update(np.ascontiguousarray(np.asarray(observation[key])).tobytes())
+    return h.digest()
+
+
+@dataclass(frozen=True)
+class ObjectCloud:
+    """The object as one observation shows it.
+
+    Attributes:
+        points: (M, 3) float64 world points under the mask, metres, in row-major pixel order.
+        normals: (M, 3) float64 unit surface normals, world, oriented towards the camera;
+            zero where no normal could be estimated (at depth edges and the mask's border).
+        has_normal: (M,) bool, where `normals` is valid.
+        eye: (3,) float64 the camera position, world, metres.
+        depth: (H, W) float64 the observation's depth, metres along the optical axis.
+        mask: (H, W) bool, where the depth shows the object.
+        view_matrix: (16,) float64 OpenGL view matrix, column-major.
+        projection_matrix: (16,) float64 OpenGL projection matrix, column-major.
+    """
+
+    points: np.ndarray
+    normals: np.ndarray
+    has_normal: np.ndarray
+    eye: np.ndarray
+    depth: np.ndarray
+    mask: np.ndarray
+    view_matrix: np.ndarray
+    projection_matrix: np.ndarray
+
+    @property
+    def lower(self) -> np.ndarray:
+        """(3,) the points' lower bounding-box corner, world, metres."""
+        return self.points.min(axis=0)
+
+    @property
+    def upper(self) -> np.ndarray:
+        """(3,) the points' upper bounding-box corner, world, metres."""
+        return self.points.max(axis=0)
+
+    @property
+    def rays(self) -> np.ndarray:
+        """(M, 3) unit viewing directions, from the camera through each point."""
+        d = self.points - self.eye
+        return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+    @classmethod
+    def from_observation(cls, observation: Mapping) -> ObjectCloud:
+        """Back-project the masked depth and estimate normals from neighbouring pixels.
+
+        The normal at a pixel is the cross product of the central differences of the
+        back-projected points along the image rows and columns; it is left undefined where a
+        neighbour is off the mask, beyond the far plane, or more than 1 cm away in depth.
+
+        Args:
+            observation: VRGrasp-v0's observation dict (depth (H, W, 1) float32 metres, mask
+                (H, W, 1) uint8, view_matrix (16,), projection_matrix (16,)).
+
+        Returns:
+            The object's cloud.
+
+        Raises:
+            ValueError: If the observation is malformed or its mask shows no object.
+            TypeError: If it is not a mapping.
+        """
+        depth, mask, view, proj = _checked(observation)
+        height, width = depth.shape
+        _, far = near_far(proj)
+        valid = mask & np.isfinite(depth) & (depth > 0.0) & (depth < far * (1.0 - 1e-4))
+        if not valid.any():
+            raise ValueError("the observation's mask shows no object: there is nothing to grasp")
+        pose = cam2world_cv(view)
+        grid = depth_to_points_cam(depth, intrinsic_cv(proj, width, height))
+        grid = grid @ pose[:3, :3].T + pose[:3, 3]  # (H, W, 3) world
+        normals, has_normal = _grid_normals(grid, depth, valid)
+        eye = pose[:3, 3]
+        n = normals[valid]
+        facing = np.einsum("ij,ij->i", n, eye - grid[valid])
+        n = np.where(facing[:, None] < 0.0, -n, n)
+        return cls(grid[valid], n, has_normal[valid], eye.copy(), depth, valid, view, proj)
+
+    def occluded(self, points: np.ndarray, tolerance: float = 0.005) -> np.ndarray:
+        """Which world points lie hidden behind the object's visible surface.
+
+        A point is hidden (possibly inside the object) if it projects onto an object pixel and
+        lies more than ``tolerance`` behind the depth seen there.
+
+        Args:
+            points: (..., 3) world points, metres.
+            tolerance: Depth slack, metres.
+
+        Returns:
+            (...,) bool.
+        """
+        pts = np.asarray(points, dtype=np.float64)
+        flat = pts.reshape(-1, 3)
+        height, width = self.depth.shape
+        uv, z = project_points(flat, self.view_matrix, self.projection_matrix, width, height)
+        col = np.floor(uv[:, 0]).astype(np.int64)
+        row = np.floor(uv[:, 1]).astype(np.int64)
+        inside = (z > 0) & (col >= 0) & (col < width) & (row >= 0) & (row < height)
+        col, row = np.where(inside, col, 0), np.where(inside, row, 0)
+        hidden = inside & self.mask[row, col] & (z > self.depth[row, col] + tolerance)
+        return hidden.reshape(pts.shape[:-1])
+
+
+def _grid_normals(
+    grid: np.ndarray, depth: np.ndarray, valid: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Normals of an organized cloud (H, W, 3) from central differences; (H, W, 3), (H, W)."""
+    normals = np.zeros_like(grid)
+    ok = np.zeros(valid.shape, dtype=bool)
+    inner = (slice(1, -1), slice(1, -1))
+    du = grid[1:-1, 2:] - grid[1:-1, :-2]
+    dv = grid[2:, 1:-1] - grid[:-2, 1:-1]
+    neighbours = (
+        valid[1:-1, 2:] & valid[1:-1, :-2] & valid[2:, 1:-1] & valid[:-2, 1:-1] & valid[inner]
+    )
+    centre = depth[inner]
+    for other in (depth[1:-1, 2:], depth[1:-1, :-2], depth[2:, 1:-1], depth[:-2, 1:-1]):
+        neighbours &= np.abs(other - centre) < _EDGE_JUMP
+    cross = np.cross(du, dv)
+    norm = np.linalg.norm(cross, axis=-1)
+    good = neighbours & (norm > 1e-12)
+    normals[inner] = np.where(good[..., None], cross / np.maximum(norm, 1e-12)[..., None], 0.0)
+    ok[inner] = good
+    return normals, ok
+
+
+class CloudCache:
+    """The `ObjectCloud` of the last observation seen (keyed by its depth, mask and matrices)."""
+
+    def __init__(self) -> None:
+        self._key: bytes | None = None
+        self._cloud: ObjectCloud | None = None
+
+    def get(self, observation: Mapping) -> ObjectCloud:
+        """The observation's cloud, computed once per distinct observation."""
+        depth, mask, view, proj = _checked(observation)  # validate before hashing
+        key = observation_key(
+            {"depth": depth, "mask": mask, "view_matrix": view, "projection_matrix": proj}
+        )
+        if key != self._key or self._cloud is None:
+            self._cloud = ObjectCloud.from_observation(observation)
+            self._key = key
+        return self._cloud

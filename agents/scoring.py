@@ -1,0 +1,203 @@
+"""The scorer interface every planner ranks grasps with, and the check of what a scorer returns.
+
+Anything with ``score(observation, poses) -> probabilities`` is a `Scorer`: the trained critics
+(`critic.GraspCritic`), the heuristics in `agents.heuristics`, a user's own. Planners never
+trust a scorer's output: `score_poses` calls it and checks the result (shape, finite, in
+[0, 1]), naming the scorer in the error. `PoseBumpScorer` is a toy scorer with a known optimum,
+for tests and for timing a planner's own overhead.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+__all__ = [
+    "PoseBumpScorer",
+    "Scorer",
+    "check_poses",
+    "check_scores",
+    "score_poses",
+    "symmetric_angle",
+]
+
+# Rolling a parallel-jaw gripper by 180 degrees about its approach axis swaps the fingers and
+# gives the same grasp.
+FLIP = Rotation.from_euler("z", np.pi)
+
+
+@runtime_checkable
+class Scorer(Protocol):
+    """Ranks grasp poses on one observation."""
+
+    def score(self, observation: Mapping, poses: np.ndarray) -> np.ndarray:
+        """Success probabilities of grasp poses.
+
+        Args:
+            observation: VRGrasp-v0's observation dict.
+            poses: (N, 7) world-frame gripper poses, xyz metres + quaternion xyzw.
+
+        Returns:
+            (N,) probabilities in [0, 1].
+        """
+        ...
+
+
+def _name(scorer: object) -> str:
+    return type(scorer).__name__ if not isinstance(scorer, type) else scorer.__name__
+
+
+def check_poses(poses: np.ndarray) -> np.ndarray:
+    """Check grasp poses and return them as (N, 7) float64 with unit quaternions.
+
+    Args:
+        poses: (N, 7) or (7,) xyz metres + quaternion xyzw.
+
+    Returns:
+        (N, 7) float64, quaternions normalized.
+
+    Raises:
+        ValueError: For the wrong shape, non-finite values or a zero quaternion.
+    """
+    try:
+        arr = np.array(poses, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ValueError(
+            f"poses must be a numeric (N, 7) array, got {type(poses).__name__}"
+        ) from err
+    if arr.shape == (7,):
+        arr = arr[None]
+    if arr.ndim != 2 or arr.shape[1] != 7:
+        raise ValueError(f"poses must be (N, 7): xyz metres + quaternion xyzw, got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ValueError("poses hold non-finite values")
+    norms = np.linalg.norm(arr[:, 3:], axis=1)
+    if np.any(norms < 1e-9):
+        raise ValueError(f"poses[{int(np.argmin(norms))}] has a zero quaternion")
+    arr[:, 3:] /= norms[:, None]
+    return arr
+
+
+def check_scores(scores: object, n_poses: int, scorer: object) -> np.ndarray:
+    """Check what a scorer returned for ``n_poses`` poses.
+
+    Args:
+        scores: The scorer's return value; must be (n_poses,) finite numbers in [0, 1].
+        n_poses: How many poses it was asked about.
+        scorer: The scorer (named in the error message).
+
+    Returns:
+        (n_poses,) float64 probabilities.
+
+    Raises:
+        ValueError: Naming the scorer, for the wrong shape, NaN/inf or values outside [0, 1].
+    """
+    name = _name(scorer)
+    try:
+        arr = np.asarray(scores, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ValueError(
+            f"scorer {name}.score returned {type(scores).__name__}, not (N,) numbers"
+        ) from err
+    if arr.shape != (n_poses,):
+        raise ValueError(
+            f"scorer {name}.score returned shape {arr.shape} for {n_poses} poses; "
+            f"expected ({n_poses},), one probability per pose"
+        )
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        raise ValueError(
+            f"scorer {name}.score returned {int(bad.sum())} non-finite value(s) (NaN or inf), "
+            f"first at index {int(np.flatnonzero(bad)[0])}; expected probabilities in [0, 1]"
+        )
+    outside = (arr < 0.0) | (arr > 1.0)
+    if outside.any():
+        i = int(np.flatnonzero(outside)[0])
+        raise ValueError(
+            f"scorer {name}.score returned {int(outside.sum())} value(s) outside [0, 1], e.g. "
+            f"{arr[i]!r} at index {i}; expected probabilities"
+        )
+    return arr
+
+
+def score_poses(scorer: Scorer, observation: Mapping, poses: np.ndarray) -> np.ndarray:
+    """Ask a scorer about poses and check its answer (`check_scores`).
+
+    Args:
+        scorer: Anything with ``score(observation, poses)``.
+        observation: VRGrasp-v0's observation dict.
+        poses: (N, 7) world-frame poses, xyz metres + quaternion xyzw.
+
+    Returns:
+        (N,) float64 probabilities in [0, 1].
+
+    Raises:
+        TypeError: If ``scorer`` has no callable ``score``.
+        ValueError: If its output is malformed (see `check_scores`).
+    """
+    if not callable(getattr(scorer, "score", None)):
+        raise TypeError(
+            f"a scorer needs a score(observation, poses) method; {_name(scorer)} has none"
+        )
+    return check_scores(scorer.score(observation, poses), len(poses), scorer)
+
+
+def symmetric_angle(quaternions: np.ndarray, reference: Rotation) -> np.ndarray:
+    """Angle from each rotation to a reference, up to the gripper's 180-degree roll symmetry.
+
+    Args:
+        quaternions: (N, 4) xyzw.
+        reference: One rotation.
+
+    Returns:
+        (N,) radians in [0, pi].
+    """
+    rotations = Rotation.from_quat(quaternions)
+    direct = (reference.inv() * rotations).magnitude()
+    flipped = (reference.inv() * rotations * FLIP).magnitude()
+    return np.minimum(direct, flipped)
+
+
+class PoseBumpScorer:
+    """A toy scorer: a Gaussian bump around one known pose (for tests and timing).
+
+    ``score = peak * exp(-|p - p*|^2 / (2 s_p^2) - angle(R, R*)^2 / (2 s_r^2))`` with the angle
+    taken up to the gripper's roll symmetry.
+
+    Args:
+        pose: (7,) the optimum, xyz metres + quaternion xyzw.
+        position_scale: s_p, metres. Defaults to 0.02.
+        angle_scale: s_r, radians. Defaults to 0.4.
+        peak: The score at the optimum, in (0, 1]. Defaults to 1.
+    """
+
+    def __init__(
+        self,
+        pose: np.ndarray,
+        position_scale: float = 0.02,
+        angle_scale: float = 0.4,
+        peak: float = 1.0,
+    ) -> None:
+        self.pose = check_poses(pose)[0]
+        if not (position_scale > 0 and angle_scale > 0):
+            raise ValueError(
+                f"position_scale and angle_scale must be > 0, got {position_scale}, {angle_scale}"
+            )
+        if not 0.0 < peak <= 1.0:
+            raise ValueError(f"peak must be in (0, 1], got {peak}")
+        self.position_scale = float(position_scale)
+        self.angle_scale = float(angle_scale)
+        self.peak = float(peak)
+        self._rotation = Rotation.from_quat(self.pose[3:])
+        self.calls = 0
+
+    def score(self, observation: Mapping, poses: np.ndarray) -> np.ndarray:
+        """Bump values of (N, 7) poses; the observation is ignored. Returns (N,) in [0, peak]."""
+        arr = check_poses(poses)
+        self.calls += 1
+        d2 = np.sum((arr[:, :3] - self.pose[:3]) ** 2, axis=1) / self.position_scale**2
+        a2 = (symmetric_angle(arr[:, 3:], self._rotation) / self.angle_scale) ** 2
+        return self.peak * np.exp(-0.5 * (d2 + a2))

@@ -1,0 +1,150 @@
+"""The critic as a reward: a Gymnasium wrapper over VRGrasp-v0, and the ``VRGraspCritic-v0`` maker.
+
+`CriticReward` replaces the simulated grasp trial's 0/1 reward by a scorer's success
+probability of the action's pose on the episode's observation. With ``mode="critic"`` no
+physics runs (an episode costs a reset, a render and one critic call); with ``mode="both"`` the
+trial runs too and its label lands in ``info``, for measuring how far the two disagree.
+
+`make_critic_env` is the entry point of the registered id (``agents/__init__.py``)::
+
+    env = gym.make("VRGraspCritic-v0", critic="geometry-aware")       # a name or a path
+    env = gym.make("VRGraspCritic-v0", critic=my_critic, mode="both")  # or any scorer object
+
+`grasp_env` never imports torch: a critic is loaded (`critic.load`) only when a name or path
+is given.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+
+from agents.scoring import Scorer, score_poses
+
+__all__ = ["MODES", "CriticReward", "make_critic_env"]
+
+MODES: tuple[str, ...] = ("critic", "both")
+"""``"critic"``: the critic's probability and no physics; ``"both"``: the trial runs too."""
+
+
+class CriticReward(gym.Wrapper):
+    """Reward a VRGrasp-v0 episode with a critic's success probability of the chosen pose.
+
+    The episode still ends after its one step. The observation `step` returns is the one
+    `reset` returned (the scene before the grasp), as in VRGrasp-v0.
+
+    | mode | physics | reward | extra `info` keys |
+    |---|---|---|---|
+    | ``"critic"`` | none | critic's | ``critic_probability``, ``position``, ``quaternion`` |
+    | ``"both"`` | the trial | critic's | also ``sim_success`` and the trial's keys |
+
+    Args:
+        env: A VRGrasp-v0 env (``gym.make("VRGrasp-v0")`` or `VRGraspEnv`).
+        critic: Anything with ``score(observation, poses) -> (N,) probabilities``
+            (`critic.GraspCritic`, `agents.AntipodalScorer`, ...).
+        mode: ``"critic"`` (default) or ``"both"``.
+
+    Raises:
+        TypeError: If ``critic`` has no ``score`` or ``env`` is not VRGrasp-v0's.
+        ValueError: For an unknown mode.
+    """
+
+    def __init__(self, env: gym.Env, critic: Scorer, mode: str = "critic") -> None:
+        super().__init__(env)
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        if not callable(getattr(critic, "score", None)):
+            raise TypeError(
+                f"critic must have a score(observation, poses) method, got {type(critic).__name__}"
+            )
+        base = env.unwrapped
+        for method in ("action_to_pose", "end_episode"):
+            if not callable(getattr(base, method, None)):
+                raise TypeError(
+                    f"CriticReward wraps VRGrasp-v0; {type(base).__name__} has no {method}()"
+                )
+        self.critic = critic
+        self.mode = mode
+        self._observation: dict[str, np.ndarray] | None = None
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Reset the wrapped env and remember the observation the critic will score on."""
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._observation = {key: np.array(value, copy=True) for key, value in obs.items()}
+        return obs, info
+
+    def critic_probability(self, action: np.ndarray) -> float:
+        """The critic's success probability of an action on this episode's observation.
+
+        Raises:
+            RuntimeError: Before the first `reset`.
+            ValueError: For an invalid action or a malformed critic output.
+        """
+        return self._score(action)[0]
+
+    def _score(self, action: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        if self._observation is None:
+            raise RuntimeError("call reset() before step()")
+        position, quaternion = self.env.unwrapped.action_to_pose(action)
+        pose = np.concatenate([position, quaternion])[None]
+        return float(score_poses(self.critic, self._observation, pose)[0]), position, quaternion
+
+    def step(
+        self, action: np.ndarray
+    ) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
+        """One grasp: the reward is the critic's probability of the action's pose.
+
+        Raises:
+            RuntimeError: If no episode is running (as VRGrasp-v0's `step`).
+            ValueError: For an invalid action or a malformed critic output; the episode then
+                goes on.
+        """
+        # Everything that can reject the action runs before the episode is ended.
+        probability, position, quaternion = self._score(action)
+        if self.mode == "both":
+            obs, _, terminated, truncated, info = self.env.step(action)
+            info["sim_success"] = bool(info["success"])
+        else:
+            obs, info = self.env.unwrapped.end_episode()
+            terminated, truncated = True, False
+            info.update(position=position, quaternion=quaternion)
+        info["critic_probability"] = probability
+        return obs, probability, terminated, truncated, info
+
+
+def make_critic_env(
+    critic: Scorer | str | os.PathLike = "geometry-aware",
+    mode: str = "critic",
+    device: str = "cpu",
+    **env_kwargs: Any,
+) -> CriticReward:
+    """Build VRGrasp-v0 wrapped in `CriticReward` (the entry point of ``VRGraspCritic-v0``).
+
+    Args:
+        critic: A scorer object, or a shipped critic's name (``"geometry-aware"``,
+            ``"baseline"``) or a checkpoint path, loaded with `critic.load`.
+        mode: ``"critic"`` or ``"both"``.
+        device: Where a loaded critic runs (ignored for an object).
+        **env_kwargs: Passed to ``gym.make("VRGrasp-v0", ...)`` (``render_mode``, ``split``,
+            ``camera``, ...).
+
+    Returns:
+        The wrapped env.
+    """
+    if isinstance(critic, (str, os.PathLike)):
+        import critic as critic_package  # torch is imported only here
+
+        scorer: Scorer = critic_package.load(critic, device=device)
+    elif isinstance(critic, Mapping):
+        raise TypeError("critic must be a scorer object, a critic name or a path, not a dict")
+    else:
+        scorer = critic
+    import grasp_env  # noqa: F401 - registers VRGrasp-v0
+
+    return CriticReward(gym.make("VRGrasp-v0", **env_kwargs), scorer, mode=mode)

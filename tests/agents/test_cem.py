@@ -1,0 +1,115 @@
+"""CEM: seeded, finds a toy scorer's optimum, keeps poses near the object, rejects bad scorers."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from agents import CEMConfig, CEMPlanner, PoseBumpScorer
+from agents.geometry import ObjectCloud
+from agents.scoring import check_scores, symmetric_angle
+
+
+def _target(placement):
+    rotation = Rotation.from_euler("ZYZ", [0.7, np.pi - 1.5, 0.3])  # a near-horizontal approach
+    return np.concatenate([placement + [0.005, -0.004, 0.12], rotation.as_quat()])
+
+
+def test_same_seed_same_plan_and_history(bottle_obs):
+    obs, placement = bottle_obs
+    scorer = PoseBumpScorer(_target(placement))
+    a, b = CEMPlanner(scorer, seed=3), CEMPlanner(scorer, seed=3)
+    np.testing.assert_array_equal(a.plan(obs), b.plan(obs))
+    assert len(a.last_history) == a.config.iterations + 1
+    for ra, rb in zip(a.last_history, b.last_history, strict=True):
+        np.testing.assert_array_equal(ra.samples, rb.samples)
+        np.testing.assert_array_equal(ra.scores, rb.scores)
+    other = CEMPlanner(scorer, seed=4).plan(obs)
+    assert not np.array_equal(other, a.last_result.pose)
+
+
+def test_finds_the_optimum_of_a_gaussian_bump(bottle_obs):
+    obs, placement = bottle_obs
+    target = _target(placement)
+    for seed in range(3):
+        planner = CEMPlanner(PoseBumpScorer(target), seed=seed)
+        pose = planner.plan(obs)
+        assert np.linalg.norm(pose[:3] - target[:3]) < 0.01  # metres
+        assert symmetric_angle(pose[None, 3:], Rotation.from_quat(target[3:]))[0] < 0.15  # rad
+        assert planner.last_score > 0.85
+        best = [it.best_score for it in planner.last_history]
+        assert best == sorted(best)  # best so far never gets worse
+        assert best[-1] > best[0]  # the refits improve on the proposals
+        assert planner.last_result.scored == planner.config.total_samples == 1500
+
+
+def test_history_holds_what_a_plot_needs(bottle_obs):
+    obs, placement = bottle_obs
+    planner = CEMPlanner(PoseBumpScorer(_target(placement)), CEMConfig(iterations=2), seed=0)
+    planner.plan(obs)
+    first, *rest = planner.last_history
+    assert first.samples.shape == (600, 7) and first.scores.shape == (600,)
+    assert first.elite_indices.shape == (60,)
+    assert first.scores[first.elite_indices[0]] == first.scores.max()
+    for it in rest:
+        assert it.samples.shape == (300, 7)
+        assert it.elite_mean.shape == (7,) and it.elite_cov.shape == (6, 6)
+        assert np.all(np.linalg.eigvalsh(it.elite_cov) >= 0.003**2 * 0.999)  # the floor holds
+    np.testing.assert_allclose(np.linalg.norm(first.samples[:, 3:], axis=1), 1.0)
+
+
+def test_samples_stay_near_the_object_and_above_the_table(bottle_obs):
+    obs, _ = bottle_obs
+    cloud = ObjectCloud.from_observation(obs)
+    # The optimum lies under the table and far away: the search is held in its box.
+    far_below = np.array([0.5, 0.5, -0.2, 0.0, 0.0, 0.0, 1.0])
+    planner = CEMPlanner(PoseBumpScorer(far_below, position_scale=0.5), seed=0)
+    planner.plan(obs)
+    for it in planner.last_history:
+        assert it.samples[:, 2].min() >= 0.01 - 1e-12
+        assert np.all(it.samples[:, :3] >= cloud.lower - 0.03 - 1e-12)
+        assert np.all(it.samples[:, :3] <= cloud.upper + 0.03 + 1e-12)
+
+
+class _Bad:
+    def __init__(self, kind):
+        self.kind = kind
+
+    def score(self, observation, poses):
+        n = len(poses)
+        if self.kind == "nan":
+            out = np.full(n, 0.5)
+            out[3] = np.nan
+            return out
+        if self.kind == "shape":
+            return np.full((n, 1), 0.5)
+        return np.full(n, 1.5)
+
+
+@pytest.mark.parametrize(
+    ("kind", "message"),
+    [("nan", "non-finite"), ("shape", r"shape \(\d+, 1\)"), ("range", r"outside \[0, 1\]")],
+)
+def test_a_bad_scorer_gets_a_clear_error(bottle_obs, kind, message):
+    obs, _ = bottle_obs
+    with pytest.raises(ValueError, match=rf"scorer _Bad\.score .*{message}"):
+        CEMPlanner(_Bad(kind), seed=0).plan(obs)
+
+
+def test_check_scores_accepts_probabilities():
+    out = check_scores([0.0, 0.25, 1.0], 3, object())
+    assert out.dtype == np.float64 and out.tolist() == [0.0, 0.25, 1.0]
+
+
+def test_config_and_inputs_are_validated(bottle_obs):
+    with pytest.raises(ValueError, match="elite_fraction"):
+        CEMConfig(elite_fraction=0.0)
+    with pytest.raises(ValueError, match="iterations"):
+        CEMConfig(iterations=-1)
+    with pytest.raises(ValueError, match="position_std_floor"):
+        CEMConfig(position_std_floor=0.0)
+    with pytest.raises(TypeError, match="score"):
+        CEMPlanner(object())
+    obs, placement = bottle_obs
+    empty = {**obs, "mask": np.zeros_like(obs["mask"])}
+    with pytest.raises(ValueError, match="mask shows no object"):
+        CEMPlanner(PoseBumpScorer(_target(placement))).plan(empty)

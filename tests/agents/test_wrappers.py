@@ -1,0 +1,85 @@
+"""CriticReward: the reward is the critic's probability, no physics in "critic" mode, gym.make."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from agents import CriticReward
+
+
+def _pose(env, action):
+    position, quaternion = env.unwrapped.action_to_pose(action)
+    return np.concatenate([position, quaternion])[None]
+
+
+def test_critic_reward_equals_critic_score_and_runs_no_physics(fresh_critic, monkeypatch):
+    env = CriticReward(gym.make("VRGrasp-v0"), fresh_critic)
+    base = env.unwrapped
+
+    def no_trial(*args, **kwargs):
+        raise AssertionError("mode='critic' must not run the grasp trial")
+
+    monkeypatch.setattr(base.world, "run_trial", no_trial)
+    for seed in range(2):
+        obs, _ = env.reset(seed=seed, options={"object": "bottle_00"})
+        action = np.random.default_rng(seed).uniform(-1, 1, 6).astype(np.float32)
+        out, reward, terminated, truncated, info = env.step(action)
+        expected = fresh_critic.score(obs, _pose(env, action))[0]
+        assert reward == pytest.approx(expected, abs=1e-12)
+        assert info["critic_probability"] == reward and 0.0 <= reward <= 1.0
+        assert terminated and not truncated
+        np.testing.assert_array_equal(out["depth"], obs["depth"])
+        with pytest.raises(RuntimeError, match="reset"):
+            env.step(action)  # the episode is over
+    env.close()
+
+
+def test_a_rejected_action_leaves_the_episode_running(fresh_critic):
+    env = CriticReward(gym.make("VRGrasp-v0"), fresh_critic)
+    env.reset(seed=0, options={"object": "bottle_00"})
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.full(6, np.nan, dtype=np.float32))
+    _, reward, terminated, *_ = env.step(np.zeros(6, dtype=np.float32))
+    assert terminated and 0.0 <= reward <= 1.0
+    env.close()
+
+
+def test_mode_both_reports_the_sim_label(fresh_critic, env):
+    from agents import AntipodalPlanner
+
+    wrapped = CriticReward(env, fresh_critic, mode="both")
+    obs, _ = wrapped.reset(seed=0, options={"object": "bottle_00"})
+    pose = AntipodalPlanner(seed=0).plan(obs)  # a grasp that succeeds (test_heuristics)
+    action = env.unwrapped.pose_to_action(pose[:3], pose[3:])
+    _, reward, terminated, _, info = wrapped.step(action)
+    assert info["sim_success"] is True and info["outcome"] == "success"
+    assert (
+        reward
+        == info["critic_probability"]
+        == pytest.approx(fresh_critic.score(obs, _pose(env, action))[0], abs=1e-12)
+    )
+    obs, _ = wrapped.reset(seed=0, options={"object": "bottle_00"})
+    high = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0], dtype=np.float32)  # 34 cm up: empty air
+    _, _, _, _, info = wrapped.step(high)
+    assert info["sim_success"] is False and info["outcome"] == "empty"
+
+
+def test_registered_id_builds_with_a_critic_object(fresh_critic):
+    env = gym.make("VRGraspCritic-v0", critic=fresh_critic)
+    obs, _ = env.reset(seed=1, options={"object": "cup_00"})
+    action = np.zeros(6, dtype=np.float32)
+    _, reward, terminated, _, info = env.step(action)
+    assert reward == pytest.approx(fresh_critic.score(obs, _pose(env, action))[0], abs=1e-12)
+    assert terminated and "sim_success" not in info
+    env.close()
+
+
+def test_bad_arguments_are_refused(fresh_critic, env):
+    with pytest.raises(ValueError, match="mode"):
+        CriticReward(env, fresh_critic, mode="sim")
+    with pytest.raises(TypeError, match="score"):
+        CriticReward(env, object())
+    wrapped = CriticReward(gym.make("VRGrasp-v0"), fresh_critic)
+    with pytest.raises(RuntimeError, match="reset"):
+        wrapped.step(np.zeros(6, dtype=np.float32))
+    wrapped.close()
