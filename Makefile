@@ -4,7 +4,8 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: install demo test test-all bench lint assets clean critic-weights critic-eval
+.PHONY: install demo test test-all bench lint assets clean critic-weights critic-eval \
+	critic-frozen
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -32,20 +33,30 @@ lint: install
 	$(VENV)/bin/ruff check .
 
 # The shipped critics' recipe: the full dataset, both training stages, export, evaluation.
-# Every step resumes where a killed run stopped (about 1.5 hours on 2 cores).
+# Every step resumes where a killed run stopped (about 1.5 hours on 2 cores: 42 min of data,
+# 11 min shape, 11 min baseline, 16 min geometry-aware, 6 min evaluation). The shipped
+# geometry-aware critic fine-tunes the shape network (it beat the frozen one on the held-out
+# training objects: 79.8 vs 78.7 % balanced validation accuracy).
 VRG = $(VENV)/bin/vrgrasp
 SHAPE_STEPS ?= 1500
-OUTCOME_STEPS ?= 3000
+BASELINE_STEPS ?= 12000
+GA_STEPS ?= 4000
 critic-weights: install
 	$(VRG) dataset generate --preset full --workers 2 --out data/full
 	$(VRG) critic train-shape --data data/full --out runs/shape --steps $(SHAPE_STEPS)
 	$(VRG) critic train-outcome --model baseline --data data/full --out runs/baseline \
-		--steps $(OUTCOME_STEPS)
+		--steps $(BASELINE_STEPS)
 	$(VRG) critic train-outcome --model geometry-aware --shape runs/shape/checkpoint.pt \
-		--data data/full --out runs/geometry-aware --steps $(OUTCOME_STEPS)
+		--fine-tune --data data/full --out runs/geometry-aware-finetune --steps $(GA_STEPS)
 	$(VRG) critic export runs/baseline/best.pt --out critic/weights/baseline.pt
-	$(VRG) critic export runs/geometry-aware/best.pt --out critic/weights/geometry-aware.pt
+	$(VRG) critic export runs/geometry-aware-finetune/best.pt \
+		--out critic/weights/geometry-aware.pt
 	$(MAKE) critic-eval
+
+# The ablation the README reports: the geometry-aware network with the shape network frozen.
+critic-frozen: install
+	$(VRG) critic train-outcome --model geometry-aware --shape runs/shape/checkpoint.pt \
+		--data data/full --out runs/geometry-aware --steps 6000
 
 critic-eval: install
 	$(VRG) critic evaluate --data data/full --record --out docs

@@ -62,7 +62,8 @@ class SceneSet:
         grasp_perturb_deg: (G,) float32, angular perturbation, degrees.
         objects: object names; categories: their categories.
         width, height: the original camera's image size, pixels.
-        digest: the source dataset's content digest; meta: packing parameters.
+        digest: sha256 over the packed units' content digests (this split's part of the
+            dataset, as `vrgrasp dataset verify` digests all of it); meta: packing parameters.
     """
 
     rgb: torch.Tensor

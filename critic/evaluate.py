@@ -233,7 +233,7 @@ def shape_iou(
             iou = float((pred & true).sum() / max((pred | true).sum(), 1))
             ious.setdefault(f"{e:g}", []).append(iou)
             cats.setdefault(CATEGORIES[category[s]], []).append(iou)
-            if len(examples) < 64:
+            if e == 30.0:  # one novel-elevation view per scene for the figure
                 examples.append((s, v, pred, true))
     every = [x for v in ious.values() for x in v]
     return {
@@ -325,20 +325,24 @@ def _plots(results: dict, out: pathlib.Path) -> None:
     plt.close(fig)
 
 
+FIGURE_CATEGORIES = ("mug", "teapot", "cup", "plate", "bowl", "sugarbowl", "bottle")
+
+
 def _shape_figure(examples: list, scenes: SceneSet, out: pathlib.Path, n: int = 4) -> None:
     import matplotlib
+
+    from grasp_env import CATEGORIES
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    chosen, seen = [], set()
-    for ex in examples:  # one example per object
-        obj = int(scenes.scene_object[ex[0]])
-        if obj not in seen:
-            seen.add(obj)
-            chosen.append(ex)
-        if len(chosen) == n:
-            break
+    categories = scenes.scene_category()
+    chosen = []
+    for wanted in FIGURE_CATEGORIES[:n]:  # one novel object of each, the shapes that differ
+        for ex in examples:
+            if CATEGORIES[categories[ex[0]]] == wanted:
+                chosen.append(ex)
+                break
     fig = plt.figure(figsize=(9, 2.6 * len(chosen)))
     for row, (s, v, pred, true) in enumerate(chosen):
         ax = fig.add_subplot(len(chosen), 3, 3 * row + 1)

@@ -334,6 +334,17 @@ def _save_atomic(obj: dict, path: pathlib.Path) -> None:
     os.replace(tmp, path)
 
 
+def _same_run(recorded: dict, wanted: dict) -> bool:
+    """Whether a checkpoint continues into this run: everything but `steps` must match.
+
+    The learning rate is constant and every batch depends only on (seed, step, rank), so a run
+    extended from N to M steps ends where an unbroken M-step run would.
+    """
+    return {k: v for k, v in recorded.items() if k != "steps"} == {
+        k: v for k, v in wanted.items() if k != "steps"
+    }
+
+
 def _state_digest(model: torch.nn.Module) -> str:
     import hashlib
 
@@ -387,11 +398,13 @@ def _run(
     start, elapsed, history, best = 0, 0.0, [], {}
     if ckpt_path.is_file():
         ckpt = load_checkpoint(ckpt_path)
-        if ckpt["train_config"] != _config_dict(config) or ckpt["world_size"] != world:
+        if not _same_run(ckpt["train_config"], _config_dict(config)) or ckpt["world_size"] != world:
             raise ValueError(
                 f"{ckpt_path} was written by another configuration; resume with the same "
-                "command, or choose another --out"
+                "command (only --steps may grow), or choose another --out"
             )
+        if ckpt["step"] > config.steps:
+            raise ValueError(f"{ckpt_path} is at step {ckpt['step']}, past --steps {config.steps}")
         model.load_state_dict(ckpt["model"])
         optimizer.load_state_dict(ckpt["optimizer"])
         start, elapsed, history = ckpt["step"], ckpt["elapsed_s"], ckpt["history"]

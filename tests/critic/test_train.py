@@ -83,6 +83,20 @@ def test_killed_run_resumes_to_where_an_unbroken_run_ends(critic_dataset, tmp_pa
     assert [h["loss"] for h in a["history"]] == [h["loss"] for h in b["history"]]
 
 
+def test_extending_a_run_equals_an_unbroken_longer_run(critic_dataset, tmp_path):
+    T.train_shape(_shape_config(critic_dataset, tmp_path / "long"), progress=False)
+    short = T.ShapeTrainConfig(
+        **{**_shape_config(critic_dataset, tmp_path / "ext").__dict__, "steps": 2}
+    )
+    T.train_shape(short, progress=False)
+    T.train_shape(_shape_config(critic_dataset, tmp_path / "ext"), progress=False)
+    a = T.load_checkpoint(tmp_path / "long" / T.CHECKPOINT_NAME)["model"]
+    b = T.load_checkpoint(tmp_path / "ext" / T.CHECKPOINT_NAME)["model"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    with pytest.raises(ValueError, match="past --steps"):
+        T.train_shape(short, progress=False)
+
+
 def test_resume_with_another_configuration_is_refused(critic_dataset, tmp_path):
     T.train_shape(_shape_config(critic_dataset, tmp_path), progress=False)
     with pytest.raises(ValueError, match="another configuration"):
