@@ -15,6 +15,8 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from grasp_env.poses import validate_poses
+
 __all__ = [
     "PoseBumpScorer",
     "Scorer",
@@ -51,7 +53,7 @@ def _name(scorer: object) -> str:
 
 
 def check_poses(poses: np.ndarray) -> np.ndarray:
-    """Check grasp poses and return them as (N, 7) float64 with unit quaternions.
+    """Check poses and normalize their quaternions (`grasp_env.poses.validate_poses`).
 
     Args:
         poses: (N, 7) or (7,) xyz metres + quaternion xyzw.
@@ -60,25 +62,10 @@ def check_poses(poses: np.ndarray) -> np.ndarray:
         (N, 7) float64, quaternions normalized.
 
     Raises:
+        TypeError: If `poses` is not numeric.
         ValueError: For the wrong shape, non-finite values or a zero quaternion.
     """
-    try:
-        arr = np.array(poses, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise ValueError(
-            f"poses must be a numeric (N, 7) array, got {type(poses).__name__}"
-        ) from err
-    if arr.shape == (7,):
-        arr = arr[None]
-    if arr.ndim != 2 or arr.shape[1] != 7:
-        raise ValueError(f"poses must be (N, 7): xyz metres + quaternion xyzw, got {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise ValueError("poses hold non-finite values")
-    norms = np.linalg.norm(arr[:, 3:], axis=1)
-    if np.any(norms < 1e-9):
-        raise ValueError(f"poses[{int(np.argmin(norms))}] has a zero quaternion")
-    arr[:, 3:] /= norms[:, None]
-    return arr
+    return validate_poses(poses)
 
 
 def check_scores(scores: object, n_poses: int, scorer: object) -> np.ndarray:

@@ -28,6 +28,7 @@ import torch
 from critic.data import IMAGE_SIZE, prepare_views
 from critic.inputs import pose_batch, pose_rotations, view_batch
 from critic.models import EncoderConfig, GeometryAwareNet, OutcomeConfig, ShapeConfig, build_outcome
+from grasp_env.poses import validate_poses
 
 __all__ = [
     "SHIPPED",
@@ -121,26 +122,7 @@ def _check_observation(observation: Mapping) -> dict[str, np.ndarray]:
 
 
 def _check_poses(poses) -> np.ndarray:
-    try:
-        arr = np.asarray(poses, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise TypeError(
-            f"poses must be a numeric (N, 7) array, got {type(poses).__name__}"
-        ) from err
-    if arr.ndim == 1 and arr.shape == (7,):
-        arr = arr[None]
-    if arr.ndim != 2 or arr.shape[1] != 7:
-        raise ValueError(f"poses must be (N, 7): xyz metres + quaternion xyzw, got {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise ValueError("poses hold non-finite values")
-    norms = np.linalg.norm(arr[:, 3:], axis=1)
-    bad = np.flatnonzero(np.abs(norms - 1.0) > UNIT_TOLERANCE)
-    if len(bad):
-        raise ValueError(
-            f"poses[{bad[0]}] has a quaternion of norm {norms[bad[0]]:.4f}; quaternions (xyzw) "
-            f"must be unit (within {UNIT_TOLERANCE})"
-        )
-    return arr
+    return validate_poses(poses, unit_tolerance=UNIT_TOLERANCE)
 
 
 class GraspCritic:

@@ -32,7 +32,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-__all__ = ["Workspace", "action_to_pose", "pose_to_action", "validate_action", "validate_pose"]
+__all__ = [
+    "Workspace",
+    "action_to_pose",
+    "pose_to_action",
+    "validate_action",
+    "validate_pose",
+]
 
 
 @dataclass(frozen=True)

@@ -150,3 +150,23 @@ def test_damaged_weights_fail_their_checksum(trained_runs, tmp_path):
     path.write_bytes(bytes(data))
     with pytest.raises(ValueError, match="corrupt"):
         critic.load(path)
+
+
+def test_the_critic_never_imports_pybullet_and_the_world_never_imports_torch():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; import critic.api, critic.train, critic.evaluate, critic.voxelize; "
+        "assert 'pybullet' not in sys.modules, 'critic imported pybullet'; "
+        "import grasp_env, grasp_env.dataset, grasp_env.poses; import agents; "
+        "print('ok')"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0 and "ok" in out.stdout, out.stderr
+    code = (
+        "import sys, gymnasium as gym, grasp_env; env = gym.make('VRGrasp-v0'); "
+        "env.reset(seed=0); assert 'torch' not in sys.modules, 'grasp_env imported torch'"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr

@@ -1,0 +1,52 @@
+"""Pose batches room: validation of (N, 7) world poses, xyz + quaternion xyzw (numpy only).
+
+Shared by the critic and the planners; it imports neither pybullet nor torch.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["validate_poses"]
+
+
+def validate_poses(poses, unit_tolerance: float | None = None) -> np.ndarray:
+    """Check a batch of poses (the critic's and the planners' input).
+
+    Args:
+        poses: (N, 7) or (7,) xyz metres + quaternion xyzw.
+        unit_tolerance: None normalizes every quaternion (a zero one is refused); a number
+            requires quaternions of norm 1 within it instead.
+
+    Returns:
+        (N, 7) float64 (a fresh array), quaternions of unit norm.
+
+    Raises:
+        TypeError: If `poses` is not numeric.
+        ValueError: For the wrong shape, non-finite values, a zero quaternion, or (with
+            `unit_tolerance`) a quaternion that is not unit, naming the first bad row.
+    """
+    try:
+        arr = np.array(poses, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise TypeError(
+            f"poses must be a numeric (N, 7) array, got {type(poses).__name__}"
+        ) from err
+    if arr.shape == (7,):
+        arr = arr[None]
+    if arr.ndim != 2 or arr.shape[1] != 7:
+        raise ValueError(f"poses must be (N, 7): xyz metres + quaternion xyzw, got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ValueError("poses hold non-finite values")
+    norms = np.linalg.norm(arr[:, 3:], axis=1)
+    if unit_tolerance is not None:
+        bad = np.flatnonzero(np.abs(norms - 1.0) > unit_tolerance)
+        if len(bad):
+            raise ValueError(
+                f"poses[{bad[0]}] has a quaternion of norm {norms[bad[0]]:.4f}; quaternions "
+                f"(xyzw) must be unit (within {unit_tolerance})"
+            )
+    elif np.any(norms < 1e-9):
+        raise ValueError(f"poses[{int(np.argmin(norms))}] has a zero quaternion")
+    arr[:, 3:] /= norms[:, None]
+    return arr
