@@ -25,6 +25,25 @@ critic_throughput.py`` reproduces the figures):
   layer once per image and are broadcast over the poses; a pose adds its pose features and
   (geometry-aware) its local feature. Both networks get the same pose features (camera frame
   and world frame), so the measured difference between them is the shape.
+
+Measured (2 threads, nothing else running; `benchmarks/critic_throughput.py --data data/full`):
+
+- geometry-aware scoring, one image, 4,096 poses per call: 34,300 poses/s (119 ms a call);
+  its image encoding (lift + shape network + image encoder): 12 ms;
+- baseline scoring / encoding: 1.38 M poses/s / 3.5 ms;
+- stage 1 step, 16 scenes x 4 views projected at 32 x 32, 32 samples per ray: 0.30 s
+  (54 scenes/s); 64 samples per ray is about 3.5x slower (`grid_sample` backward dominates);
+- a 3x3x3 conv at 32^3 (11 -> 8 channels, batch 16, forward + backward): about 1 s, as
+  PyTorch runs `slow_conv3d`, hence none at 32^3; the kernel-2 transposed conv plus the 1x1x1
+  conv used instead: about 0.05 s;
+- stage 2 step, 16 scenes x 30 grasps: geometry-aware frozen / fine-tuned / baseline 0.11 /
+  0.24 / 0.036 s;
+- parameters: shape network 2.5 M, geometry-aware (with its shape network) 4.5 M, baseline
+  1.7 M.
+
+Without the occupancy prior at initialization (`ShapeNet._init_occupancy_prior`) the first
+steps of stage 1 carve everything away (silhouette IoU 0.01 after 40 steps on ``small``, 0.51
+with it).
 """
 
 from __future__ import annotations
