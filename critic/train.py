@@ -403,6 +403,11 @@ def _run(
                 f"{ckpt_path} was written by another configuration; resume with the same "
                 "command (only --steps may grow), or choose another --out"
             )
+        if ckpt["data_digest"] != scenes.digest:
+            raise ValueError(
+                f"{ckpt_path} was trained on other data (digest {ckpt['data_digest'][:12]}..., "
+                f"this data {scenes.digest[:12]}...); choose another --out"
+            )
         if ckpt["step"] > config.steps:
             raise ValueError(f"{ckpt_path} is at step {ckpt['step']}, past --steps {config.steps}")
         model.load_state_dict(ckpt["model"])
