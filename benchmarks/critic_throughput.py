@@ -90,7 +90,7 @@ def training(data: str, steps: int) -> dict:
     from critic import train as T
     from critic.data import pack_scenes
 
-    scenes = pack_scenes(data, "train", (15.0, 45.0), progress=False)
+    scenes = pack_scenes(data, "train", T.TRAIN_ELEVATIONS, progress=False)
     out = {}
     shape_cfg = T.ShapeTrainConfig()
     pool = T._usable_scenes(scenes, shape_cfg.elevations)

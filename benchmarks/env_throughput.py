@@ -277,6 +277,15 @@ PERTURB_POSITION_M = 0.02
 PERTURB_ANGLE_DEG = 20.0
 
 
+def _episodes(episode_seconds: list[float], outcomes: list[str]) -> dict:
+    """The record of a run of timed episodes."""
+    return {
+        "episode_seconds": episode_seconds,
+        "episode_success": [o == "success" for o in outcomes],
+        "outcomes": outcomes,
+    }
+
+
 def run_vrgrasp_perturbed(env, good, names, start: int, n: int, seed: int) -> dict:
     """Time n episodes whose grasp is a known-good one perturbed (a dataset-like outcome mix).
 
@@ -311,11 +320,7 @@ def run_vrgrasp_perturbed(env, good, names, start: int, n: int, seed: int) -> di
         _, _, _, _, info = env.step(action)
         episode_seconds.append(time.perf_counter() - t0)
         outcomes.append(info["outcome"])
-    return {
-        "episode_seconds": episode_seconds,
-        "episode_success": [o == "success" for o in outcomes],
-        "outcomes": outcomes,
-    }
+    return _episodes(episode_seconds, outcomes)
 
 
 def run_vrgrasp_random(env, names, start: int, n: int, seed: int) -> dict:
@@ -330,11 +335,7 @@ def run_vrgrasp_random(env, names, start: int, n: int, seed: int) -> dict:
         _, _, _, _, info = env.step(action)
         episode_seconds.append(time.perf_counter() - t0)
         outcomes.append(info["outcome"])
-    return {
-        "episode_seconds": episode_seconds,
-        "episode_success": [o == "success" for o in outcomes],
-        "outcomes": outcomes,
-    }
+    return _episodes(episode_seconds, outcomes)
 
 
 def memory_per_episode(env, seed: int, warmup_passes: int, passes: int) -> dict:

@@ -25,7 +25,7 @@ from collections.abc import Mapping
 import numpy as np
 import torch
 
-from critic.data import IMAGE_SIZE, prepare_views
+from critic.data import IMAGE_SIZE, prepare_views, read_torch_dict
 from critic.inputs import pose_batch, pose_rotations, view_batch
 from critic.models import EncoderConfig, GeometryAwareNet, OutcomeConfig, ShapeConfig, build_outcome
 from grasp_env.poses import validate_poses
@@ -241,13 +241,8 @@ class GraspCritic:
 
 
 def _read_weights(path: pathlib.Path) -> dict:
-    if not path.is_file():
-        raise FileNotFoundError(f"no critic weights at {path}")
-    try:
-        data = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as err:  # noqa: BLE001 - torch raises many types for a damaged file
-        raise ValueError(f"critic weights {path} are corrupt or unreadable: {err}") from err
-    if not isinstance(data, dict) or data.get("format") not in (WEIGHTS_FORMAT, "vrgrasp-critic"):
+    data = read_torch_dict(path, "critic weights")
+    if data.get("format") not in (WEIGHTS_FORMAT, "vrgrasp-critic"):
         raise ValueError(f"{path} is not a VRGrasp critic checkpoint or weights file")
     if data.get("format") == "vrgrasp-critic" and data.get("stage") != "outcome":
         raise ValueError(f"{path} is a {data.get('stage')!r} checkpoint, not an outcome critic")
@@ -384,10 +379,14 @@ def read_card(weights: str | os.PathLike) -> dict | None:
 
 
 def record_metrics(weights: str | os.PathLike, metrics: dict) -> None:
-    """Store evaluation figures in a weights file's card (the weights are not touched)."""
+    """Add evaluation figures to a weights file's card (the weights are not touched).
+
+    Keys already in the card's metrics are replaced, others kept, so the evaluation and the
+    check set can record in any order.
+    """
     weights = pathlib.Path(weights)
     card = read_card(weights)
     if card is None:
         raise FileNotFoundError(f"{weights} has no card ({_card_path(weights)}); export it first")
-    card["metrics"] = metrics
+    card["metrics"] = {**card.get("metrics", {}), **metrics}
     _write_card(weights, card)

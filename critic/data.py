@@ -26,10 +26,18 @@ import torch
 from tqdm import tqdm
 
 from grasp_env.dataset import load_shard
-from grasp_env.dataset.storage import read_manifest
+from grasp_env.dataset.storage import dataset_digest, read_manifest
 from grasp_env.objects import CATEGORIES
 
-__all__ = ["IMAGE_SIZE", "PIXEL_OFFSET", "PIXEL_STRIDE", "SceneSet", "pack_scenes", "prepare_views"]
+__all__ = [
+    "IMAGE_SIZE",
+    "PIXEL_OFFSET",
+    "PIXEL_STRIDE",
+    "SceneSet",
+    "pack_scenes",
+    "prepare_views",
+    "read_torch_dict",
+]
 
 IMAGE_SIZE: int = 64
 """Side of the images the critic's networks see, pixels."""
@@ -115,6 +123,29 @@ class SceneSet:
         if self._scene_grasps is None:
             self._scene_grasps = _group_by(self.grasp_scene.numpy(), self.n_scenes)
         return self._scene_grasps[scene]
+
+
+def read_torch_dict(path: str | os.PathLike, what: str) -> dict:
+    """Load a dict saved with `torch.save` (checkpoints, weights), CPU tensors.
+
+    Args:
+        path: The file.
+        what: What it should be, for the messages ("checkpoint", "critic weights").
+
+    Raises:
+        FileNotFoundError: if it does not exist.
+        ValueError: naming the file, if it cannot be read or holds no dict.
+    """
+    path = pathlib.Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no {what} at {path}")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as err:  # noqa: BLE001 - torch raises many types for a damaged file
+        raise ValueError(f"{what} {path} is corrupt or unreadable: {err}") from err
+    if not isinstance(data, dict):
+        raise ValueError(f"{what} {path} holds a {type(data).__name__}, not a dict")
+    return data
 
 
 def _group_by(keys: np.ndarray, n: int) -> list[np.ndarray]:
@@ -209,10 +240,7 @@ def pack_scenes(
     }
     if not entries:
         raise ValueError(f"{root} holds no {split!r} units for objects={objects}")
-    h = hashlib.sha256()
-    for k in sorted(entries):
-        h.update(f"{k}:{entries[k]['content_digest']}\n".encode())
-    digest = h.hexdigest()
+    digest = dataset_digest(entries)
     path = root / "critic_cache" / f"{split}-{_cache_key(digest, split, elevations, objects)}.pt"
     if cache and path.is_file():
         try:

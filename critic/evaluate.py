@@ -25,6 +25,7 @@ from critic.data import SceneSet
 from critic.inputs import pose_batch, pose_rotations
 from critic.train import _views
 from critic.voxelize import TRUE_OCCUPIED, voxelize_object
+from grasp_env.camera import ELEVATIONS_DEG, NOVEL_ELEVATIONS_DEG, TRAIN_ELEVATIONS_DEG
 
 __all__ = [
     "PAPER",
@@ -40,7 +41,7 @@ PAPER = {
     "novel": {"baseline": 69.5, "geometry-aware": 75.3},
 }
 """The paper's overall accuracies (%) on its own data, seen and novel elevations (DGGN)."""
-ELEVATION_GROUPS = {"seen": (15.0, 45.0), "novel": (30.0, 60.0)}
+ELEVATION_GROUPS = {"seen": TRAIN_ELEVATIONS_DEG, "novel": NOVEL_ELEVATIONS_DEG}
 
 
 def score_scenes(
@@ -192,7 +193,7 @@ def shape_iou(
     critic: GraspCritic,
     scenes: SceneSet,
     scene_ids: np.ndarray,
-    elevations: tuple[float, ...] = (15.0, 30.0, 45.0, 60.0),
+    elevations: tuple[float, ...] = ELEVATIONS_DEG,
     progress: bool = True,
 ) -> dict:
     """IoU of the predicted occupancy (> 0.5) against the voxelized true mesh.

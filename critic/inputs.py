@@ -24,7 +24,7 @@ import torch.nn.functional as F
 from scipy.spatial.transform import Rotation
 
 from critic.grid import RESOLUTION, VOXEL_M
-from critic.projection import _unflatten
+from critic.projection import _unflatten, camera_pose
 
 __all__ = [
     "CROP_EXTENT_M",
@@ -62,13 +62,6 @@ def pose_rotations(quaternion_xyzw: np.ndarray) -> np.ndarray:
     )
 
 
-def _eye_rotation(view_matrix: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    view = _unflatten(view_matrix)
-    rotation = view[..., :3, :3]  # world -> OpenGL camera
-    eye = -(rotation.transpose(-1, -2) @ view[..., :3, 3:4])[..., 0]
-    return eye, rotation
-
-
 def camera_input(view_matrix: torch.Tensor, placement: torch.Tensor) -> torch.Tensor:
     """The camera as the encoders see it.
 
@@ -80,7 +73,7 @@ def camera_input(view_matrix: torch.Tensor, placement: torch.Tensor) -> torch.Te
         (B, 12) float32: the world-to-camera rotation (9) and the eye relative to the
         placement point in units of 0.5 m (3).
     """
-    eye, rotation = _eye_rotation(view_matrix)
+    eye, rotation = camera_pose(view_matrix)
     return torch.cat([rotation.flatten(-2), (eye - placement) / 0.5], dim=-1)
 
 
@@ -104,7 +97,7 @@ def image_input(
         (B, 5, h, w) float32: RGB in [-0.5, 0.5]; the object's depth relative to the
         placement point's depth, in units of 10 cm (0 off the object); the mask.
     """
-    eye, rotation = _eye_rotation(view_matrix)
+    eye, rotation = camera_pose(view_matrix)
     centre_depth = -(rotation @ (placement - eye)[..., None])[..., 2, 0]  # optical-axis depth
     m = mask.to(torch.float32)
     rel = (depth.to(torch.float32) - centre_depth[:, None, None]) / 0.1
@@ -193,7 +186,7 @@ def pose_input(
         position relative to the placement point (units of 10 cm), closing and approach axes
         in the world.
     """
-    eye, cam_r = _eye_rotation(view_matrix)
+    eye, cam_r = camera_pose(view_matrix)
     rel = position - placement[:, None, :]
     rel_cam = rel @ cam_r.transpose(1, 2)
     axes_world = rotation[..., :, 1:].transpose(-1, -2).flatten(-2)  # y then z, (B, N, 6)

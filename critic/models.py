@@ -32,18 +32,19 @@ Measured (2 threads, nothing else running; `benchmarks/critic_throughput.py --da
   its image encoding (lift + shape network + image encoder): 12 ms;
 - baseline scoring / encoding: 1.38 M poses/s / 3.5 ms;
 - stage 1 step, 16 scenes x 4 views projected at 32 x 32, 32 samples per ray: 0.30 s
-  (54 scenes/s); 64 samples per ray is about 3.5x slower (`grid_sample` backward dominates);
+  (54 scenes/s); stage 2 step, 16 scenes x 30 grasps: geometry-aware (frozen) 0.11 s,
+  baseline 0.036 s (fine-tuned: 0.24 s, from the run's ``elapsed_s``).
+
+Measured once with throwaway probes while designing (no script reproduces these):
+
 - a 3x3x3 conv at 32^3 (11 -> 8 channels, batch 16, forward + backward): about 1 s, as
   PyTorch runs `slow_conv3d`, hence none at 32^3; the kernel-2 transposed conv plus the 1x1x1
-  conv used instead: about 0.05 s;
-- stage 2 step, 16 scenes x 30 grasps: geometry-aware frozen / fine-tuned / baseline 0.11 /
-  0.24 / 0.036 s;
-- parameters: shape network 2.5 M, geometry-aware (with its shape network) 4.5 M, baseline
-  1.7 M.
+  conv used instead: about 0.05 s; 64 samples per ray instead of 32: about 3.5x slower;
+- without the occupancy prior at initialization (`ShapeNet._init_occupancy_prior`) the first
+  steps of stage 1 carve everything away (silhouette IoU 0.01 after 40 steps on ``small``,
+  0.51 with it).
 
-Without the occupancy prior at initialization (`ShapeNet._init_occupancy_prior`) the first
-steps of stage 1 carve everything away (silhouette IoU 0.01 after 40 steps on ``small``, 0.51
-with it).
+Parameters: shape network 2.5 M, geometry-aware (with its shape network) 4.5 M, baseline 1.7 M.
 """
 
 from __future__ import annotations

@@ -25,12 +25,28 @@ import torch.nn.functional as F
 
 from critic.grid import SIZE_M, sample_coords
 
-__all__ = ["camera_rays", "project", "subsample"]
+__all__ = ["camera_pose", "camera_rays", "project", "subsample"]
 
 
 def _unflatten(matrix: torch.Tensor) -> torch.Tensor:
     """(..., 16) column-major OpenGL matrices -> (..., 4, 4) row-major."""
     return matrix.reshape(*matrix.shape[:-1], 4, 4).transpose(-1, -2)
+
+
+def camera_pose(view_matrix: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Eyes and rotations of pybullet cameras.
+
+    Args:
+        view_matrix: (..., 16) float, OpenGL view matrices, column-major.
+
+    Returns:
+        eye: (..., 3) camera centres, world, metres.
+        rotation: (..., 3, 3) world-to-OpenGL-camera rotations.
+    """
+    view = _unflatten(view_matrix)
+    rotation = view[..., :3, :3]
+    eye = -(rotation.transpose(-1, -2) @ view[..., :3, 3:4])[..., 0]
+    return eye, rotation
 
 
 def camera_rays(
@@ -56,10 +72,8 @@ def camera_rays(
         direction: (..., h, w, 3) ray directions, world, scaled so that a step of 1 along a
         ray is 1 m of depth along the optical axis; ``h = height // stride``.
     """
-    view = _unflatten(view_matrix.to(torch.float64))
+    eye, rotation = camera_pose(view_matrix.to(torch.float64))  # rotation: world -> GL camera
     proj = _unflatten(projection_matrix.to(torch.float64))
-    rotation = view[..., :3, :3]  # world -> GL camera
-    eye = -(rotation.transpose(-1, -2) @ view[..., :3, 3:4])[..., 0]
     start = stride // 2 if offset is None else offset
     rows = torch.arange(height // stride, dtype=torch.float64) * stride + start + 0.5
     cols = torch.arange(width // stride, dtype=torch.float64) * stride + start + 0.5

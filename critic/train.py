@@ -41,10 +41,11 @@ import torch.distributed as dist
 import torch.nn.functional as F
 from tqdm import tqdm
 
-from critic.data import PIXEL_OFFSET, PIXEL_STRIDE, SceneSet, pack_scenes
+from critic.data import PIXEL_OFFSET, PIXEL_STRIDE, SceneSet, pack_scenes, read_torch_dict
 from critic.inputs import pose_batch, pose_rotations, view_batch
 from critic.models import GeometryAwareNet, OutcomeConfig, ShapeConfig, ShapeNet, build_outcome
 from critic.projection import project, subsample
+from grasp_env.camera import TRAIN_ELEVATIONS_DEG
 
 __all__ = [
     "CHECKPOINT_NAME",
@@ -59,7 +60,7 @@ __all__ = [
 
 CHECKPOINT_NAME = "checkpoint.pt"
 BEST_NAME = "best.pt"
-TRAIN_ELEVATIONS = (15.0, 45.0)
+TRAIN_ELEVATIONS = TRAIN_ELEVATIONS_DEG
 VALIDATION_OBJECTS: tuple[str, ...] = (
     "bottle_00",
     "bowl_00",
@@ -259,7 +260,6 @@ def shape_loss(
 
 def outcome_batch(
     scenes: SceneSet,
-    scene_ids: np.ndarray,
     view_ids: np.ndarray,
     grasp_ids: np.ndarray,
 ) -> dict[str, torch.Tensor]:
@@ -267,14 +267,12 @@ def outcome_batch(
 
     Args:
         scenes: The packed scenes.
-        scene_ids: (B,) scenes (for reference only; the views and grasps carry them).
         view_ids: (B,) the view each scene is scored from.
         grasp_ids: (B, G) grasps of those scenes.
 
     Returns:
         `view_batch` + `pose_batch` + "success" (B, G) float32.
     """
-    del scene_ids
     batch = _views(scenes, view_ids)
     g = torch.from_numpy(grasp_ids)
     pose = scenes.grasp_pose[g]
@@ -295,7 +293,7 @@ def _train_outcome_batch(
         grasps[b] = rng.choice(
             own, size=config.grasps_per_scene, replace=len(own) < config.grasps_per_scene
         )
-    return outcome_batch(scenes, scene_ids, views, grasps)
+    return outcome_batch(scenes, views, grasps)
 
 
 def outcome_logits(net: torch.nn.Module, batch: dict) -> torch.Tensor:
@@ -362,14 +360,8 @@ def load_checkpoint(path: str | os.PathLike) -> dict:
         FileNotFoundError: if it does not exist.
         ValueError: naming the file, if it is corrupt or not a VRGrasp critic checkpoint.
     """
-    path = pathlib.Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no checkpoint at {path}")
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as err:  # noqa: BLE001 - torch raises many types for a damaged file
-        raise ValueError(f"checkpoint {path} is corrupt or unreadable: {err}") from err
-    if not isinstance(ckpt, dict) or ckpt.get("format") != "vrgrasp-critic":
+    ckpt = read_torch_dict(path, "checkpoint")
+    if ckpt.get("format") != "vrgrasp-critic":
         raise ValueError(f"{path} is not a VRGrasp critic checkpoint")
     return ckpt
 
@@ -600,7 +592,7 @@ def validation_accuracy(
             for s in chunk:
                 view = scenes.views_of(int(s), elevations)[:1]
                 grasps = scenes.grasps_of(int(s))[None]
-                batch = outcome_batch(scenes, np.array([s]), view, grasps)
+                batch = outcome_batch(scenes, view, grasps)
                 probs.append(torch.sigmoid(outcome_logits(net, batch))[0].numpy())
                 labels.append(batch["success"][0].numpy())
     p, y = np.concatenate(probs), np.concatenate(labels) > 0.5

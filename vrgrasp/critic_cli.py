@@ -66,15 +66,14 @@ def _evaluate(args: argparse.Namespace) -> int:
     from critic.api import SHIPPED, record_metrics
     from critic.data import pack_scenes
     from critic.evaluate import write_report
+    from critic.train import TRAIN_ELEVATIONS
 
-    critics = {}
-    for spec in args.critics:
-        c = critic.load(spec)
-        critics[c.kind] = c
+    loaded = {spec: critic.load(spec) for spec in args.critics}
+    critics = {c.kind: c for c in loaded.values()}
     test = pack_scenes(args.data, "test", progress=not args.quiet)
     train = None
     if args.train_scenes > 0:
-        train = pack_scenes(args.data, "train", (15.0, 45.0), progress=not args.quiet)
+        train = pack_scenes(args.data, "train", TRAIN_ELEVATIONS, progress=not args.quiet)
     command = "vrgrasp critic evaluate " + " ".join(shlex.quote(a) for a in sys.argv[3:])
     report = write_report(
         critics,
@@ -86,10 +85,9 @@ def _evaluate(args: argparse.Namespace) -> int:
         progress=not args.quiet,
         command=command.strip(),
     )
-    for spec in args.critics:
+    for spec, c in loaded.items():
         if args.record and spec in SHIPPED:
-            loaded = critic.load(spec)
-            kind = loaded.kind
+            kind = c.kind
             res = report["critics"][kind]
             metrics = {
                 "novel_objects_accuracy_by_elevation": {
@@ -105,7 +103,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             }
             if kind == "geometry-aware" and report.get("shape_iou"):
                 metrics["shape_iou"] = report["shape_iou"]["mean"]
-            record_metrics(loaded.meta["path"], metrics)
+            record_metrics(c.meta["path"], metrics)
     for kind, res in report["critics"].items():
         groups = res["accuracy"]["by_group"]
         print(
@@ -136,9 +134,9 @@ def _check(args: argparse.Namespace) -> int:
         accuracy = check_accuracy(c, args.data)
         print(f"{c.kind}: {accuracy:.2f} % on the check set ({args.data}, digest {digest[:12]})")
         if args.record:
-            metrics = dict(c.metrics)
-            metrics["check"] = {"accuracy": round(accuracy, 3), "digest": digest}
-            record_metrics(c.meta["path"], metrics)
+            record_metrics(
+                c.meta["path"], {"check": {"accuracy": round(accuracy, 3), "digest": digest}}
+            )
     return 0
 
 

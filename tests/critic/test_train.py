@@ -79,7 +79,6 @@ def test_killed_run_resumes_to_where_an_unbroken_run_ends(critic_dataset, tmp_pa
     assert a["step"] == b["step"] == 4
     for name, tensor in a["model"].items():
         assert torch.equal(tensor, b["model"][name]), name
-    assert a["history"] == [{**h, "elapsed_s": h["elapsed_s"]} for h in a["history"]]
     assert [h["loss"] for h in a["history"]] == [h["loss"] for h in b["history"]]
 
 
