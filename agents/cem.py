@@ -16,9 +16,19 @@ The search:
    collapsing before it has converged.
 3. ``iterations`` times: ``samples_per_iteration`` poses drawn from the Gaussian (positions
    clipped to the box around the object and above the table), scored, elites refitted.
+   Poses approaching from further below the horizontal than ``proposals.max_polar`` score
+   0 whatever the scorer says (`agents.sampling.feasible`): no training grasp comes from
+   there, so a critic's opinion of them is a guess.
+4. Robust selection (``robust_candidates`` > 0): the best ``robust_candidates`` poses of the
+   whole search are each scored again at ``robust_samples`` small perturbations (Gaussian,
+   ``robust_position_std`` metres, ``robust_rotation_std`` radians; the first is the pose
+   itself), and the pose whose neighbourhood scores best on average wins. A critic's
+   single-pose maximum is often a narrow spike where it is wrong (a planner exploits its
+   scorer's errors); a grasp whose neighbours also score well is one the critic is sure of,
+   and it tolerates the few millimetres a real arm misses by.
 
-The returned pose is the best one scored in any round. Every draw comes from the planner's
-`numpy.random.Generator` (seeded), so two planners with one seed plan alike.
+The returned pose is the best one scored in any round (or the robust pick). Every draw comes
+from the planner's `numpy.random.Generator` (seeded), so two planners with one seed plan alike.
 """
 
 from __future__ import annotations
@@ -32,10 +42,16 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from agents.geometry import CloudCache
-from agents.sampling import ProposalConfig, clip_positions, position_bounds, sample_proposals
+from agents.sampling import (
+    ProposalConfig,
+    clip_positions,
+    feasible,
+    position_bounds,
+    sample_proposals,
+)
 from agents.scoring import FLIP, Scorer, score_poses
 
-__all__ = ["CEMConfig", "CEMIteration", "CEMPlanner", "CEMResult"]
+__all__ = ["CEMConfig", "CEMIteration", "CEMPlanner", "CEMResult", "RobustPick"]
 
 
 def _positive_int(name: str, value: object, minimum: int = 1) -> None:
@@ -62,8 +78,15 @@ class CEMConfig:
             the fitted covariance's diagonal. Defaults to 0.003.
         rotation_std_floor: Smallest standard deviation of each rotation-vector component,
             radians. Defaults to 0.04.
+        robust_candidates: Best poses of the search re-scored at perturbations (0: return the
+            single best pose). Defaults to 16.
+        robust_samples: Perturbations per candidate, the candidate itself included.
+            Defaults to 16.
+        robust_position_std: Standard deviation of the perturbations' positions, metres.
+            Defaults to 0.005.
+        robust_rotation_std: Of their rotation-vector components, radians. Defaults to 0.05.
         proposals: Where the first round's proposals come from and the box every pose is
-            kept in (near the object, above the table).
+            kept in (near the object, above the table, not from below).
     """
 
     initial_samples: int = 600
@@ -73,6 +96,10 @@ class CEMConfig:
     min_elites: int = 8
     position_std_floor: float = 0.003
     rotation_std_floor: float = 0.04
+    robust_candidates: int = 16
+    robust_samples: int = 16
+    robust_position_std: float = 0.005
+    robust_rotation_std: float = 0.05
     proposals: ProposalConfig = field(default_factory=ProposalConfig)
 
     def __post_init__(self) -> None:
@@ -80,11 +107,18 @@ class CEMConfig:
         _positive_int("samples_per_iteration", self.samples_per_iteration)
         _positive_int("iterations", self.iterations, minimum=0)
         _positive_int("min_elites", self.min_elites, minimum=2)
+        _positive_int("robust_candidates", self.robust_candidates, minimum=0)
+        _positive_int("robust_samples", self.robust_samples)
         if not (isinstance(self.elite_fraction, (int, float)) and 0.0 < self.elite_fraction <= 1.0):
             raise ValueError(
                 f"CEMConfig.elite_fraction must be in (0, 1], got {self.elite_fraction!r}"
             )
-        for name in ("position_std_floor", "rotation_std_floor"):
+        for name in (
+            "position_std_floor",
+            "rotation_std_floor",
+            "robust_position_std",
+            "robust_rotation_std",
+        ):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise ValueError(f"CEMConfig.{name} must be a number > 0, got {value!r}")
@@ -96,7 +130,8 @@ class CEMConfig:
     @property
     def total_samples(self) -> int:
         """Poses scored per plan."""
-        return self.initial_samples + self.iterations * self.samples_per_iteration
+        search = self.initial_samples + self.iterations * self.samples_per_iteration
+        return search + self.robust_candidates * self.robust_samples
 
     def elite_count(self, n: int) -> int:
         """Elites kept from a round of ``n`` poses."""
@@ -127,6 +162,21 @@ class CEMIteration:
 
 
 @dataclass(frozen=True)
+class RobustPick:
+    """The robust selection of a plan (`CEMConfig.robust_candidates`).
+
+    Attributes:
+        candidates: (K, 7) the search's best poses, best single score first.
+        scores: (K, M) their scores at the perturbations (column 0: the pose itself).
+        chosen: Index of the candidate returned (the best mean over its row).
+    """
+
+    candidates: np.ndarray
+    scores: np.ndarray
+    chosen: int
+
+
+@dataclass(frozen=True)
 class CEMResult:
     """What one plan found.
 
@@ -134,6 +184,7 @@ class CEMResult:
         pose: (7,) the best pose scored, world, xyz metres + quaternion xyzw.
         score: Its score.
         history: One `CEMIteration` per round.
+        robust: The robust selection's candidates and scores (None when it is off).
         elapsed_s: Wall time of the plan, seconds.
         scorer_s: Of which inside the scorer, seconds.
     """
@@ -141,13 +192,15 @@ class CEMResult:
     pose: np.ndarray
     score: float
     history: tuple[CEMIteration, ...]
+    robust: RobustPick | None
     elapsed_s: float
     scorer_s: float
 
     @property
     def scored(self) -> int:
         """Poses scored."""
-        return sum(len(it.samples) for it in self.history)
+        robust = 0 if self.robust is None else self.robust.scores.size
+        return sum(len(it.samples) for it in self.history) + robust
 
     @property
     def overhead_s(self) -> float:
@@ -201,6 +254,10 @@ class CEMPlanner:
     def __repr__(self) -> str:
         return f"CEMPlanner(scorer={type(self.scorer).__name__}, config={self.config})"
 
+    def reseed(self, seed: int) -> None:
+        """Restart the planner's generator from a seed (the benchmark does, per episode)."""
+        self.rng = np.random.default_rng(seed)
+
     @property
     def last_history(self) -> tuple[CEMIteration, ...]:
         """The rounds of the latest plan (empty before the first)."""
@@ -240,7 +297,7 @@ class CEMPlanner:
             if gaussian is not None:
                 samples = self._draw(*gaussian, config.samples_per_iteration, bounds)
             tick = time.perf_counter()
-            scores = score_poses(self.scorer, observation, samples)
+            scores = self._score(observation, samples)
             scorer_s += time.perf_counter() - tick
             order = np.argsort(-scores, kind="stable")
             elites = order[: config.elite_count(len(samples))]
@@ -258,14 +315,53 @@ class CEMPlanner:
                     best_score=best_score,
                 )
             )
+        robust = None
+        if config.robust_candidates:
+            tick = time.perf_counter()
+            robust = self._robust_pick(observation, history, bounds)
+            scorer_s += time.perf_counter() - tick
+            best_pose = robust.candidates[robust.chosen]
+            best_score = float(robust.scores[robust.chosen].mean())
         self.last_result = CEMResult(
             pose=best_pose,
             score=best_score,
             history=tuple(history),
+            robust=robust,
             elapsed_s=time.perf_counter() - start,
             scorer_s=scorer_s,
         )
         return self.last_result
+
+    def _score(self, observation: Mapping, poses: np.ndarray) -> np.ndarray:
+        """The scorer's (N,) scores, 0 for infeasible poses (`agents.sampling.feasible`)."""
+        scores = score_poses(self.scorer, observation, poses)
+        return np.where(feasible(poses, self.config.proposals), scores, 0.0)
+
+    def _robust_pick(
+        self,
+        observation: Mapping,
+        history: list[CEMIteration],
+        bounds: tuple[np.ndarray, np.ndarray],
+    ) -> RobustPick:
+        """Re-score the search's best poses at perturbations; the best neighbourhood wins."""
+        c = self.config
+        samples = np.concatenate([it.samples for it in history])
+        scores = np.concatenate([it.scores for it in history])
+        top = np.argsort(-scores, kind="stable")[: c.robust_candidates]
+        candidates = samples[top]
+        k, m = len(candidates), c.robust_samples
+        noise = self.rng.standard_normal((k, m, 6))
+        noise[:, 0] = 0.0
+        positions = candidates[:, None, :3] + c.robust_position_std * noise[..., :3]
+        rotations = Rotation.from_quat(np.repeat(candidates[:, 3:], m, axis=0)) * (
+            Rotation.from_rotvec(c.robust_rotation_std * noise[..., 3:].reshape(-1, 3))
+        )
+        poses = np.concatenate(
+            [clip_positions(positions.reshape(-1, 3), bounds), rotations.as_quat()], axis=1
+        )
+        poses[::m] = candidates  # the candidates themselves, exactly
+        robust = self._score(observation, poses).reshape(k, m)
+        return RobustPick(candidates, robust, int(np.argmax(robust.mean(axis=1))))
 
     def _draw(
         self,

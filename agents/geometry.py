@@ -22,7 +22,7 @@ from grasp_env.camera import (
     project_points,
 )
 
-__all__ = ["TABLE_HEIGHT", "CloudCache", "ObjectCloud", "observation_key"]
+__all__ = ["TABLE_HEIGHT", "CloudCache", "ObjectCloud", "clears_table", "observation_key"]
 
 TABLE_HEIGHT: float = 0.0
 """The table top is the world plane z = 0 (VRGrasp-v0 places objects at z = 0), metres."""
@@ -59,6 +59,37 @@ def _checked(observation: Mapping) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
             f"view_matrix and projection_matrix must be (16,), got {view.shape} and {proj.shape}"
         )
     return depth, mask != 0, view, proj
+
+
+def clears_table(
+    poses: np.ndarray,
+    corners: np.ndarray,
+    clearance: float = 0.002,
+    approach_clearance: float = 0.05,
+) -> np.ndarray:
+    """Whether the open gripper stays above the table at each pose and on its way there.
+
+    The gripper arrives along its approach axis, so its bounding box must clear the table at
+    the pose and ``approach_clearance`` back along the approach.
+
+    Args:
+        poses: (N, 7) world poses, xyz metres + quaternion xyzw.
+        corners: (8, 3) the open gripper's bounding-box corners in its own frame, metres
+            (`grasp_env.planning.gripper_corners`).
+        clearance: Smallest gap to the table top, metres.
+        approach_clearance: How far back along the approach the box must clear too, metres.
+
+    Returns:
+        (N,) bool.
+    """
+    from scipy.spatial.transform import Rotation
+
+    matrices = Rotation.from_quat(poses[:, 3:]).as_matrix()  # (N, 3, 3)
+    corners_z = np.einsum("nj,cj->nc", matrices[:, 2, :], corners)  # world z offsets
+    lowest = poses[:, 2] + corners_z.min(axis=1)
+    back = lowest - approach_clearance * matrices[:, 2, 2]
+    floor = TABLE_HEIGHT + clearance
+    return (lowest >= floor) & (back >= floor)
 
 
 def observation_key(observation: Mapping) -> bytes:

@@ -31,7 +31,7 @@ from collections.abc import Mapping
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from agents.geometry import TABLE_HEIGHT, CloudCache, ObjectCloud
+from agents.geometry import CloudCache, ObjectCloud, clears_table
 from agents.sampling import ProposalConfig, sample_proposals
 from agents.scoring import check_poses
 from grasp_env.planning import gripper_corners
@@ -54,6 +54,10 @@ class RandomPlanner:
         self.rng = np.random.default_rng(seed)
         self.proposals = ProposalConfig() if proposals is None else proposals
         self._clouds = CloudCache()
+
+    def reseed(self, seed: int) -> None:
+        """Restart the planner's generator from a seed (the benchmark does, per episode)."""
+        self.rng = np.random.default_rng(seed)
 
     def plan(self, observation: Mapping) -> np.ndarray:
         """One random pose near the object: (7,) world, xyz metres + quaternion xyzw."""
@@ -170,14 +174,6 @@ class AntipodalScorer:
         stride = max(1, math.ceil(len(cloud.points) / self.max_points))
         return cloud.points[::stride], cloud.normals[::stride], cloud.has_normal[::stride]
 
-    def _table_ok(self, poses: np.ndarray, rotations: Rotation) -> np.ndarray:
-        matrices = rotations.as_matrix()  # (N, 3, 3)
-        corners_z = np.einsum("nj,cj->nc", matrices[:, 2, :], self._corners)  # world z offsets
-        lowest = poses[:, 2] + corners_z.min(axis=1)
-        back = lowest - self.approach_clearance * matrices[:, 2, 2]
-        floor = TABLE_HEIGHT + self.table_clearance
-        return (lowest >= floor) & (back >= floor)
-
     def _score_chunk(self, poses: np.ndarray, cloud: ObjectCloud) -> np.ndarray:
         g = self.gripper
         points, normals, has_normal = self._subsample(cloud)
@@ -234,7 +230,11 @@ class AntipodalScorer:
             * np.exp(-(palm.sum(axis=1) + under_finger.sum(axis=1)) / 3.0)
             * np.exp(-self.hidden_weight * hidden)
         )
-        ok = enough & (width >= 0.004) & self._table_ok(poses, rotations)
+        ok = (
+            enough
+            & (width >= 0.004)
+            & clears_table(poses, self._corners, self.table_clearance, self.approach_clearance)
+        )
         return np.where(ok, np.clip(score, 0.0, 1.0), 0.0)
 
 
@@ -266,6 +266,10 @@ class AntipodalPlanner:
         self.proposals = ProposalConfig() if proposals is None else proposals
         self.last_score: float | None = None
         self._clouds = CloudCache()
+
+    def reseed(self, seed: int) -> None:
+        """Restart the planner's generator from a seed (the benchmark does, per episode)."""
+        self.rng = np.random.default_rng(seed)
 
     def score(self, observation: Mapping, poses: np.ndarray) -> np.ndarray:
         """The heuristic's (N,) scores in [0, 1] of (N, 7) poses (`AntipodalScorer.score`)."""

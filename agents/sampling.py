@@ -19,7 +19,15 @@ from scipy.spatial.transform import Rotation
 
 from agents.geometry import TABLE_HEIGHT, ObjectCloud
 
-__all__ = ["ProposalConfig", "clip_positions", "orientation", "position_bounds", "sample_proposals"]
+__all__ = [
+    "ProposalConfig",
+    "approach_polar",
+    "clip_positions",
+    "feasible",
+    "orientation",
+    "position_bounds",
+    "sample_proposals",
+]
 
 
 @dataclass(frozen=True)
@@ -38,6 +46,10 @@ class ProposalConfig:
         object_margin: Poses stay within the object points' bounding box grown by this much,
             metres. Defaults to 0.03.
         min_height: Lowest gripper origin above the table top, metres. Defaults to 0.01.
+        max_polar: Steepest approach planners keep, polar angle from straight down, radians.
+            Defaults to 1.55 (89 degrees): 99 % of the training dataset's grasps approach at
+            most 88.7 degrees from straight down, and no VR demonstration comes from below,
+            so the critics have not learned what happens there.
     """
 
     top_fraction: float = 0.5
@@ -46,6 +58,7 @@ class ProposalConfig:
     max_depth_offset: float = 0.04
     object_margin: float = 0.03
     min_height: float = 0.01
+    max_polar: float = 1.55
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.top_fraction <= 1.0:
@@ -60,7 +73,13 @@ class ProposalConfig:
                 f"side_polar_range must be (low, high) radians with 0 <= low <= high <= pi, "
                 f"got {self.side_polar_range!r}"
             )
-        for name in ("max_depth_offset", "object_margin", "min_height"):
+        if not 0.0 < self.max_polar <= math.pi:
+            raise ValueError(f"max_polar must be in (0, pi] radians, got {self.max_polar!r}")
+        for name in (
+            "max_depth_offset",
+            "object_margin",
+            "min_height",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be a finite number >= 0 metres, got {value!r}")
@@ -79,6 +98,26 @@ def position_bounds(cloud: ObjectCloud, config: ProposalConfig) -> tuple[np.ndar
     lower[2] = max(lower[2], TABLE_HEIGHT + config.min_height)
     upper[2] = max(upper[2], lower[2])
     return lower, upper
+
+
+def approach_polar(quaternions: np.ndarray) -> np.ndarray:
+    """(N,) polar angle of each pose's approach (+z) from straight down, radians."""
+    approach_z = Rotation.from_quat(quaternions).apply([0.0, 0.0, 1.0])[:, 2]
+    return np.arccos(np.clip(-approach_z, -1.0, 1.0))
+
+
+def feasible(poses: np.ndarray, config: ProposalConfig) -> np.ndarray:
+    """(N,) whether poses are ones a planner may choose: not approaching from below.
+
+    A box check of the open gripper against the table is not used here: the open gripper
+    spans 13 cm, and such a check rejects 98 % of the training dataset's successful plate
+    grasps (their fingers slide along the table as they close).
+
+    Args:
+        poses: (N, 7) world poses, xyz metres + quaternion xyzw.
+        config: `max_polar`.
+    """
+    return approach_polar(poses[:, 3:]) <= config.max_polar
 
 
 def clip_positions(positions: np.ndarray, bounds: tuple[np.ndarray, np.ndarray]) -> np.ndarray:

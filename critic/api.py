@@ -249,6 +249,33 @@ def _read_weights(path: pathlib.Path) -> dict:
     return data
 
 
+def resolve_weights(name_or_path: str | os.PathLike) -> tuple[pathlib.Path, dict]:
+    """Find and read an outcome critic: a shipped name, a stage-2 checkpoint or weights file.
+
+    A file with a card beside it is checked against the card's sha256.
+
+    Returns:
+        The path and the file's dict (``model``, ``model_config``, ``kind``, ...).
+
+    Raises:
+        FileNotFoundError: if the file does not exist.
+        ValueError: naming the file, if it is corrupt or not an outcome critic.
+    """
+    if str(name_or_path) in SHIPPED:
+        path = weights_dir() / f"{name_or_path}.pt"
+    else:
+        path = pathlib.Path(name_or_path)
+    card = read_card(path)
+    if card is not None and "sha256" in card:
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        if digest != card["sha256"]:
+            raise ValueError(
+                f"critic weights {path} are corrupt: their sha256 {digest[:12]}... differs from "
+                f"the one recorded in {_card_path(path)} ({card['sha256'][:12]}...)"
+            )
+    return path, _read_weights(path)
+
+
 def load(name_or_path: str | os.PathLike = "geometry-aware", device: str = "cpu") -> GraspCritic:
     """Load a shipped critic by name or a checkpoint / weights file by path.
 
@@ -267,19 +294,8 @@ def load(name_or_path: str | os.PathLike = "geometry-aware", device: str = "cpu"
     """
     import critic
 
-    if str(name_or_path) in SHIPPED:
-        path = weights_dir() / f"{name_or_path}.pt"
-    else:
-        path = pathlib.Path(name_or_path)
+    path, data = resolve_weights(name_or_path)
     card = read_card(path)
-    if card is not None and "sha256" in card:
-        digest = hashlib.sha256(path.read_bytes()).hexdigest()
-        if digest != card["sha256"]:
-            raise ValueError(
-                f"critic weights {path} are corrupt: their sha256 {digest[:12]}... differs from "
-                f"the one recorded in {_card_path(path)} ({card['sha256'][:12]}...)"
-            )
-    data = _read_weights(path)
     major = str(data.get("version", "")).split(".")[:2]
     if major != critic.__version__.split(".")[:2]:
         raise ValueError(

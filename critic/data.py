@@ -33,10 +33,17 @@ __all__ = [
     "IMAGE_SIZE",
     "PIXEL_OFFSET",
     "PIXEL_STRIDE",
+    "SCENE_FOLDER_MANIFEST",
     "SceneSet",
+    "add_scene_part",
+    "load_scene_folder",
+    "load_scenes",
+    "merge_scenes",
     "pack_scenes",
     "prepare_views",
     "read_torch_dict",
+    "save_scenes",
+    "scene_folder_parts",
 ]
 
 IMAGE_SIZE: int = 64
@@ -46,6 +53,8 @@ PIXEL_STRIDE: int = 2
 PIXEL_OFFSET: int = 1
 """Which pixel of each 2 x 2 block depth and mask keep (see `critic.projection`)."""
 PACK_VERSION = 1
+SCENE_FOLDER_MANIFEST = "scenes.json"
+"""The manifest of a scene folder (`add_scene_part`): its parts, their sha256, its metadata."""
 
 
 @dataclass
@@ -344,3 +353,172 @@ def _from_state(state: dict) -> SceneSet:
     state = dict(state)
     state.pop("version")
     return SceneSet(**state)
+
+
+def save_scenes(scenes: SceneSet, path: str | os.PathLike) -> str:
+    """Write scenes (e.g. grasps mined by a planner, `agents.mining`) to one file, atomically.
+
+    Args:
+        scenes: The scenes.
+        path: The ``.pt`` file to write.
+
+    Returns:
+        The file's sha256 (hex), for a manifest to check it by (`load_scenes`).
+    """
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    torch.save(_to_state(scenes), tmp)
+    digest = hashlib.sha256(tmp.read_bytes()).hexdigest()
+    os.replace(tmp, path)
+    return digest
+
+
+def load_scenes(path: str | os.PathLike, sha256: str | None = None) -> SceneSet:
+    """Read scenes written by `save_scenes`.
+
+    Args:
+        path: The file.
+        sha256: Its expected digest; a file that differs is refused.
+
+    Raises:
+        FileNotFoundError: if it does not exist.
+        ValueError: naming the file, if it is corrupt, differs from ``sha256`` or is not a
+            scene file of this version.
+    """
+    path = pathlib.Path(path)
+    if sha256 is not None and path.is_file():
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        if digest != sha256:
+            raise ValueError(
+                f"scene file {path} is corrupt: sha256 {digest[:12]}... differs from the "
+                f"recorded {sha256[:12]}..."
+            )
+    state = read_torch_dict(path, "scene file")
+    missing = [k for k in _ARRAYS if k not in state]
+    if missing:
+        raise ValueError(f"{path} is not a scene file (missing {missing})")
+    if state.get("version") != PACK_VERSION:
+        raise ValueError(
+            f"{path} holds scenes of pack version {state.get('version')}, this is {PACK_VERSION}"
+        )
+    return _from_state(state)
+
+
+def merge_scenes(*sets: SceneSet) -> SceneSet:
+    """Concatenate scene sets (the same image size), renumbering scenes and objects.
+
+    Returns:
+        One `SceneSet`; its digest is the sha256 over the parts' digests, its ``meta`` lists
+        the parts' scene ranges (``meta["parts"]``: (first, end) scene index per part).
+    """
+    if not sets:
+        raise ValueError("merge_scenes needs at least one SceneSet")
+    sizes = {(s.width, s.height, tuple(s.rgb.shape[1:])) for s in sets}
+    if len(sizes) != 1:
+        raise ValueError(f"scene sets of different image sizes cannot merge: {sorted(sizes)}")
+    objects: list[str] = []
+    categories: list[str] = []
+    lists: dict[str, list] = {k: [] for k in _ARRAYS}
+    parts, n_scenes = [], 0
+    for part in sets:
+        for name, category in zip(part.objects, part.categories, strict=True):
+            if name not in objects:
+                objects.append(name)
+                categories.append(category)
+        remap = torch.tensor([objects.index(name) for name in part.objects], dtype=torch.int64)
+        for k in _ARRAYS:
+            value = getattr(part, k)
+            if k in ("view_scene", "grasp_scene"):
+                value = value + n_scenes
+            elif k == "scene_object":
+                value = remap[value]
+            lists[k].append(value)
+        parts.append((n_scenes, n_scenes + part.n_scenes))
+        n_scenes += part.n_scenes
+    digest = hashlib.sha256("".join(s.digest for s in sets).encode()).hexdigest()
+    return SceneSet(
+        **{k: torch.cat(v) for k, v in lists.items()},
+        objects=objects,
+        categories=categories,
+        width=sets[0].width,
+        height=sets[0].height,
+        digest=digest,
+        meta={"parts": parts, "part_meta": [s.meta for s in sets]},
+    )
+
+
+def _folder_manifest(folder: pathlib.Path) -> dict:
+    path = folder / SCENE_FOLDER_MANIFEST
+    if not path.is_file():
+        return {"format": "vrgrasp-scenes", "version": PACK_VERSION, "parts": {}, "meta": {}}
+    try:
+        manifest = json.loads(path.read_text())
+    except ValueError as err:
+        raise ValueError(f"{path} is corrupt: {err}") from err
+    if manifest.get("format") != "vrgrasp-scenes":
+        raise ValueError(f"{path} is not a VRGrasp scene-folder manifest")
+    return manifest
+
+
+def add_scene_part(
+    folder: str | os.PathLike, name: str, scenes: SceneSet, meta: dict | None = None
+) -> str:
+    """Add one part to a scene folder: the scenes' file, then the manifest, both atomically.
+
+    A scene folder is how scenes made outside the dataset generator (grasps a planner chose
+    and the simulator labelled, `agents.mining`) reach training (`OutcomeTrainConfig.
+    extra_data`). A part the manifest lists is finished: a process killed between parts loses
+    only the part it was writing.
+
+    Args:
+        folder: The folder (created if needed).
+        name: The part's name (its file is ``name.pt``).
+        scenes: The part's scenes.
+        meta: Folder metadata to record (merged into the manifest's ``meta``).
+
+    Returns:
+        The part file's sha256.
+    """
+    folder = pathlib.Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    manifest = _folder_manifest(folder)
+    digest = save_scenes(scenes, folder / f"{name}.pt")
+    manifest["parts"][name] = {
+        "file": f"{name}.pt",
+        "sha256": digest,
+        "scenes": scenes.n_scenes,
+        "grasps": len(scenes.grasp_pose),
+    }
+    manifest["meta"].update(meta or {})
+    tmp = folder / f".{SCENE_FOLDER_MANIFEST}.tmp-{os.getpid()}"
+    tmp.write_text(json.dumps(manifest, indent=1, sort_keys=True))
+    os.replace(tmp, folder / SCENE_FOLDER_MANIFEST)
+    return digest
+
+
+def scene_folder_parts(folder: str | os.PathLike) -> dict[str, dict]:
+    """The finished parts of a scene folder (empty for a folder without a manifest)."""
+    return dict(_folder_manifest(pathlib.Path(folder))["parts"])
+
+
+def load_scene_folder(folder: str | os.PathLike) -> SceneSet:
+    """Every part of a scene folder, checked against its sha256 and merged (in name order).
+
+    Raises:
+        FileNotFoundError: for a folder without a manifest.
+        ValueError: naming the part, if one is missing, corrupt or of another version.
+    """
+    folder = pathlib.Path(folder)
+    if not (folder / SCENE_FOLDER_MANIFEST).is_file():
+        raise FileNotFoundError(f"no scene folder at {folder} (no {SCENE_FOLDER_MANIFEST})")
+    parts = _folder_manifest(folder)["parts"]
+    if not parts:
+        raise ValueError(f"scene folder {folder} has no finished parts")
+    sets = []
+    for name in sorted(parts):
+        part = folder / parts[name]["file"]
+        if not part.is_file():
+            raise ValueError(f"scene folder {folder} lists {part.name}, which is missing")
+        sets.append(load_scenes(part, sha256=parts[name]["sha256"]))
+    return merge_scenes(*sets)

@@ -41,7 +41,15 @@ import torch.distributed as dist
 import torch.nn.functional as F
 from tqdm import tqdm
 
-from critic.data import PIXEL_OFFSET, PIXEL_STRIDE, SceneSet, pack_scenes, read_torch_dict
+from critic.data import (
+    PIXEL_OFFSET,
+    PIXEL_STRIDE,
+    SceneSet,
+    load_scene_folder,
+    merge_scenes,
+    pack_scenes,
+    read_torch_dict,
+)
 from critic.inputs import pose_batch, pose_rotations, view_batch
 from critic.models import GeometryAwareNet, OutcomeConfig, ShapeConfig, ShapeNet, build_outcome
 from critic.projection import project, subsample
@@ -140,6 +148,12 @@ class OutcomeTrainConfig:
             on one view of each of their scenes); () trains on all and keeps the last step.
         val_every: Steps between validations (a multiple of `checkpoint_every` keeps resumed
             runs identical).
+        init: Start from this outcome critic instead of from scratch: a shipped name
+            (``"geometry-aware"``), a stage-2 checkpoint or an exported weights file of the
+            same configuration (the geometry-aware network then needs no `shape_checkpoint`).
+        extra_data: Scene folders (`critic.data.add_scene_part`, e.g. grasps a planner chose
+            and the simulator labelled: ``vrgrasp agents mine``) trained on beside `data`.
+        extra_fraction: Share of each batch's scenes drawn from `extra_data`, in (0, 1).
         model: The outcome network.
     """
 
@@ -161,7 +175,14 @@ class OutcomeTrainConfig:
     allow_incomplete: bool = False
     validation_objects: tuple[str, ...] = VALIDATION_OBJECTS
     val_every: int = 500
+    init: str | None = None
+    extra_data: tuple[str, ...] = ()
+    extra_fraction: float = 0.5
     model: OutcomeConfig = field(default_factory=OutcomeConfig)
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.extra_fraction < 1.0:
+            raise ValueError(f"extra_fraction must be in (0, 1), got {self.extra_fraction!r}")
 
 
 # -- batches ---------------------------------------------------------------------------------
@@ -282,10 +303,27 @@ def outcome_batch(
     return batch
 
 
+def _draw_scenes(pool: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    return rng.choice(pool, size=n, replace=len(pool) < n)
+
+
 def _train_outcome_batch(
-    scenes: SceneSet, config: OutcomeTrainConfig, rng: np.random.Generator, pool: np.ndarray
+    scenes: SceneSet,
+    config: OutcomeTrainConfig,
+    rng: np.random.Generator,
+    pool: np.ndarray,
+    extra_pool: np.ndarray,
 ) -> dict[str, torch.Tensor]:
-    scene_ids = rng.choice(pool, size=config.batch_scenes, replace=len(pool) < config.batch_scenes)
+    if len(extra_pool):
+        n_extra = max(1, round(config.batch_scenes * config.extra_fraction))
+        scene_ids = np.concatenate(
+            [
+                _draw_scenes(pool, config.batch_scenes - n_extra, rng),
+                _draw_scenes(extra_pool, n_extra, rng),
+            ]
+        )
+    else:
+        scene_ids = _draw_scenes(pool, config.batch_scenes, rng)
     views = _pick_views(scenes, scene_ids, config.elevations, rng, 1)[:, 0]
     grasps = np.empty((len(scene_ids), config.grasps_per_scene), np.int64)
     for b, s in enumerate(scene_ids):
@@ -602,13 +640,42 @@ def validation_accuracy(
     return {"balanced_accuracy": 100.0 * (tpr + tnr) / 2, "n": int(len(p))}
 
 
+def _init_from(model: torch.nn.Module, config: OutcomeTrainConfig) -> dict:
+    """Load `config.init`'s weights into the model; returns where they came from."""
+    from critic.api import resolve_weights
+
+    path, data = resolve_weights(config.init)
+    if data["model_config"] != _config_dict(config.model):
+        raise ValueError(f"{path} holds a critic of another configuration than --model's")
+    model.load_state_dict({k: v.float() for k, v in data["model"].items()})
+    return {"path": str(path), "kind": data["kind"], "data_digest": data["data_digest"]}
+
+
+def _load_extra(config: OutcomeTrainConfig, scenes: SceneSet) -> tuple[SceneSet, np.ndarray]:
+    """The dataset's scenes merged with `extra_data`'s, and the extra scenes' indices."""
+    if not config.extra_data:
+        return scenes, np.zeros(0, np.int64)
+    merged = merge_scenes(scenes, *(load_scene_folder(folder) for folder in config.extra_data))
+    return merged, np.arange(scenes.n_scenes, merged.n_scenes, dtype=np.int64)
+
+
 def train_outcome(config: OutcomeTrainConfig, progress: bool = True) -> dict:
     """Run (or resume) stage 2 for the baseline or the geometry-aware network."""
     torch.manual_seed(config.seed)
     model = build_outcome(config.model)
     extra: dict = {}
     params: list = []
-    if isinstance(model, GeometryAwareNet):
+    if config.init is not None:
+        extra["init_source"] = _init_from(model, config)
+    if isinstance(model, GeometryAwareNet) and config.init is not None:
+        model.shape.requires_grad_(config.fine_tune)
+        rest = [p for n, p in model.named_parameters() if not n.startswith("shape.")]
+        params = [{"params": rest}]
+        if config.fine_tune:
+            params.append(
+                {"params": list(model.shape.parameters()), "lr": config.lr * config.shape_lr_scale}
+            )
+    elif isinstance(model, GeometryAwareNet):
         if config.shape_checkpoint is None:
             raise ValueError("the geometry-aware network needs --shape (a stage-1 checkpoint)")
         shape = load_checkpoint(config.shape_checkpoint)
@@ -633,18 +700,29 @@ def train_outcome(config: OutcomeTrainConfig, progress: bool = True) -> dict:
     else:
         params = [{"params": list(model.parameters())}]
     optimizer = torch.optim.Adam(params, lr=config.lr, weight_decay=config.weight_decay)
-    scenes = _load_scenes(config, progress)
+    dataset = _load_scenes(config, progress)
     pool, val_scenes = _split_validation(
-        scenes, _usable_scenes(scenes, config.elevations), config.validation_objects
+        dataset, _usable_scenes(dataset, config.elevations), config.validation_objects
     )
     if not len(pool):
         raise ValueError("no training scenes are left after holding out validation_objects")
-    weights = _balance_weights(scenes, pool) if config.balance else None
+    weights = _balance_weights(dataset, pool) if config.balance else None
+    scenes, extra_pool = _load_extra(config, dataset)
+    if config.extra_data:
+        usable = set(_usable_scenes(scenes, config.elevations).tolist())
+        extra_pool = np.array([s for s in extra_pool if s in usable], np.int64)
+        if not len(extra_pool):
+            raise ValueError(f"extra_data holds no scenes with views at {config.elevations}")
+        extra["extra_data"] = {
+            "folders": list(config.extra_data),
+            "scenes": len(extra_pool),
+            "grasps": int(sum(len(scenes.grasps_of(int(s))) for s in extra_pool)),
+        }
 
     def step(net, rng):
         if isinstance(_unwrap(net), GeometryAwareNet) and not config.fine_tune:
             _unwrap(net).shape.eval()
-        batch = _train_outcome_batch(scenes, config, rng, pool)
+        batch = _train_outcome_batch(scenes, config, rng, pool, extra_pool)
         return outcome_loss(net, batch, weights)
 
     validate = None

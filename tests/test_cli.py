@@ -23,13 +23,17 @@ def test_unknown_object_exits_2_with_a_message(capsys):
 def test_demo_writes_figure_and_summary(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path), "--objects", "mug_01", "bottle_06"]) == 0
     summary = json.loads((tmp_path / "demo.json").read_text())
-    assert summary["objects"] == 2
+    assert summary["episodes"] == 8  # each object at each of the 4 elevations
     assert {r["object"] for r in summary["results"]} == {"mug_01", "bottle_06"}
+    assert {r["elevation_deg"] for r in summary["results"]} == {15.0, 30.0, 45.0, 60.0}
     assert all(
         r["outcome"] in ("success", "collision", "empty", "dropped") for r in summary["results"]
     )
-    assert (tmp_path / "demo.png").stat().st_size > 10_000
-    assert "novel objects grasped" in capsys.readouterr().out
+    assert summary["success"] == sum(r["success"] for r in summary["results"]) / 8
+    assert all(0.0 <= r["score"] <= 1.0 for r in summary["results"])
+    assert (tmp_path / "demo.png").stat().st_size > 50_000
+    out = capsys.readouterr().out
+    assert "grasps on 2 objects held" in out and "mug" in out
 
 
 def test_env_accepts_a_mesh_path_as_object(tmp_path):

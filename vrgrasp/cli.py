@@ -43,7 +43,7 @@ def _assets_list(args: argparse.Namespace) -> int:
 def _demo(args: argparse.Namespace) -> int:
     from vrgrasp.demo import run_demo
 
-    run_demo(out_dir=args.out, seed=args.seed, objects=args.objects)
+    run_demo(out_dir=args.out, seed=args.seed, objects=args.objects, critic_name=args.critic)
     return 0
 
 
@@ -133,15 +133,22 @@ def build_parser() -> argparse.ArgumentParser:
     listing.add_argument("--json", action="store_true")
     listing.set_defaults(func=_assets_list)
 
-    demo = sub.add_parser("demo", help="grasp the 21 novel objects with mesh-computed grasps")
+    demo = sub.add_parser(
+        "demo", help="CEM with the geometry-aware critic grasps the 21 novel objects"
+    )
     demo.add_argument("--out", default="out/demo", help="output directory for demo.png/json")
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--objects", nargs="*", default=None, help="object names (default: novel)")
+    demo.add_argument("--critic", default="geometry-aware", help="shipped critic name or path")
     demo.set_defaults(func=_demo)
     _add_dataset(sub)
+    from vrgrasp.agents_cli import add_agents
     from vrgrasp.critic_cli import add_critic
+    from vrgrasp.rl_cli import add_rl
 
     add_critic(sub)
+    add_agents(sub)
+    add_rl(sub)
     return parser
 
 

@@ -52,9 +52,12 @@ def _train_outcome(args: argparse.Namespace) -> int:
     from critic.models import OutcomeConfig
     from critic.train import OutcomeTrainConfig, train_outcome
 
-    kw = _overrides(args, (*_TRAIN_KEYS, "grasps_per_scene"))
+    kw = _overrides(args, (*_TRAIN_KEYS, "grasps_per_scene", "init", "extra_fraction", "val_every"))
     kw.update(
-        shape_checkpoint=args.shape, fine_tune=args.fine_tune, model=OutcomeConfig(kind=args.model)
+        shape_checkpoint=args.shape,
+        fine_tune=args.fine_tune,
+        model=OutcomeConfig(kind=args.model),
+        extra_data=tuple(args.extra_data),
     )
     result = train_outcome(OutcomeTrainConfig(**kw), progress=not args.quiet)
     print(json.dumps(result, indent=1))
@@ -155,6 +158,19 @@ def add_critic(sub) -> None:
     outcome.add_argument("--shape", default=None, help="stage-1 checkpoint (geometry-aware)")
     outcome.add_argument("--fine-tune", action="store_true", help="train the shape network too")
     outcome.add_argument("--grasps-per-scene", type=int, default=None)
+    outcome.add_argument(
+        "--init", default=None, help="start from this critic (shipped name, checkpoint, weights)"
+    )
+    outcome.add_argument(
+        "--extra-data",
+        nargs="*",
+        default=[],
+        help="scene folders trained on beside --data (e.g. vrgrasp agents mine's output)",
+    )
+    outcome.add_argument(
+        "--extra-fraction", type=float, default=None, help="share of each batch from them"
+    )
+    outcome.add_argument("--val-every", type=int, default=None, help="steps between validations")
     outcome.set_defaults(func=_train_outcome)
 
     evaluate = critic.add_parser("evaluate", help="Tables I/II, shape IoU, plots into docs/")

@@ -1,9 +1,17 @@
-"""`make demo` until the planner lands: mesh-computed grasps on the novel objects, in VRGrasp-v0.
+"""`make demo`: CEM with the shipped geometry-aware critic grasps the 21 novel objects.
 
-For every one of the 21 novel (test-split) objects: reset the environment with it, propose
-antipodal grasps from its mesh, drop those whose open gripper would intersect the scene (a
-geometric check), send the best remaining one as the episode's action, and report the outcome.
-Writes a PNG with each object's RGB, depth and mask observation and a viewer image of the grasp.
+For each novel object at each of the four camera elevations (84 episodes by default), the
+planner sees one RGBD observation, searches 6-DoF grasps with the critic (`agents.CEMPlanner`,
+about 80 ms a plan on one core), and VRGrasp-v0 runs the chosen grasp. Prints a success
+table by category and elevation, and writes:
+
+- ``demo.png``: for four episodes, the observation with the chosen grasp drawn on it, the scene
+  after the lift, the critic's predicted shape (its occupancy grid) with the grasp, and the
+  CEM search (every pose scored, coloured by round, over the image);
+- ``demo.json``: every episode (object, elevation, outcome, the critic's score, planning time)
+  and the summary.
+
+Nothing is downloaded: the critic's weights ship with the package.
 """
 
 from __future__ import annotations
@@ -16,124 +24,238 @@ import numpy as np
 
 __all__ = ["run_demo"]
 
-
-def _pick_grasp(env, rng: np.random.Generator, max_checks: int = 2000):
-    """The best-ranked mesh grasp whose pre-grasp pose is collision-free (world frame)."""
-    from grasp_env.planning import mesh_grasp_candidates
-
-    unwrapped = env.unwrapped
-    position, quaternion = unwrapped.object_pose()
-    candidates = mesh_grasp_candidates(unwrapped.asset.name, position, quaternion, rng)
-    low, high = unwrapped.workspace.bounds(unwrapped.placement_point)
-    for k in range(min(len(candidates), max_checks)):
-        pos, quat = candidates.positions[k], candidates.quaternions[k]
-        if np.any(pos < low) or np.any(pos > high):
-            continue
-        if not unwrapped.world.pregrasp_collides(pos, quat):
-            return pos, quat
-    return None
+FIGURE_OBJECTS = ("mug_13", "teapot_12", "bowl_08", "plate_00")
+"""Novel objects whose episodes the figure shows (the first episode of each that ran)."""
 
 
-def _tile(obs: dict, view: np.ndarray, far: float) -> np.ndarray:
-    """One object's strip: RGB | depth (colour-mapped) | mask | viewer image, 128 px high."""
-    from matplotlib import colormaps
-    from PIL import Image
+def _gripper_lines(pose: np.ndarray, opening: float = 0.085) -> np.ndarray:
+    """(3, 2, 3) world segments of an open gripper's sketch: palm bar and two fingers."""
+    from scipy.spatial.transform import Rotation
 
-    depth = obs["depth"][..., 0]
-    near = float(depth.min())
-    scaled = np.clip((depth - near) / max(min(far, near + 0.6) - near, 1e-6), 0.0, 1.0)
-    depth_rgb = (colormaps["viridis"](scaled)[..., :3] * 255).astype(np.uint8)
-    mask = np.repeat(obs["mask"] * 255, 3, axis=2).astype(np.uint8)
-    h = obs["rgb"].shape[0]
-    w = int(round(view.shape[1] * h / view.shape[0]))
-    viewer = np.asarray(Image.fromarray(view).resize((w, h), Image.BILINEAR))
-    gap = np.full((h, 2, 3), 255, dtype=np.uint8)
-    return np.concatenate([obs["rgb"], gap, depth_rgb, gap, mask, gap, viewer], axis=1)
+    from grasp_env.sim.gripper import GripperConfig
 
-
-def _save_figure(panels: list, path: Path, plt) -> None:
-    """A grid of strips, three objects a row: what the camera saw and how the grasp ended."""
-    cols = 3
-    rows = (len(panels) + cols - 1) // cols
-    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 1.45 * rows), squeeze=False)
-    for ax in axes.flat:
-        ax.axis("off")
-    for ax, (name, tile, outcome) in zip(axes.flat, panels, strict=False):
-        ax.imshow(tile)
-        ax.set_title(f"{name}: {outcome}", fontsize=8)
-    fig.suptitle(
-        "VRGrasp-v0 novel objects: rgb | depth | mask | the mesh-computed grasp after the lift",
-        fontsize=9,
+    g = GripperConfig()
+    half = min(opening, g.max_opening) / 2.0
+    tip, base = g.finger_length / 2.0, -g.finger_length / 2.0
+    local = np.array(
+        [
+            [[0.0, -half, base], [0.0, half, base]],
+            [[0.0, -half, base], [0.0, -half, tip]],
+            [[0.0, half, base], [0.0, half, tip]],
+        ]
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    rotation = Rotation.from_quat(pose[3:])
+    return rotation.apply(local.reshape(-1, 3)).reshape(3, 2, 3) + pose[:3]
 
 
-def run_demo(out_dir: str | Path = "out/demo", seed: int = 0, objects: list[str] | None = None):
-    """Run the demo and write its figure and JSON summary.
+def _project(points: np.ndarray, obs: dict) -> np.ndarray:
+    from grasp_env.camera import project_points
 
-    Args:
-        out_dir: Where `demo.png` and `demo.json` go.
-        seed: Master seed for placements, views and grasp sampling.
-        objects: Object names; defaults to the 21 novel objects.
+    h, w = obs["rgb"].shape[:2]
+    uv, _ = project_points(points, obs["view_matrix"], obs["projection_matrix"], w, h)
+    return uv
 
-    Returns:
-        The list of per-object result dicts.
-    """
-    import gymnasium as gym
+
+def _draw_observation(ax, obs: dict, pose: np.ndarray, title: str) -> None:
+    ax.imshow(obs["rgb"])
+    for segment in _gripper_lines(pose):
+        uv = _project(segment, obs)
+        ax.plot(uv[:, 0], uv[:, 1], color="#ff2a6d", lw=2.2, solid_capstyle="round")
+    ax.set_title(title, fontsize=8)
+    ax.axis("off")
+
+
+def _draw_shape(ax, occupancy: np.ndarray, lower: np.ndarray, pose: np.ndarray) -> None:
+    """The predicted occupancy (voxels over 0.5) and the chosen grasp, in 3D, centimetres."""
+    from critic.grid import VOXEL_M as VOXEL
+
+    idx = np.argwhere(occupancy > 0.5)
+    points = 100.0 * (lower + (idx + 0.5) * VOXEL)
+    if len(points) > 2500:
+        points = points[np.linspace(0, len(points) - 1, 2500).astype(int)]
+    ax.scatter(*points.T, s=2, c=points[:, 2], cmap="viridis", alpha=0.5, depthshade=False)
+    for segment in _gripper_lines(pose):
+        ax.plot(*(100.0 * segment).T, color="#ff2a6d", lw=2.2)
+    centre = 100.0 * (lower + 16 * VOXEL)
+    for set_lim, c in zip((ax.set_xlim, ax.set_ylim), centre[:2], strict=True):
+        set_lim(c - 12, c + 12)
+    ax.set_zlim(100.0 * lower[2], 100.0 * lower[2] + 24)
+    ax.set_title("predicted shape (cm) + grasp", fontsize=8)
+    ax.tick_params(labelsize=5)
+
+
+def _draw_search(ax, obs: dict, history) -> None:
+    """Every pose the search scored, projected into the image, coloured by round."""
+    from matplotlib import colormaps
+
+    ax.imshow(obs["rgb"], alpha=0.45)
+    cmap = colormaps["plasma"]
+    for k, it in enumerate(history):
+        uv = _project(it.samples[:, :3], obs)
+        colour = cmap(k / max(1, len(history) - 1))
+        label = f"round {k}: best {it.best_score:.2f}"
+        ax.scatter(uv[:, 0], uv[:, 1], s=2, color=colour, alpha=0.6, label=label)
+    ax.legend(fontsize=5, loc="lower left", markerscale=4, framealpha=0.7)
+    h, w = obs["rgb"].shape[:2]
+    ax.set_xlim(0, w)
+    ax.set_ylim(h, 0)
+    ax.set_title("CEM search: poses scored by round", fontsize=8)
+    ax.axis("off")
+
+
+def _save_figure(shown: list[dict], path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    fig = plt.figure(figsize=(11, 2.75 * len(shown)))
+    for row, item in enumerate(shown):
+        base = 4 * row
+        title = (
+            f"{item['object']}, {item['elevation_deg']:.0f} deg: critic "
+            f"{item['score']:.2f} -> {item['outcome']}"
+        )
+        _draw_observation(
+            fig.add_subplot(len(shown), 4, base + 1), item["obs"], item["pose"], title
+        )
+        ax = fig.add_subplot(len(shown), 4, base + 2)
+        ax.imshow(item["after"])
+        ax.set_title("after the lift", fontsize=8)
+        ax.axis("off")
+        _draw_shape(
+            fig.add_subplot(len(shown), 4, base + 3, projection="3d"),
+            item["occupancy"],
+            item["lower"],
+            item["pose"],
+        )
+        _draw_search(fig.add_subplot(len(shown), 4, base + 4), item["obs"], item["history"])
+    fig.suptitle("VRGrasp: CEM with the geometry-aware critic on novel objects", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _table(results) -> str:
+    from agents.evaluation import summarize
+
+    summary = summarize(results)
+    elevations = list(summary["by_elevation"])
+    lines = [f"{'category':10s} " + " ".join(f"{e + ' deg':>8s}" for e in elevations) + "   all"]
+    groups: dict[str, list] = {}
+    for r in results:
+        groups.setdefault(r.category, []).append(r)
+    for category, rows in sorted(groups.items()):
+        cells = []
+        for e in elevations:
+            sub = [r for r in rows if f"{r.episode.elevation_deg:g}" == e]
+            cells.append(f"{sum(r.success for r in sub)}/{len(sub)}".rjust(8) if sub else " " * 8)
+        lines.append(
+            f"{category:10s} " + " ".join(cells) + f"  {np.mean([r.success for r in rows]):4.0%}"
+        )
+    return "\n".join(lines)
+
+
+def run_demo(
+    out_dir: str | Path = "out/demo",
+    seed: int = 0,
+    objects: list[str] | None = None,
+    critic_name: str = "geometry-aware",
+    progress: bool = True,
+) -> dict:
+    """Run the demo and write its figure and JSON summary.
+
+    Args:
+        out_dir: Where ``demo.png`` and ``demo.json`` go.
+        seed: Which episode set (`agents.evaluation.episode_set`).
+        objects: Object names; defaults to the 21 novel objects (one episode per elevation).
+        critic_name: The critic CEM ranks with (a shipped name or a path).
+        progress: Show a progress bar.
+
+    Returns:
+        The summary written to ``demo.json``.
+    """
+    import gymnasium as gym
+    import torch
+    from tqdm import tqdm
+
+    import agents
+    import critic
     import grasp_env
+    from agents.evaluation import EpisodeResult, episode_set, summarize
     from grasp_env.objects import build_all
 
+    torch.set_num_threads(1)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     names = objects or grasp_env.list_objects(split="test")
-    print(f"building {len(names)} objects (cached after the first run) ...")
-    build_all(names, progress=True)
+    build_all(names, progress=progress)
+    scorer = critic.load(critic_name)
+    planner = agents.CEMPlanner(scorer, seed=seed)
     env = gym.make("VRGrasp-v0", render_mode="rgb_array")
-    rng = np.random.default_rng(seed)
-    rows, panels = [], []
+    episodes = episode_set(names, 4 * len(names), seed=seed)
+    wanted = [n for n in FIGURE_OBJECTS if n in names] or list(names[:4])
+    results, shown = [], []
     start = time.perf_counter()
-    for k, name in enumerate(names):
-        obs, info = env.reset(seed=seed + k, options={"object": name})
-        choice = _pick_grasp(env, rng)
-        if choice is None:
-            outcome, reward = "no collision-free candidate", 0.0
-        else:
-            action = env.unwrapped.pose_to_action(*choice)
-            _, reward, _, _, step_info = env.step(action)
-            outcome = step_info["outcome"]
-        view = env.render()
-        rows.append(
-            {
-                "object": name,
-                "elevation_deg": round(info["elevation_deg"], 1),
-                "outcome": outcome,
-                "reward": reward,
-            }
+    bar = tqdm(episodes, desc="CEM + geometry-aware critic", disable=not progress)
+    for episode in bar:
+        obs, info = env.reset(
+            seed=episode.seed,
+            options={"object": episode.object, "elevation": episode.elevation_deg},
         )
-        panels.append((name, _tile(obs, view, env.unwrapped.camera.far), outcome))
-        print(f"  {name:14s} elevation {info['elevation_deg']:4.0f} deg  ->  {outcome}")
+        planner.reseed(episode.seed)
+        tick = time.perf_counter()
+        result = planner.search(obs)
+        plan_s = time.perf_counter() - tick
+        pose = result.pose
+        _, reward, _, _, step_info = env.step(env.unwrapped.pose_to_action(pose[:3], pose[3:]))
+        results.append(
+            EpisodeResult(
+                episode,
+                info["category"],
+                bool(reward > 0.5),
+                step_info["outcome"],
+                plan_s,
+                result.score,
+                pose,
+            )
+        )
+        bar.set_postfix(success=f"{np.mean([r.success for r in results]):.0%}")
+        if episode.object in wanted and all(s["object"] != episode.object for s in shown):
+            occupancy, lower = (
+                scorer.predict_shape(obs) if scorer.kind == "geometry-aware" else (None, None)
+            )
+            shown.append(
+                {
+                    "object": episode.object,
+                    "elevation_deg": episode.elevation_deg,
+                    "obs": obs,
+                    "pose": pose,
+                    "score": result.score,
+                    "outcome": step_info["outcome"],
+                    "after": env.render(),
+                    "occupancy": occupancy,
+                    "lower": lower,
+                    "history": result.history,
+                }
+            )
     elapsed = time.perf_counter() - start
     env.close()
-    successes = sum(r["reward"] for r in rows)
-    summary = {
-        "objects": len(rows),
-        "successes": int(successes),
-        "success_rate": successes / max(1, len(rows)),
-        "seconds": round(elapsed, 2),
-        "results": rows,
-    }
-    (out / "demo.json").write_text(json.dumps(summary, indent=2))
-
-    _save_figure(panels, out / "demo.png", plt)
-    print(
-        f"{int(successes)}/{len(rows)} novel objects grasped with mesh-computed grasps "
-        f"in {elapsed:.1f} s; figure: {out / 'demo.png'}"
+    summary = summarize(results)
+    summary.update(
+        critic=critic_name,
+        seconds=round(elapsed, 1),
+        results=[r.to_dict() for r in results],
     )
-    return rows
+    (out / "demo.json").write_text(json.dumps(summary, indent=1))
+    if shown and shown[0]["occupancy"] is not None:
+        shown.sort(key=lambda s: wanted.index(s["object"]) if s["object"] in wanted else 99)
+        _save_figure(shown, out / "demo.png")
+    print(_table(results))
+    low, high = summary["ci95"]
+    print(
+        f"{summary['success']:.1%} of {len(results)} grasps on {len(names)} objects held "
+        f"(95 % CI {low:.1%}-{high:.1%}), planning {summary['plan_ms']['median']:.0f} ms per "
+        f"grasp (median), {elapsed:.0f} s in all; figure: {out / 'demo.png'}"
+    )
+    return summary

@@ -31,7 +31,7 @@ def test_finds_the_optimum_of_a_gaussian_bump(bottle_obs):
     obs, placement = bottle_obs
     target = _target(placement)
     for seed in range(3):
-        planner = CEMPlanner(PoseBumpScorer(target), seed=seed)
+        planner = CEMPlanner(PoseBumpScorer(target), CEMConfig(robust_candidates=0), seed=seed)
         pose = planner.plan(obs)
         assert np.linalg.norm(pose[:3] - target[:3]) < 0.01  # metres
         assert symmetric_angle(pose[None, 3:], Rotation.from_quat(target[3:]))[0] < 0.15  # rad

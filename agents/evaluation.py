@@ -1,0 +1,320 @@
+"""Grasp success in simulation: a seeded episode set, the loop that runs planners, the summary.
+
+The summary gives success with a 95 % Wilson interval, outcome reasons and planning time.
+
+Every method in the benchmark (`benchmarks/grasp_success.py`), the demo and ``vrgrasp rl eval``
+run through `run_episodes`, so their numbers are comparable::
+
+    episodes = episode_set("test", 252, seed=0)        # 21 novel objects x 4 elevations x 3
+    results = run_episodes(env, agents.CEMPlanner(critic), episodes)
+    print(summarize(results)["success"])
+
+An episode is (object, elevation, seed): `run_episodes` resets VRGrasp-v0 with that seed and
+those options, so the placement, yaw and camera azimuth are the same for every method. Before
+each episode a planner with a ``reseed(seed)`` method is reseeded with the episode's seed, so an
+episode's result does not depend on which episodes ran before it.
+
+A planner is anything with ``plan(observation) -> (7,) world pose`` (the planners of
+`agents.cem` and `agents.heuristics`) or ``act(observation) -> (6,) action`` (an RL policy;
+the action is converted with the env's `action_to_pose`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import Counter, defaultdict
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from grasp_env.camera import ELEVATIONS_DEG
+from grasp_env.objects import list_objects, resolve_object
+from grasp_env.poses import validate_poses
+
+__all__ = [
+    "METHODS",
+    "OUTCOMES",
+    "Episode",
+    "EpisodeResult",
+    "build_planner",
+    "episode_set",
+    "run_episodes",
+    "summarize",
+    "wilson_interval",
+]
+
+OUTCOMES: tuple[str, ...] = ("success", "collision", "empty", "dropped")
+"""The trial's outcome reasons (`info["outcome"]`), in the order tables show them."""
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One benchmark episode.
+
+    Attributes:
+        object: An object name (``"mug_03"``) or a path to a URDF or mesh file.
+        elevation_deg: Camera elevation, degrees.
+        seed: The env's reset seed (placement, yaw, camera azimuth) and the planner's seed.
+    """
+
+    object: str
+    elevation_deg: float
+    seed: int
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """What happened in one episode.
+
+    Attributes:
+        episode: The episode.
+        category: The object's category (``"custom"`` for a user's file).
+        success: Whether the grasp held the object.
+        outcome: ``"success"``, ``"collision"``, ``"empty"`` or ``"dropped"``.
+        plan_s: Wall time of the planner's call, seconds.
+        score: The planner's own score of its pose (``last_score``), NaN if it has none.
+        pose: (7,) the pose tried, world, xyz metres + quaternion xyzw.
+    """
+
+    episode: Episode
+    category: str
+    success: bool
+    outcome: str
+    plan_s: float
+    score: float
+    pose: np.ndarray
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict."""
+        row = asdict(self.episode)
+        row.update(
+            category=self.category,
+            success=self.success,
+            outcome=self.outcome,
+            plan_s=self.plan_s,
+            score=None if math.isnan(self.score) else self.score,
+            pose=[float(v) for v in self.pose],
+        )
+        return row
+
+
+def _objects(split_or_objects: str | Sequence[str]) -> list[str]:
+    if isinstance(split_or_objects, str):
+        if split_or_objects not in ("train", "test", "all"):
+            raise ValueError(
+                f"split must be 'train', 'test' or 'all' (or a list of objects), "
+                f"got {split_or_objects!r}"
+            )
+        return list_objects(None if split_or_objects == "all" else split_or_objects)
+    objects = [str(name) for name in split_or_objects]
+    if not objects:
+        raise ValueError("the object list is empty")
+    for name in objects:
+        resolve_object(name)  # an unknown name or a missing file fails here, before any episode
+    return objects
+
+
+def episode_set(
+    objects: str | Sequence[str],
+    episodes: int,
+    seed: int = 0,
+    elevations_deg: Sequence[float] = ELEVATIONS_DEG,
+) -> tuple[Episode, ...]:
+    """A fixed, seeded set of episodes over objects and elevations.
+
+    The (object, elevation) pairs are enumerated object-major. If ``episodes`` is at least the
+    number of pairs, every pair appears ``episodes // pairs`` times and the remainder is a
+    seeded draw of distinct pairs; otherwise a seeded draw of distinct pairs. Episode ``i``
+    has reset seed ``seed * 100_000 + i``, so the sets of two seeds never share an episode.
+
+    Args:
+        objects: ``"train"`` (80 objects), ``"test"`` (the 21 novel ones), ``"all"``, or a list
+            of object names or URDF/mesh paths.
+        episodes: Number of episodes, >= 1.
+        seed: Which set.
+        elevations_deg: Camera elevations to cover, degrees.
+
+    Returns:
+        The episodes, sorted by object, then elevation, then seed.
+    """
+    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
+        raise ValueError(f"episodes must be a positive int, got {episodes!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be an int >= 0, got {seed!r}")
+    elevations = [float(e) for e in elevations_deg]
+    if not elevations or not all(-89.0 <= e <= 89.9 for e in elevations):
+        raise ValueError(f"elevations_deg must be degrees in [-89, 89.9], got {elevations_deg!r}")
+    pairs = [(name, e) for name in _objects(objects) for e in elevations]
+    rng = np.random.default_rng(seed)
+    repeats, remainder = divmod(int(episodes), len(pairs))
+    chosen = list(range(len(pairs))) * repeats
+    chosen += sorted(rng.choice(len(pairs), size=remainder, replace=False).tolist())
+    chosen.sort()
+    return tuple(
+        Episode(pairs[k][0], pairs[k][1], int(seed) * 100_000 + i) for i, k in enumerate(chosen)
+    )
+
+
+def _pose_of(planner: Any, env: Any, observation: Mapping) -> np.ndarray:
+    if callable(getattr(planner, "plan", None)):
+        return validate_poses(np.asarray(planner.plan(observation), dtype=np.float64))[0]
+    position, quaternion = env.unwrapped.action_to_pose(np.asarray(planner.act(observation)))
+    return np.concatenate([position, quaternion])
+
+
+def run_episodes(
+    env: Any,
+    planner: Any,
+    episodes: Iterable[Episode],
+    progress: bool = True,
+    desc: str = "episodes",
+) -> list[EpisodeResult]:
+    """Run a planner on every episode in simulation.
+
+    Args:
+        env: A VRGrasp-v0 env (``gym.make("VRGrasp-v0")``); its reward is the simulated trial.
+        planner: ``plan(observation) -> (7,) pose`` or ``act(observation) -> (6,) action``;
+            reseeded per episode if it has ``reseed(seed)``.
+        episodes: From `episode_set`.
+        progress: Show a progress bar with the running success rate.
+        desc: The progress bar's label.
+
+    Returns:
+        One `EpisodeResult` per episode, in order.
+    """
+    if not (callable(getattr(planner, "plan", None)) or callable(getattr(planner, "act", None))):
+        raise TypeError(
+            f"planner must have plan(observation) or act(observation), got {type(planner).__name__}"
+        )
+    from tqdm import tqdm
+
+    episodes = list(episodes)
+    results: list[EpisodeResult] = []
+    bar = tqdm(episodes, desc=desc, disable=not progress, leave=False, dynamic_ncols=True)
+    for episode in bar:
+        obs, info = env.reset(
+            seed=episode.seed,
+            options={"object": episode.object, "elevation": episode.elevation_deg},
+        )
+        if callable(getattr(planner, "reseed", None)):
+            planner.reseed(episode.seed)
+        start = time.perf_counter()
+        pose = _pose_of(planner, env, obs)
+        plan_s = time.perf_counter() - start
+        action = env.unwrapped.pose_to_action(pose[:3], pose[3:])
+        _, reward, _, _, step_info = env.step(action)
+        score = getattr(planner, "last_score", None)
+        results.append(
+            EpisodeResult(
+                episode=episode,
+                category=str(info.get("category", "custom")),
+                success=bool(reward > 0.5),
+                outcome=str(step_info["outcome"]),
+                plan_s=plan_s,
+                score=float("nan") if score is None else float(score),
+                pose=pose,
+            )
+        )
+        bar.set_postfix(success=f"{np.mean([r.success for r in results]):.0%}")
+    return results
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (95 % by default).
+
+    Args:
+        successes: Number of successes, 0 <= successes <= n.
+        n: Number of trials, >= 1.
+        z: Normal quantile of the interval.
+
+    Returns:
+        (low, high) in [0, 1].
+    """
+    if n < 1 or not 0 <= successes <= n:
+        raise ValueError(f"need 0 <= successes <= n and n >= 1, got {successes} of {n}")
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def _rate(results: Sequence[EpisodeResult]) -> dict[str, float | int]:
+    wins = sum(r.success for r in results)
+    low, high = wilson_interval(wins, len(results))
+    return {"episodes": len(results), "success": wins / len(results), "ci95": [low, high]}
+
+
+def summarize(results: Sequence[EpisodeResult]) -> dict[str, Any]:
+    """Success rate with its 95 % Wilson interval, outcome counts, planning time, breakdowns.
+
+    Returns:
+        A JSON-ready dict: ``episodes``, ``success``, ``ci95`` ([low, high]), ``outcomes``
+        (count per `OUTCOMES`), ``plan_ms`` (median, mean, p95, max), ``by_category`` and
+        ``by_elevation`` (each a success rate, interval and count).
+    """
+    if not results:
+        raise ValueError("no episode results to summarize")
+    outcomes = Counter(r.outcome for r in results)
+    plan_ms = 1000.0 * np.array([r.plan_s for r in results])
+    groups: dict[str, dict[str, list[EpisodeResult]]] = {
+        "by_category": defaultdict(list),
+        "by_elevation": defaultdict(list),
+    }
+    for r in results:
+        groups["by_category"][r.category].append(r)
+        groups["by_elevation"][f"{r.episode.elevation_deg:g}"].append(r)
+    return {
+        **_rate(results),
+        "outcomes": {name: outcomes.get(name, 0) for name in OUTCOMES},
+        "plan_ms": {
+            "median": float(np.median(plan_ms)),
+            "mean": float(plan_ms.mean()),
+            "p95": float(np.percentile(plan_ms, 95)),
+            "max": float(plan_ms.max()),
+        },
+        **{
+            key: {name: _rate(rows) for name, rows in sorted(group.items())}
+            for key, group in groups.items()
+        },
+    }
+
+
+METHODS: tuple[str, ...] = ("random", "antipodal", "cem-baseline", "cem-geometry-aware")
+"""The benchmark's planners that need no training run (`build_planner`)."""
+
+
+def build_planner(method: str, seed: int = 0, device: str = "cpu") -> Any:
+    """A planner by name, as the benchmark, the demo and ``vrgrasp rl eval`` name them.
+
+    Args:
+        method: ``"random"``, ``"antipodal"``, ``"cem-<critic>"`` (CEM over a shipped critic:
+            ``"cem-geometry-aware"``, ``"cem-baseline"``), ``"cem:<path>"`` (CEM over a critic
+            file, `critic.load`) or ``"rl:<run folder>"`` (a policy `agents.rl.train` saved).
+        seed: The planner's seed (the benchmark reseeds per episode).
+        device: Where a critic or policy runs.
+
+    Returns:
+        An object with ``plan(observation)`` or ``act(observation)``.
+    """
+    from agents.cem import CEMPlanner
+    from agents.heuristics import AntipodalPlanner, RandomPlanner
+
+    if method == "random":
+        return RandomPlanner(seed=seed)
+    if method == "antipodal":
+        return AntipodalPlanner(seed=seed)
+    if method.startswith(("cem-", "cem:")):
+        import critic
+
+        return CEMPlanner(critic.load(method[4:], device=device), seed=seed)
+    if method.startswith("rl:"):
+        from agents.rl import load_policy
+
+        return load_policy(method[3:])
+    raise ValueError(
+        f"unknown method {method!r}; expected one of {list(METHODS)}, 'cem-<shipped critic>', "
+        "'cem:<critic file>' or 'rl:<run folder>'"
+    )

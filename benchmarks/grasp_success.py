@@ -1,0 +1,289 @@
+"""The headline benchmark: grasp success in simulation for every planner, on one fixed episode set.
+
+Methods: random poses, the antipodal heuristic, CEM over the baseline critic, CEM over the
+geometry-aware critic, and any RL policies trained with ``vrgrasp rl train`` (``--rl``), each
+on the same seeded episodes (`agents.evaluation.episode_set`): the 21 novel objects, the
+training objects, and objects outside the 101 (pybullet_data's random objects, the duck and
+the teddy). Every episode is a real VRGrasp-v0 trial; success is reported with a 95 % Wilson
+interval, with the outcome reasons and the planning time per grasp.
+
+    python benchmarks/grasp_success.py --out docs            # ~10 min on 2 cores
+    python benchmarks/grasp_success.py --rl runs/rl/ppo-critic runs/rl/ppo-sim --out docs
+    python benchmarks/grasp_success.py --quick               # a smoke run, ~1 min
+
+Writes ``docs/benchmarks/grasp_success.json``, ``docs/grasp_success.md`` (the table) and
+``docs/images/grasp_success.png``; prints the JSON and a one-line summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import platform
+import sys
+import time
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+SETS = ("novel", "train", "custom")
+SET_TITLES = {
+    "novel": "21 novel objects",
+    "train": "training objects",
+    "custom": "objects outside the 101",
+}
+CUSTOM_OBJECTS = [f"random_urdfs/{i:03d}/{i:03d}.urdf" for i in range(0, 40, 4)] + [
+    "duck_vhacd.urdf",
+    "teddy_vhacd.urdf",
+]
+"""pybullet_data files: 10 of the random objects KukaDiverseObjectEnv grasps, a duck, a teddy."""
+
+
+def custom_objects() -> list[str]:
+    """Absolute paths of `CUSTOM_OBJECTS` in the installed pybullet_data."""
+    import pybullet_data
+
+    return [os.path.join(pybullet_data.getDataPath(), name) for name in CUSTOM_OBJECTS]
+
+
+def method_info(method: str) -> dict:
+    """A method's label and budget, for the table."""
+    if method.startswith("rl:"):
+        run = json.loads((pathlib.Path(method[3:]) / "config.json").read_text())
+        config = run.get("config", {})
+        label = f"{config.get('algo', '?').upper()}, {config.get('reward', '?')} reward"
+        return {
+            "label": label,
+            "budget": {
+                "steps": config.get("steps"),
+                "train_minutes": round(run.get("wall_s", float("nan")) / 60.0, 1),
+                "episodes_per_s": run.get("episodes_per_s"),
+            },
+        }
+    labels = {
+        "random": "random poses near the object",
+        "antipodal": "antipodal heuristic (1,000 proposals ranked)",
+        "cem-baseline": "CEM, baseline critic",
+        "cem-geometry-aware": "CEM, geometry-aware critic",
+    }
+    budget = {}
+    if method.startswith(("cem-", "cem:")):
+        from agents.cem import CEMConfig
+
+        budget = {"poses_scored_per_plan": CEMConfig().total_samples}
+    return {"label": labels.get(method, method), "budget": budget}
+
+
+def run_method(method: str, episode_sets: dict, progress: bool) -> dict:
+    import gymnasium as gym
+
+    import grasp_env  # noqa: F401 - registers VRGrasp-v0
+    from agents.evaluation import build_planner, run_episodes, summarize
+
+    planner = build_planner(method)
+    env = gym.make("VRGrasp-v0")
+    out = {**method_info(method), "sets": {}}
+    try:
+        for name, episodes in episode_sets.items():
+            start = time.perf_counter()
+            results = run_episodes(env, planner, episodes, progress, desc=f"{method} {name}")
+            summary = summarize(results)
+            summary["wall_s"] = round(time.perf_counter() - start, 1)
+            out["sets"][name] = summary
+            print(
+                f"  {method:20s} {name:7s} {summary['success']:6.1%} "
+                f"[{summary['ci95'][0]:.1%}, {summary['ci95'][1]:.1%}]  "
+                f"plan {summary['plan_ms']['median']:.0f} ms",
+                file=sys.stderr,
+            )
+    finally:
+        env.close()
+    return out
+
+
+def _pct(summary: dict) -> str:
+    low, high = summary["ci95"]
+    return f"{100 * summary['success']:.1f} [{100 * low:.1f}, {100 * high:.1f}]"
+
+
+def write_markdown(report: dict, path: pathlib.Path) -> None:
+    sets = report["sets"]
+    lines = [
+        "# Grasp success in simulation",
+        "",
+        f"Written by `{report['command']}` on {report['machine']}. Every episode is one "
+        "VRGrasp-v0 trial (the fast protocol); the same seeded episodes for every method "
+        "(`agents.evaluation.episode_set`, seed 0). Success in % with its 95 % Wilson "
+        "interval; planning time is the median wall time of one `plan` call.",
+        "",
+        "| method | " + " | ".join(f"{SET_TITLES[s]} ({sets[s]} ep.)" for s in sets) + " | "
+        "plan ms | novel: collision / empty / dropped |",
+        "|---|" + "---|" * len(sets) + "---|---|",
+    ]
+    for row in report["methods"].values():
+        novel = row["sets"].get("novel", next(iter(row["sets"].values())))
+        outcomes = novel["outcomes"]
+        lines.append(
+            f"| {row['label']} | "
+            + " | ".join(_pct(row["sets"][s]) for s in sets)
+            + f" | {novel['plan_ms']['median']:.0f} | "
+            f"{outcomes['collision']} / {outcomes['empty']} / {outcomes['dropped']} |"
+        )
+    lines += ["", "## Novel objects by category (%)", ""]
+    categories = sorted(
+        {
+            c
+            for row in report["methods"].values()
+            for c in row["sets"].get("novel", {}).get("by_category", {})
+        }
+    )
+    if categories:
+        lines.append("| method | " + " | ".join(categories) + " |")
+        lines.append("|---|" + "---|" * len(categories))
+        for row in report["methods"].values():
+            by = row["sets"]["novel"]["by_category"]
+            lines.append(
+                f"| {row['label']} | "
+                + " | ".join(
+                    f"{100 * by[c]['success']:.0f}" if c in by else "-" for c in categories
+                )
+                + " |"
+            )
+    budgets = [(row["label"], row["budget"]) for row in report["methods"].values() if row["budget"]]
+    if budgets:
+        lines += ["", "## Budgets", ""]
+        lines += [f"- {label}: {json.dumps(budget)}" for label, budget in budgets]
+    lines += ["", "![grasp success](images/grasp_success.png)", ""]
+    path.write_text("\n".join(lines))
+
+
+def plot(report: dict, path: pathlib.Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    methods = list(report["methods"])
+    sets = list(report["sets"])
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 4), gridspec_kw={"width_ratios": [3, 2]})
+    width = 0.8 / len(sets)
+    x = np.arange(len(methods))
+    for k, name in enumerate(sets):
+        rows = [report["methods"][m]["sets"][name] for m in methods]
+        rate = np.array([100 * r["success"] for r in rows])
+        err = np.array(
+            [
+                [rate[i] - 100 * r["ci95"][0], 100 * r["ci95"][1] - rate[i]]
+                for i, r in enumerate(rows)
+            ]
+        ).T
+        ax.bar(
+            x + (k - (len(sets) - 1) / 2) * width,
+            rate,
+            width,
+            yerr=err,
+            capsize=3,
+            label=SET_TITLES[name],
+        )
+    ax.set_xticks(
+        x, [report["methods"][m]["label"] for m in methods], rotation=20, ha="right", fontsize=8
+    )
+    ax.set_ylabel("grasp success (%), 95 % CI")
+    ax.set_ylim(0, 100)
+    ax.legend(fontsize=8)
+    ax.set_title("Grasp success in VRGrasp-v0")
+    bottom = np.zeros(len(methods))
+    for outcome in ("success", "collision", "empty", "dropped"):
+        counts = np.array(
+            [
+                report["methods"][m]["sets"]["novel"]["outcomes"][outcome]
+                if "novel" in report["methods"][m]["sets"]
+                else 0
+                for m in methods
+            ]
+        )
+        ax2.barh(x, counts, left=bottom, label=outcome)
+        bottom += counts
+    ax2.set_yticks(x, [report["methods"][m]["label"] for m in methods], fontsize=8)
+    ax2.invert_yaxis()
+    ax2.set_xlabel("novel-object episodes")
+    ax2.set_title("Outcomes on the novel objects")
+    ax2.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--methods",
+        nargs="*",
+        default=None,
+        help="planners (default: random antipodal cem-baseline cem-geometry-aware)",
+    )
+    parser.add_argument("--rl", nargs="*", default=[], help="RL run folders (vrgrasp rl train)")
+    parser.add_argument("--novel", type=int, default=252, help="episodes on the novel objects")
+    parser.add_argument("--train", type=int, default=200, help="episodes on training objects")
+    parser.add_argument("--custom", type=int, default=96, help="episodes on other objects")
+    parser.add_argument("--seed", type=int, default=0, help="which episode set")
+    parser.add_argument("--quick", action="store_true", help="21 / 14 / 12 episodes")
+    parser.add_argument("--out", default=None, help="docs folder to write the report into")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    args = parser.parse_args(argv)
+
+    import torch
+
+    torch.set_num_threads(1)
+    from agents.evaluation import METHODS, episode_set
+
+    if args.quick:
+        args.novel, args.train, args.custom = 21, 14, 12
+    methods = list(METHODS if args.methods is None else args.methods)
+    methods += [f"rl:{run}" for run in args.rl]
+    sizes = {"novel": args.novel, "train": args.train, "custom": args.custom}
+    sources = {"novel": "test", "train": "train", "custom": custom_objects()}
+    episode_sets = {
+        name: episode_set(sources[name], n, seed=args.seed) for name, n in sizes.items() if n > 0
+    }
+    command = "python benchmarks/grasp_success.py " + " ".join(argv or sys.argv[1:])
+    report = {
+        "benchmark": "grasp_success",
+        "command": command.strip(),
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, torch 1 thread",
+        "seed": args.seed,
+        "sets": {name: len(episodes) for name, episodes in episode_sets.items()},
+        "custom_objects": CUSTOM_OBJECTS,
+        "methods": {},
+    }
+    start = time.perf_counter()
+    for method in methods:
+        report["methods"][method] = run_method(method, episode_sets, not args.quiet)
+    report["wall_s"] = round(time.perf_counter() - start, 1)
+    if args.out:
+        out = pathlib.Path(args.out)
+        (out / "benchmarks").mkdir(parents=True, exist_ok=True)
+        (out / "images").mkdir(parents=True, exist_ok=True)
+        (out / "benchmarks" / "grasp_success.json").write_text(json.dumps(report, indent=1))
+        write_markdown(report, out / "grasp_success.md")
+        plot(report, out / "images" / "grasp_success.png")
+    print(json.dumps(report, indent=1))
+    best = report["methods"].get("cem-geometry-aware") or next(iter(report["methods"].values()))
+    first = next(iter(best["sets"]))
+    print(
+        f"grasp_success: {best['label']} {best['sets'][first]['success']:.1%} on "
+        f"{SET_TITLES[first]} ({report['sets'][first]} episodes), plan "
+        f"{best['sets'][first]['plan_ms']['median']:.0f} ms; "
+        + ", ".join(
+            f"{row['label']} {row['sets'][first]['success']:.1%}"
+            for m, row in report["methods"].items()
+            if row is not best
+        )
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,49 @@
+"""`vrgrasp agents ...`: mine the grasps a planner over-rates (to refine its critic).
+
+Imports torch only when a command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+__all__ = ["add_agents"]
+
+
+def _mine(args: argparse.Namespace) -> int:
+    from agents.mining import MiningConfig, mine
+
+    config = MiningConfig(
+        scenes=args.scenes,
+        grasps_per_scene=args.grasps_per_scene,
+        part_scenes=args.part_scenes,
+        seed=args.seed,
+    )
+    summary = mine(args.critic, args.out, config, workers=args.workers, progress=not args.quiet)
+    print(json.dumps(summary, indent=1))
+    print(
+        f"mined {summary['scenes']} scenes into {args.out}: the planner's chosen pose held "
+        f"{summary['chosen_success']:.1%}, its {summary['candidates']} labelled candidates "
+        f"{summary['candidate_success']:.1%}"
+    )
+    return 0
+
+
+def add_agents(sub) -> None:
+    """Add the ``agents`` subcommands to the `vrgrasp` parser."""
+    agents = sub.add_parser("agents", help="planners that use the critic").add_subparsers(
+        dest="agents_command", required=True
+    )
+    mine = agents.add_parser(
+        "mine", help="label the poses CEM with a critic picks on training objects (resumes)"
+    )
+    mine.add_argument("--critic", default="geometry-aware", help="shipped name or path")
+    mine.add_argument("--out", default="data/mined/geometry-aware", help="scene folder")
+    mine.add_argument("--scenes", type=int, default=1200, help="episodes mined")
+    mine.add_argument("--grasps-per-scene", type=int, default=16)
+    mine.add_argument("--part-scenes", type=int, default=50, help="scenes per part file")
+    mine.add_argument("--seed", type=int, default=1, help="which episodes (benchmark: 0)")
+    mine.add_argument("--workers", type=int, default=1, help="processes")
+    mine.add_argument("--quiet", action="store_true", help="no progress bar")
+    mine.set_defaults(func=_mine)

@@ -1,0 +1,115 @@
+"""`vrgrasp rl ...`: train the stable-baselines3 PPO/SAC baselines and evaluate them in simulation.
+
+Imports torch and stable-baselines3 only when an rl command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+__all__ = ["add_rl"]
+
+
+def _train(args: argparse.Namespace) -> int:
+    from agents.rl import RLConfig, train
+
+    fields = {
+        "algo": args.algo,
+        "reward": args.reward,
+        "steps": args.steps,
+        "critic": args.critic,
+        "n_envs": args.n_envs,
+        "vec": args.vec,
+        "seed": args.seed,
+        "learning_rate": args.lr,
+        "checkpoint_every": args.checkpoint_every,
+    }
+    config = RLConfig(**{k: v for k, v in fields.items() if v is not None})
+    out = args.out or f"runs/rl/{config.algo}-{config.reward}"
+    try:
+        path = train(config, out, progress=not args.quiet, resume=args.resume)
+    except FileExistsError as err:  # the CLI reports ValueErrors as usage errors (exit 2)
+        raise ValueError(str(err)) from err
+    run = json.loads((path.parent / "config.json").read_text())
+    summary = {k: run.get(k) for k in ("timesteps", "wall_s", "episodes_per_s")}
+    summary.update(model=str(path), mean_reward_last_100=run.get("mean_reward_last_100"))
+    print(json.dumps(summary, indent=1))
+    reward = summary["mean_reward_last_100"]
+    shown = "n/a" if reward is None else f"{reward:.3f}"
+    print(
+        f"{config.algo}-{config.reward}: {summary['timesteps']} episodes, "
+        f"{summary['episodes_per_s']} episodes/s, mean reward (last 100) {shown}; wrote {path}"
+    )
+    return 0
+
+
+def _eval(args: argparse.Namespace) -> int:
+    import gymnasium as gym
+
+    import grasp_env  # noqa: F401 - registers VRGrasp-v0
+    from agents.evaluation import episode_set, run_episodes, summarize
+    from agents.rl import load_policy
+
+    policy = load_policy(args.model_dir)  # before any episode: a bad path fails at once
+    episodes = episode_set(args.split, args.episodes, seed=args.seed)
+    env = gym.make("VRGrasp-v0")
+    try:
+        results = run_episodes(env, policy, episodes, progress=not args.quiet, desc="rl eval")
+    finally:
+        env.close()
+    summary = summarize(results)
+    report = {
+        "model": str(args.model_dir),
+        "algo": policy.algo,
+        "trained": policy.run.get("config"),
+        "split": args.split,
+        "seed": args.seed,
+        "episodes": summary["episodes"],
+        "success": summary["success"],
+        "ci95": summary["ci95"],
+        "outcomes": summary["outcomes"],
+        "by_category": summary["by_category"],
+    }
+    print(json.dumps(report, indent=1))
+    low, high = summary["ci95"]
+    counts = ", ".join(f"{k} {v}" for k, v in summary["outcomes"].items())
+    print(
+        f"{policy.algo} policy {args.model_dir}: {100 * summary['success']:.1f} % success "
+        f"(95 % CI {100 * low:.1f}-{100 * high:.1f}) over {summary['episodes']} {args.split} "
+        f"episodes; {counts}"
+    )
+    return 0
+
+
+def add_rl(sub) -> None:
+    """Add the ``rl`` subcommands to the `vrgrasp` parser."""
+    rl = sub.add_parser("rl", help="stable-baselines3 PPO/SAC baselines").add_subparsers(
+        dest="rl_command", required=True
+    )
+    train = rl.add_parser("train", help="train PPO or SAC (resumable with --resume)")
+    train.add_argument("--algo", choices=["ppo", "sac"], default="ppo")
+    train.add_argument("--reward", choices=["sim", "critic"], default="sim")
+    train.add_argument("--steps", type=int, required=True, help="env steps (= episodes)")
+    train.add_argument(
+        "--critic",
+        default=None,
+        help="critic for --reward critic: geometry-aware (default), baseline or a checkpoint path",
+    )
+    train.add_argument("--n-envs", type=int, default=None, help="parallel envs (default 2)")
+    train.add_argument("--vec", choices=["subproc", "dummy"], default=None)
+    train.add_argument("--seed", type=int, default=None, help="default 0")
+    train.add_argument("--lr", type=float, default=None, help="learning rate (default 3e-4)")
+    train.add_argument("--checkpoint-every", type=int, default=None, help="env steps")
+    train.add_argument("--out", default=None, help="run folder (default runs/rl/ALGO-REWARD)")
+    train.add_argument("--resume", action="store_true", help="continue the run in --out")
+    train.add_argument("--quiet", action="store_true", help="no progress bar")
+    train.set_defaults(func=_train)
+
+    evaluate = rl.add_parser("eval", help="success rate of a trained policy in simulation")
+    evaluate.add_argument("model_dir", help="run folder (or a model .zip)")
+    evaluate.add_argument("--episodes", type=int, default=84, help="default 84")
+    evaluate.add_argument("--split", choices=["train", "test", "all"], default="test")
+    evaluate.add_argument("--seed", type=int, default=0, help="which episode set")
+    evaluate.add_argument("--quiet", action="store_true", help="no progress bar")
+    evaluate.set_defaults(func=_eval)
