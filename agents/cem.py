@@ -5,8 +5,11 @@ object only through the observation (its back-projected depth points, `agents.ge
 
 The search:
 
-1. ``initial_samples`` proposals around the object's visible points (`agents.sampling`),
-   scored; the best ``elite_fraction`` of them are the elites.
+1. ``initial_samples`` proposals around the object's visible points, scored; the best
+   ``elite_fraction`` of them are the elites. A ``prior_fraction`` of them comes from the
+   grasp prior (`agents.prior`: successful training grasps carried over to visible points
+   with a similar place on the object), the rest from geometry (`agents.sampling`: straight
+   down or from the side).
 2. A Gaussian is fitted to the elites over a 6-vector per pose: the position (metres) and the
    rotation vector of the pose relative to the elites' mean rotation (radians, in the gripper's
    own frame: ``R = R_mean * exp(delta)``). Before fitting, each elite is rolled by 180 degrees
@@ -42,6 +45,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from agents.geometry import CloudCache
+from agents.prior import GraspPrior, shipped_prior
 from agents.sampling import (
     ProposalConfig,
     clip_positions,
@@ -78,6 +82,8 @@ class CEMConfig:
             the fitted covariance's diagonal. Defaults to 0.003.
         rotation_std_floor: Smallest standard deviation of each rotation-vector component,
             radians. Defaults to 0.04.
+        prior_fraction: Share of the first round's proposals drawn from the grasp prior,
+            in [0, 1]. Defaults to 0.8.
         robust_candidates: Best poses of the search re-scored at perturbations (0: return the
             single best pose). Defaults to 16.
         robust_samples: Perturbations per candidate, the candidate itself included.
@@ -96,6 +102,7 @@ class CEMConfig:
     min_elites: int = 8
     position_std_floor: float = 0.003
     rotation_std_floor: float = 0.04
+    prior_fraction: float = 0.8
     robust_candidates: int = 16
     robust_samples: int = 16
     robust_position_std: float = 0.005
@@ -109,6 +116,10 @@ class CEMConfig:
         _positive_int("min_elites", self.min_elites, minimum=2)
         _positive_int("robust_candidates", self.robust_candidates, minimum=0)
         _positive_int("robust_samples", self.robust_samples)
+        if not (isinstance(self.prior_fraction, (int, float)) and 0.0 <= self.prior_fraction <= 1):
+            raise ValueError(
+                f"CEMConfig.prior_fraction must be in [0, 1], got {self.prior_fraction!r}"
+            )
         if not (isinstance(self.elite_fraction, (int, float)) and 0.0 < self.elite_fraction <= 1.0):
             raise ValueError(
                 f"CEMConfig.elite_fraction must be in (0, 1], got {self.elite_fraction!r}"
@@ -230,12 +241,20 @@ class CEMPlanner:
         scorer: Anything with ``score(observation, poses) -> (N,) probabilities``.
         config: The knobs; defaults to `CEMConfig()`.
         seed: Seeds the planner's generator; successive plans continue its stream.
+        prior: The grasp prior the first round draws from; defaults to the shipped one
+            (`agents.prior.load_prior`, read once per process) when `prior_fraction` > 0.
 
     Attributes:
         last_result: The `CEMResult` of the latest plan (None before the first).
     """
 
-    def __init__(self, scorer: Scorer, config: CEMConfig | None = None, seed: int = 0) -> None:
+    def __init__(
+        self,
+        scorer: Scorer,
+        config: CEMConfig | None = None,
+        seed: int = 0,
+        prior: GraspPrior | None = None,
+    ) -> None:
         if not callable(getattr(scorer, "score", None)):
             raise TypeError(
                 f"scorer must have a score(observation, poses) method, got {type(scorer).__name__}"
@@ -247,6 +266,9 @@ class CEMPlanner:
         self.config = config
         self.rng = np.random.default_rng(seed)
         self.last_result: CEMResult | None = None
+        if prior is None and config.prior_fraction > 0.0:
+            prior = shipped_prior()
+        self.prior = prior
         self._clouds = CloudCache()
         c = config
         self._floor = np.array([c.position_std_floor] * 3 + [c.rotation_std_floor] * 3)
@@ -289,7 +311,7 @@ class CEMPlanner:
         config = self.config
         cloud = self._clouds.get(observation)
         bounds = position_bounds(cloud, config.proposals)
-        samples = sample_proposals(cloud, config.initial_samples, self.rng, config.proposals)
+        samples = self._proposals(cloud, bounds)
         history: list[CEMIteration] = []
         best_pose, best_score, scorer_s = samples[0], -math.inf, 0.0
         gaussian: tuple[np.ndarray, Rotation, np.ndarray] | None = None
@@ -331,6 +353,21 @@ class CEMPlanner:
             scorer_s=scorer_s,
         )
         return self.last_result
+
+    def _proposals(self, cloud, bounds: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        """The first round's (initial_samples, 7) poses: geometric, then from the prior."""
+        c = self.config
+        n_prior = round(c.initial_samples * c.prior_fraction) if self.prior is not None else 0
+        parts = []
+        if n_prior < c.initial_samples:
+            parts.append(
+                sample_proposals(cloud, c.initial_samples - n_prior, self.rng, c.proposals)
+            )
+        if n_prior:
+            drawn = self.prior.sample(cloud, n_prior, self.rng)
+            drawn[:, :3] = clip_positions(drawn[:, :3], bounds)
+            parts.append(drawn)
+        return np.concatenate(parts)
 
     def _score(self, observation: Mapping, poses: np.ndarray) -> np.ndarray:
         """The scorer's (N,) scores, 0 for infeasible poses (`agents.sampling.feasible`)."""

@@ -41,7 +41,8 @@ from agents.evaluation import Episode, episode_set
 __all__ = ["MiningConfig", "mine", "mine_scene", "summarize_mining"]
 
 
-def _validation_objects() -> tuple[str, ...]:
+def default_excluded_objects() -> tuple[str, ...]:
+    """The critic's validation objects (`critic.train.VALIDATION_OBJECTS`): never mined."""
     from critic.train import VALIDATION_OBJECTS  # imports torch: only when a config is made
 
     return VALIDATION_OBJECTS
@@ -69,7 +70,7 @@ class MiningConfig:
     grasps_per_scene: int = 16
     part_scenes: int = 50
     elevations_deg: tuple[float, ...] = (15.0, 45.0)
-    exclude_objects: tuple[str, ...] = field(default_factory=lambda: _validation_objects())
+    exclude_objects: tuple[str, ...] = field(default_factory=lambda: default_excluded_objects())
     seed: int = 1
     cem: CEMConfig = field(default_factory=CEMConfig)
 

@@ -1,5 +1,6 @@
-"""Shared test setup: every test run builds objects into its own cache, never the user's."""
+"""Shared test setup: an isolated object cache, and a tiny dataset (seconds to generate)."""
 
+import json
 import os
 
 import pytest
@@ -15,3 +16,30 @@ def _isolated_cache(tmp_path_factory):
         os.environ.pop("VRGRASP_CACHE_DIR", None)
     else:
         os.environ["VRGRASP_CACHE_DIR"] = previous
+
+
+CRITIC_TINY = {
+    "name": "critic-tiny",
+    "objects": ["bottle_00", "mug_00", "bottle_06"],  # two training objects, one novel
+    "styles": ["top_down", "side"],
+    "demos_per_unit": 2,
+    "test_demos_per_unit": 1,
+    "grasps_per_demo": 8,
+    "test_grasps_per_demo": 12,
+    "test_successes_per_demo": 6,
+    "views_per_elevation": 1,
+    "candidate_samples": 800,
+}
+
+
+@pytest.fixture(scope="session")
+def critic_dataset(tmp_path_factory):
+    """The tiny preset at the critic's 128 x 128, generated once per session."""
+    from grasp_env.dataset.runner import generate_dataset
+
+    root = tmp_path_factory.mktemp("critic_data")
+    preset = root / "critic_tiny.json"
+    preset.write_text(json.dumps(CRITIC_TINY))
+    out = root / "ds"
+    generate_dataset(preset, out, workers=1, progress=False)
+    return out

@@ -1,4 +1,4 @@
-"""`vrgrasp agents ...`: mine the grasps a planner over-rates (to refine its critic).
+"""`vrgrasp agents ...`: fit the planners' grasp prior; mine the grasps a planner over-rates.
 
 Imports torch only when a command runs.
 """
@@ -30,11 +30,32 @@ def _mine(args: argparse.Namespace) -> int:
     return 0
 
 
+def _prior(args: argparse.Namespace) -> int:
+    from agents.prior import PRIOR_PATH, fit_prior
+
+    prior = fit_prior(
+        args.data, max_grasps=args.max_grasps, seed=args.seed, progress=not args.quiet
+    )
+    path = prior.save(args.out or PRIOR_PATH)
+    print(json.dumps(prior.meta, indent=1))
+    print(f"grasp prior of {len(prior)} successful training grasps written to {path}")
+    return 0
+
+
 def add_agents(sub) -> None:
     """Add the ``agents`` subcommands to the `vrgrasp` parser."""
     agents = sub.add_parser("agents", help="planners that use the critic").add_subparsers(
         dest="agents_command", required=True
     )
+    prior = agents.add_parser(
+        "prior", help="fit the grasp prior CEM proposes from (agents/data/grasp_prior.npz)"
+    )
+    prior.add_argument("--data", default="data/full", help="dataset folder")
+    prior.add_argument("--out", default=None, help="default: the shipped prior's path")
+    prior.add_argument("--max-grasps", type=int, default=20_000)
+    prior.add_argument("--seed", type=int, default=0)
+    prior.add_argument("--quiet", action="store_true", help="no progress bar")
+    prior.set_defaults(func=_prior)
     mine = agents.add_parser(
         "mine", help="label the poses CEM with a critic picks on training objects (resumes)"
     )

@@ -113,3 +113,53 @@ def test_config_and_inputs_are_validated(bottle_obs):
     empty = {**obs, "mask": np.zeros_like(obs["mask"])}
     with pytest.raises(ValueError, match="mask shows no object"):
         CEMPlanner(PoseBumpScorer(_target(placement))).plan(empty)
+
+
+def test_first_round_draws_its_share_from_the_grasp_prior(bottle_obs):
+    from agents.prior import GraspPrior
+
+    obs, placement = bottle_obs
+    at_anchor = GraspPrior(
+        offsets=np.zeros((1, 3), np.float32),
+        rotations=np.array([[0.0, 0.0, 0.0, 1.0]], np.float32),
+        places=np.full((1, 2), 0.5, np.float32),
+    )
+    config = CEMConfig(prior_fraction=0.25, iterations=0)
+    planner = CEMPlanner(PoseBumpScorer(_target(placement)), config, prior=at_anchor)
+    planner.plan(obs)
+    samples = planner.last_history[0].samples
+    cloud = ObjectCloud.from_observation(obs)
+    gap = np.linalg.norm(samples[:, None, :3] - cloud.points[None], axis=2).min(axis=1)
+    on_points = gap[450:] < 1e-9  # the prior's 150: on visible points (zero offset) ...
+    clipped = np.isclose(samples[450:, 2], planner.config.proposals.min_height)
+    assert np.all(on_points | clipped) and on_points.mean() > 0.8  # ... unless kept off the table
+    assert np.median(gap[:450]) > 0.002  # the geometric 450: pushed behind the surface
+    up = Rotation.from_quat(samples[450:, 3:]).apply([0.0, 0.0, 1.0])
+    np.testing.assert_allclose(up[:, 2], 1.0, atol=1e-9)  # the anchor frame's z is world up
+    assert CEMPlanner(PoseBumpScorer(_target(placement))).prior is not None  # shipped default
+
+
+def test_robust_pick_is_the_best_neighbourhood(bottle_obs):
+    obs, placement = bottle_obs
+    planner = CEMPlanner(PoseBumpScorer(_target(placement)), seed=0)
+    planner.plan(obs)
+    robust = planner.last_result.robust
+    assert robust.candidates.shape == (16, 7) and robust.scores.shape == (16, 16)
+    means = robust.scores.mean(axis=1)
+    assert robust.chosen == int(np.argmax(means))
+    np.testing.assert_array_equal(planner.last_result.pose, robust.candidates[robust.chosen])
+    assert planner.last_score == pytest.approx(means[robust.chosen])
+    assert planner.last_result.scored == planner.config.total_samples == 1500 + 16 * 16
+
+
+def test_poses_from_below_score_zero(bottle_obs):
+    from agents.sampling import approach_polar
+
+    obs, placement = bottle_obs
+    below = np.concatenate([placement + [0.0, 0.0, 0.05], [0.0, 0.0, 0.0, 1.0]])  # approach up
+    assert approach_polar(below[None, 3:])[0] == pytest.approx(np.pi)
+    planner = CEMPlanner(PoseBumpScorer(below), CEMConfig(robust_candidates=0), seed=0)
+    planner.plan(obs)
+    for it in planner.last_history:
+        steep = approach_polar(it.samples[:, 3:]) > planner.config.proposals.max_polar
+        assert np.all(it.scores[steep] == 0.0)

@@ -181,3 +181,68 @@ def test_validation_objects_never_train(train_scenes):
     names = [train_scenes.objects[int(train_scenes.scene_object[s])] for s in train_ids]
     assert "mug_00" not in names and len(val_ids) > 0
     assert len(train_ids) + len(val_ids) == len(pool)
+
+
+def test_scene_sets_merge_save_and_load(train_scenes, tmp_path):
+    from critic.data import load_scenes, merge_scenes, save_scenes
+
+    merged = merge_scenes(train_scenes, train_scenes)
+    n = train_scenes.n_scenes
+    assert merged.n_scenes == 2 * n and merged.objects == train_scenes.objects
+    assert merged.meta["parts"] == [(0, n), (n, 2 * n)]
+    assert torch.equal(
+        merged.view_scene[len(train_scenes.view_scene) :], train_scenes.view_scene + n
+    )
+    assert merged.digest != train_scenes.digest
+    digest = save_scenes(train_scenes, tmp_path / "s.pt")
+    back = load_scenes(tmp_path / "s.pt", sha256=digest)
+    assert (
+        torch.equal(back.grasp_pose, train_scenes.grasp_pose)
+        and back.objects == train_scenes.objects
+    )
+    with pytest.raises(ValueError, match="differs from the recorded"):
+        load_scenes(tmp_path / "s.pt", sha256="0" * 64)
+
+
+def test_refining_starts_from_a_critic_and_draws_extra_scenes(
+    critic_dataset, train_scenes, trained_runs, tmp_path
+):
+    from critic.data import add_scene_part
+
+    add_scene_part(tmp_path / "extra", "part-00000", train_scenes)
+    config = T.OutcomeTrainConfig(
+        data=str(critic_dataset),
+        out=str(tmp_path / "refined"),
+        steps=2,
+        batch_scenes=4,
+        grasps_per_scene=8,
+        init=trained_runs["ga"],
+        fine_tune=True,
+        extra_data=(str(tmp_path / "extra"),),
+        extra_fraction=0.5,
+        validation_objects=("mug_00",),
+        log_every=1,
+        model=OutcomeConfig(kind="geometry-aware"),
+    )
+    model = build_outcome(config.model)
+    source = T._init_from(model, config)
+    start = T.load_checkpoint(trained_runs["ga"])["model"]
+    assert all(torch.equal(model.state_dict()[k], v) for k, v in start.items())
+    assert source["kind"] == "geometry-aware"
+    merged, extra_pool = T._load_extra(config, train_scenes)
+    assert list(extra_pool) == list(range(train_scenes.n_scenes, 2 * train_scenes.n_scenes))
+    pool = np.arange(train_scenes.n_scenes)
+    batch = T._train_outcome_batch(merged, config, np.random.default_rng(0), pool, extra_pool)
+    assert batch["success"].shape == (4, 8)
+    T.train_outcome(config, progress=False)
+    ckpt = T.load_checkpoint(tmp_path / "refined" / T.CHECKPOINT_NAME)
+    assert ckpt["init_source"]["path"] == trained_runs["ga"] and ckpt["step"] == 2
+    assert ckpt["extra_data"]["scenes"] == train_scenes.n_scenes
+    assert ckpt["data_digest"] != train_scenes.digest  # the dataset and the extra scenes
+    with pytest.raises(ValueError, match="another configuration"):
+        T._init_from(
+            build_outcome(OutcomeConfig(kind="baseline")),
+            T.OutcomeTrainConfig(init=trained_runs["ga"], model=OutcomeConfig(kind="baseline")),
+        )
+    with pytest.raises(ValueError, match="extra_fraction"):
+        T.OutcomeTrainConfig(extra_fraction=1.0)

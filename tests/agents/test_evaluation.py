@@ -1,0 +1,108 @@
+"""The benchmark's episode set, loop and summary: fixed, seeded, order-independent, honest CIs."""
+
+import math
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from agents import RandomPlanner
+from agents.evaluation import (
+    OUTCOMES,
+    build_planner,
+    episode_set,
+    run_episodes,
+    summarize,
+    wilson_interval,
+)
+from grasp_env.objects import list_objects
+
+
+def test_episode_set_covers_every_object_and_elevation_evenly():
+    episodes = episode_set("test", 84, seed=0)
+    pairs = Counter((e.object, e.elevation_deg) for e in episodes)
+    assert len(pairs) == 21 * 4 and set(pairs.values()) == {1}
+    assert {e.object for e in episodes} == set(list_objects("test"))
+    assert [e.seed for e in episodes] == list(range(84))
+    more = episode_set("test", 100, seed=0)
+    counts = Counter((e.object, e.elevation_deg) for e in more)
+    assert sum(counts.values()) == 100 and sorted(set(counts.values())) == [1, 2]
+    assert sum(v == 2 for v in counts.values()) == 16
+
+
+def test_episode_set_is_fixed_per_seed_and_disjoint_across_seeds():
+    assert episode_set("train", 50, seed=3) == episode_set("train", 50, seed=3)
+    a, b = episode_set("train", 50, seed=0), episode_set("train", 50, seed=1)
+    assert {e.seed for e in a}.isdisjoint({e.seed for e in b})
+    assert len({(e.object, e.elevation_deg) for e in a}) == 50  # fewer than pairs: distinct
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"objects": "novel", "episodes": 5}, "split must be"),
+        ({"objects": "test", "episodes": 0}, "positive int"),
+        ({"objects": "test", "episodes": 5, "seed": -1}, "seed"),
+        ({"objects": [], "episodes": 5}, "empty"),
+        ({"objects": "test", "episodes": 5, "elevations_deg": [95.0]}, "elevations_deg"),
+    ],
+)
+def test_episode_set_rejects_bad_input(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        episode_set(**kwargs)
+
+
+def test_episode_set_rejects_an_unknown_object_before_any_episode():
+    with pytest.raises(ValueError, match="mug_99"):
+        episode_set(["mug_01", "mug_99"], 4)
+
+
+def test_wilson_interval_matches_known_values():
+    low, high = wilson_interval(0, 10)
+    assert low == 0.0 and high == pytest.approx(0.2775, abs=1e-4)
+    low, high = wilson_interval(5, 10)
+    assert low == pytest.approx(1 - high) and low == pytest.approx(0.2366, abs=1e-4)
+    low, high = wilson_interval(230, 252)
+    assert low < 230 / 252 < high and high - low < 0.08
+    with pytest.raises(ValueError):
+        wilson_interval(3, 2)
+
+
+def test_run_episodes_is_order_independent_and_summarized(env):
+    episodes = episode_set(["bottle_06", "mug_01"], 3, seed=0)
+    first = run_episodes(env, RandomPlanner(seed=9), episodes, progress=False)
+    alone = run_episodes(env, RandomPlanner(seed=123), episodes[-1:], progress=False)
+    # Reseeded per episode: the last episode plans alike whatever ran before it.
+    np.testing.assert_array_equal(first[-1].pose, alone[0].pose)
+    assert first[-1].outcome == alone[0].outcome
+    summary = summarize(first)
+    assert summary["episodes"] == 3
+    assert sum(summary["outcomes"].values()) == 3 and list(summary["outcomes"]) == list(OUTCOMES)
+    wins = sum(r.success for r in first)
+    assert summary["success"] == wins / 3
+    assert summary["ci95"] == list(wilson_interval(wins, 3))
+    assert set(summary["by_category"]) == {r.category for r in first}
+    assert all(r.plan_s > 0 and r.pose.shape == (7,) for r in first)
+    row = first[0].to_dict()
+    assert row["object"] == episodes[0].object and len(row["pose"]) == 7
+
+
+class _FixedAction:
+    """An `act` planner (as an RL policy is): straight down over the workspace centre."""
+
+    def act(self, observation):
+        return np.array([0.0, 0.0, -0.4, 0.0, -1.0, 0.0], dtype=np.float32)
+
+
+def test_run_episodes_takes_act_planners(env):
+    results = run_episodes(env, _FixedAction(), episode_set(["bottle_06"], 1), progress=False)
+    assert results[0].outcome in OUTCOMES and math.isnan(results[0].score)
+    assert np.isclose(np.linalg.norm(results[0].pose[3:]), 1.0)
+
+
+def test_build_planner_names_the_methods():
+    assert isinstance(build_planner("random", seed=2), RandomPlanner)
+    with pytest.raises(ValueError, match="unknown method"):
+        build_planner("dexnet")
+    with pytest.raises(TypeError, match="plan"):
+        run_episodes(None, object(), [])
