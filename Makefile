@@ -5,7 +5,7 @@ PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
 .PHONY: install demo test test-all bench lint assets clean critic-weights critic-eval \
-	critic-frozen
+	critic-frozen grasp-prior critic-refined rl-baselines grasp-benchmark
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -61,6 +61,44 @@ critic-frozen: install
 critic-eval: install
 	$(VRG) critic evaluate --data data/full --record --out docs
 	$(VRG) critic check --record
+
+# The planner-refined critic (critic/weights/geometry-aware-refined.pt): CEM with the shipped
+# geometry-aware critic plans on 2 x 1,200 scenes of training objects (never the validation or
+# novel ones), the simulator labels its 16 best poses per scene, and the critic is fine-tuned on
+# them beside the dataset (about 40 minutes on 2 cores). Round 1 planned without the grasp
+# prior, round 2 with it (the planner as shipped).
+critic-refined: install
+	$(VRG) agents mine --critic geometry-aware --prior-fraction 0 --seed 1 --scenes 1200 \
+		--workers 2 --out data/mined/geometry-aware
+	$(VRG) agents mine --critic geometry-aware --seed 2 --scenes 1200 --workers 2 \
+		--out data/mined/geometry-aware-prior
+	$(VRG) critic train-outcome --model geometry-aware --init geometry-aware --fine-tune \
+		--extra-data data/mined/geometry-aware data/mined/geometry-aware-prior --data data/full \
+		--out runs/geometry-aware-refined2 --steps 800 --lr 3e-4 --val-every 400 \
+		--checkpoint-every 100
+	$(VRG) critic export runs/geometry-aware-refined2/best.pt \
+		--out critic/weights/geometry-aware-refined.pt --recipe '{"make": "make critic-refined"}'
+	$(VRG) critic evaluate --critics geometry-aware-refined --data data/full --record \
+		--out docs/refined
+	$(VRG) critic check --critics geometry-aware-refined --record
+
+# The planners' grasp prior (agents/data/grasp_prior.npz) from data/full's training objects.
+grasp-prior: install
+	$(VRG) agents prior --data data/full
+
+# The RL baselines the grasp-success table reports, at its stated budgets (each resumes; about
+# 1.5 hours on one core in all), then the benchmark itself (about 15 minutes).
+RL = $(VRG) rl train --vec dummy --n-envs 1 --resume --quiet
+rl-baselines: install
+	$(RL) --algo ppo --reward sim --steps 30000 --out runs/rl/ppo-sim
+	$(RL) --algo ppo --reward critic --steps 30000 --out runs/rl/ppo-critic
+	$(RL) --algo sac --reward sim --steps 5000 --out runs/rl/sac-sim
+	$(RL) --algo sac --reward critic --steps 5000 --out runs/rl/sac-critic
+
+grasp-benchmark: rl-baselines
+	$(PY) benchmarks/grasp_success.py --out docs \
+		--rl runs/rl/ppo-sim runs/rl/ppo-critic runs/rl/sac-sim runs/rl/sac-critic
+	$(PY) benchmarks/reward_throughput.py --out docs/benchmarks/reward_throughput.json
 
 assets: install
 	$(PY) -m vrgrasp.cli assets build

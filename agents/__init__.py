@@ -5,6 +5,11 @@
     pose = planner.plan(obs)                          # (7,) world pose; planner.last_history
     env = gym.make("VRGraspCritic-v0", critic="geometry-aware")   # reward = critic probability
 
+The modules: `cem` (the planner), `prior` (the grasp prior its proposals come from),
+`heuristics` (random and antipodal), `wrappers` (the critic as a reward), `evaluation` (the
+benchmark's episode set, loop and summary), `mining` (label the poses CEM picks, to refine a
+critic), `rl` (stable-baselines3 PPO and SAC; imports torch and SB3, so import it yourself).
+
 Importing the package registers ``VRGraspCritic-v0`` (`agents.wrappers.make_critic_env`).
 Dependencies point one way: `agents` imports `critic` and `grasp_env`, never the reverse; torch
 is imported only when a critic is loaded by name or path.
@@ -14,6 +19,7 @@ from gymnasium.envs.registration import register, registry
 
 from agents.cem import CEMConfig, CEMIteration, CEMPlanner, CEMResult
 from agents.heuristics import AntipodalPlanner, AntipodalScorer, RandomPlanner
+from agents.prior import GraspPrior, load_prior
 from agents.sampling import ProposalConfig
 from agents.scoring import PoseBumpScorer, Scorer, check_scores, score_poses
 from agents.wrappers import CriticReward, make_critic_env
@@ -29,11 +35,13 @@ __all__ = [
     "CEMPlanner",
     "CEMResult",
     "CriticReward",
+    "GraspPrior",
     "PoseBumpScorer",
     "ProposalConfig",
     "RandomPlanner",
     "Scorer",
     "check_scores",
+    "load_prior",
     "make_critic_env",
     "score_poses",
 ]

@@ -282,7 +282,13 @@ def summarize(results: Sequence[EpisodeResult]) -> dict[str, Any]:
     }
 
 
-METHODS: tuple[str, ...] = ("random", "antipodal", "cem-baseline", "cem-geometry-aware")
+METHODS: tuple[str, ...] = (
+    "random",
+    "antipodal",
+    "cem-baseline",
+    "cem-geometry-aware",
+    "cem-geometry-aware-refined",
+)
 """The benchmark's planners that need no training run (`build_planner`)."""
 
 
@@ -291,7 +297,8 @@ def build_planner(method: str, seed: int = 0, device: str = "cpu") -> Any:
 
     Args:
         method: ``"random"``, ``"antipodal"``, ``"cem-<critic>"`` (CEM over a shipped critic:
-            ``"cem-geometry-aware"``, ``"cem-baseline"``), ``"cem:<path>"`` (CEM over a critic
+            ``"cem-geometry-aware"``, ``"cem-geometry-aware-refined"``, ``"cem-baseline"``),
+            ``"cem:<path>"`` (CEM over a critic
             file, `critic.load`) or ``"rl:<run folder>"`` (a policy `agents.rl.train` saved).
         seed: The planner's seed (the benchmark reseeds per episode).
         device: Where a critic or policy runs.

@@ -56,6 +56,7 @@ def method_info(method: str) -> dict:
         label = f"{config.get('algo', '?').upper()}, {config.get('reward', '?')} reward"
         return {
             "label": label,
+            "short": f"{config.get('algo', '?').upper()} {config.get('reward', '?')}",
             "budget": {
                 "steps": config.get("steps"),
                 "train_minutes": round(run.get("wall_s", float("nan")) / 60.0, 1),
@@ -67,13 +68,25 @@ def method_info(method: str) -> dict:
         "antipodal": "antipodal heuristic (1,000 proposals ranked)",
         "cem-baseline": "CEM, baseline critic",
         "cem-geometry-aware": "CEM, geometry-aware critic",
+        "cem-geometry-aware-refined": "CEM, geometry-aware critic refined on mined failures",
+    }
+    shorts = {
+        "random": "random",
+        "antipodal": "antipodal",
+        "cem-baseline": "CEM baseline",
+        "cem-geometry-aware": "CEM GA",
+        "cem-geometry-aware-refined": "CEM GA refined",
     }
     budget = {}
     if method.startswith(("cem-", "cem:")):
         from agents.cem import CEMConfig
 
         budget = {"poses_scored_per_plan": CEMConfig().total_samples}
-    return {"label": labels.get(method, method), "budget": budget}
+    return {
+        "label": labels.get(method, method),
+        "short": shorts.get(method, method),
+        "budget": budget,
+    }
 
 
 def run_method(method: str, episode_sets: dict, progress: bool) -> dict:
@@ -167,7 +180,7 @@ def plot(report: dict, path: pathlib.Path) -> None:
 
     methods = list(report["methods"])
     sets = list(report["sets"])
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 4), gridspec_kw={"width_ratios": [3, 2]})
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 4.2), gridspec_kw={"width_ratios": [3, 2]})
     width = 0.8 / len(sets)
     x = np.arange(len(methods))
     for k, name in enumerate(sets):
@@ -187,9 +200,8 @@ def plot(report: dict, path: pathlib.Path) -> None:
             capsize=3,
             label=SET_TITLES[name],
         )
-    ax.set_xticks(
-        x, [report["methods"][m]["label"] for m in methods], rotation=20, ha="right", fontsize=8
-    )
+    short = [report["methods"][m].get("short", m) for m in methods]
+    ax.set_xticks(x, short, rotation=25, ha="right", fontsize=8)
     ax.set_ylabel("grasp success (%), 95 % CI")
     ax.set_ylim(0, 100)
     ax.legend(fontsize=8)
@@ -206,11 +218,11 @@ def plot(report: dict, path: pathlib.Path) -> None:
         )
         ax2.barh(x, counts, left=bottom, label=outcome)
         bottom += counts
-    ax2.set_yticks(x, [report["methods"][m]["label"] for m in methods], fontsize=8)
+    ax2.set_yticks(x, short, fontsize=8)
     ax2.invert_yaxis()
     ax2.set_xlabel("novel-object episodes")
     ax2.set_title("Outcomes on the novel objects")
-    ax2.legend(fontsize=8, loc="lower right")
+    ax2.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -222,7 +234,7 @@ def main(argv: list[str] | None = None) -> int:
         "--methods",
         nargs="*",
         default=None,
-        help="planners (default: random antipodal cem-baseline cem-geometry-aware)",
+        help="planners (default: agents.evaluation.METHODS)",
     )
     parser.add_argument("--rl", nargs="*", default=[], help="RL run folders (vrgrasp rl train)")
     parser.add_argument("--novel", type=int, default=252, help="episodes on the novel objects")
@@ -232,7 +244,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="21 / 14 / 12 episodes")
     parser.add_argument("--out", default=None, help="docs folder to write the report into")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    parser.add_argument(
+        "--from-json", default=None, help="re-render --out's table and plot from a report"
+    )
     args = parser.parse_args(argv)
+    if args.from_json:
+        if not args.out:
+            parser.error("--from-json needs --out")
+        report = json.loads(pathlib.Path(args.from_json).read_text())
+        for row in report["methods"].values():
+            row.setdefault("short", row["label"])
+        out = pathlib.Path(args.out)
+        write_markdown(report, out / "grasp_success.md")
+        plot(report, out / "images" / "grasp_success.png")
+        return 0
 
     import torch
 
@@ -270,7 +295,11 @@ def main(argv: list[str] | None = None) -> int:
         write_markdown(report, out / "grasp_success.md")
         plot(report, out / "images" / "grasp_success.png")
     print(json.dumps(report, indent=1))
-    best = report["methods"].get("cem-geometry-aware") or next(iter(report["methods"].values()))
+    best = (
+        report["methods"].get("cem-geometry-aware-refined")
+        or report["methods"].get("cem-geometry-aware")
+        or next(iter(report["methods"].values()))
+    )
     first = next(iter(best["sets"]))
     print(
         f"grasp_success: {best['label']} {best['sets'][first]['success']:.1%} on "

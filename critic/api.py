@@ -40,7 +40,7 @@ __all__ = [
     "weights_dir",
 ]
 
-SHIPPED: tuple[str, ...] = ("geometry-aware", "baseline")
+SHIPPED: tuple[str, ...] = ("geometry-aware", "baseline", "geometry-aware-refined")
 """Names of the critics shipped with the package."""
 WEIGHTS_FORMAT = "vrgrasp-critic-weights"
 UNIT_TOLERANCE = 1e-3

@@ -12,9 +12,11 @@ __all__ = ["add_agents"]
 
 
 def _mine(args: argparse.Namespace) -> int:
+    from agents.cem import CEMConfig
     from agents.mining import MiningConfig, mine
 
     config = MiningConfig(
+        cem=CEMConfig(prior_fraction=args.prior_fraction),
         scenes=args.scenes,
         grasps_per_scene=args.grasps_per_scene,
         part_scenes=args.part_scenes,
@@ -65,6 +67,12 @@ def add_agents(sub) -> None:
     mine.add_argument("--grasps-per-scene", type=int, default=16)
     mine.add_argument("--part-scenes", type=int, default=50, help="scenes per part file")
     mine.add_argument("--seed", type=int, default=1, help="which episodes (benchmark: 0)")
+    mine.add_argument(
+        "--prior-fraction",
+        type=float,
+        default=0.8,
+        help="share of CEM's proposals from the grasp prior (default 0.8, the planner's)",
+    )
     mine.add_argument("--workers", type=int, default=1, help="processes")
     mine.add_argument("--quiet", action="store_true", help="no progress bar")
     mine.set_defaults(func=_mine)

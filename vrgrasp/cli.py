@@ -139,7 +139,9 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default="out/demo", help="output directory for demo.png/json")
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--objects", nargs="*", default=None, help="object names (default: novel)")
-    demo.add_argument("--critic", default="geometry-aware", help="shipped critic name or path")
+    demo.add_argument(
+        "--critic", default="geometry-aware-refined", help="shipped critic name or path"
+    )
     demo.set_defaults(func=_demo)
     _add_dataset(sub)
     from vrgrasp.agents_cli import add_agents

@@ -1,4 +1,4 @@
-"""`make demo`: CEM with the shipped geometry-aware critic grasps the 21 novel objects.
+"""`make demo`: CEM with the shipped, refined geometry-aware critic grasps the 21 novel objects.
 
 For each novel object at each of the four camera elevations (84 episodes by default), the
 planner sees one RGBD observation, searches 6-DoF grasps with the critic (`agents.CEMPlanner`,
@@ -103,7 +103,7 @@ def _draw_search(ax, obs: dict, history) -> None:
     ax.axis("off")
 
 
-def _save_figure(shown: list[dict], path: Path) -> None:
+def _save_figure(shown: list[dict], path: Path, critic: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -130,7 +130,7 @@ def _save_figure(shown: list[dict], path: Path) -> None:
             item["pose"],
         )
         _draw_search(fig.add_subplot(len(shown), 4, base + 4), item["obs"], item["history"])
-    fig.suptitle("VRGrasp: CEM with the geometry-aware critic on novel objects", fontsize=10)
+    fig.suptitle(f"VRGrasp: CEM with the {critic} critic on novel objects", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -160,7 +160,7 @@ def run_demo(
     out_dir: str | Path = "out/demo",
     seed: int = 0,
     objects: list[str] | None = None,
-    critic_name: str = "geometry-aware",
+    critic_name: str = "geometry-aware-refined",
     progress: bool = True,
 ) -> dict:
     """Run the demo and write its figure and JSON summary.
@@ -197,7 +197,7 @@ def run_demo(
     wanted = [n for n in FIGURE_OBJECTS if n in names] or list(names[:4])
     results, shown = [], []
     start = time.perf_counter()
-    bar = tqdm(episodes, desc="CEM + geometry-aware critic", disable=not progress)
+    bar = tqdm(episodes, desc=f"CEM + {critic_name}", disable=not progress)
     for episode in bar:
         obs, info = env.reset(
             seed=episode.seed,
@@ -250,7 +250,7 @@ def run_demo(
     (out / "demo.json").write_text(json.dumps(summary, indent=1))
     if shown and shown[0]["occupancy"] is not None:
         shown.sort(key=lambda s: wanted.index(s["object"]) if s["object"] in wanted else 99)
-        _save_figure(shown, out / "demo.png")
+        _save_figure(shown, out / "demo.png", critic_name)
     print(_table(results))
     low, high = summary["ci95"]
     print(

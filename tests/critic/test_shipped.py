@@ -21,12 +21,12 @@ def test_shipped_weights_are_small_and_carry_their_recipe():
         path = weights_dir() / f"{name}.pt"
         card = read_card(path)
         total += path.stat().st_size
-        assert card["kind"] == name
-        assert card["recipe"]["make"] == "make critic-weights"
+        assert name.startswith(card["kind"])  # geometry-aware-refined is a geometry-aware critic
+        assert card["recipe"]["make"] in ("make critic-weights", "make critic-refined")
         assert len(card["data_digest"]) == 64
         groups = card["metrics"]["novel_objects_accuracy_by_group"]
         assert set(groups) == {"seen", "novel"}
-    assert total < 20e6
+    assert total < 25e6
 
 
 @pytest.mark.parametrize("name", SHIPPED)
