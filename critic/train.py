@@ -312,9 +312,9 @@ def _train_outcome_batch(
     config: OutcomeTrainConfig,
     rng: np.random.Generator,
     pool: np.ndarray,
-    extra_pool: np.ndarray,
+    extra_pool: np.ndarray | None = None,
 ) -> dict[str, torch.Tensor]:
-    if len(extra_pool):
+    if extra_pool is not None and len(extra_pool):
         n_extra = max(1, round(config.batch_scenes * config.extra_fraction))
         scene_ids = np.concatenate(
             [

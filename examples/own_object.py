@@ -8,10 +8,10 @@ first time and caches them. CEM with the refined geometry-aware critic then plan
 sees, as it would for the built-in objects.
 
 The critic learned from seven categories of round tableware; how well it transfers depends on
-how close your object is to them. Measured with this script's planner over 12 seeded episodes
-each: the tin 6/12, a 5 x 7 x 10 cm carton 0/12 (every grasp collided, although a top-down
-grasp across it holds), a watering can with a spout 5/12. `benchmarks/grasp_success.py`
-reports pybullet_data's objects the same way.
+how close your object is to them. Measured with this script (`--episodes 12`, and `--mesh` for
+the others): the tin 12/12, a 5 x 7 x 10 cm carton 4/12 (the rest collided, although a
+top-down grasp across it holds), a 7 cm watering can with a spout 5/12.
+`benchmarks/grasp_success.py` reports pybullet_data's objects the same way.
 """
 
 import argparse

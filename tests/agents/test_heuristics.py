@@ -50,7 +50,8 @@ def test_antipodal_beats_random_and_cem_uses_it(bottle_obs):
     assert planner.last_score > np.quantile(random_scores, 0.9)
     cem = CEMPlanner(scorer, CEMConfig(iterations=2), seed=0)
     cem.plan(obs)
-    assert cem.last_score >= cem.last_history[0].best_score
+    assert cem.last_history[-1].best_score >= cem.last_history[0].best_score
+    assert cem.last_score > np.quantile(random_scores, 0.9)  # the robust pick's neighbourhood
 
 
 @pytest.mark.parametrize(("name", "needed"), [("bottle_00", 3), ("bottle_06", 3), ("cup_00", 2)])
