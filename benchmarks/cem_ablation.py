@@ -10,11 +10,14 @@ grasp prior and of mining: where the configuration was chosen) and on the 21 nov
 - ``robust``: + re-scoring the best poses' neighbourhoods (`CEMConfig.robust_candidates`);
 - ``prior``: + proposals from the grasp prior (`agents.prior`), the shipped default;
 - ``prior-only``: every proposal from the prior;
-- ``refined``: the default planner over a critic refined on mined failures (``--refined``, a
-  checkpoint from ``vrgrasp critic train-outcome --init geometry-aware --extra-data ...``).
+- ``refined``: the default planner over a critic refined on mined failures (``--refined``: the
+  shipped ``geometry-aware-refined`` or a checkpoint of ``vrgrasp critic train-outcome --init
+  geometry-aware --extra-data ...``).
 
-    python benchmarks/cem_ablation.py --refined runs/geometry-aware-refined/best.pt \
+    python benchmarks/cem_ablation.py --refined geometry-aware-refined \
         --out docs/benchmarks/cem_ablation.json
+    python benchmarks/cem_ablation.py --refined geometry-aware-refined --sets validation \
+        --episodes 168          # how the shipped refined critic was chosen
 
 Prints the JSON and a one-line summary. Planning time is the business of
 `benchmarks/grasp_success.py`; this script reports success only, which does not depend on
@@ -24,9 +27,9 @@ what else runs on the machine (every plan is seeded).
 from __future__ import annotations
 
 import argparse
-import json
-import pathlib
 import sys
+
+from _report import emit  # benchmarks/ is the script's folder, first on sys.path
 
 VARIANTS = {
     "plain": {"prior_fraction": 0.0, "robust_candidates": 0},
@@ -87,11 +90,7 @@ def main(argv: list[str] | None = None) -> int:
         "sets": {k: sources[k] for k in args.sets},
         "rows": rows,
     }
-    if args.out:
-        path = pathlib.Path(args.out)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(report, indent=1))
-    print(json.dumps(report, indent=1))
+    emit(report, args.out)
     print(
         "cem_ablation: "
         + "; ".join(

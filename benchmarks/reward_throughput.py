@@ -15,13 +15,12 @@ Prints the JSON and a one-line summary.
 from __future__ import annotations
 
 import argparse
-import json
-import pathlib
 import platform
 import sys
 import time
 
 import numpy as np
+from _report import emit  # benchmarks/ is the script's folder, first on sys.path
 
 
 def _time(env, episodes: int, seed: int) -> float:
@@ -83,11 +82,7 @@ def main(argv: list[str] | None = None) -> int:
         "actions": "uniform random in the action box (mostly misses: cheap trials)",
         "rows": rows,
     }
-    if args.out:
-        path = pathlib.Path(args.out)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(report, indent=1))
-    print(json.dumps(report, indent=1))
+    emit(report, args.out)
     print(
         "reward_throughput: "
         + ", ".join(f"{name} {row['episodes_per_s']:.1f} episodes/s" for name, row in rows.items())
