@@ -19,9 +19,9 @@ The search:
    collapsing before it has converged.
 3. ``iterations`` times: ``samples_per_iteration`` poses drawn from the Gaussian (positions
    clipped to the box around the object and above the table), scored, elites refitted.
-   Poses approaching from further below the horizontal than ``proposals.max_polar`` score
-   0 whatever the scorer says (`agents.sampling.feasible`): no training grasp comes from
-   there, so a critic's opinion of them is a guess.
+   Poses approaching more steeply from below than ``proposals.max_polar`` score 0 whatever
+   the scorer says (`agents.sampling.feasible`): 1 % of the training grasps come from there,
+   so a critic's opinion of them is a guess.
 4. Robust selection (``robust_candidates`` > 0): the best ``robust_candidates`` poses of the
    whole search are each scored again at ``robust_samples`` small perturbations (Gaussian,
    ``robust_position_std`` metres, ``robust_rotation_std`` radians; the first is the pose
@@ -68,7 +68,8 @@ class CEMConfig:
     """The CEM planner's knobs.
 
     The number of poses scored per plan is ``initial_samples + iterations *
-    samples_per_iteration`` (1,500 by default: 75 ms for a critic scoring 20K poses/s).
+    samples_per_iteration + robust_candidates * robust_samples`` (1,756 by default; a plan over
+    the geometry-aware critic takes a median 92 ms on one core, `benchmarks/grasp_success.py`).
 
     Attributes:
         initial_samples: Proposals scored in the first round. Defaults to 600.

@@ -48,8 +48,8 @@ class ProposalConfig:
         min_height: Lowest gripper origin above the table top, metres. Defaults to 0.01.
         max_polar: Steepest approach planners keep, polar angle from straight down, radians.
             Defaults to 1.55 (89 degrees): 99 % of the training dataset's grasps approach at
-            most 88.7 degrees from straight down, and no VR demonstration comes from below,
-            so the critics have not learned what happens there.
+            most 88.7 degrees from straight down (the steepest, 116 degrees), so the critics
+            have barely seen what happens below the horizontal.
     """
 
     top_fraction: float = 0.5
