@@ -1,0 +1,51 @@
+"""The agents' benchmark scripts run end to end on tiny budgets and write what they promise."""
+
+import importlib.util
+import json
+import pathlib
+import sys
+
+BENCHMARKS = pathlib.Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def _script(name):
+    sys.path.insert(0, str(BENCHMARKS))  # the scripts import their sibling _report
+    try:
+        spec = importlib.util.spec_from_file_location(f"bench_{name}", BENCHMARKS / f"{name}.py")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(BENCHMARKS))
+    return module
+
+
+def test_grasp_success_writes_table_json_and_plot(tmp_path, capsys):
+    bench = _script("grasp_success")
+    argv = ["--methods", "random", "antipodal", "--novel", "2", "--train", "1", "--custom", "1"]
+    assert bench.main([*argv, "--quiet", "--out", str(tmp_path)]) == 0
+    report = json.loads((tmp_path / "benchmarks" / "grasp_success.json").read_text())
+    assert report["sets"] == {"novel": 2, "train": 1, "custom": 1}
+    for row in report["methods"].values():
+        novel = row["sets"]["novel"]
+        assert novel["episodes"] == 2 and sum(novel["outcomes"].values()) == 2
+        assert 0.0 <= novel["ci95"][0] <= novel["success"] <= novel["ci95"][1] <= 1.0
+    table = (tmp_path / "grasp_success.md").read_text()
+    assert "antipodal heuristic" in table and "[" in table
+    assert (tmp_path / "images" / "grasp_success.png").stat().st_size > 10_000
+    assert capsys.readouterr().out.strip().splitlines()[-1].startswith("grasp_success: ")
+    (tmp_path / "grasp_success.md").unlink()
+    json_path = tmp_path / "benchmarks" / "grasp_success.json"
+    assert bench.main(["--from-json", str(json_path), "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "grasp_success.md").read_text() == table
+
+
+def test_reward_throughput_reports_every_reward(tmp_path, capsys):
+    out = tmp_path / "reward.json"
+    assert (
+        _script("reward_throughput").main(["--episodes", "2", "--rounds", "1", "--out", str(out)])
+        == 0
+    )
+    rows = json.loads(out.read_text())["rows"]
+    assert set(rows) == {"sim", "critic geometry-aware", "critic baseline"}
+    assert rows["sim"]["vs_sim"] == 1.0 and all(r["episodes_per_s"] > 0 for r in rows.values())
+    assert capsys.readouterr().out.strip().splitlines()[-1].startswith("reward_throughput: ")
