@@ -1,4 +1,4 @@
-"""`vrgrasp`: build the objects, run the demo, (later) generate data and train the critic.
+"""`vrgrasp`: objects, datasets, the critic, mining, RL baselines and the demo, on the command line.
 
 Each subcommand imports what it needs when it runs, so the CLI starts fast and the world-only
 commands never import torch.
