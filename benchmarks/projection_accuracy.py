@@ -15,36 +15,12 @@ import pathlib
 
 import gymnasium as gym
 import numpy as np
-import torch
 
 import grasp_env  # noqa: F401 - registers VRGrasp-v0
-from critic import grid
-from critic.projection import project
+from critic.projection import render_agreement
 from critic.voxelize import voxelize_object
 
 OBJECTS = ("mug_03", "plate_02", "bowl_00", "cup_04", "bottle_05", "teapot_04", "sugarbowl_02")
-
-
-def compare(occupancy: np.ndarray, obs: dict, placement: np.ndarray) -> tuple[float, float]:
-    """Silhouette IoU and median foreground depth error (metres) of one projected grid."""
-    lower = torch.tensor(grid.grid_lower(placement)[None], dtype=torch.float32)
-    view = torch.tensor(obs["view_matrix"][None, None])
-    proj = torch.tensor(obs["projection_matrix"][None, None])
-    sil, depth = project(
-        torch.tensor(occupancy[None, None]),
-        lower,
-        view,
-        proj,
-        128,
-        128,
-        stride=1,
-        n_samples=256,
-    )
-    pred = sil[0, 0].numpy() > 0.5
-    mask = obs["mask"][..., 0] > 0
-    both = pred & mask
-    err = np.median(np.abs(depth[0, 0].numpy()[both] - obs["depth"][..., 0][both]))
-    return float((pred & mask).sum() / (pred | mask).sum()), float(err)
 
 
 def main() -> None:
@@ -63,7 +39,7 @@ def main() -> None:
                 if res not in grids:  # the same seed places the object alike at every elevation
                     pose = np.concatenate([position, quaternion])
                     grids[res] = voxelize_object(name, pose, placement, resolution=res)
-                iou, err = compare(grids[res], obs, placement)
+                iou, err = render_agreement(grids[res], obs, placement)
                 rows.append(
                     {
                         "object": name,

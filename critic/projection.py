@@ -20,12 +20,13 @@ the same way (`subsample`) lines up exactly.
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 
-from critic.grid import SIZE_M, sample_coords
+from critic.grid import SIZE_M, grid_lower, sample_coords
 
-__all__ = ["camera_pose", "camera_rays", "project", "subsample"]
+__all__ = ["camera_pose", "camera_rays", "project", "render_agreement", "subsample"]
 
 
 def _unflatten(matrix: torch.Tensor) -> torch.Tensor:
@@ -190,3 +191,36 @@ def subsample(image: torch.Tensor, stride: int, offset: int | None = None) -> to
     """
     start = stride // 2 if offset is None else offset
     return image[..., start::stride, start::stride]
+
+
+def render_agreement(
+    occupancy: np.ndarray, observation: dict, placement: np.ndarray, n_samples: int = 256
+) -> tuple[float, float]:
+    """How well a grid, projected through this layer, matches a rendered observation.
+
+    Args:
+        occupancy: (32, 32, 32) or any (R, R, R) probabilities on the grid at ``placement``.
+        observation: VRGrasp-v0's observation dict (its full-size depth, mask and matrices).
+        placement: (3,) the grid's placement point, world, metres.
+        n_samples: Ray samples per pixel.
+
+    Returns:
+        Silhouette IoU (projected > 0.5 against the mask) and the median foreground depth
+        error where both show the object, metres.
+    """
+    h, w = observation["mask"].shape[:2]
+    sil, depth = project(
+        torch.tensor(occupancy[None, None]),
+        torch.tensor(grid_lower(placement)[None], dtype=torch.float32),
+        torch.tensor(observation["view_matrix"][None, None]),
+        torch.tensor(observation["projection_matrix"][None, None]),
+        w,
+        h,
+        stride=1,
+        n_samples=n_samples,
+    )
+    pred = sil[0, 0].numpy() > 0.5
+    mask = observation["mask"][..., 0] > 0
+    both = pred & mask
+    err = np.median(np.abs(depth[0, 0].numpy()[both] - observation["depth"][..., 0][both]))
+    return float(both.sum() / (pred | mask).sum()), float(err)

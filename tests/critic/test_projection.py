@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from critic import grid
-from critic.projection import _clip_to_cube, camera_rays, project, subsample
+from critic.projection import _clip_to_cube, camera_rays, project, render_agreement, subsample
 from critic.voxelize import voxelize_object
 
 
@@ -13,28 +13,6 @@ def _scene(env, name, elevation, seed=1):
     obs, info = env.reset(seed=seed, options={"object": name, "elevation": elevation})
     position, quaternion = env.unwrapped.object_pose()
     return obs, np.concatenate([position, quaternion]), info["placement_point"]
-
-
-def _compare(occupancy, obs, placement, samples=256):
-    lower = torch.tensor(grid.grid_lower(placement)[None], dtype=torch.float32)
-    view = torch.tensor(obs["view_matrix"][None, None])
-    proj = torch.tensor(obs["projection_matrix"][None, None])
-    sil, depth = project(
-        torch.tensor(occupancy[None, None]),
-        lower,
-        view,
-        proj,
-        128,
-        128,
-        stride=1,
-        n_samples=samples,
-    )
-    pred = sil[0, 0].numpy() > 0.5
-    mask = obs["mask"][..., 0] > 0
-    iou = (pred & mask).sum() / (pred | mask).sum()
-    both = pred & mask
-    err = np.median(np.abs(depth[0, 0].numpy()[both] - obs["depth"][..., 0][both]))
-    return iou, err
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +30,7 @@ def _check_object(env, name, resolution, min_iou, max_depth_err):
         obs, pose, placement = _scene(env, name, elevation)
         if occupancy is None:  # the same seed places the object the same way at every elevation
             occupancy = voxelize_object(name, pose, placement, resolution=resolution)
-        iou, err = _compare(occupancy, obs, placement)
+        iou, err = render_agreement(occupancy, obs, placement)
         assert iou >= min_iou, (name, elevation, iou)
         assert err < max_depth_err, (name, elevation, err)
 
