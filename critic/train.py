@@ -651,12 +651,37 @@ def _init_from(model: torch.nn.Module, config: OutcomeTrainConfig) -> dict:
     return {"path": str(path), "kind": data["kind"], "data_digest": data["data_digest"]}
 
 
+def _load_shape(model: GeometryAwareNet, config: OutcomeTrainConfig) -> dict:
+    """Load stage 1's shape network into the model; returns where it came from."""
+    if config.shape_checkpoint is None:
+        raise ValueError("the geometry-aware network needs --shape (a stage-1 checkpoint)")
+    shape = load_checkpoint(config.shape_checkpoint)
+    if shape["stage"] != "shape" or shape["model_config"] != _config_dict(config.model.shape):
+        raise ValueError(
+            f"{config.shape_checkpoint} is not a shape checkpoint of this configuration"
+        )
+    model.shape.load_state_dict(shape["model"])
+    return {
+        "path": str(config.shape_checkpoint),
+        "step": shape["step"],
+        "metrics": shape["metrics"],
+        "elapsed_s": shape["elapsed_s"],
+    }
+
+
 def _load_extra(config: OutcomeTrainConfig, scenes: SceneSet) -> tuple[SceneSet, np.ndarray]:
-    """The dataset's scenes merged with `extra_data`'s, and the extra scenes' indices."""
+    """The dataset's scenes merged with `extra_data`'s, and the usable extra scenes' indices."""
     if not config.extra_data:
         return scenes, np.zeros(0, np.int64)
     merged = merge_scenes(scenes, *(load_scene_folder(folder) for folder in config.extra_data))
-    return merged, np.arange(scenes.n_scenes, merged.n_scenes, dtype=np.int64)
+    extra = [
+        s
+        for s in range(scenes.n_scenes, merged.n_scenes)
+        if len(merged.views_of(s, config.elevations))
+    ]
+    if not extra:
+        raise ValueError(f"extra_data holds no scenes with views at {config.elevations}")
+    return merged, np.array(extra, np.int64)
 
 
 def train_outcome(config: OutcomeTrainConfig, progress: bool = True) -> dict:
@@ -664,10 +689,12 @@ def train_outcome(config: OutcomeTrainConfig, progress: bool = True) -> dict:
     torch.manual_seed(config.seed)
     model = build_outcome(config.model)
     extra: dict = {}
-    params: list = []
     if config.init is not None:
         extra["init_source"] = _init_from(model, config)
-    if isinstance(model, GeometryAwareNet) and config.init is not None:
+    params: list = [{"params": list(model.parameters())}]
+    if isinstance(model, GeometryAwareNet):
+        if config.init is None:
+            extra["shape_source"] = _load_shape(model, config)
         model.shape.requires_grad_(config.fine_tune)
         rest = [p for n, p in model.named_parameters() if not n.startswith("shape.")]
         params = [{"params": rest}]
@@ -675,30 +702,6 @@ def train_outcome(config: OutcomeTrainConfig, progress: bool = True) -> dict:
             params.append(
                 {"params": list(model.shape.parameters()), "lr": config.lr * config.shape_lr_scale}
             )
-    elif isinstance(model, GeometryAwareNet):
-        if config.shape_checkpoint is None:
-            raise ValueError("the geometry-aware network needs --shape (a stage-1 checkpoint)")
-        shape = load_checkpoint(config.shape_checkpoint)
-        if shape["stage"] != "shape" or shape["model_config"] != _config_dict(config.model.shape):
-            raise ValueError(
-                f"{config.shape_checkpoint} is not a shape checkpoint of this configuration"
-            )
-        model.shape.load_state_dict(shape["model"])
-        model.shape.requires_grad_(config.fine_tune)
-        extra["shape_source"] = {
-            "path": str(config.shape_checkpoint),
-            "step": shape["step"],
-            "metrics": shape["metrics"],
-            "elapsed_s": shape["elapsed_s"],
-        }
-        rest = [p for n, p in model.named_parameters() if not n.startswith("shape.")]
-        params = [{"params": rest}]
-        if config.fine_tune:
-            params.append(
-                {"params": list(model.shape.parameters()), "lr": config.lr * config.shape_lr_scale}
-            )
-    else:
-        params = [{"params": list(model.parameters())}]
     optimizer = torch.optim.Adam(params, lr=config.lr, weight_decay=config.weight_decay)
     dataset = _load_scenes(config, progress)
     pool, val_scenes = _split_validation(
@@ -709,10 +712,6 @@ def train_outcome(config: OutcomeTrainConfig, progress: bool = True) -> dict:
     weights = _balance_weights(dataset, pool) if config.balance else None
     scenes, extra_pool = _load_extra(config, dataset)
     if config.extra_data:
-        usable = set(_usable_scenes(scenes, config.elevations).tolist())
-        extra_pool = np.array([s for s in extra_pool if s in usable], np.int64)
-        if not len(extra_pool):
-            raise ValueError(f"extra_data holds no scenes with views at {config.elevations}")
         extra["extra_data"] = {
             "folders": list(config.extra_data),
             "scenes": len(extra_pool),
