@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 import time
 from collections import Counter, defaultdict
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -171,6 +171,7 @@ def run_episodes(
     episodes: Iterable[Episode],
     progress: bool = True,
     desc: str = "episodes",
+    after_step: Callable[[EpisodeResult, dict], None] | None = None,
 ) -> list[EpisodeResult]:
     """Run a planner on every episode in simulation.
 
@@ -181,6 +182,8 @@ def run_episodes(
         episodes: From `episode_set`.
         progress: Show a progress bar with the running success rate.
         desc: The progress bar's label.
+        after_step: Called with each episode's result and observation right after its trial,
+            while the env still shows the scene after the lift (the demo draws it).
 
     Returns:
         One `EpisodeResult` per episode, in order.
@@ -207,17 +210,18 @@ def run_episodes(
         action = env.unwrapped.pose_to_action(pose[:3], pose[3:])
         _, reward, _, _, step_info = env.step(action)
         score = getattr(planner, "last_score", None)
-        results.append(
-            EpisodeResult(
-                episode=episode,
-                category=str(info.get("category", "custom")),
-                success=bool(reward > 0.5),
-                outcome=str(step_info["outcome"]),
-                plan_s=plan_s,
-                score=float("nan") if score is None else float(score),
-                pose=pose,
-            )
+        result = EpisodeResult(
+            episode=episode,
+            category=str(info.get("category", "custom")),
+            success=bool(reward > 0.5),
+            outcome=str(step_info["outcome"]),
+            plan_s=plan_s,
+            score=float("nan") if score is None else float(score),
+            pose=pose,
         )
+        results.append(result)
+        if after_step is not None:
+            after_step(result, obs)
         bar.set_postfix(success=f"{np.mean([r.success for r in results]):.0%}")
     return results
 

@@ -177,12 +177,11 @@ def run_demo(
     """
     import gymnasium as gym
     import torch
-    from tqdm import tqdm
 
     import agents
     import critic
     import grasp_env
-    from agents.evaluation import EpisodeResult, episode_set, summarize
+    from agents.evaluation import episode_set, run_episodes, summarize
     from grasp_env.objects import build_all
 
     torch.set_num_threads(1)
@@ -195,50 +194,40 @@ def run_demo(
     env = gym.make("VRGrasp-v0", render_mode="rgb_array")
     episodes = episode_set(names, 4 * len(names), seed=seed)
     wanted = [n for n in FIGURE_OBJECTS if n in names] or list(names[:4])
-    results, shown = [], []
+    shown: list[dict] = []
+
+    def keep_for_figure(result, obs) -> None:
+        if result.episode.object not in wanted or any(
+            s["object"] == result.episode.object for s in shown
+        ):
+            return
+        occupancy, lower = (
+            scorer.predict_shape(obs) if scorer.kind == "geometry-aware" else (None, None)
+        )
+        shown.append(
+            {
+                "object": result.episode.object,
+                "elevation_deg": result.episode.elevation_deg,
+                "obs": obs,
+                "pose": result.pose,
+                "score": result.score,
+                "outcome": result.outcome,
+                "after": env.render(),
+                "occupancy": occupancy,
+                "lower": lower,
+                "history": planner.last_history,
+            }
+        )
+
     start = time.perf_counter()
-    bar = tqdm(episodes, desc=f"CEM + {critic_name}", disable=not progress)
-    for episode in bar:
-        obs, info = env.reset(
-            seed=episode.seed,
-            options={"object": episode.object, "elevation": episode.elevation_deg},
-        )
-        planner.reseed(episode.seed)
-        tick = time.perf_counter()
-        result = planner.search(obs)
-        plan_s = time.perf_counter() - tick
-        pose = result.pose
-        _, reward, _, _, step_info = env.step(env.unwrapped.pose_to_action(pose[:3], pose[3:]))
-        results.append(
-            EpisodeResult(
-                episode,
-                info["category"],
-                bool(reward > 0.5),
-                step_info["outcome"],
-                plan_s,
-                result.score,
-                pose,
-            )
-        )
-        bar.set_postfix(success=f"{np.mean([r.success for r in results]):.0%}")
-        if episode.object in wanted and all(s["object"] != episode.object for s in shown):
-            occupancy, lower = (
-                scorer.predict_shape(obs) if scorer.kind == "geometry-aware" else (None, None)
-            )
-            shown.append(
-                {
-                    "object": episode.object,
-                    "elevation_deg": episode.elevation_deg,
-                    "obs": obs,
-                    "pose": pose,
-                    "score": result.score,
-                    "outcome": step_info["outcome"],
-                    "after": env.render(),
-                    "occupancy": occupancy,
-                    "lower": lower,
-                    "history": result.history,
-                }
-            )
+    results = run_episodes(
+        env,
+        planner,
+        episodes,
+        progress=progress,
+        desc=f"CEM + {critic_name}",
+        after_step=keep_for_figure,
+    )
     elapsed = time.perf_counter() - start
     env.close()
     summary = summarize(results)
