@@ -20,8 +20,8 @@ The search:
 3. ``iterations`` times: ``samples_per_iteration`` poses drawn from the Gaussian (positions
    clipped to the box around the object and above the table), scored, elites refitted.
    Poses approaching more steeply from below than ``proposals.max_polar`` score 0 whatever
-   the scorer says (`agents.sampling.feasible`): 1 % of the training grasps come from there,
-   so a critic's opinion of them is a guess.
+   the scorer says (`agents.sampling.feasible`): fewer than 1 % of the training grasps come
+   from there, so a critic's opinion of them is a guess.
 4. Robust selection (``robust_candidates`` > 0): the best ``robust_candidates`` poses of the
    whole search are each scored again at ``robust_samples`` small perturbations (Gaussian,
    ``robust_position_std`` metres, ``robust_rotation_std`` radians; the first is the pose

@@ -5,9 +5,11 @@ proposals from it, so they search where the critic's training data lives.
 
 Why: CEM with the geometry-aware critic failed every plate in the benchmark although the critic
 rates the plates' few good grasps (a pinch of the rim, from about 36 degrees off vertical, 3-5
-cm above the table) at 0.84-0.98 and the rest at 0.02-0.05: the search never proposed a pose
-near them. Proposals built from geometry alone (straight down or from the side) miss such
-narrow modes; the training set's successes hold them.
+cm above the table) at 0.97 on average and the failing ones at 0.04, while the best pose plain
+CEM found scored a median 0.43 (12 plate scenes, ``python benchmarks/planner_diagnostics.py``):
+the search never proposed a pose near the good grasps. Proposals built from geometry alone
+(straight down or from the side) miss such narrow modes; the training set's successes hold
+them.
 
 How: for every successful training grasp, its *anchor* is the visible object point nearest to
 the gripper's origin in one view of its scene (the observation a planner would see). The
