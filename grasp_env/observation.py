@@ -1,0 +1,109 @@
+"""Observations room: checking an observation dict and naming its content (numpy only).
+
+VRGrasp-v0's observation (and any dict built the same way) is read by the critic, the planners
+and the heuristics. They all check it here, so a malformed observation gets the same clear
+error wherever it is passed, and they cache per observation by the same digest
+(`observation_key`): a planner asks its scorer about one observation many times.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Iterable, Mapping
+
+import numpy as np
+
+__all__ = ["GEOMETRY_KEYS", "OBSERVATION_KEYS", "check_observation", "observation_key"]
+
+GEOMETRY_KEYS: tuple[str, ...] = ("depth", "mask", "view_matrix", "projection_matrix")
+"""What the observed geometry depends on (the back-projected points)."""
+OBSERVATION_KEYS: tuple[str, ...] = ("rgb", *GEOMETRY_KEYS)
+"""Every image and matrix key of VRGrasp-v0's observation."""
+
+
+def _image(observation: Mapping, key: str) -> np.ndarray:
+    """An (H, W) or (H, W, 1) image as (H, W)."""
+    array = np.asarray(observation[key])
+    if array.ndim == 3 and array.shape[2] == 1:
+        array = array[:, :, 0]
+    if array.ndim != 2:
+        raise ValueError(
+            f"observation[{key!r}] must be (H, W, 1), got shape {np.shape(observation[key])}"
+        )
+    return array
+
+
+def check_observation(
+    observation: Mapping, keys: Iterable[str] = OBSERVATION_KEYS
+) -> dict[str, np.ndarray]:
+    """Check an observation dict and return its arrays in one normalized form.
+
+    Args:
+        observation: VRGrasp-v0's observation dict.
+        keys: The keys the caller reads (`OBSERVATION_KEYS` or `GEOMETRY_KEYS`).
+
+    Returns:
+        Those of ``rgb`` (H, W, 3) uint8, ``depth`` (H, W) float64 metres along the optical
+        axis, ``mask`` (H, W) bool, ``view_matrix`` and ``projection_matrix`` (16,) float64
+        (OpenGL, column-major) that `keys` names.
+
+    Raises:
+        TypeError: If `observation` is not a mapping.
+        ValueError: Naming the key, for a missing key, the wrong shape or dtype, images of
+            different sizes, or non-finite depth or matrices.
+    """
+    keys = tuple(keys)
+    if not isinstance(observation, Mapping):
+        raise TypeError(
+            f"observation must be VRGrasp-v0's observation dict, got {type(observation).__name__}"
+        )
+    missing = [key for key in keys if key not in observation]
+    if missing:
+        raise ValueError(f"observation lacks {missing}; pass VRGrasp-v0's observation dict")
+    out: dict[str, np.ndarray] = {}
+    if "depth" in keys:
+        depth = _image(observation, "depth")
+        if not np.issubdtype(depth.dtype, np.floating):
+            raise ValueError(f"observation['depth'] must be float metres, got {depth.dtype}")
+        if not np.isfinite(depth).all():
+            raise ValueError("observation['depth'] holds non-finite values")
+        out["depth"] = depth.astype(np.float64)
+    if "mask" in keys:
+        out["mask"] = _image(observation, "mask") != 0
+    if "rgb" in keys:
+        rgb = np.asarray(observation["rgb"])
+        if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+            raise ValueError(
+                f"observation['rgb'] must be (H, W, 3) uint8, got {rgb.shape} {rgb.dtype}"
+            )
+        out["rgb"] = rgb
+    sizes = {key: out[key].shape[:2] for key in ("rgb", "depth", "mask") if key in out}
+    if len(set(sizes.values())) > 1:
+        raise ValueError(f"observation images must share one size, got {sizes}")
+    for key in ("view_matrix", "projection_matrix"):
+        if key not in keys:
+            continue
+        matrix = np.asarray(observation[key], dtype=np.float64)
+        if matrix.shape != (16,) or not np.isfinite(matrix).all():
+            raise ValueError(
+                f"observation[{key!r}] must be 16 finite numbers (OpenGL, column-major), "
+                f"got shape {matrix.shape}"
+            )
+        out[key] = matrix
+    return out
+
+
+def observation_key(observation: Mapping, keys: Iterable[str] = OBSERVATION_KEYS) -> bytes:
+    """A 16-byte digest of an observation's arrays (for per-observation caches).
+
+    Args:
+        observation: An observation dict (unchecked: check it first).
+        keys: The keys the cached result depends on.
+
+    Returns:
+        The BLAKE2b digest of the keys' array bytes, in order.
+    """
+    h = hashlib.blake2b(digest_size=16)
+    for key in keys:
+        h.update(np.ascontiguousarray(np.asarray(observation[key])).tobytes())
+    return h.digest()
