@@ -251,10 +251,11 @@ def make_kuka_env(seed: int = 0, **kwargs):
 def run_kuka_episodes(n: int, seed: int = 0, env=None, progress=None) -> dict:
     """Run `n` complete grasp episodes with uniform random actions and time them.
 
-    An episode is `reset()` (five random objects dropped into the tray, 500 physics steps
-    each, one 48x48 render) and then `step()` calls until `done`: the arm descends each step
-    (the env's height hack) and, once low enough, closes and lifts (1000 physics steps), which
-    ends the episode; otherwise it ends after `maxSteps` actions.
+    An episode is `reset()` (`numObjects` random objects, five by default, see
+    `set_num_objects`, dropped into the tray, 500 physics steps each, one 48x48 render) and
+    then `step()` calls until `done`: the arm descends each step (the env's height hack) and,
+    once low enough, closes and lifts (1000 physics steps), which ends the episode; otherwise
+    it ends after `maxSteps` actions.
 
     Args:
         n: Number of episodes.
