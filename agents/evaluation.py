@@ -32,6 +32,7 @@ import numpy as np
 
 from grasp_env.camera import ELEVATIONS_DEG
 from grasp_env.objects import list_objects, resolve_object
+from grasp_env.outcomes import OUTCOMES
 from grasp_env.poses import validate_poses
 
 __all__ = [
@@ -45,9 +46,6 @@ __all__ = [
     "summarize",
     "wilson_interval",
 ]
-
-OUTCOMES: tuple[str, ...] = ("success", "collision", "empty", "dropped")
-"""The trial's outcome reasons (`info["outcome"]`), in the order tables show them."""
 
 
 @dataclass(frozen=True)

@@ -34,8 +34,8 @@ from scipy.spatial.transform import Rotation
 from agents.geometry import CloudCache, ObjectCloud, clears_table
 from agents.sampling import ProposalConfig, sample_proposals
 from agents.scoring import check_poses
+from grasp_env.gripper import GripperConfig
 from grasp_env.planning import gripper_corners
-from grasp_env.sim.gripper import GripperConfig
 
 __all__ = ["AntipodalPlanner", "AntipodalScorer", "RandomPlanner"]
 

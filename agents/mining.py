@@ -135,7 +135,7 @@ def _as_scenes(mined: list[dict[str, Any]], digest: str):
     import torch
 
     from critic.data import SceneSet, prepare_views
-    from grasp_env.sim.trial import OUTCOMES
+    from grasp_env.outcomes import OUTCOMES
 
     obs = [m["observation"] for m in mined]
     rgb, depth, mask = prepare_views(

@@ -45,8 +45,8 @@ def approach(poses: np.ndarray) -> dict:
 
 def table_box(poses: np.ndarray, success: np.ndarray, category: np.ndarray) -> dict:
     from agents.geometry import clears_table
+    from grasp_env.gripper import GripperConfig
     from grasp_env.planning import gripper_corners
-    from grasp_env.sim.gripper import GripperConfig
 
     ok = clears_table(poses, gripper_corners(GripperConfig()))
     rejected = {

@@ -8,11 +8,15 @@ Importing the package registers the Gymnasium environment::
     env = gym.make("VRGrasp-v0")
     obs, info = env.reset(seed=0, options={"object": "mug_03", "elevation": 30})
 
+The gripper (`GripperConfig`) and the trial's `OUTCOMES` are plain data, importable without
+the simulator.
+
 This package never imports torch; only its `sim` subpackage imports pybullet.
 """
 
 from gymnasium.envs.registration import WrapperSpec, register, registry
 
+from grasp_env.gripper import GripperConfig
 from grasp_env.objects import (
     CATEGORIES,
     OBJECT_COUNTS,
@@ -22,6 +26,7 @@ from grasp_env.objects import (
     load_mesh,
     register_object,
 )
+from grasp_env.outcomes import OUTCOMES
 
 __version__ = "0.1.0"
 
@@ -31,6 +36,8 @@ __all__ = [
     "CATEGORIES",
     "ENV_IDS",
     "OBJECT_COUNTS",
+    "OUTCOMES",
+    "GripperConfig",
     "ObjectAsset",
     "get_object",
     "list_objects",

@@ -35,10 +35,13 @@ Conventions:
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, fields
+from typing import Any
 
 import numpy as np
+
+from grasp_env.validation import positive_int
 
 RENDERERS: tuple[str, ...] = ("tiny", "egl")
 """Renderer names ``World.render`` accepts: CPU TinyRenderer or the GPU EGL plugin."""
@@ -72,9 +75,9 @@ class CameraConfig:
         far (float): Far clipping plane in metres, > near; background depth reads ``far``.
             Defaults to 2.5.
         distance (float): Distance from the eye to the aim point in metres, in (near, far).
-            Defaults to 0.75.
+            Defaults to 0.5.
         target_height (float): The aim point is the object's placement point raised by this
-            much, metres. Defaults to 0.12.
+            much, metres. Defaults to 0.09.
         renderer (str): ``"tiny"`` (CPU TinyRenderer) or ``"egl"`` (GPU EGL plugin).
             Defaults to ``"tiny"``.
     """
@@ -90,9 +93,9 @@ class CameraConfig:
 
     def __post_init__(self) -> None:
         for name in ("width", "height"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0:
-                raise ValueError(f"CameraConfig.{name} must be a positive int, got {value!r}")
+            object.__setattr__(
+                self, name, positive_int(f"CameraConfig.{name}", getattr(self, name))
+            )
         for name in ("fov_deg", "near", "far", "distance", "target_height"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
@@ -123,6 +126,32 @@ class CameraConfig:
     def aspect(self) -> float:
         """Width over height."""
         return self.width / self.height
+
+    def to_dict(self) -> dict[str, Any]:
+        """The config as a JSON-serialisable dict (every field)."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> CameraConfig:
+        """Rebuild a config from `to_dict`'s output; fields left out take their defaults.
+
+        Args:
+            data: Field names to values.
+
+        Returns:
+            The validated config.
+
+        Raises:
+            ValueError: If `data` is not a mapping, names an unknown field, or a value is
+                invalid.
+        """
+        if not isinstance(data, Mapping):
+            raise ValueError(f"a camera must be a JSON object, got {type(data).__name__}")
+        known = [f.name for f in fields(cls)]
+        unknown = sorted(set(data) - set(known))
+        if unknown:
+            raise ValueError(f"unknown CameraConfig key(s) {unknown}; known: {known}")
+        return cls(**data)
 
 
 @dataclass(frozen=True)
@@ -416,8 +445,8 @@ def render_projection_matrix(
     """
     if renderer not in RENDERERS:
         raise ValueError(f"renderer must be one of {RENDERERS}, got {renderer!r}")
-    if width <= 0 or height <= 0:
-        raise ValueError(f"width and height must be positive, got {width}x{height}")
+    positive_int("width", width)
+    positive_int("height", height)
     du, dv = (offset - 0.5 for offset in SAMPLE_OFFSETS[renderer])
     proj = projection_matrix_4x4(projection_matrix)
     # Render coordinates u' = u + du, v' = v + dv; with w = -z_gl = -row 3 of P:
@@ -483,8 +512,8 @@ def intrinsic_cv(
         (3, 3) float64: ``[[fx, s, cx], [0, fy, cy], [0, 0, 1]]``, pixels; maps OpenCV camera
         coordinates to ``(u, v) * z``.
     """
-    if width <= 0 or height <= 0:
-        raise ValueError(f"width and height must be positive, got {width}x{height}")
+    positive_int("width", width)
+    positive_int("height", height)
     proj = projection_matrix_4x4(projection_matrix)
     if not np.isclose(proj[3, 2], -1.0) or np.any(proj[3, [0, 1, 3]] != 0.0) or proj[1, 0] != 0:
         raise ValueError(f"projection_matrix is not an OpenGL pinhole perspective matrix: {proj}")
@@ -614,8 +643,8 @@ def project_points(
     points = np.asarray(points_world, dtype=np.float64)
     if points.ndim != 2 or points.shape[1] != 3:
         raise ValueError(f"points_world must have shape (N, 3), got shape {points.shape}")
-    if width <= 0 or height <= 0:
-        raise ValueError(f"width and height must be positive, got {width}x{height}")
+    positive_int("width", width)
+    positive_int("height", height)
     homogeneous = np.concatenate([points, np.ones((len(points), 1))], axis=1)
     eye = homogeneous @ view_matrix_4x4(view_matrix).T
     clip = eye @ projection_matrix_4x4(projection_matrix).T

@@ -18,6 +18,8 @@ import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
 
+from grasp_env.validation import positive_int
+
 __all__ = [
     "AntipodalPair",
     "GraspSet",
@@ -124,8 +126,7 @@ def antipodal_pairs(
     Returns:
         The pairs that passed, object frame.
     """
-    if n_samples < 1:
-        raise ValueError(f"n_samples must be >= 1, got {n_samples}")
+    n_samples = positive_int("n_samples", n_samples)
     seed = int(rng.integers(0, 2**31 - 1))
     points, faces = trimesh.sample.sample_surface(mesh, n_samples, seed=seed)
     normals = mesh.face_normals[faces]

@@ -92,7 +92,11 @@ def sample_trial_poses(
     """
     state = world.object_state()
     grasps = mesh_grasp_candidates(
-        object_name, np.asarray(state.position), np.asarray(state.quaternion), rng
+        object_name,
+        np.asarray(state.position),
+        np.asarray(state.quaternion),
+        rng,
+        gripper=world.gripper.config,
     )
     if len(grasps) == 0:
         raise ValueError(f"no antipodal grasps found on {object_name!r}")

@@ -11,8 +11,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from grasp_env.grasps import GraspSet, antipodal_pairs, grasps_from_pairs, transform_grasps
+from grasp_env.gripper import GripperConfig
 from grasp_env.objects import load_mesh
-from grasp_env.sim.gripper import GripperConfig
 
 __all__ = [
     "depth_variants",
@@ -102,8 +102,9 @@ def mesh_grasp_candidates(
     rng: np.random.Generator,
     n_samples: int = 1500,
     approaches_per_pair: int = 3,
-    max_width: float = 0.095,
+    max_width: float | None = None,
     max_tilt_deg: float = 90.0,
+    gripper: GripperConfig | None = None,
 ) -> GraspSet:
     """Antipodal grasps on an object placed at a pose, world frame, best first.
 
@@ -114,19 +115,24 @@ def mesh_grasp_candidates(
         rng: Randomness for sampling.
         n_samples: Surface points tried for antipodal partners.
         approaches_per_pair: Approach directions drawn around each closing axis.
-        max_width: Widest section to grasp, metres (below the gripper's opening, leaving room).
+        max_width: Widest section to grasp, metres. Defaults to the gripper's
+            `GripperConfig.max_grasp_width` (0.095 for the default gripper).
         max_tilt_deg: Largest angle of the approach from straight down, degrees.
+        gripper: The gripper's geometry. Defaults to `GripperConfig()`.
 
     Returns:
         World-frame candidates, sorted by `rank_candidates`, fingertips lifted clear of the
         table (`lift_off_table`), each followed by two pulled-back variants
         (`depth_variants`).
     """
+    gripper = GripperConfig() if gripper is None else gripper
+    max_width = gripper.max_grasp_width if max_width is None else max_width
     mesh = load_mesh(object_name)
     pairs = antipodal_pairs(mesh, rng, n_samples=n_samples, max_width=max_width)
     grasps = grasps_from_pairs(pairs, rng, approaches_per_pair, max_tilt_deg=max_tilt_deg)
     order = rank_candidates(grasps, mesh.center_mass)
-    return depth_variants(lift_off_table(transform_grasps(grasps[order], position, quaternion)))
+    placed = transform_grasps(grasps[order], position, quaternion)
+    return depth_variants(lift_off_table(placed, gripper))
 
 
 def rank_candidates(grasps: GraspSet, center_of_mass: np.ndarray) -> np.ndarray:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.util
+import json
 
 import numpy as np
 import pybullet as p
@@ -216,6 +217,31 @@ def test_backproject_accepts_channel_and_validates_mask():
 def test_camera_config_rejects_bad_values(kwargs, field_name):
     with pytest.raises(ValueError, match=rf"CameraConfig\.{field_name}"):
         CameraConfig(**kwargs)
+
+
+def test_image_sizes_must_be_ints_of_at_least_one():
+    with pytest.raises(ValueError, match=r"CameraConfig\.width must be an int >= 1, got 12\.5"):
+        CameraConfig(width=12.5)
+    with pytest.raises(ValueError, match=r"CameraConfig\.height must be an int >= 1, got True"):
+        CameraConfig(height=True)
+    assert type(CameraConfig(width=np.int64(64)).width) is int
+    proj = camera.perspective_projection_matrix(45.0, 1.0, 0.1, 2.5)
+    with pytest.raises(ValueError, match=r"width must be an int >= 1, got 0"):
+        camera.intrinsic_cv(proj, 0, 8)
+    with pytest.raises(ValueError, match=r"height must be an int >= 1, got -8"):
+        camera.render_projection_matrix(proj, 8, -8, "tiny")
+
+
+def test_camera_config_json_round_trip():
+    config = CameraConfig(width=96, height=72, fov_deg=50.0, distance=0.6, renderer="egl")
+    data = json.loads(json.dumps(config.to_dict()))
+    assert data["width"] == 96 and data["renderer"] == "egl"
+    assert CameraConfig.from_dict(data) == config
+    assert CameraConfig.from_dict({}) == CameraConfig()
+    with pytest.raises(ValueError, match=r"unknown CameraConfig key\(s\) \['fx'\]"):
+        CameraConfig.from_dict({"fx": 100.0})
+    with pytest.raises(ValueError, match="JSON object"):
+        CameraConfig.from_dict([96, 72])
 
 
 def test_camera_config_defaults_are_frozen():

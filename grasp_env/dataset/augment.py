@@ -16,6 +16,7 @@ from scipy.spatial.transform import Rotation
 
 from grasp_env.grasps import GraspSet
 from grasp_env.labels import perturb_poses
+from grasp_env.validation import positive_int
 
 __all__ = ["Perturbations", "perturb_demo"]
 
@@ -59,8 +60,7 @@ def perturb_demo(
     pose = np.asarray(pose, dtype=np.float64)
     if pose.shape != (7,):
         raise ValueError(f"pose must have shape (7,), got {pose.shape}")
-    if n < 0:
-        raise ValueError(f"n must be >= 0, got {n}")
+    n = positive_int("n", n, minimum=0)
     scale = (start + np.arange(n)) % len(scales)
     poses = np.zeros((n, 7))
     for i, k in enumerate(scale):

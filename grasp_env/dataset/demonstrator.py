@@ -2,9 +2,10 @@
 
 Pure geometry (numpy, trimesh) on the object's mesh; it never touches the simulator. Candidates
 are antipodal grasps from `grasp_env.grasps` (surface samples and normals, the partner point by
-ray casting, the friction-cone check, the gripper's width limit, approaches over the upper
-hemisphere). A style is a prior over them: a filter on the approach direction and the grasp
-location, plus a score; `StyleCandidates.order` draws them without replacement in score order
+ray casting, the friction-cone check, the gripper's width limit
+`grasp_env.gripper.GripperConfig.max_grasp_width`, approaches over the upper hemisphere). A
+style is a prior over them: a filter on the approach direction and the grasp location, plus a
+score; `StyleCandidates.order` draws them without replacement in score order
 with Gumbel noise, so the same style still varies from one demonstration to the next.
 
 The styles (object frame: z up, base on z = 0; tilt = angle of the approach from straight down):
@@ -39,6 +40,7 @@ import numpy as np
 import trimesh
 
 from grasp_env.grasps import GraspSet, antipodal_pairs, grasps_from_pairs
+from grasp_env.gripper import GripperConfig
 
 __all__ = ["STYLES", "MIN_FILTERED", "CandidateFeatures", "StyleCandidates", "style_candidates"]
 
@@ -198,8 +200,9 @@ def style_candidates(
     style: str,
     rng: np.random.Generator,
     n_samples: int = 1500,
-    max_width: float = 0.095,
+    max_width: float | None = None,
     approaches_per_pair: int = 4,
+    gripper: GripperConfig | None = None,
 ) -> StyleCandidates:
     """Antipodal candidates on a mesh under one style's prior.
 
@@ -208,8 +211,10 @@ def style_candidates(
         style: One of `STYLES`.
         rng: Randomness (surface samples, approach angles).
         n_samples: Surface samples for the antipodal search.
-        max_width: Widest section to grasp, metres (below the gripper's full opening).
+        max_width: Widest section to grasp, metres. Defaults to the gripper's
+            `GripperConfig.max_grasp_width` (0.095 for the default gripper).
         approaches_per_pair: Approach angles drawn around each closing axis.
+        gripper: The gripper the demonstrations are for. Defaults to `GripperConfig()`.
 
     Returns:
         The style's candidates (object frame).
@@ -219,6 +224,8 @@ def style_candidates(
     """
     if style not in STYLES:
         raise ValueError(f"unknown style {style!r}; expected one of {STYLES}")
+    if max_width is None:
+        max_width = (GripperConfig() if gripper is None else gripper).max_grasp_width
     pairs = antipodal_pairs(mesh, rng, n_samples=n_samples, max_width=max_width)
     grasps = grasps_from_pairs(pairs, rng, approaches_per_pair, max_tilt_deg=90.0)
     if len(grasps) == 0:

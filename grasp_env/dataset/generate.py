@@ -2,8 +2,10 @@
 
 This room composes the demonstrator, the augmentation, the camera and the simulated `World`
 (through its public methods; it never calls pybullet). `run_unit` is a pure function of
-(preset, unit, master seed): it builds a fresh `World`, so its output does not depend on what
-the process did before. The backends that run many units live in `grasp_env.dataset.runner`.
+(preset, unit, master seed): it builds a fresh `World` with the preset's gripper and renders
+with the preset's camera (`DatasetPreset.gripper`, `DatasetPreset.camera`), so its output does
+not depend on what the process did before. The backends that run many units live in
+`grasp_env.dataset.runner`.
 
 Per scene attempt (randomness from `scene_rng(master_seed, unit_id, attempt)`, in this order):
 placement exactly like VRGrasp-v0 (yaw uniform in [0, 2 pi), jitter uniform in
@@ -34,8 +36,9 @@ from grasp_env.dataset.presets import DatasetPreset
 from grasp_env.dataset.units import WorkUnit, scene_rng, unit_rng
 from grasp_env.grasps import transform_grasps
 from grasp_env.objects import get_object, load_mesh
+from grasp_env.outcomes import OUTCOMES
 from grasp_env.planning import depth_variants, lift_off_table
-from grasp_env.sim import OUTCOMES, World
+from grasp_env.sim import World
 
 __all__ = ["run_unit", "UnitData", "NO_SCALE"]
 
@@ -131,7 +134,7 @@ def _find_demo(world: World, cands: StyleCandidates, rng, state, preset, memory:
             index = index[~memory["bad"][index]]
         chosen = cands.grasps[index]
         placed = transform_grasps(chosen, np.asarray(state.position), np.asarray(state.quaternion))
-        tries = depth_variants(lift_off_table(placed))
+        tries = depth_variants(lift_off_table(placed, preset.gripper))
         collided = np.zeros(len(index), dtype=int)
         for i in range(min(len(tries), budget)):
             result = world.run_trial(tries.positions[i], tries.quaternions[i])
@@ -223,18 +226,19 @@ def run_unit(preset: DatasetPreset, unit: WorkUnit, master_seed: int) -> UnitDat
     Returns:
         The unit's arrays (deterministic in the arguments).
     """
-    camera = CameraConfig(width=preset.image_width, height=preset.image_height)
+    camera = preset.camera
     asset = get_object(unit.object)
     cands = style_candidates(
         load_mesh(unit.object),
         unit.style,
         unit_rng(master_seed, unit.unit_id),
         n_samples=preset.candidate_samples,
+        gripper=preset.gripper,
     )
     target = preset.test_demos_per_unit if unit.is_test else preset.demos_per_unit
     grasps, views, scenes = _Grasps(), [], []
     skipped = {"not_settled": 0, "no_demo": 0, "unbalanced": 0}
-    world = World(preset.protocol)
+    world = World(preset.protocol, preset.gripper)
     memory = {"bad": np.zeros(len(cands), dtype=bool), "strict_failures": 0}
     attempt = 0
     try:

@@ -2,7 +2,10 @@
 
 This room only parses and validates; it imports nothing from the simulator. The shipped presets
 live next to it in ``presets/{small,full}.json``; a user passes a name or a path to their own JSON
-(any field left out takes the default below).
+(any field left out takes the default below). A preset carries the gripper its grasps are
+simulated with (``"gripper": {...}``, the fields of `grasp_env.gripper.GripperConfig`; left out
+or partly given, the rest is the default gripper's) and, through its image size, the camera
+(`DatasetPreset.camera`).
 """
 
 from __future__ import annotations
@@ -10,9 +13,12 @@ from __future__ import annotations
 import json
 import math
 import pathlib
-from dataclasses import asdict, dataclass, fields
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, fields
 
-from grasp_env.camera import ELEVATIONS_DEG
+from grasp_env.camera import ELEVATIONS_DEG, CameraConfig
+from grasp_env.gripper import GripperConfig
+from grasp_env.validation import positive_int
 
 __all__ = ["DatasetPreset", "load_preset", "PRESET_NAMES", "PRESET_DIR"]
 
@@ -56,6 +62,9 @@ class DatasetPreset:
         max_demo_attempts: Candidates simulated per scene before the scene is given up.
         max_scenes_per_demo: Scenes tried per demonstration before the unit stops short.
         master_seed: Default master seed (the CLI's ``--seed`` overrides it).
+        gripper: The gripper the trials simulate and the demonstrators aim for (their widest
+            section is `GripperConfig.max_grasp_width`). Defaults to `GripperConfig()`, the
+            gripper every preset used before presets carried one.
     """
 
     name: str = "custom"
@@ -78,6 +87,7 @@ class DatasetPreset:
     max_demo_attempts: int = 90
     max_scenes_per_demo: int = 6
     master_seed: int = 0
+    gripper: GripperConfig = field(default_factory=GripperConfig)
 
     def __post_init__(self) -> None:
         from grasp_env.dataset.demonstrator import STYLES  # the style table lives there
@@ -109,13 +119,14 @@ class DatasetPreset:
             "max_scenes_per_demo",
         )
         for key in ints:
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"DatasetPreset.{key} must be a positive int, got {value!r}")
+            object.__setattr__(self, key, positive_int(f"DatasetPreset.{key}", getattr(self, key)))
         for key in ("grasps_per_demo", "test_successes_per_demo", "master_seed"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-                raise ValueError(f"DatasetPreset.{key} must be an int >= 0, got {value!r}")
+            value = positive_int(f"DatasetPreset.{key}", getattr(self, key), minimum=0)
+            object.__setattr__(self, key, value)
+        if not isinstance(self.gripper, GripperConfig):
+            raise ValueError(
+                f"DatasetPreset.gripper must be a GripperConfig, got {type(self.gripper).__name__}"
+            )
         if self.test_successes_per_demo > self.test_grasps_per_demo:
             raise ValueError(
                 "DatasetPreset.test_successes_per_demo must not exceed "
@@ -151,8 +162,13 @@ class DatasetPreset:
         """Views rendered per scene."""
         return len(self.elevations_deg) * self.views_per_elevation
 
+    @property
+    def camera(self) -> CameraConfig:
+        """The camera the views are rendered with: `CameraConfig` at the preset's image size."""
+        return CameraConfig(width=self.image_width, height=self.image_height)
+
     def to_dict(self) -> dict:
-        """The preset as a JSON-serialisable dict (lists for tuples)."""
+        """The preset as a JSON-serialisable dict (lists for tuples, the gripper as a dict)."""
         return json.loads(json.dumps(asdict(self)))
 
     @classmethod
@@ -160,7 +176,7 @@ class DatasetPreset:
         """Build a preset from a dict, refusing unknown keys.
 
         Raises:
-            ValueError: for unknown keys or invalid values.
+            ValueError: for unknown keys (also inside ``gripper``) or invalid values.
         """
         if not isinstance(data, dict):
             raise ValueError(f"a preset must be a JSON object, got {type(data).__name__}")
@@ -171,6 +187,8 @@ class DatasetPreset:
         data = dict(data)
         if "perturbation_scales" in data:
             data["perturbation_scales"] = tuple(tuple(s) for s in data["perturbation_scales"])
+        if isinstance(data.get("gripper"), Mapping):
+            data["gripper"] = GripperConfig.from_dict(data["gripper"])
         try:
             return cls(**data)
         except TypeError as err:
@@ -195,7 +213,11 @@ def load_preset(preset: str | pathlib.Path | DatasetPreset, **overrides) -> Data
     else:
         text = str(preset)
         path = PRESET_DIR / f"{text}.json" if text in PRESET_NAMES else pathlib.Path(text)
-        if not path.is_file():
+        try:
+            is_file = path.is_file()
+        except OSError:  # e.g. a name too long to be a path
+            is_file = False
+        if not is_file:
             raise ValueError(f"preset must be one of {PRESET_NAMES} or a JSON file, got {text!r}")
         try:
             data = json.loads(path.read_text())

@@ -21,6 +21,7 @@ import h5py
 import numpy as np
 
 from grasp_env.dataset.storage import CorruptShardError, load_shard, read_manifest, shard_attrs
+from grasp_env.validation import positive_int
 
 # GraspDataset is created on first access (module __getattr__), so torch loads only then.
 __all__ = ["CorruptShardError", "GraspIndex", "build_index", "load_shard", "GraspDataset"]  # noqa: F822
@@ -154,7 +155,7 @@ def _make_class():
         ``projection_matrix`` (V, 16) float32 (pybullet/OpenGL, column-major, nominal);
         ``elevation_deg`` (V,) float32; ``pose`` (7,) float32 world xyz metres + quaternion
         xyzw; ``success`` () float32 in {0, 1}; ``outcome`` () int64 (index into
-        `grasp_env.sim.OUTCOMES`); ``category`` () int64 (index into `CATEGORIES`);
+        `grasp_env.outcomes.OUTCOMES`); ``category`` () int64 (index into `CATEGORIES`);
         ``perturb_scale`` () int64 (255: the demonstration itself).
         Shards are opened lazily, once per process (DataLoader workers included).
         """
@@ -169,14 +170,7 @@ def _make_class():
             seed: int = 0,
             allow_incomplete: bool = False,
         ) -> None:
-            if (
-                isinstance(views_per_sample, bool)
-                or not isinstance(views_per_sample, int)
-                or views_per_sample < 1
-            ):
-                raise ValueError(
-                    f"views_per_sample must be a positive int, got {views_per_sample!r}"
-                )
+            views_per_sample = positive_int("views_per_sample", views_per_sample)
             self.index = build_index(root, split, category, elevations, allow_incomplete)
             self.views_per_sample = views_per_sample
             self.seed = int(seed)

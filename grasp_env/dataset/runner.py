@@ -40,6 +40,9 @@ from grasp_env.dataset.storage import (
     write_shard,
 )
 from grasp_env.dataset.units import WorkUnit, expected_grasps, plan_units, shard_name
+from grasp_env.files import write_bytes_atomic
+from grasp_env.gripper import GripperConfig
+from grasp_env.validation import positive_int
 
 __all__ = ["generate_dataset", "preset_digest", "BACKENDS"]
 
@@ -59,8 +62,16 @@ _ENTRY_KEYS = (
 
 
 def preset_digest(preset: DatasetPreset) -> str:
-    """sha256 of the preset's canonical JSON."""
-    return hashlib.sha256(json.dumps(preset.to_dict(), sort_keys=True).encode()).hexdigest()
+    """sha256 of the preset's canonical JSON.
+
+    The default gripper is left out of it: presets did not carry a gripper before, and their
+    data was made with the default one, so their datasets keep their digest (and resume). Any
+    other gripper enters the digest: it makes another dataset.
+    """
+    data = preset.to_dict()
+    if preset.gripper == GripperConfig():
+        del data["gripper"]
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
 def _unit_attrs(preset: DatasetPreset, unit: WorkUnit) -> dict:
@@ -142,12 +153,7 @@ def _run_ray(
             done, _ = ray.wait(list(pending), num_returns=1)
             unit = pending.pop(done[0])
             payload, seconds = ray.get(done[0])
-            path = shards / shard_name(unit)
-            tmp = path.with_name(f".{path.name}{TMP_MARK}{os.getpid()}")
-            tmp.write_bytes(payload)
-            with open(tmp, "rb+") as fh:
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
+            write_bytes_atomic(shards / shard_name(unit), payload)
             yield unit.unit_id, seconds
     finally:
         if started:
@@ -201,6 +207,8 @@ def _manifest(preset: DatasetPreset, units: list[WorkUnit], entries: dict[int, d
         "generator_version": GENERATOR_VERSION,
         "preset": preset.to_dict(),
         "preset_digest": preset_digest(preset),
+        "gripper": preset.gripper.to_dict(),
+        "camera": preset.camera.to_dict(),
         "master_seed": preset.master_seed,
         "n_units": len(units),
         "complete": len(entries) == len(units),
@@ -241,8 +249,7 @@ def generate_dataset(
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers must be a positive int, got {workers!r}")
+    workers = positive_int("workers", workers)
     preset = load_preset(preset)
     if seed is not None:
         preset = replace(preset, master_seed=int(seed))

@@ -13,7 +13,7 @@ import numpy as np
 
 from grasp_env.camera import projection_matrix_4x4, view_matrix_4x4
 from grasp_env.dataset.storage import load_shard, read_manifest
-from grasp_env.sim.trial import OUTCOMES
+from grasp_env.outcomes import OUTCOMES
 
 __all__ = ["dataset_stats", "format_table", "project_points"]
 

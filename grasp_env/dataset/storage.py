@@ -12,7 +12,7 @@ One HDF5 shard per work unit, ``shards/unit_{id:05d}_{object}_{style}.h5``::
              demo_tries (S,) i32 (candidates simulated to find the demonstration),
              demo_relaxed (S,) bool (found by the relaxed style, see the demonstrator)
     /grasps  pose (G,7) f64 world xyz + quat xyzw, success (G,) bool, outcome (G,) u8 (index
-             into `grasp_env.sim.OUTCOMES`), scene (G,) i32, demo (G,) i32, is_demo (G,) bool,
+             into `grasp_env.outcomes.OUTCOMES`), scene (G,) i32, demo (G,) i32, is_demo (G,) bool,
              perturb_position_m (G,) f32, perturb_angle_deg (G,) f32, perturb_scale (G,) u8
              (index into the preset's scales; 255 for the demonstration itself), lift_m (G,) f32,
              preshape_opening_m (G,) f32
@@ -34,10 +34,15 @@ content alone, so its sha256 is too:
 - the file is built in memory (h5py's ``core`` driver without a backing store) and its image is
   written out in one piece, so nothing depends on how the file system allocates or flushes.
 
-Shards are written under a temporary name in the same folder, fsynced and renamed: a reader
-never sees a partial shard. ``manifest.json`` (written the same way after every unit) lists
-every finished unit with its file's sha256, counts and content digest. Shards written before
-the switch from LZF read the same way (HDF5 filters are transparent to readers).
+Shards are written under a temporary name in the same folder, fsynced and renamed
+(`grasp_env.files`): a reader never sees a partial shard. ``manifest.json`` (written the same
+way after every unit) lists every finished unit with its file's sha256, counts and content
+digest, the preset, and the gripper and camera the data was made with (``"gripper"``,
+``"camera"``: their configs as dicts; manifests written before they were recorded lack them,
+and their data was made with the default gripper and a `CameraConfig` at the preset's image
+size). Neither enters the dataset's digest, which is over the units' content digests only.
+Shards written before the switch from LZF read the same way (HDF5 filters are transparent to
+readers).
 """
 
 from __future__ import annotations
@@ -52,10 +57,13 @@ import uuid
 import h5py
 import numpy as np
 
+from grasp_env.files import TMP_MARK, write_bytes_atomic, write_json_atomic
+
 __all__ = [
     "FORMAT_VERSION",
     "GENERATOR_VERSION",
     "GROUPS",
+    "TMP_MARK",
     "CorruptShardError",
     "content_digest",
     "dataset_digest",
@@ -73,7 +81,7 @@ GENERATOR_VERSION = "1.0"
 GROUPS: tuple[str, ...] = ("grasps", "scenes", "views")
 IMAGE_KEYS = ("rgb", "depth", "mask")
 MANIFEST = "manifest.json"
-TMP_MARK = ".tmp-"
+# TMP_MARK and write_json_atomic are re-exported from grasp_env.files for this package's callers.
 
 
 class CorruptShardError(ValueError):
@@ -193,18 +201,8 @@ def write_shard(
         ``n_views``, ``n_success``). The same content and attributes give the same bytes
         (`shard_image`), so the file's sha256 is a function of them.
     """
-    path = pathlib.Path(path)
     image, attrs = shard_image(groups, attrs)
-    tmp = path.with_name(f".{path.name}{TMP_MARK}{os.getpid()}-{uuid.uuid4().hex[:8]}")
-    try:
-        with open(tmp, "wb") as fh:
-            fh.write(image)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
+    write_bytes_atomic(path, image)
     return attrs
 
 
@@ -264,22 +262,6 @@ def load_shard(path: str | os.PathLike, images: bool = True) -> dict:
     if images and content_digest(out) != attrs["content_digest"]:
         raise CorruptShardError(f"shard {path} is corrupt: its content digest does not match")
     return out
-
-
-def write_json_atomic(path: str | os.PathLike, data: dict) -> None:
-    """Write JSON (sorted keys) under a temporary name, fsync, rename."""
-    path = pathlib.Path(path)
-    tmp = path.with_name(f".{path.name}{TMP_MARK}{os.getpid()}-{uuid.uuid4().hex[:8]}")
-    try:
-        with open(tmp, "w") as fh:
-            json.dump(data, fh, indent=1, sort_keys=True)
-            fh.write("\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
 
 
 def read_manifest(root: str | os.PathLike) -> dict:

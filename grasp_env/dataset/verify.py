@@ -40,7 +40,8 @@ def verify_dataset(root: str | os.PathLike) -> dict:
     """Check every shard of a dataset against the manifest.
 
     Reads every shard completely: file sha256, HDF5 checksums, the content digest, the counts,
-    and the exact balance of every test demonstration.
+    and the exact balance of every test demonstration; and checks that the manifest's gripper
+    and camera records (where it has them) are its preset's.
 
     Args:
         root: The dataset folder.
@@ -58,6 +59,9 @@ def verify_dataset(root: str | os.PathLike) -> dict:
         preset = DatasetPreset.from_dict(manifest["preset"])
     except (CorruptShardError, ValueError, KeyError) as err:
         return {"ok": False, "errors": [str(err)], "digest": None}
+    for key, recorded in (("gripper", preset.gripper), ("camera", preset.camera)):
+        if key in manifest and manifest[key] != recorded.to_dict():
+            errors.append(f"{root / MANIFEST}: its {key} record differs from its preset's {key}")
     entries = {int(k): v for k, v in manifest.get("units", {}).items()}
     splits: dict[str, dict[str, int]] = {}
     good: dict[int, dict] = {}

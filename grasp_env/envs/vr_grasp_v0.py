@@ -33,8 +33,9 @@ from grasp_env.envs.action import (
     validate_action,
     validate_pose,
 )
+from grasp_env.gripper import GripperConfig
 from grasp_env.objects import ObjectAsset, list_objects, resolve_object
-from grasp_env.sim import FAST, GripperConfig, TrialProtocol, World, get_protocol, require_display
+from grasp_env.sim import FAST, TrialProtocol, World, get_protocol, require_display
 
 __all__ = ["VRGraspEnv"]
 
@@ -104,7 +105,7 @@ class VRGraspEnv(gym.Env, EzPickle):
     - `elevations_deg`: elevations drawn from when `elevation` is not given.
     - `placement_jitter`: half side of the square of placement positions, metres.
     - `workspace`: the `Workspace` box of reachable positions.
-    - `gripper`: a `GripperConfig`.
+    - `gripper`: a `GripperConfig` (parallel jaws of 6 to 15 cm opening; defaults to 11 cm).
 
     `info` after `step` holds `success`, `outcome` (`"success"`, `"collision"`, `"empty"` or
     `"dropped"`), the trial's measurements (`lift`, `opening_closed`, `contacts_left`,
@@ -211,6 +212,11 @@ class VRGraspEnv(gym.Env, EzPickle):
         if self._viewpoint is None:
             raise RuntimeError("call reset() first")
         return self._viewpoint
+
+    @property
+    def gripper(self) -> GripperConfig:
+        """The gripper's configuration (what the trials simulate)."""
+        return self.world.gripper.config
 
     @property
     def closed(self) -> bool:

@@ -24,13 +24,14 @@ from grasp_env.objects.recipes import (
     build_geometry,
     recipe_hash,
 )
-from grasp_env.objects.split import TEST_OBJECTS, split_of
+from grasp_env.objects.split import TEST_OBJECTS, VALIDATION_OBJECTS, split_of
 
 __all__ = [
     "CATEGORIES",
     "COLLISION_MARGIN",
     "OBJECT_COUNTS",
     "TEST_OBJECTS",
+    "VALIDATION_OBJECTS",
     "ObjectAsset",
     "ObjectGeometry",
     "UnknownObjectError",

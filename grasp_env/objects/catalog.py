@@ -38,6 +38,7 @@ from grasp_env.objects.recipes import (
     recipe_hash,
 )
 from grasp_env.objects.split import split_of
+from grasp_env.validation import positive_int
 
 logger = logging.getLogger(__name__)
 
@@ -181,6 +182,10 @@ def _write_entry(
     radius = float(np.linalg.norm(mesh.vertices[:, :2], axis=1).max())
     root = cache_dir() / "objects"
     root.mkdir(parents=True, exist_ok=True)
+    # An entry is a folder of four files that must appear together, and a folder cannot go
+    # through grasp_env.files.atomic_path (os.replace cannot swap a non-empty directory for
+    # another): the files are written into a temporary sibling folder, which is renamed into
+    # place, moving an old entry aside first.
     tmp = pathlib.Path(tempfile.mkdtemp(prefix=f".tmp-{name}-", dir=root))
     try:
         (tmp / "visual.obj").write_text(_obj_text([(None, mesh.vertices, mesh.faces)]))
@@ -325,8 +330,7 @@ def build_all(names=None, workers: int = 1, progress: bool = True) -> list[Objec
     names = builtin_names() if names is None else list(names)
     for n in names:
         parse_name(n)
-    if workers < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
+    workers = positive_int("workers", workers)
     bar = tqdm(total=len(names), desc="objects", unit="obj", disable=not progress)
     try:
         if workers == 1:

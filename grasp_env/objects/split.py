@@ -1,10 +1,11 @@
-"""The novel-object split: which built-in objects are held out for testing.
+"""The novel-object split: which built-in objects are held out for testing, and for validation.
 
 This room is pure data. The 21 test objects (3 per category) were drawn once with
 ``numpy.random.default_rng(SeedSequence([101, 2018, 7]))``: for each category in
 :data:`~grasp_env.objects.recipes.CATEGORIES` order, the first three indices of
 ``rng.permutation(count)``, sorted. They are written out so the split never
-changes silently.
+changes silently. The seven validation objects are training objects the critic's
+training holds out to choose its checkpoint (`VALIDATION_OBJECTS`).
 """
 
 from __future__ import annotations
@@ -22,6 +23,18 @@ TEST_OBJECTS: frozenset[str] = frozenset(
         "teapot_10", "teapot_12", "teapot_13",
     )
 )  # fmt: skip
+
+VALIDATION_OBJECTS: tuple[str, ...] = (
+    "bottle_00",
+    "bowl_00",
+    "cup_01",
+    "plate_01",
+    "mug_00",
+    "sugarbowl_00",
+    "teapot_00",
+)
+"""Training objects the critic's stage 2 holds out to choose its checkpoint (the first training
+object of each category); the novel objects are never looked at during training."""
 
 
 def split_of(name: str) -> str:

@@ -1,7 +1,8 @@
 """The simulated gripper: a free-floating one-degree-of-freedom parallel-jaw hand.
 
-This module lives inside `grasp_env.sim`, the only package that talks to pybullet. It owns the
-gripper's geometry (written out as a URDF), how it is loaded, posed, opened, closed and moved.
+This module lives inside `grasp_env.sim`, the only package that talks to pybullet. It turns the
+gripper's geometry (`grasp_env.gripper.GripperConfig`, plain data) into a URDF, and owns how the
+gripper is loaded, posed, opened, closed and moved.
 
 The gripper frame (DESIGN.md): origin between the finger pads, +z the approach direction (from the
 palm towards the object), +y the closing direction. The palm sits behind the pads (at negative z),
@@ -14,79 +15,14 @@ from __future__ import annotations
 import functools
 import os
 import tempfile
-from dataclasses import dataclass
 
 import numpy as np
 import pybullet
 
+from grasp_env.gripper import GripperConfig
+
+# GripperConfig is re-exported for code written before it moved to grasp_env.gripper.
 __all__ = ["GripperConfig", "Gripper", "gripper_urdf"]
-
-
-@dataclass(frozen=True)
-class GripperConfig:
-    """Geometry, masses and actuation of the parallel-jaw gripper.
-
-    Attributes:
-        max_opening: Distance between the pads when fully open, metres.
-        finger_length: Length of a finger along the approach axis (z), metres. The pads are
-            centred on the gripper origin, so a finger spans z in [-L/2, L/2].
-        finger_width: Width of a finger along x, metres.
-        finger_thickness: Thickness of a finger along the closing axis y, metres.
-        palm_depth: Thickness of the palm along z, metres; it sits behind the fingers.
-        palm_width: Width of the palm along x, metres.
-        palm_mass: Mass of the palm, kg.
-        finger_mass: Mass of one finger, kg.
-        grip_force: Force limit of each finger's motor while closing and holding, newtons.
-        pad_friction: Lateral friction coefficient of the pads (pybullet multiplies it with the
-            object's).
-        pad_spinning_friction: Torsional friction of the pads; 0.001-0.002 stops an object from
-            pivoting about a single contact point (PHYSICS_NOTES.md).
-        hold_force: Maximum force of the constraint that carries the free-floating palm, newtons.
-    """
-
-    max_opening: float = 0.11
-    finger_length: float = 0.05
-    finger_width: float = 0.022
-    finger_thickness: float = 0.008
-    palm_depth: float = 0.02
-    palm_width: float = 0.03
-    palm_mass: float = 0.4
-    finger_mass: float = 0.05
-    grip_force: float = 40.0
-    pad_friction: float = 1.0
-    pad_spinning_friction: float = 0.002
-    hold_force: float = 600.0
-
-    def __post_init__(self) -> None:
-        for name in (
-            "max_opening",
-            "finger_length",
-            "finger_width",
-            "finger_thickness",
-            "palm_depth",
-            "palm_width",
-            "palm_mass",
-            "finger_mass",
-            "grip_force",
-            "hold_force",
-        ):
-            value = getattr(self, name)
-            if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"GripperConfig.{name} must be a positive number, got {value!r}")
-        if self.max_opening < 0.10:
-            raise ValueError(
-                f"GripperConfig.max_opening must be at least 0.10 m, got {self.max_opening}"
-            )
-
-    @property
-    def stroke(self) -> float:
-        """Travel of one finger from fully open to fully closed, metres."""
-        return self.max_opening / 2.0
-
-    @property
-    def palm_face_z(self) -> float:
-        """The z coordinate of the palm's front face in the gripper frame, metres (negative)."""
-        return -self.finger_length / 2.0
 
 
 def _box(size: tuple[float, float, float], xyz: tuple[float, float, float], rgba: str) -> str:

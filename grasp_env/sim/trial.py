@@ -18,6 +18,9 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
+from grasp_env.outcomes import OUTCOMES
+from grasp_env.validation import positive_int
+
 __all__ = [
     "OUTCOMES",
     "TrialProtocol",
@@ -27,8 +30,6 @@ __all__ = [
     "PROTOCOLS",
     "get_protocol",
 ]
-
-OUTCOMES = ("success", "collision", "empty", "dropped")
 
 
 @dataclass(frozen=True)
@@ -113,12 +114,10 @@ class TrialProtocol:
             value = getattr(self, field)
             if not math.isfinite(value) or value < 0:
                 raise ValueError(f"TrialProtocol.{field} must be >= 0, got {value!r}")
-        if int(self.solver_iterations) < 1:
-            raise ValueError(
-                f"TrialProtocol.solver_iterations must be >= 1, got {self.solver_iterations!r}"
+        for field in ("solver_iterations", "check_every"):
+            object.__setattr__(
+                self, field, positive_int(f"TrialProtocol.{field}", getattr(self, field))
             )
-        if int(self.check_every) < 1:
-            raise ValueError(f"TrialProtocol.check_every must be >= 1, got {self.check_every!r}")
         if self.success_lift >= self.lift_height:
             raise ValueError(
                 "TrialProtocol.success_lift must be below lift_height, got "
@@ -188,7 +187,7 @@ class TrialResult:
     """The outcome of one grasp trial and what was measured on the way.
 
     Attributes:
-        outcome: One of `OUTCOMES`.
+        outcome: One of `OUTCOMES` (`grasp_env.outcomes`).
         preshape_opening: The pre-grasp opening the gripper took, metres (0 for a collision).
         lift: Rise of the object's centre of mass at the end, metres.
         opening_closed: Distance between the pads after closing, metres.

@@ -27,11 +27,13 @@ import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
+from grasp_env.gripper import GripperConfig
 from grasp_env.sim import rollout
 from grasp_env.sim.bodies import BodyFactory
 from grasp_env.sim.display import require_display
-from grasp_env.sim.gripper import Gripper, GripperConfig
+from grasp_env.sim.gripper import Gripper
 from grasp_env.sim.trial import FAST, TrialProtocol, TrialResult, get_protocol
+from grasp_env.validation import positive_int
 
 __all__ = ["World", "ObjectState", "RENDERER_FLAGS", "REBUILD_BUDGET_BYTES"]
 
@@ -87,7 +89,7 @@ class World:
     Args:
         protocol: The default trial protocol (its time step and solver iterations are set on
             the connection when a trial runs).
-        gripper: The gripper's configuration.
+        gripper: The gripper's configuration. Defaults to `GripperConfig()`.
         gui: Open pybullet's GUI instead of a headless (DIRECT) connection.
         renderer: "tiny" (CPU TinyRenderer, always available) or "egl" (pybullet's EGL plugin,
             GPU-accelerated where a GPU and its EGL driver exist). The EGL plugin only draws
@@ -97,6 +99,7 @@ class World:
             `REBUILD_BUDGET_BYTES` (4 MiB).
 
     Raises:
+        TypeError: `gripper` is not a `GripperConfig`.
         DisplayUnavailableError: `gui=True` without a usable display (checked before pybullet
             is asked for a window: its GUI connect hangs without one).
     """
@@ -113,11 +116,12 @@ class World:
             raise ValueError(
                 f"unknown renderer {renderer!r}; expected one of {sorted(RENDERER_FLAGS)}"
             )
-        if int(rebuild_budget_bytes) < 0:
-            raise ValueError(f"rebuild_budget_bytes must be >= 0, got {rebuild_budget_bytes!r}")
+        rebuild_budget_bytes = positive_int("rebuild_budget_bytes", rebuild_budget_bytes, 0)
+        if gripper is not None and not isinstance(gripper, GripperConfig):
+            raise TypeError(f"gripper must be a GripperConfig, got {type(gripper).__name__}")
         self.protocol = get_protocol(protocol)
         self.renderer = renderer
-        self.rebuild_budget_bytes = int(rebuild_budget_bytes)
+        self.rebuild_budget_bytes = rebuild_budget_bytes
         self.rebuilds = 0
         self._closed = True  # until connected, so close() and __del__ have nothing to do
         if gui:

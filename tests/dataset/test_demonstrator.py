@@ -3,6 +3,7 @@ import pytest
 
 from grasp_env.dataset.augment import perturb_demo
 from grasp_env.dataset.demonstrator import STYLES, candidate_features, style_candidates
+from grasp_env.gripper import GripperConfig
 from grasp_env.objects import load_mesh
 
 
@@ -68,3 +69,17 @@ def test_perturbations_cycle_scales_and_grow():
     assert np.median(p.position_m[small]) < 0.005 < np.median(p.position_m[large])
     assert np.median(p.angle_deg[small]) < 4 < np.median(p.angle_deg[large])
     np.testing.assert_allclose(np.linalg.norm(p.poses[:, 3:], axis=1), 1.0)
+
+
+def test_widths_come_from_the_gripper():
+    mesh = load_mesh("mug_00")
+
+    def cands(**kwargs):
+        return style_candidates(mesh, "side", np.random.default_rng(0), n_samples=800, **kwargs)
+
+    default, explicit = cands(), cands(max_width=0.095)
+    assert np.array_equal(default.grasps.positions, explicit.grasps.positions)
+    assert np.array_equal(default.scores, explicit.scores)
+    narrow = cands(gripper=GripperConfig(max_opening=0.06))
+    assert narrow.grasps.widths.max() <= 0.045 < default.grasps.widths.max()
+    assert len(narrow) < len(default)

@@ -1,9 +1,15 @@
+import json
+
 import numpy as np
 
+from grasp_env.camera import CameraConfig
+from grasp_env.dataset.presets import DatasetPreset
 from grasp_env.dataset.runner import generate_dataset
 from grasp_env.dataset.storage import load_shard, read_manifest
+from grasp_env.dataset.units import plan_units
 from grasp_env.dataset.verify import verify_dataset
-from grasp_env.sim import OUTCOMES
+from grasp_env.gripper import GripperConfig
+from grasp_env.outcomes import OUTCOMES
 
 TINY = {"demos_per_unit": 2, "grasps_per_demo": 8}  # as in conftest.TINY
 
@@ -77,3 +83,36 @@ def test_a_folder_of_another_dataset_is_refused(reference_dataset, tiny_preset_p
     shutil.copytree(reference_dataset, tmp_path / "ds")
     with pytest.raises(ValueError, match="another preset or seed"):
         generate_dataset(tiny_preset_path, tmp_path / "ds", seed=5, progress=False)
+
+
+def test_manifest_records_the_gripper_and_the_camera(reference_dataset, tmp_path):
+    manifest = read_manifest(reference_dataset)
+    assert manifest["gripper"] == GripperConfig().to_dict()
+    assert manifest["camera"] == CameraConfig(width=48, height=48).to_dict()
+    assert GripperConfig.from_dict(manifest["gripper"]) == GripperConfig()
+    assert CameraConfig.from_dict(manifest["camera"]).width == 48
+    # A manifest whose record disagrees with its preset does not verify.
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    (copy / "shards").symlink_to(reference_dataset / "shards")
+    manifest["gripper"]["max_opening"] = 0.08
+    (copy / "manifest.json").write_text(json.dumps(manifest))
+    report = verify_dataset(copy)
+    assert not report["ok"] and "gripper record differs" in report["errors"][0]
+
+
+def test_a_unit_with_a_6_cm_gripper(tiny_preset_dict):
+    from grasp_env.dataset.generate import run_unit
+
+    narrow = GripperConfig(max_opening=0.06)
+    preset = DatasetPreset.from_dict(
+        {**tiny_preset_dict, "demos_per_unit": 1, "grasps_per_demo": 4, "gripper": narrow.to_dict()}
+    )
+    assert preset.gripper == narrow
+    unit = plan_units(preset)[0]  # bottle_00 / top_down: its neck fits between 6 cm jaws
+    data = run_unit(preset, unit, preset.master_seed)
+    g = data.grasps
+    assert len(data.scenes["object_pose"]) == 1 and g["is_demo"].sum() == 1
+    assert g["success"][g["is_demo"]].all()
+    opened = g["preshape_opening_m"][g["outcome"] != OUTCOMES.index("collision")]
+    assert opened.size and opened.max() <= 0.06 + 1e-6

@@ -2,8 +2,11 @@ import json
 
 import pytest
 
+from grasp_env.camera import CameraConfig
 from grasp_env.dataset.presets import DatasetPreset, load_preset
+from grasp_env.dataset.runner import preset_digest
 from grasp_env.dataset.units import expected_grasps, plan_units, scene_rng, unit_rng
+from grasp_env.gripper import GripperConfig
 from grasp_env.objects import list_objects
 
 
@@ -51,7 +54,12 @@ def test_user_json_and_overrides(tmp_path):
         ({"bogus": 1}, "unknown preset key"),
         ({"styles": ["karate"]}, "styles"),
         ({"test_successes_per_demo": 101}, "test_successes_per_demo"),
-        ({"views_per_elevation": 0}, "views_per_elevation"),
+        ({"views_per_elevation": 0}, r"views_per_elevation must be an int >= 1, got 0"),
+        ({"image_width": 64.0}, r"image_width must be an int >= 1, got 64.0"),
+        ({"master_seed": -1}, r"master_seed must be an int >= 0, got -1"),
+        ({"gripper": {"max_opening": 0.05}}, "max_opening must be in"),
+        ({"gripper": {"pad_length": 0.02}}, "unknown GripperConfig key"),
+        ({"gripper": 0.11}, "gripper must be a GripperConfig"),
         ({"perturbation_scales": []}, "perturbation_scales"),
         ({"elevations_deg": [95]}, "elevations_deg"),
         ({"protocol": "slowest"}, "protocol"),
@@ -65,5 +73,36 @@ def test_bad_presets_raise_value_error(change, match):
 def test_unknown_preset_name_and_object():
     with pytest.raises(ValueError, match="small"):
         load_preset("medium")
+    with pytest.raises(ValueError, match="JSON file"):
+        load_preset("x" * 5000)  # too long to be a path: still a ValueError
     with pytest.raises(ValueError, match="mug_3"):
         plan_units(DatasetPreset(objects=("mug_3",)))
+
+
+def test_presets_carry_the_gripper_and_the_camera(tmp_path):
+    small = load_preset("small")
+    assert small.gripper == GripperConfig()  # not named in small.json: the default gripper
+    assert small.camera == CameraConfig(width=128, height=128)
+    path = tmp_path / "narrow.json"
+    path.write_text(json.dumps({"name": "narrow", "gripper": {"max_opening": 0.06}}))
+    narrow = load_preset(path)
+    assert narrow.gripper == GripperConfig(max_opening=0.06)
+    assert narrow.gripper.max_grasp_width == 0.045
+    data = json.loads(json.dumps(narrow.to_dict()))
+    assert data["gripper"]["max_opening"] == 0.06 and data["gripper"]["finger_length"] == 0.05
+    assert DatasetPreset.from_dict(data) == narrow
+    assert load_preset(small, gripper=GripperConfig(max_opening=0.15)).gripper.max_opening == 0.15
+    wide = DatasetPreset(image_width=96, image_height=64, gripper=GripperConfig(max_opening=0.15))
+    assert wide.camera.width == 96 and wide.camera.height == 64
+
+
+def test_the_default_gripper_leaves_the_preset_digest_as_it_was():
+    small = load_preset("small")
+    # The digest every `small` dataset recorded before presets carried a gripper.
+    assert preset_digest(small) == (
+        "8b555f5f4a5ca51ab747f2e3a53b7a0aeaaac682244830e763c014f28a4d6ad3"
+    )
+    explicit = DatasetPreset.from_dict({**small.to_dict(), "gripper": GripperConfig().to_dict()})
+    assert preset_digest(explicit) == preset_digest(small)
+    other = load_preset(small, gripper=GripperConfig(max_opening=0.08))
+    assert preset_digest(other) != preset_digest(small)

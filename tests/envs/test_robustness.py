@@ -13,7 +13,8 @@ import pytest
 
 import grasp_env  # noqa: F401  registers VRGrasp-v0
 from grasp_env.envs import VRGraspEnv
-from grasp_env.sim import OUTCOMES, DisplayUnavailableError, World, display_problem
+from grasp_env.outcomes import OUTCOMES
+from grasp_env.sim import DisplayUnavailableError, World, display_problem
 
 linux_only = pytest.mark.skipif(
     not sys.platform.startswith("linux"), reason="only Linux needs an X display"

@@ -8,6 +8,7 @@ from grasp_env.objects import (
     COLLISION_MARGIN,
     OBJECT_COUNTS,
     TEST_OBJECTS,
+    VALIDATION_OBJECTS,
     build_geometry,
     recipe_hash,
     split_of,
@@ -46,6 +47,25 @@ def test_split_has_three_novel_objects_per_category():
     assert sum(split_of(n) == "train" for n in builtin_names()) == 80
     with pytest.raises(ValueError, match="mug_03"):
         split_of("mug_99")
+
+
+def test_validation_objects_are_the_first_training_object_of_each_category():
+    names = builtin_names()
+    first_train = tuple(
+        next(n for n in names if n.startswith(c + "_") and split_of(n) == "train")
+        for c in CATEGORIES
+    )
+    assert VALIDATION_OBJECTS == first_train
+    assert VALIDATION_OBJECTS == (
+        "bottle_00",
+        "bowl_00",
+        "cup_01",
+        "plate_01",
+        "mug_00",
+        "sugarbowl_00",
+        "teapot_00",
+    )
+    assert not set(VALIDATION_OBJECTS) & TEST_OBJECTS
 
 
 def test_bad_category_and_index():

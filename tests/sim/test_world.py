@@ -106,6 +106,10 @@ def test_protocol_validation():
     with pytest.raises(ValueError, match="unknown protocol"):
         get_protocol("careful")
     assert get_protocol("fast") is FAST
+    with pytest.raises(ValueError, match=r"solver_iterations must be an int >= 1, got 0"):
+        TrialProtocol(solver_iterations=0)
+    with pytest.raises(ValueError, match=r"check_every must be an int >= 1, got 2.5"):
+        TrialProtocol(check_every=2.5)
     with pytest.raises(ValueError, match="max_opening"):
         GripperConfig(max_opening=0.05)
     with pytest.raises(ValueError, match="grip_force"):
