@@ -5,26 +5,25 @@
     pose = planner.plan(obs)                          # (7,) world pose; planner.last_history
     env = gym.make("VRGraspCritic-v0", critic="geometry-aware")   # reward = critic probability
 
-The modules: `cem` (the planner), `prior` (the grasp prior its proposals come from),
-`heuristics` (random and antipodal), `wrappers` (the critic as a reward), `evaluation` (the
-benchmark's episode set, loop and summary), `mining` (label the poses CEM picks, to refine a
-critic), `rl` (stable-baselines3 PPO and SAC; imports torch and SB3, so import it yourself).
+The modules: `scoring` (the `Scorer` and `Planner` protocols), `planners` (every planner by
+name: ``agents.planners.build("cem-antipodal")``), `cem` (the planner), `prior` and `sampling`
+(where its proposals come from), `heuristics` (random and antipodal), `wrappers` (the critic
+as a reward), `evaluation` (the benchmark's episode set, loop and summary), `mining` (label
+the poses CEM picks, to refine a critic), `rl` (stable-baselines3 baselines; imports torch and
+SB3, so import it yourself).
 
-Importing the package registers ``VRGraspCritic-v0`` (`agents.wrappers.make_critic_env`).
+Importing the package registers ``VRGraspCritic-v0`` (`agents.wrappers`, which registers it).
 Dependencies point one way: `agents` imports `critic` and `grasp_env`, never the reverse; torch
 is imported only when a critic is loaded by name or path.
 """
 
-from gymnasium.envs.registration import register, registry
-
+from agents import planners
 from agents.cem import CEMConfig, CEMIteration, CEMPlanner, CEMResult
 from agents.heuristics import AntipodalPlanner, AntipodalScorer, RandomPlanner
 from agents.prior import GraspPrior, load_prior
 from agents.sampling import ProposalConfig
-from agents.scoring import PoseBumpScorer, Scorer, check_scores, score_poses
-from agents.wrappers import CriticReward, make_critic_env
-
-ENV_IDS = ("VRGraspCritic-v0",)
+from agents.scoring import Planner, PoseBumpScorer, Scorer, check_scores, score_poses
+from agents.wrappers import ENV_IDS, CriticReward, make_critic_env
 
 __all__ = [
     "ENV_IDS",
@@ -36,6 +35,7 @@ __all__ = [
     "CEMResult",
     "CriticReward",
     "GraspPrior",
+    "Planner",
     "PoseBumpScorer",
     "ProposalConfig",
     "RandomPlanner",
@@ -43,8 +43,6 @@ __all__ = [
     "check_scores",
     "load_prior",
     "make_critic_env",
+    "planners",
     "score_poses",
 ]
-
-if "VRGraspCritic-v0" not in registry:
-    register(id="VRGraspCritic-v0", entry_point="agents.wrappers:make_critic_env")

@@ -53,14 +53,11 @@ from agents.sampling import (
     position_bounds,
     sample_proposals,
 )
-from agents.scoring import FLIP, Scorer, score_poses
+from agents.scoring import Scorer, score_poses
+from grasp_env.poses import nearest_finger_swap
+from grasp_env.validation import positive_int
 
 __all__ = ["CEMConfig", "CEMIteration", "CEMPlanner", "CEMResult", "RobustPick"]
-
-
-def _positive_int(name: str, value: object, minimum: int = 1) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ValueError(f"CEMConfig.{name} must be an int >= {minimum}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -111,12 +108,12 @@ class CEMConfig:
     proposals: ProposalConfig = field(default_factory=ProposalConfig)
 
     def __post_init__(self) -> None:
-        _positive_int("initial_samples", self.initial_samples)
-        _positive_int("samples_per_iteration", self.samples_per_iteration)
-        _positive_int("iterations", self.iterations, minimum=0)
-        _positive_int("min_elites", self.min_elites, minimum=2)
-        _positive_int("robust_candidates", self.robust_candidates, minimum=0)
-        _positive_int("robust_samples", self.robust_samples)
+        positive_int("CEMConfig.initial_samples", self.initial_samples)
+        positive_int("CEMConfig.samples_per_iteration", self.samples_per_iteration)
+        positive_int("CEMConfig.iterations", self.iterations, minimum=0)
+        positive_int("CEMConfig.min_elites", self.min_elites, minimum=2)
+        positive_int("CEMConfig.robust_candidates", self.robust_candidates, minimum=0)
+        positive_int("CEMConfig.robust_samples", self.robust_samples)
         if not (isinstance(self.prior_fraction, (int, float)) and 0.0 <= self.prior_fraction <= 1):
             raise ValueError(
                 f"CEMConfig.prior_fraction must be in [0, 1], got {self.prior_fraction!r}"
@@ -223,11 +220,7 @@ class CEMResult:
 def _fit(elites: np.ndarray, floor: np.ndarray) -> tuple[np.ndarray, Rotation, np.ndarray]:
     """Gaussian over (position, rotation vector about the mean rotation) of (K, 7) elites."""
     best = Rotation.from_quat(elites[0, 3:])
-    rotations = Rotation.from_quat(elites[:, 3:])
-    direct = (best.inv() * rotations).magnitude()
-    flipped = (best.inv() * rotations * FLIP).magnitude()
-    quats = np.where((flipped < direct)[:, None], (rotations * FLIP).as_quat(), rotations.as_quat())
-    rotations = Rotation.from_quat(quats)
+    rotations, _ = nearest_finger_swap(Rotation.from_quat(elites[:, 3:]), best)
     mean_rotation = best * Rotation.from_rotvec((best.inv() * rotations).as_rotvec().mean(axis=0))
     x = np.concatenate([elites[:, :3], (mean_rotation.inv() * rotations).as_rotvec()], axis=1)
     mean = x.mean(axis=0)

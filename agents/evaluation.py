@@ -14,9 +14,10 @@ those options, so the placement, yaw and camera azimuth are the same for every m
 each episode a planner with a ``reseed(seed)`` method is reseeded with the episode's seed, so an
 episode's result does not depend on which episodes ran before it.
 
-A planner is anything with ``plan(observation) -> (7,) world pose`` (the planners of
-`agents.cem` and `agents.heuristics`) or ``act(observation) -> (6,) action`` (an RL policy;
-the action is converted with the env's `action_to_pose`).
+A planner is anything with ``plan(observation) -> (7,) world pose`` (`agents.scoring.Planner`:
+the planners of `agents.cem` and `agents.heuristics`, by name from `agents.planners`) or
+``act(observation) -> (6,) action`` (an RL policy; the action is converted with the env's
+`action_to_pose`).
 """
 
 from __future__ import annotations
@@ -34,13 +35,12 @@ from grasp_env.camera import ELEVATIONS_DEG
 from grasp_env.objects import list_objects, resolve_object
 from grasp_env.outcomes import OUTCOMES
 from grasp_env.poses import validate_poses
+from grasp_env.validation import positive_int
 
 __all__ = [
-    "METHODS",
     "OUTCOMES",
     "Episode",
     "EpisodeResult",
-    "build_planner",
     "episode_set",
     "run_episodes",
     "summarize",
@@ -138,10 +138,8 @@ def episode_set(
     Returns:
         The episodes, sorted by object, then elevation, then seed.
     """
-    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
-        raise ValueError(f"episodes must be a positive int, got {episodes!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be an int >= 0, got {seed!r}")
+    positive_int("episodes", episodes)
+    positive_int("seed", seed, minimum=0)
     elevations = [float(e) for e in elevations_deg]
     if not elevations or not all(-89.0 <= e <= 89.9 for e in elevations):
         raise ValueError(f"elevations_deg must be degrees in [-89, 89.9], got {elevations_deg!r}")
@@ -192,6 +190,9 @@ def run_episodes(
         )
     from tqdm import tqdm
 
+    from agents.wrappers import check_rig
+
+    check_rig(getattr(planner, "scorer", None), env)
     episodes = list(episodes)
     results: list[EpisodeResult] = []
     bar = tqdm(episodes, desc=desc, disable=not progress, leave=False, dynamic_ncols=True)
@@ -282,48 +283,3 @@ def summarize(results: Sequence[EpisodeResult]) -> dict[str, Any]:
             for key, group in groups.items()
         },
     }
-
-
-METHODS: tuple[str, ...] = (
-    "random",
-    "antipodal",
-    "cem-baseline",
-    "cem-geometry-aware",
-    "cem-geometry-aware-refined",
-)
-"""The benchmark's planners that need no training run (`build_planner`)."""
-
-
-def build_planner(method: str, seed: int = 0, device: str = "cpu") -> Any:
-    """A planner by name, as the benchmark, the demo and ``vrgrasp rl eval`` name them.
-
-    Args:
-        method: ``"random"``, ``"antipodal"``, ``"cem-<critic>"`` (CEM over a shipped critic:
-            ``"cem-geometry-aware"``, ``"cem-geometry-aware-refined"``, ``"cem-baseline"``),
-            ``"cem:<path>"`` (CEM over a critic
-            file, `critic.load`) or ``"rl:<run folder>"`` (a policy `agents.rl.train` saved).
-        seed: The planner's seed (the benchmark reseeds per episode).
-        device: Where a critic or policy runs.
-
-    Returns:
-        An object with ``plan(observation)`` or ``act(observation)``.
-    """
-    from agents.cem import CEMPlanner
-    from agents.heuristics import AntipodalPlanner, RandomPlanner
-
-    if method == "random":
-        return RandomPlanner(seed=seed)
-    if method == "antipodal":
-        return AntipodalPlanner(seed=seed)
-    if method.startswith(("cem-", "cem:")):
-        import critic
-
-        return CEMPlanner(critic.load(method[4:], device=device), seed=seed)
-    if method.startswith("rl:"):
-        from agents.rl import load_policy
-
-        return load_policy(method[3:])
-    raise ValueError(
-        f"unknown method {method!r}; expected one of {list(METHODS)}, 'cem-<shipped critic>', "
-        "'cem:<critic file>' or 'rl:<run folder>'"
-    )

@@ -8,7 +8,6 @@ keeps the last one so a scorer asked many times about one observation pays for i
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -21,44 +20,21 @@ from grasp_env.camera import (
     near_far,
     project_points,
 )
+from grasp_env.observation import GEOMETRY_KEYS, check_observation, observation_key
 
-__all__ = ["TABLE_HEIGHT", "CloudCache", "ObjectCloud", "clears_table", "observation_key"]
+__all__ = ["TABLE_HEIGHT", "CloudCache", "ObjectCloud", "clears_table"]
 
 TABLE_HEIGHT: float = 0.0
 """The table top is the world plane z = 0 (VRGrasp-v0 places objects at z = 0), metres."""
 
-_OBSERVATION_KEYS = ("depth", "mask", "view_matrix", "projection_matrix")
 # Neighbouring pixels further apart in depth than this belong to different surfaces (an edge),
 # so no normal is estimated across them, metres.
 _EDGE_JUMP = 0.01
 
 
 def _checked(observation: Mapping) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    if not isinstance(observation, Mapping):
-        raise TypeError(
-            f"observation must be VRGrasp-v0's observation dict, got {type(observation).__name__}"
-        )
-    missing = [key for key in _OBSERVATION_KEYS if key not in observation]
-    if missing:
-        raise ValueError(f"observation lacks {missing}; pass VRGrasp-v0's observation dict")
-    depth = np.asarray(observation["depth"], dtype=np.float64)
-    if depth.ndim == 3 and depth.shape[2] == 1:
-        depth = depth[:, :, 0]
-    mask = np.asarray(observation["mask"])
-    if mask.ndim == 3 and mask.shape[2] == 1:
-        mask = mask[:, :, 0]
-    if depth.ndim != 2 or mask.shape != depth.shape:
-        raise ValueError(
-            f"observation['depth'] and ['mask'] must be (H, W, 1) of one size, got "
-            f"{np.shape(observation['depth'])} and {np.shape(observation['mask'])}"
-        )
-    view = np.asarray(observation["view_matrix"], dtype=np.float64)
-    proj = np.asarray(observation["projection_matrix"], dtype=np.float64)
-    if view.shape != (16,) or proj.shape != (16,):
-        raise ValueError(
-            f"view_matrix and projection_matrix must be (16,), got {view.shape} and {proj.shape}"
-        )
-    return depth, mask != 0, view, proj
+    obs = check_observation(observation, GEOMETRY_KEYS)
+    return obs["depth"], obs["mask"], obs["view_matrix"], obs["projection_matrix"]
 
 
 def clears_table(
@@ -90,14 +66,6 @@ def clears_table(
     back = lowest - approach_clearance * matrices[:, 2, 2]
     floor = TABLE_HEIGHT + clearance
     return (lowest >= floor) & (back >= floor)
-
-
-def observation_key(observation: Mapping) -> bytes:
-    """A digest of the parts of an observation the geometry depends on (depth, mask, matrices)."""
-    h = hashlib.blake2b(digest_size=16)
-    for key in _OBSERVATION_KEYS:
-        h.update(np.ascontiguousarray(np.asarray(observation[key])).tobytes())
-    return h.digest()
 
 
 @dataclass(frozen=True)
@@ -233,10 +201,7 @@ class CloudCache:
 
     def get(self, observation: Mapping) -> ObjectCloud:
         """The observation's cloud, computed once per distinct observation."""
-        depth, mask, view, proj = _checked(observation)  # validate before hashing
-        key = observation_key(
-            {"depth": depth, "mask": mask, "view_matrix": view, "projection_matrix": proj}
-        )
+        key = observation_key(check_observation(observation, GEOMETRY_KEYS), GEOMETRY_KEYS)
         if key != self._key or self._cloud is None:
             self._cloud = ObjectCloud.from_observation(observation)
             self._key = key

@@ -3,7 +3,7 @@
 Both see only the observation (the masked depth, back-projected: `agents.geometry`) and both
 are scorers (``score(observation, poses)``, usable by `agents.CEMPlanner`) and planners
 (``plan(observation) -> (7,) pose``). Pure numpy and scipy; the gripper's geometry comes from
-`grasp_env.sim.GripperConfig` (a dataclass; importing it opens no simulator connection).
+`grasp_env.gripper.GripperConfig` (data; importing it imports no simulator).
 
 `AntipodalScorer` rates a pose by what lies between its open jaws in the gripper frame (+z
 approach, +y closing):
@@ -36,6 +36,7 @@ from agents.sampling import ProposalConfig, sample_proposals
 from agents.scoring import check_poses
 from grasp_env.gripper import GripperConfig
 from grasp_env.planning import gripper_corners
+from grasp_env.validation import positive_int
 
 __all__ = ["AntipodalPlanner", "AntipodalScorer", "RandomPlanner"]
 
@@ -109,8 +110,7 @@ class AntipodalScorer:
             raise TypeError(f"gripper must be a GripperConfig, got {type(gripper).__name__}")
         counts = (("max_points", max_points), ("min_points", min_points), ("chunk", chunk))
         for name, value in counts:
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} must be a positive int, got {value!r}")
+            positive_int(name, value)
         for name, value in (
             ("contact_band", contact_band),
             ("approach_clearance", approach_clearance),
@@ -258,8 +258,7 @@ class AntipodalPlanner:
         scorer: AntipodalScorer | None = None,
         proposals: ProposalConfig | None = None,
     ) -> None:
-        if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-            raise ValueError(f"samples must be a positive int, got {samples!r}")
+        positive_int("samples", samples)
         self.rng = np.random.default_rng(seed)
         self.samples = samples
         self.scorer = AntipodalScorer() if scorer is None else scorer

@@ -15,7 +15,7 @@ closes the loop as Dex-Net and 6-DOF GraspNet refine their evaluators::
 
 Each mined scene is one VRGrasp-v0 episode on a training object (never a novel one, and
 never one of the critic's validation objects) seen from a training elevation: its
-observation at the critic's 64 x 64 (`critic.data.prepare_views`) and the
+observation at the critic's 64 x 64 (`critic.inputs.prepare_views`) and the
 ``grasps_per_scene`` best poses of the CEM search (the robust selection's candidates, the
 chosen pose among them), each labelled by its own simulated trial from the settled scene.
 Scenes are written in parts to a scene folder (`critic.data.add_scene_part`); a killed run
@@ -37,15 +37,10 @@ import numpy as np
 
 from agents.cem import CEMConfig, CEMPlanner
 from agents.evaluation import Episode, episode_set
+from grasp_env.objects import VALIDATION_OBJECTS
+from grasp_env.validation import positive_int
 
 __all__ = ["MiningConfig", "mine", "mine_scene", "summarize_mining"]
-
-
-def default_excluded_objects() -> tuple[str, ...]:
-    """The critic's validation objects (`critic.train.VALIDATION_OBJECTS`): never mined."""
-    from critic.train import VALIDATION_OBJECTS  # imports torch: only when a config is made
-
-    return VALIDATION_OBJECTS
 
 
 @dataclass(frozen=True)
@@ -60,7 +55,7 @@ class MiningConfig:
         elevations_deg: Camera elevations of the mined views, degrees. Defaults to the
             critic's training elevations (15, 45), so the novel elevations stay novel.
         exclude_objects: Training objects not mined. Defaults to the critic's validation
-            objects (`critic.train.VALIDATION_OBJECTS`), which stay held out.
+            objects (`grasp_env.objects.VALIDATION_OBJECTS`), which stay held out.
         seed: Which episodes (`agents.evaluation.episode_set` seed; the benchmark uses 0).
             Defaults to 1.
         cem: The planner's knobs.
@@ -70,15 +65,13 @@ class MiningConfig:
     grasps_per_scene: int = 16
     part_scenes: int = 50
     elevations_deg: tuple[float, ...] = (15.0, 45.0)
-    exclude_objects: tuple[str, ...] = field(default_factory=lambda: default_excluded_objects())
+    exclude_objects: tuple[str, ...] = VALIDATION_OBJECTS
     seed: int = 1
     cem: CEMConfig = field(default_factory=CEMConfig)
 
     def __post_init__(self) -> None:
         for name in ("scenes", "grasps_per_scene", "part_scenes"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"MiningConfig.{name} must be a positive int, got {value!r}")
+            positive_int(f"MiningConfig.{name}", getattr(self, name))
         if self.cem.robust_candidates and self.grasps_per_scene > self.cem.robust_candidates:
             raise ValueError(
                 f"grasps_per_scene ({self.grasps_per_scene}) exceeds the planner's "
@@ -134,7 +127,8 @@ def _as_scenes(mined: list[dict[str, Any]], digest: str):
     """A `critic.data.SceneSet` of mined scenes (one view each)."""
     import torch
 
-    from critic.data import SceneSet, prepare_views
+    from critic.data import SceneSet
+    from critic.inputs import prepare_views
     from grasp_env.outcomes import OUTCOMES
 
     obs = [m["observation"] for m in mined]
@@ -228,8 +222,7 @@ def mine(
     from critic.data import add_scene_part, scene_folder_parts
 
     config = MiningConfig() if config is None else config
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers must be a positive int, got {workers!r}")
+    positive_int("workers", workers)
     out = pathlib.Path(out)
     episodes = config.episodes()
     meta = {

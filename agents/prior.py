@@ -40,6 +40,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from agents.geometry import ObjectCloud
+from grasp_env.objects import VALIDATION_OBJECTS
+from grasp_env.validation import positive_int
 
 __all__ = [
     "PRIOR_PATH",
@@ -148,8 +150,7 @@ class GraspPrior:
         Returns:
             (n, 7) float64 world poses, xyz metres + quaternion xyzw.
         """
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-            raise ValueError(f"n must be a positive int, got {n!r}")
+        positive_int("n", n)
         anchors = cloud.points[rng.integers(len(cloud.points), size=n)]
         frames, places = anchor_frames(cloud, anchors)
         cells = _cells(places, self.bins)
@@ -246,9 +247,7 @@ def fit_prior(
     from grasp_env.dataset.storage import dataset_digest, read_manifest
 
     if exclude_objects is None:
-        from agents.mining import default_excluded_objects
-
-        exclude_objects = default_excluded_objects()
+        exclude_objects = VALIDATION_OBJECTS
     root = pathlib.Path(data)
     manifest = read_manifest(root)
     units = {

@@ -18,6 +18,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from agents.geometry import TABLE_HEIGHT, ObjectCloud
+from grasp_env.validation import positive_int
 
 __all__ = [
     "ProposalConfig",
@@ -145,8 +146,7 @@ def sample_proposals(
     """
     if not isinstance(rng, np.random.Generator):
         raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"n must be a positive int, got {n!r}")
+    positive_int("n", n)
     index = rng.integers(len(cloud.points), size=n)
     offset = rng.uniform(0.0, config.max_depth_offset, size=n)
     centres = cloud.points[index] + offset[:, None] * cloud.rays[index]

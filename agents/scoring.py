@@ -1,10 +1,12 @@
-"""The scorer interface every planner ranks grasps with, and the check of what a scorer returns.
+"""The two protocols of the agents, `Scorer` and `Planner`, and the check of what a scorer returns.
 
 Anything with ``score(observation, poses) -> probabilities`` is a `Scorer`: the trained critics
-(`critic.GraspCritic`), the heuristics in `agents.heuristics`, a user's own. Planners never
-trust a scorer's output: `score_poses` calls it and checks the result (shape, finite, in
-[0, 1]), naming the scorer in the error. `PoseBumpScorer` is a toy scorer with a known optimum,
-for tests and for timing a planner's own overhead.
+(`critic.GraspCritic`), the heuristics in `agents.heuristics`, a user's own. Anything with
+``plan(observation) -> pose`` and ``reseed(seed)`` is a `Planner`: `agents.cem.CEMPlanner`, the
+heuristics, a user's own (`agents.planners.register_planner` makes it buildable by name).
+Planners never trust a scorer's output: `score_poses` calls it and checks the result (shape,
+finite, in [0, 1]), naming the scorer in the error. `PoseBumpScorer` is a toy scorer with a
+known optimum, for tests and for timing a planner's own overhead.
 """
 
 from __future__ import annotations
@@ -15,9 +17,10 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from grasp_env.poses import validate_poses
+from grasp_env.poses import nearest_finger_swap, validate_poses
 
 __all__ = [
+    "Planner",
     "PoseBumpScorer",
     "Scorer",
     "check_poses",
@@ -26,14 +29,20 @@ __all__ = [
     "symmetric_angle",
 ]
 
-# Rolling a parallel-jaw gripper by 180 degrees about its approach axis swaps the fingers and
-# gives the same grasp.
-FLIP = Rotation.from_euler("z", np.pi)
-
 
 @runtime_checkable
 class Scorer(Protocol):
-    """Ranks grasp poses on one observation."""
+    """Ranks grasp poses on one observation.
+
+    What callers rely on:
+
+    - scores are probabilities: (N,) finite numbers in [0, 1], one per pose, in the poses'
+      order (`score_poses` checks this and names the scorer when it is broken);
+    - a planner asks about the same observation many times (CEM: 5 batches per plan), so a
+      scorer with per-observation work (a critic's image encoding) should do it once and
+      cache it, keyed by the observation's content (`grasp_env.observation.observation_key`);
+    - a score depends on the observation and the pose only, not on what was asked before.
+    """
 
     def score(self, observation: Mapping, poses: np.ndarray) -> np.ndarray:
         """Success probabilities of grasp poses.
@@ -45,6 +54,25 @@ class Scorer(Protocol):
         Returns:
             (N,) probabilities in [0, 1].
         """
+        ...
+
+
+@runtime_checkable
+class Planner(Protocol):
+    """Chooses one grasp pose for an observation.
+
+    What callers rely on: `plan` sees only the observation (no simulator state); every random
+    draw comes from the planner's own generator, so after ``reseed(s)`` the same observation
+    gives the same pose (the benchmark reseeds per episode, so a result does not depend on the
+    order of the episodes).
+    """
+
+    def plan(self, observation: Mapping) -> np.ndarray:
+        """The chosen grasp: (7,) world pose, xyz metres + quaternion xyzw."""
+        ...
+
+    def reseed(self, seed: int) -> None:
+        """Restart the planner's random generator from `seed`."""
         ...
 
 
@@ -142,10 +170,7 @@ def symmetric_angle(quaternions: np.ndarray, reference: Rotation) -> np.ndarray:
     Returns:
         (N,) radians in [0, pi].
     """
-    rotations = Rotation.from_quat(quaternions)
-    direct = (reference.inv() * rotations).magnitude()
-    flipped = (reference.inv() * rotations * FLIP).magnitude()
-    return np.minimum(direct, flipped)
+    return nearest_finger_swap(Rotation.from_quat(quaternions), reference)[1]
 
 
 class PoseBumpScorer:

@@ -5,7 +5,8 @@ probability of the action's pose on the episode's observation. With ``mode="crit
 physics runs (an episode costs a reset, a render and one critic call); with ``mode="both"`` the
 trial runs too and its label lands in ``info``, for measuring how far the two disagree.
 
-`make_critic_env` is the entry point of the registered id (``agents/__init__.py``)::
+`make_critic_env` is the entry point of the id ``VRGraspCritic-v0``, registered when this
+module is imported (``import agents`` imports it)::
 
     env = gym.make("VRGraspCritic-v0", critic="geometry-aware")       # a name or a path
     env = gym.make("VRGraspCritic-v0", critic=my_critic, mode="both")  # or any scorer object
@@ -22,13 +23,28 @@ from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.registration import register, registry
 
 from agents.scoring import Scorer, score_poses
 
-__all__ = ["MODES", "CriticReward", "make_critic_env"]
+__all__ = ["ENV_IDS", "MODES", "CriticReward", "check_rig", "make_critic_env"]
+
+ENV_IDS: tuple[str, ...] = ("VRGraspCritic-v0",)
+"""The env ids this module registers."""
 
 MODES: tuple[str, ...] = ("critic", "both")
 """``"critic"``: the critic's probability and no physics; ``"both"``: the trial runs too."""
+
+
+def check_rig(scorer: object, env: gym.Env) -> None:
+    """Let a scorer that knows its gripper and camera check an env's (`critic.GraspCritic`).
+
+    A critic used with another gripper or camera than it was trained for warns
+    (`critic.api.CriticMismatchWarning`); scorers without a ``check_env`` are not asked.
+    """
+    check = getattr(scorer, "check_env", None)
+    if callable(check):
+        check(env)
 
 
 class CriticReward(gym.Wrapper):
@@ -70,6 +86,7 @@ class CriticReward(gym.Wrapper):
         self.critic = critic
         self.mode = mode
         self._observation: dict[str, np.ndarray] | None = None
+        check_rig(critic, env)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -148,3 +165,7 @@ def make_critic_env(
     import grasp_env  # noqa: F401 - registers VRGrasp-v0
 
     return CriticReward(gym.make("VRGrasp-v0", **env_kwargs), scorer, mode=mode)
+
+
+if "VRGraspCritic-v0" not in registry:
+    register(id="VRGraspCritic-v0", entry_point="agents.wrappers:make_critic_env")

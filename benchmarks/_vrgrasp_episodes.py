@@ -51,14 +51,17 @@ def world_grasp(u, grasp, index: int = 0) -> tuple:
 def candidate_grasps(name: str, rng: np.random.Generator):
     """Object-frame antipodal grasps from the mesh of `name`, in the order they are tried.
 
-    Contact pairs are sampled on the mesh (3000 samples, at most 9.5 cm apart), four approaches
+    Contact pairs are sampled on the mesh (3000 samples, at most the default gripper's
+    `GripperConfig.max_grasp_width` apart), four approaches
     per pair up to 90 degrees of tilt, pulled back 0-3 cm along the approach so the
     fingertips, not the palm, reach the contacts.
     """
     from grasp_env import load_mesh
     from grasp_env.grasps import antipodal_pairs, grasps_from_pairs
+    from grasp_env.gripper import GripperConfig
 
-    pairs = antipodal_pairs(load_mesh(name), rng, n_samples=3000, max_width=0.095)
+    width = GripperConfig().max_grasp_width
+    pairs = antipodal_pairs(load_mesh(name), rng, n_samples=3000, max_width=width)
     return grasps_from_pairs(
         pairs, rng, approaches_per_pair=4, max_tilt_deg=90.0, depth_offset=(-0.03, 0.0)
     )

@@ -55,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
     import grasp_env  # noqa: F401 - registers VRGrasp-v0
     from agents.cem import CEMConfig, CEMPlanner
     from agents.evaluation import episode_set, run_episodes, summarize
-    from critic.train import VALIDATION_OBJECTS
+    from grasp_env.objects import VALIDATION_OBJECTS
 
     sources = {"validation": list(VALIDATION_OBJECTS), "novel": "test"}
     runs = {name: ("geometry-aware", CEMConfig(**kw)) for name, kw in VARIANTS.items()}

@@ -87,20 +87,25 @@ def scoring(kind: str, obs: dict, n_poses: int, repeats: int) -> dict:
 
 
 def training(data: str, steps: int) -> dict:
+    from critic import batches as B
     from critic import train as T
     from critic.data import pack_scenes
 
     scenes = pack_scenes(data, "train", T.TRAIN_ELEVATIONS, progress=False)
     out = {}
     shape_cfg = T.ShapeTrainConfig()
-    pool = T._usable_scenes(scenes, shape_cfg.elevations)
+    pool = B.usable_scenes(scenes, shape_cfg.elevations)
     torch.manual_seed(0)
     net = T.ShapeNet(shape_cfg.model)
     opt = torch.optim.Adam(net.parameters())
 
     def shape_step(i=[0]):  # noqa: B006 - a step counter across calls
         i[0] += 1
-        batch = T.shape_batch(scenes, shape_cfg, np.random.default_rng(i[0]), pool)
+        c = shape_cfg
+        rng = np.random.default_rng(i[0])
+        batch = B.shape_batch(
+            scenes, pool, rng, c.batch_scenes, c.supervision_views, c.target_stride, c.elevations
+        )
         loss, _ = T.shape_loss(net, batch, shape_cfg, scenes.width, scenes.height)
         opt.zero_grad()
         loss.backward()
@@ -116,15 +121,20 @@ def training(data: str, steps: int) -> dict:
     for kind in ("baseline", "geometry-aware"):
         cfg = T.OutcomeTrainConfig(model=OutcomeConfig(kind=kind))
         model = build_outcome(cfg.model)
-        if kind == "geometry-aware":
-            model.shape.requires_grad_(False)
-            model.shape.eval()
-        params = [p for p in model.parameters() if p.requires_grad]
-        opt2 = torch.optim.Adam(params)
+        opt2 = torch.optim.Adam(model.parameter_groups(1e-3, False, 0.1))  # shape frozen
 
         def outcome_step(i=[0], model=model, opt2=opt2, cfg=cfg):  # noqa: B006
             i[0] += 1
-            batch = T._train_outcome_batch(scenes, cfg, np.random.default_rng(i[0]), pool)
+            batch = B.draw_outcome_batch(
+                scenes,
+                np.random.default_rng(i[0]),
+                pool,
+                np.zeros(0, np.int64),
+                cfg.batch_scenes,
+                cfg.grasps_per_scene,
+                cfg.extra_fraction,
+                cfg.elevations,
+            )
             loss, _ = T.outcome_loss(model, batch, None)
             opt2.zero_grad()
             loss.backward()

@@ -48,56 +48,16 @@ def custom_objects() -> list[str]:
     return [os.path.join(pybullet_data.getDataPath(), name) for name in CUSTOM_OBJECTS]
 
 
-def method_info(method: str) -> dict:
-    """A method's label and budget, for the table."""
-    if method.startswith("rl:"):
-        run = json.loads((pathlib.Path(method[3:]) / "config.json").read_text())
-        config = run.get("config", {})
-        label = f"{config.get('algo', '?').upper()}, {config.get('reward', '?')} reward"
-        return {
-            "label": label,
-            "short": f"{config.get('algo', '?').upper()} {config.get('reward', '?')}",
-            "budget": {
-                "steps": config.get("steps"),
-                "train_minutes": round(run.get("wall_s", float("nan")) / 60.0, 1),
-                "episodes_per_s": run.get("episodes_per_s"),
-            },
-        }
-    labels = {
-        "random": "random poses near the object",
-        "antipodal": "antipodal heuristic (1,000 proposals ranked)",
-        "cem-baseline": "CEM, baseline critic",
-        "cem-geometry-aware": "CEM, geometry-aware critic",
-        "cem-geometry-aware-refined": "CEM, geometry-aware critic refined on mined failures",
-    }
-    shorts = {
-        "random": "random",
-        "antipodal": "antipodal",
-        "cem-baseline": "CEM baseline",
-        "cem-geometry-aware": "CEM GA",
-        "cem-geometry-aware-refined": "CEM GA refined",
-    }
-    budget = {}
-    if method.startswith(("cem-", "cem:")):
-        from agents.cem import CEMConfig
-
-        budget = {"poses_scored_per_plan": CEMConfig().total_samples}
-    return {
-        "label": labels.get(method, method),
-        "short": shorts.get(method, method),
-        "budget": budget,
-    }
-
-
 def run_method(method: str, episode_sets: dict, progress: bool) -> dict:
     import gymnasium as gym
 
     import grasp_env  # noqa: F401 - registers VRGrasp-v0
-    from agents.evaluation import build_planner, run_episodes, summarize
+    from agents import planners
+    from agents.evaluation import run_episodes, summarize
 
-    planner = build_planner(method)
+    planner = planners.build(method)
     env = gym.make("VRGrasp-v0")
-    out = {**method_info(method), "sets": {}}
+    out = {**planners.describe(method), "sets": {}}
     try:
         for name, episodes in episode_sets.items():
             start = time.perf_counter()
@@ -234,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
         "--methods",
         nargs="*",
         default=None,
-        help="planners (default: agents.evaluation.METHODS)",
+        help="planners by name (agents.planners; default: agents.planners.BENCHMARK)",
     )
     parser.add_argument("--rl", nargs="*", default=[], help="RL run folders (vrgrasp rl train)")
     parser.add_argument("--novel", type=int, default=252, help="episodes on the novel objects")
@@ -262,11 +222,12 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(1)
-    from agents.evaluation import METHODS, episode_set
+    from agents.evaluation import episode_set
+    from agents.planners import BENCHMARK
 
     if args.quick:
         args.novel, args.train, args.custom = 21, 14, 12
-    methods = list(METHODS if args.methods is None else args.methods)
+    methods = list(BENCHMARK if args.methods is None else args.methods)
     methods += [f"rl:{run}" for run in args.rl]
     sizes = {"novel": args.novel, "train": args.train, "custom": args.custom}
     sources = {"novel": "test", "train": "train", "custom": custom_objects()}

@@ -4,6 +4,7 @@
     c = critic.load("geometry-aware")           # or "baseline", or a checkpoint path
     p = c.score(obs, poses)                     # (N, 7) world poses -> (N,) probabilities
     occupancy, lower = c.predict_shape(obs)     # (32, 32, 32) in the world-aligned grid
+    c.check_env(env)                            # warns if env's gripper or camera differ
 
 This package imports torch and never pybullet; it reads data through `grasp_env.dataset` and
 cameras through `grasp_env.camera`.
@@ -11,11 +12,11 @@ cameras through `grasp_env.camera`.
 
 from grasp_env import __version__
 
-__all__ = ["GraspCritic", "load", "__version__"]
+__all__ = ["SHIPPED", "CriticMismatchWarning", "GraspCritic", "load", "__version__"]
 
 
 def __getattr__(name: str):
-    if name in ("GraspCritic", "load"):
+    if name in ("SHIPPED", "CriticMismatchWarning", "GraspCritic", "load"):
         from critic import api
 
         return getattr(api, name)

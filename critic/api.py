@@ -4,12 +4,20 @@
     c = critic.load("geometry-aware")            # shipped weights, or "baseline", or a path
     p = c.score(obs, poses)                      # obs from VRGrasp-v0; poses (N, 7) -> (N,)
     occupancy, lower = c.predict_shape(obs)      # (32, 32, 32) and the grid's lower corner
+    c.check_env(env)                             # warns if env's gripper or camera differ
 
-`score` encodes the image once (and remembers the last observation it encoded, so a planner
-that scores the same observation many times pays for it once), then scores the poses in
-batches. Inputs are checked: an observation must be VRGrasp-v0's (128 x 128 RGBD with its
-camera matrices), poses (N, 7) finite with unit quaternions (xyzw). Shipped weights live in
-``critic/weights/`` beside a JSON of the recipe and the metrics they reached.
+An observation's way through `score` is one line: checked (`grasp_env.observation`), reduced
+to the networks' 64 x 64 and turned into per-view inputs once (`critic.inputs.view_batch`),
+encoded once (`OutcomeNet.encode`; the last observation's encoding is remembered, so a planner
+that scores the same observation many times pays for it once), then the poses are scored in
+batches (`OutcomeNet.score`). Inputs are checked: an observation must be VRGrasp-v0's (128 x
+128 RGBD with its camera matrices), poses (N, 7) finite with unit quaternions (xyzw).
+
+A critic knows the gripper it scores grasps of (its model config) and the camera its data was
+rendered with (recorded at training); `check_env` / `check_compatible` say when an env differs,
+as a `CriticMismatchWarning` or, with ``strict=True``, a ValueError. Shipped weights live in
+``critic/weights/`` beside a JSON card of the recipe, the gripper, the camera and the metrics
+they reached. Every file is read without running code (`critic.checkpoint`).
 """
 
 from __future__ import annotations
@@ -19,24 +27,34 @@ import hashlib
 import json
 import os
 import pathlib
-import typing
+import warnings
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 import torch
 
-from critic.data import IMAGE_SIZE, prepare_views, read_torch_dict
-from critic.inputs import pose_batch, pose_rotations, view_batch
-from critic.models import EncoderConfig, GeometryAwareNet, OutcomeConfig, ShapeConfig, build_outcome
+from critic.checkpoint import config_from_dict, config_to_dict, read_torch_dict, save_torch_atomic
+from critic.inputs import IMAGE_SIZE, pose_rotations, prepare_views, view_batch
+from critic.models import OutcomeConfig, OutcomeNet, build_outcome
+from grasp_env import __version__
+from grasp_env.camera import CameraConfig
+from grasp_env.files import write_json_atomic
+from grasp_env.gripper import GripperConfig
+from grasp_env.observation import check_observation, observation_key
 from grasp_env.poses import validate_poses
+from grasp_env.validation import positive_int
 
 __all__ = [
     "SHIPPED",
+    "CriticMismatchWarning",
     "GraspCritic",
     "export_weights",
     "load",
+    "outcome_config",
     "read_card",
     "record_metrics",
+    "resolve_weights",
     "weights_dir",
 ]
 
@@ -44,11 +62,11 @@ SHIPPED: tuple[str, ...] = ("geometry-aware", "baseline", "geometry-aware-refine
 """Names of the critics shipped with the package."""
 WEIGHTS_FORMAT = "vrgrasp-critic-weights"
 UNIT_TOLERANCE = 1e-3
-_CONFIGS = {
-    "OutcomeConfig": OutcomeConfig,
-    "ShapeConfig": ShapeConfig,
-    "EncoderConfig": EncoderConfig,
-}
+_CAMERA_IGNORED = ("renderer",)  # how an image is rendered, not what it shows
+
+
+class CriticMismatchWarning(UserWarning):
+    """A critic is used with another gripper or camera than it was trained for."""
 
 
 def weights_dir() -> pathlib.Path:
@@ -56,92 +74,55 @@ def weights_dir() -> pathlib.Path:
     return pathlib.Path(__file__).resolve().parent / "weights"
 
 
-def _config_from_dict(cls: type, data: Mapping) -> typing.Any:
-    """Rebuild a (nested) frozen config; unknown or missing keys raise ValueError."""
-    hints = typing.get_type_hints(cls)
-    names = {f.name for f in dataclasses.fields(cls)}
-    if set(data) != names:
-        raise ValueError(
-            f"{cls.__name__} fields differ: expected {sorted(names)}, got {sorted(data)}"
-        )
-    kwargs = {}
-    for name, value in data.items():
-        hint = hints[name]
-        target = _CONFIGS.get(getattr(hint, "__name__", ""))
-        if target is not None:
-            kwargs[name] = _config_from_dict(target, value)
-        elif isinstance(value, list):
-            kwargs[name] = tuple(value)
-        else:
-            kwargs[name] = value
-    return cls(**kwargs)
+def outcome_config(data: Mapping) -> OutcomeConfig:
+    """The outcome network's config recorded in a checkpoint or weights file.
+
+    Files written before configs recorded the gripper scored grasps of the default gripper,
+    the only one there was.
+
+    Raises:
+        ValueError: if the recorded config is not an `OutcomeConfig`.
+    """
+    return config_from_dict(
+        OutcomeConfig, data["model_config"], defaults={"gripper": GripperConfig()}
+    )
 
 
 def _check_observation(observation: Mapping) -> dict[str, np.ndarray]:
-    if not isinstance(observation, Mapping):
-        raise TypeError(
-            f"observation must be a dict (VRGrasp-v0's), got {type(observation).__name__}"
-        )
-    missing = [
-        k
-        for k in ("rgb", "depth", "mask", "view_matrix", "projection_matrix")
-        if k not in observation
-    ]
-    if missing:
-        raise ValueError(f"observation lacks {missing}; pass VRGrasp-v0's observation dict")
+    """`grasp_env.observation.check_observation`, plus the critic's own image size."""
+    obs = check_observation(observation)
     side = 2 * IMAGE_SIZE
-    rgb = np.asarray(observation["rgb"])
-    if rgb.shape != (side, side, 3) or rgb.dtype != np.uint8:
+    if obs["rgb"].shape != (side, side, 3):
         raise ValueError(
-            f"observation['rgb'] must be ({side}, {side}, 3) uint8, got {rgb.shape} {rgb.dtype}"
+            f"observation['rgb'] must be ({side}, {side}, 3) uint8, got {obs['rgb'].shape}: the "
+            f"critic reads the {side} x {side} camera it was trained with"
         )
-    depth = np.asarray(observation["depth"])
-    if depth.shape not in ((side, side), (side, side, 1)) or not np.issubdtype(
-        depth.dtype, np.floating
-    ):
-        raise ValueError(
-            f"observation['depth'] must be ({side}, {side}, 1) float metres, got "
-            f"{depth.shape} {depth.dtype}"
-        )
-    if not np.isfinite(depth).all():
-        raise ValueError("observation['depth'] holds non-finite values")
-    mask = np.asarray(observation["mask"])
-    if mask.shape not in ((side, side), (side, side, 1)):
-        raise ValueError(f"observation['mask'] must be ({side}, {side}, 1), got {mask.shape}")
-    out = {
-        "rgb": rgb,
-        "depth": depth.reshape(side, side).astype(np.float32),
-        "mask": mask.reshape(side, side),
+    return {
+        "rgb": obs["rgb"],
+        "depth": obs["depth"].astype(np.float32),
+        "mask": obs["mask"],
+        "view_matrix": obs["view_matrix"].astype(np.float32),
+        "projection_matrix": obs["projection_matrix"].astype(np.float32),
     }
-    for key in ("view_matrix", "projection_matrix"):
-        m = np.asarray(observation[key], dtype=np.float64)
-        if m.shape != (16,) or not np.isfinite(m).all():
-            raise ValueError(f"observation[{key!r}] must be 16 finite numbers, got {m.shape}")
-        out[key] = m.astype(np.float32)
-    return out
-
-
-def _check_poses(poses) -> np.ndarray:
-    return validate_poses(poses, unit_tolerance=UNIT_TOLERANCE)
 
 
 class GraspCritic:
     """A trained grasp-outcome predictor.
 
     Args:
-        model: A `BaselineNet` or `GeometryAwareNet`.
-        meta: What the weights carry: kind, model config, recipe, metrics, version, digest.
+        model: An outcome network (`critic.models.OutcomeNet`).
+        meta: What the weights carry: kind, model config, recipe, metrics, version, digest,
+            and the camera their data was rendered with (``meta["camera"]``, if recorded).
         device: ``"cpu"`` (default) or a CUDA device.
     """
 
-    def __init__(self, model: torch.nn.Module, meta: dict, device: str | torch.device = "cpu"):
+    def __init__(self, model: OutcomeNet, meta: dict, device: str | torch.device = "cpu"):
         self.device = torch.device(device)
         self.model = model.to(self.device).eval()
         self.meta = meta
         self.kind: str = meta["kind"]
         self._cache_key: bytes | None = None
-        self._cache: dict | None = None
-        self._needs_crop = isinstance(model, GeometryAwareNet)
+        self._cache: tuple[dict, dict] | None = None
 
     def __repr__(self) -> str:
         return f"GraspCritic(kind={self.kind!r}, device={str(self.device)!r})"
@@ -151,35 +132,115 @@ class GraspCritic:
         """The metrics recorded with the weights (evaluation figures)."""
         return dict(self.meta.get("metrics", {}))
 
-    # -- per observation --------------------------------------------------------------------
-    def _views(self, obs: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
-        rgb, depth, mask = prepare_views(obs["rgb"][None], obs["depth"][None], obs["mask"][None])
-        side = 2 * IMAGE_SIZE
-        return view_batch(
-            torch.from_numpy(rgb),
-            torch.from_numpy(depth.astype(np.float32)),
-            torch.from_numpy(mask),
-            torch.from_numpy(obs["view_matrix"][None]),
-            torch.from_numpy(obs["projection_matrix"][None]),
-            side,
-            side,
+    @property
+    def gripper(self) -> GripperConfig:
+        """The gripper the critic scores grasps of."""
+        return self.model.config.gripper
+
+    @property
+    def camera(self) -> CameraConfig | None:
+        """The camera the critic's training data was rendered with, or None if unrecorded."""
+        record = self.meta.get("camera")
+        return None if record is None else CameraConfig(**record)
+
+    # -- what the critic was trained for ----------------------------------------------------
+    def mismatches(
+        self, gripper: GripperConfig | None = None, camera: CameraConfig | None = None
+    ) -> list[str]:
+        """How a gripper and a camera differ from what the critic was trained for.
+
+        Args:
+            gripper: The gripper grasps will be tried with; None skips the check.
+            camera: The camera observations will come from; None skips the check.
+
+        Returns:
+            One line per differing field (empty when they match). A critic that recorded no
+            camera (an untrained one built in memory) is not checked for it.
+        """
+        found = []
+        if gripper is not None:
+            own = dataclasses.asdict(self.gripper)
+            for name, value in dataclasses.asdict(gripper).items():
+                if value != own[name]:
+                    found.append(f"gripper.{name} is {value!r}, the critic's is {own[name]!r}")
+        if camera is not None and self.camera is not None:
+            own = dataclasses.asdict(self.camera)
+            for name, value in dataclasses.asdict(camera).items():
+                if name not in _CAMERA_IGNORED and value != own[name]:
+                    found.append(f"camera.{name} is {value!r}, the critic's is {own[name]!r}")
+        return found
+
+    def check_compatible(
+        self,
+        gripper: GripperConfig | None = None,
+        camera: CameraConfig | None = None,
+        strict: bool = False,
+    ) -> list[str]:
+        """Warn (or raise) if a gripper or camera differs from what the critic was trained for.
+
+        The critic's probabilities are only calibrated for its own gripper and camera; with
+        others they may still rank grasps usefully, which is for the user to decide.
+
+        Args:
+            gripper: The gripper grasps will be tried with; None skips the check.
+            camera: The camera observations will come from; None skips the check.
+            strict: Raise instead of warning.
+
+        Returns:
+            The differences (`mismatches`).
+
+        Raises:
+            ValueError: with ``strict=True``, listing the differences.
+        """
+        found = self.mismatches(gripper, camera)
+        if found:
+            message = f"the {self.kind!r} critic ({self.meta.get('path', 'in memory')}) " + (
+                "was trained for another gripper or camera: " + "; ".join(found)
+            )
+            if strict:
+                raise ValueError(message)
+            warnings.warn(message, CriticMismatchWarning, stacklevel=2)
+        return found
+
+    def check_env(self, env: Any, strict: bool = False) -> list[str]:
+        """`check_compatible` against a VRGrasp-v0 env's gripper and camera.
+
+        Args:
+            env: A VRGrasp-v0 env (wrapped or not): its ``unwrapped.gripper`` and
+                ``unwrapped.camera`` are compared.
+            strict: Raise instead of warning.
+
+        Returns:
+            The differences (`mismatches`).
+        """
+        base = getattr(env, "unwrapped", env)
+        return self.check_compatible(
+            getattr(base, "gripper", None), getattr(base, "camera", None), strict
         )
 
+    # -- per observation --------------------------------------------------------------------
     def _encode(self, observation: Mapping) -> tuple[dict, dict]:
+        """The observation's per-view inputs and their encoding, computed once per observation."""
         obs = _check_observation(observation)
-        h = hashlib.blake2b(digest_size=16)
-        for key in ("rgb", "depth", "mask", "view_matrix", "projection_matrix"):
-            h.update(np.ascontiguousarray(obs[key]).tobytes())
-        key = h.digest()
-        if key != self._cache_key:
-            views = self._views(obs)
+        key = observation_key(obs)
+        if key != self._cache_key or self._cache is None:
+            rgb, depth, mask = prepare_views(
+                obs["rgb"][None], obs["depth"][None], obs["mask"][None]
+            )
+            side = 2 * IMAGE_SIZE
+            views = view_batch(
+                torch.from_numpy(rgb),
+                torch.from_numpy(depth.astype(np.float32)),
+                torch.from_numpy(mask),
+                torch.from_numpy(obs["view_matrix"][None]),
+                torch.from_numpy(obs["projection_matrix"][None]),
+                side,
+                side,
+            )
             with torch.inference_mode():
-                encoded = self.model.encode(**self._to_device(views))
+                encoded = self.model.encode({k: v.to(self.device) for k, v in views.items()})
             self._cache_key, self._cache = key, (views, encoded)
         return self._cache
-
-    def _to_device(self, batch: dict) -> dict:
-        return {k: v.to(self.device) for k, v in batch.items()}
 
     def score(self, observation: Mapping, poses, batch_size: int = 8192) -> np.ndarray:
         """Success probabilities of grasp poses on one observation.
@@ -199,10 +260,9 @@ class GraspCritic:
                 non-unit quaternions).
             TypeError: for inputs of the wrong type.
         """
-        arr = _check_poses(poses)
-        if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
-            raise ValueError(f"batch_size must be a positive int, got {batch_size!r}")
-        views, encoded = self._encode(observation)
+        arr = validate_poses(poses, unit_tolerance=UNIT_TOLERANCE)
+        positive_int("batch_size", batch_size)
+        _, encoded = self._encode(observation)
         out = np.empty(len(arr))
         rotation_all = pose_rotations(arr[:, 3:])
         with torch.inference_mode():
@@ -210,10 +270,9 @@ class GraspCritic:
                 chunk = slice(start, start + batch_size)
                 position = torch.from_numpy(arr[chunk, :3].astype(np.float32))[None]
                 rotation = torch.from_numpy(rotation_all[chunk])[None]
-                per_pose = self._to_device(
-                    pose_batch(position, rotation, views, with_crop=self._needs_crop)
+                logits = self.model.score(
+                    encoded, position.to(self.device), rotation.to(self.device)
                 )
-                logits = self.model.score(encoded, **per_pose)
                 out[chunk] = torch.sigmoid(logits[0].double()).cpu().numpy()
         return out
 
@@ -229,14 +288,11 @@ class GraspCritic:
             lower: (3,) float64, the grid's lower corner, world, metres.
 
         Raises:
-            ValueError: for the baseline critic (it has no shape network) or a bad observation.
+            ValueError: for a critic without a shape network (the baseline) or a bad
+                observation.
         """
-        if not isinstance(self.model, GeometryAwareNet):
-            raise ValueError(
-                f"the {self.kind!r} critic has no shape network; load 'geometry-aware'"
-            )
         views, encoded = self._encode(observation)
-        occupancy = encoded["volume"][0, 0].float().cpu().numpy()
+        occupancy = self.model.occupancy(encoded)[0].float().cpu().numpy()
         return occupancy, views["lower"][0].double().numpy()
 
 
@@ -292,19 +348,16 @@ def load(name_or_path: str | os.PathLike = "geometry-aware", device: str = "cpu"
         ValueError: naming the file, if it is corrupt, of another configuration, or written
             by an incompatible version.
     """
-    import critic
-
     path, data = resolve_weights(name_or_path)
     card = read_card(path)
     major = str(data.get("version", "")).split(".")[:2]
-    if major != critic.__version__.split(".")[:2]:
+    if major != __version__.split(".")[:2]:
         raise ValueError(
             f"{path} was written by vrgrasp {data.get('version')!r}; this is "
-            f"{critic.__version__} (retrain, or use the matching version)"
+            f"{__version__} (retrain, or use the matching version)"
         )
     try:
-        config = _config_from_dict(OutcomeConfig, data["model_config"])
-        model = build_outcome(config)
+        model = build_outcome(outcome_config(data))
         state = {k: v.float() for k, v in data["model"].items()}
         model.load_state_dict(state, strict=True)
     except (KeyError, TypeError, ValueError, RuntimeError) as err:
@@ -313,6 +366,9 @@ def load(name_or_path: str | os.PathLike = "geometry-aware", device: str = "cpu"
     meta["path"] = str(path)
     if card is not None:
         meta["metrics"] = card.get("metrics", {})
+        meta.setdefault("camera", card.get("camera"))
+    if meta.get("camera") is None:
+        meta.pop("camera", None)
     return GraspCritic(model, meta, device)
 
 
@@ -337,10 +393,12 @@ def export_weights(
     shipped = {
         "format": WEIGHTS_FORMAT,
         "kind": data["kind"],
-        "model_config": data["model_config"],
+        "model_config": config_to_dict(outcome_config(data)),
         "model": {k: v.half() if v.is_floating_point() else v for k, v in data["model"].items()},
+        "gripper": config_to_dict(outcome_config(data).gripper),
+        "camera": data.get("camera"),
         "version": data["version"],
-        "torch": data["torch"],
+        "torch": str(data["torch"]),
         "data_digest": data["data_digest"],
         "train_config": data["train_config"],
         "train_step": data["step"],
@@ -349,10 +407,7 @@ def export_weights(
         "shape_source": data.get("shape_source"),
         "recipe": {**_default_recipe(), **(recipe or {})},
     }
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp")
-    torch.save(shipped, tmp)
-    os.replace(tmp, out)
+    save_torch_atomic(shipped, out)
     card = {k: v for k, v in shipped.items() if k != "model"}
     card["sha256"] = hashlib.sha256(out.read_bytes()).hexdigest()
     card["size_bytes"] = out.stat().st_size
@@ -377,10 +432,7 @@ def _card_path(weights: pathlib.Path) -> pathlib.Path:
 
 
 def _write_card(weights: pathlib.Path, card: dict) -> None:
-    path = _card_path(weights)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(card, indent=1, sort_keys=True) + "\n")
-    os.replace(tmp, path)
+    write_json_atomic(_card_path(weights), card)
 
 
 def read_card(weights: str | os.PathLike) -> dict | None:

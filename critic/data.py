@@ -25,8 +25,13 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from critic.checkpoint import config_to_dict, read_torch_dict, save_torch_atomic
+from critic.inputs import IMAGE_SIZE, PIXEL_OFFSET, PIXEL_STRIDE, prepare_views
+from grasp_env.camera import CameraConfig
 from grasp_env.dataset import load_shard
 from grasp_env.dataset.storage import dataset_digest, read_manifest
+from grasp_env.files import atomic_path, write_json_atomic
+from grasp_env.gripper import GripperConfig
 from grasp_env.objects import CATEGORIES
 
 __all__ = [
@@ -36,6 +41,7 @@ __all__ = [
     "SCENE_FOLDER_MANIFEST",
     "SceneSet",
     "add_scene_part",
+    "dataset_rig",
     "load_scene_folder",
     "load_scenes",
     "merge_scenes",
@@ -46,12 +52,6 @@ __all__ = [
     "scene_folder_parts",
 ]
 
-IMAGE_SIZE: int = 64
-"""Side of the images the critic's networks see, pixels."""
-PIXEL_STRIDE: int = 2
-"""Subsampling of the dataset's 128 x 128 views to `IMAGE_SIZE` (depth and mask)."""
-PIXEL_OFFSET: int = 1
-"""Which pixel of each 2 x 2 block depth and mask keep (see `critic.projection`)."""
 PACK_VERSION = 1
 SCENE_FOLDER_MANIFEST = "scenes.json"
 """The manifest of a scene folder (`add_scene_part`): its parts, their sha256, its metadata."""
@@ -74,7 +74,7 @@ class SceneSet:
         grasp_pose: (G, 7) float32, world xyz metres + quaternion xyzw.
         grasp_success: (G,) float32 in {0, 1}.
         grasp_scene: (G,) int64.
-        grasp_outcome: (G,) int64 (index into `grasp_env.sim.OUTCOMES`).
+        grasp_outcome: (G,) int64 (index into `grasp_env.outcomes.OUTCOMES`).
         grasp_perturb_m: (G,) float32, position perturbation from the demonstration, metres.
         grasp_perturb_deg: (G,) float32, angular perturbation, degrees.
         objects: object names; categories: their categories.
@@ -134,64 +134,10 @@ class SceneSet:
         return self._scene_grasps[scene]
 
 
-def read_torch_dict(path: str | os.PathLike, what: str) -> dict:
-    """Load a dict saved with `torch.save` (checkpoints, weights), CPU tensors.
-
-    Args:
-        path: The file.
-        what: What it should be, for the messages ("checkpoint", "critic weights").
-
-    Raises:
-        FileNotFoundError: if it does not exist.
-        ValueError: naming the file, if it cannot be read or holds no dict.
-    """
-    path = pathlib.Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no {what} at {path}")
-    try:
-        data = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as err:  # noqa: BLE001 - torch raises many types for a damaged file
-        raise ValueError(f"{what} {path} is corrupt or unreadable: {err}") from err
-    if not isinstance(data, dict):
-        raise ValueError(f"{what} {path} holds a {type(data).__name__}, not a dict")
-    return data
-
-
 def _group_by(keys: np.ndarray, n: int) -> list[np.ndarray]:
     order = np.argsort(keys, kind="stable")
     bounds = np.searchsorted(keys[order], np.arange(n + 1))
     return [order[bounds[i] : bounds[i + 1]] for i in range(n)]
-
-
-def prepare_views(rgb: np.ndarray, depth: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Reduce 128 x 128 views to what the critic sees (`IMAGE_SIZE`).
-
-    Args:
-        rgb: (V, H, W, 3) uint8.
-        depth: (V, H, W) float32 metres.
-        mask: (V, H, W) uint8.
-
-    Returns:
-        rgb (V, 3, h, w) uint8 (2 x 2 means), depth (V, h, w) float16 and mask (V, h, w) uint8
-        (pixel ``(2i + 1, 2j + 1)`` of the original), ``h = H // 2``.
-
-    Raises:
-        ValueError: for images whose size is not twice `IMAGE_SIZE`.
-    """
-    if rgb.ndim != 4 or rgb.shape[-1] != 3 or rgb.shape[1:3] != (2 * IMAGE_SIZE,) * 2:
-        raise ValueError(
-            f"views must be (V, {2 * IMAGE_SIZE}, {2 * IMAGE_SIZE}, 3) RGB, got {rgb.shape}"
-        )
-    v, h, w, _ = rgb.shape
-    small = rgb.reshape(v, h // 2, 2, w // 2, 2, 3).astype(np.float32).mean((2, 4))
-    rgb_small = np.rint(small).astype(np.uint8).transpose(0, 3, 1, 2)
-    depth_small = depth[:, PIXEL_OFFSET::PIXEL_STRIDE, PIXEL_OFFSET::PIXEL_STRIDE]
-    mask_small = mask[:, PIXEL_OFFSET::PIXEL_STRIDE, PIXEL_OFFSET::PIXEL_STRIDE]
-    return (
-        np.ascontiguousarray(rgb_small),
-        np.ascontiguousarray(depth_small.astype(np.float16)),
-        np.ascontiguousarray((mask_small > 0).astype(np.uint8)),
-    )
 
 
 def _cache_key(digest: str, split: str, elevations, objects) -> str:
@@ -251,19 +197,38 @@ def pack_scenes(
         raise ValueError(f"{root} holds no {split!r} units for objects={objects}")
     digest = dataset_digest(entries)
     path = root / "critic_cache" / f"{split}-{_cache_key(digest, split, elevations, objects)}.pt"
+    scenes = None
     if cache and path.is_file():
         try:
-            return _from_state(torch.load(path, weights_only=False))
-        except Exception:  # noqa: BLE001 - any unreadable cache is rebuilt from the shards
+            scenes = _from_state(read_torch_dict(path, "scene cache"))
+        except ValueError:  # an unreadable, stale or foreign cache is rebuilt from the shards
             path.unlink(missing_ok=True)
-    scenes = _pack(root, entries, elevations, digest, progress)
-    scenes.meta = {"split": split, "elevations": elevations, "units": len(entries)}
-    if cache:
-        path.parent.mkdir(exist_ok=True)
-        tmp = path.with_suffix(f".tmp-{os.getpid()}")
-        torch.save(_to_state(scenes), tmp)
-        os.replace(tmp, path)
+    if scenes is None:
+        scenes = _pack(root, entries, elevations, digest, progress)
+        scenes.meta = {"split": split, "elevations": elevations, "units": len(entries)}
+        if cache:
+            save_torch_atomic(_to_state(scenes), path)
+    scenes.meta.update(dataset_rig(manifest))
     return scenes
+
+
+def dataset_rig(manifest: dict) -> dict[str, dict]:
+    """The gripper and camera a dataset was made with, as its manifest records them.
+
+    Datasets generated before manifests recorded them were made with the default gripper
+    and the preset's image size on the default camera, the only ones there were.
+
+    Returns:
+        {"gripper": `GripperConfig` fields, "camera": `CameraConfig` fields}.
+    """
+    preset = manifest.get("preset", {})
+    camera = CameraConfig(
+        width=preset.get("image_width", 128), height=preset.get("image_height", 128)
+    )
+    return {
+        "gripper": manifest.get("gripper") or config_to_dict(GripperConfig()),
+        "camera": manifest.get("camera") or config_to_dict(camera),
+    }
 
 
 def _pack(root, entries, elevations, digest, progress) -> SceneSet:
@@ -349,9 +314,12 @@ def _to_state(scenes: SceneSet) -> dict:
 
 def _from_state(state: dict) -> SceneSet:
     if state.get("version") != PACK_VERSION:
-        raise ValueError("stale critic cache")
+        raise ValueError(f"scenes of pack version {state.get('version')}, this is {PACK_VERSION}")
     state = dict(state)
     state.pop("version")
+    expected = {*_ARRAYS, "objects", "categories", "width", "height", "digest", "meta"}
+    if set(state) != expected:
+        raise ValueError(f"not a scene file: its keys {sorted(state)} are not {sorted(expected)}")
     return SceneSet(**state)
 
 
@@ -365,12 +333,9 @@ def save_scenes(scenes: SceneSet, path: str | os.PathLike) -> str:
     Returns:
         The file's sha256 (hex), for a manifest to check it by (`load_scenes`).
     """
-    path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    torch.save(_to_state(scenes), tmp)
-    digest = hashlib.sha256(tmp.read_bytes()).hexdigest()
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        torch.save(_to_state(scenes), tmp)
+        digest = hashlib.sha256(tmp.read_bytes()).hexdigest()
     return digest
 
 
@@ -491,9 +456,7 @@ def add_scene_part(
         "grasps": len(scenes.grasp_pose),
     }
     manifest["meta"].update(meta or {})
-    tmp = folder / f".{SCENE_FOLDER_MANIFEST}.tmp-{os.getpid()}"
-    tmp.write_text(json.dumps(manifest, indent=1, sort_keys=True))
-    os.replace(tmp, folder / SCENE_FOLDER_MANIFEST)
+    write_json_atomic(folder / SCENE_FOLDER_MANIFEST, manifest)
     return digest
 
 

@@ -21,9 +21,9 @@ import torch
 from tqdm import tqdm
 
 from critic.api import GraspCritic
+from critic.batches import scene_views
 from critic.data import SceneSet
-from critic.inputs import pose_batch, pose_rotations
-from critic.train import _views
+from critic.inputs import pose_rotations
 from critic.voxelize import TRUE_OCCUPIED, voxelize_object
 from grasp_env.camera import ELEVATIONS_DEG, NOVEL_ELEVATIONS_DEG, TRAIN_ELEVATIONS_DEG
 
@@ -76,16 +76,14 @@ def score_scenes(
     with torch.inference_mode():
         for start in range(0, len(views), views_per_batch):
             chunk = views[start : start + views_per_batch]
-            batch = _views(scenes, chunk)
-            encoded = model.encode(**{k: v.to(device) for k, v in batch.items()})
+            batch = scene_views(scenes, chunk)
+            encoded = model.encode({k: v.to(device) for k, v in batch.items()})
             for b, v in enumerate(chunk):
                 grasps = scenes.grasps_of(int(scenes.view_scene[v]))
                 pose = scenes.grasp_pose[torch.from_numpy(grasps)]
                 rotation = torch.from_numpy(pose_rotations(pose[:, 3:].numpy()))
-                one = {k: t[b : b + 1] for k, t in batch.items()}
-                per_pose = pose_batch(pose[None, :, :3], rotation[None], one)
-                enc = {k: t[b : b + 1] for k, t in encoded.items()}
-                logits = model.score(enc, **{k: t.to(device) for k, t in per_pose.items()})
+                one = {k: t[b : b + 1] for k, t in encoded.items()}
+                logits = model.score(one, pose[None, :, :3].to(device), rotation[None].to(device))
                 rows["probability"].append(torch.sigmoid(logits[0].double()).cpu().numpy())
                 rows["view"].append(np.full(len(grasps), v))
                 rows["grasp"].append(grasps)
@@ -205,11 +203,8 @@ def shape_iou(
         {"by_elevation": {e: mean IoU}, "by_category": {c: mean IoU}, "mean": IoU,
         "examples": [(scene, view, predicted (32,32,32), true (32,32,32))] for the figure}.
     """
-    from critic.models import GeometryAwareNet
     from grasp_env import CATEGORIES
 
-    if not isinstance(critic.model, GeometryAwareNet):
-        raise ValueError("shape IoU needs the geometry-aware critic")
     category = scenes.scene_category()
     ious: dict[str, list] = {}
     cats: dict[str, list] = {}
@@ -222,14 +217,15 @@ def shape_iou(
             if not len(views):
                 continue
             v = int(views[0])
-            batch = _views(scenes, np.array([v]))
+            batch = scene_views(scenes, np.array([v]))
             if truth is None:
                 name = scenes.objects[int(scenes.scene_object[s])]
                 placement = batch["placement"][0].double().numpy()
                 truth = voxelize_object(name, scenes.scene_pose[s].numpy(), placement)
             with torch.inference_mode():
-                _, volume = critic.model.shape(batch["image"], batch["camera"], batch["lifted"])
-            pred = torch.sigmoid(volume[0, 0]).numpy() > 0.5
+                encoded = critic.model.encode({k: t.to(critic.device) for k, t in batch.items()})
+                occupancy = critic.model.occupancy(encoded)
+            pred = occupancy[0].cpu().numpy() > 0.5
             true = truth >= TRUE_OCCUPIED
             iou = float((pred & true).sum() / max((pred | true).sum(), 1))
             ious.setdefault(f"{e:g}", []).append(iou)

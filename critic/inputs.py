@@ -1,51 +1,129 @@
-"""The critic's input room: images, cameras, grasp poses and the lifted depth, as tensors (torch).
+"""The critic's input room: observations, cameras and grasp poses as network inputs (torch).
 
-Learning-free conversions shared by the networks, training and the public critic, so each is
-written once:
+Learning-free conversions shared by the networks, training and the public critic, each written
+once. Per view (`view_batch`, once per image):
 
-- `image_input`: RGB, depth and mask of the 64 x 64 views as the 5-channel network input;
+- `prepare_views`: the camera's 128 x 128 images reduced to the networks' 64 x 64;
+- `image_input`: RGB, depth and mask as the 5-channel network input;
 - `camera_input`: the camera as 12 numbers (world-to-camera rotation, eye relative to the
   grid's placement point), which the encoders need because the grid does not move with it;
 - `lift_depth`: the depth image back-projected into the grid (a truncated signed distance
   along each voxel's camera ray, the silhouette at the voxel's pixel, whether the voxel is in
-  view), the observation's own geometry handed to the shape decoder;
-- `pose_input`: a grasp pose as 18 numbers (camera frame and world frame);
-- `crop_points`: the jaw-aligned sample points of the local shape feature, world frame.
+  view), the observation's own geometry handed to the shape decoder.
 
-Grasp rotations are (N, 3, 3) matrices whose columns are the gripper's x, y (closing) and z
-(approach) axes in the world, computed from quaternions with scipy (`pose_rotations`).
+Per pose (the outcome networks call these themselves, `critic.models`):
+
+- `pose_input`: a grasp pose as 18 numbers (camera frame and world frame);
+- `crop_points`: the jaw-aligned sample points of the local shape feature, world frame, in a
+  box (`CropBox`) sized from the gripper the critic is trained for.
+
+Camera geometry comes from `critic.camera`, the grid from `critic.grid`. Grasp rotations are
+(N, 3, 3) matrices whose columns are the gripper's x, y (closing) and z (approach) axes in the
+world, computed from quaternions with scipy (`pose_rotations`).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 from scipy.spatial.transform import Rotation
 
-from critic.grid import RESOLUTION, VOXEL_M
-from critic.projection import _unflatten, camera_pose
+from critic.camera import camera_pose, project_points
+from critic.grid import RESOLUTION, VOXEL_M, grid_lower, placement_from_view, sample_coords
+from grasp_env.gripper import GripperConfig
 
 __all__ = [
-    "CROP_EXTENT_M",
     "CROP_SHAPE",
+    "IMAGE_SIZE",
+    "PIXEL_OFFSET",
+    "PIXEL_STRIDE",
+    "CropBox",
     "camera_input",
+    "crop_coords",
     "crop_points",
     "image_input",
     "lift_depth",
     "pose_input",
     "pose_rotations",
+    "prepare_views",
+    "view_batch",
 ]
 
+IMAGE_SIZE: int = 64
+"""Side of the images the critic's networks see, pixels."""
+PIXEL_STRIDE: int = 2
+"""Subsampling of the camera's 128 x 128 views to `IMAGE_SIZE` (depth and mask)."""
+PIXEL_OFFSET: int = 1
+"""Which pixel of each 2 x 2 block depth and mask keep (see `critic.projection`)."""
 CROP_SHAPE: tuple[int, int, int] = (4, 8, 6)
 """Sample points of the local crop along the gripper's x, y (closing) and z (approach)."""
-CROP_EXTENT_M: tuple[float, float, float] = (0.024, 0.12, 0.08)
-"""Size of the jaw-aligned box, metres: the finger width, the open jaws plus their thickness,
-and from 4.5 cm behind the pads' centre (the palm) to 3.5 cm beyond it."""
-CROP_CENTER_Z_M: float = -0.005
-"""Where along the approach axis the box is centred, gripper frame, metres."""
 TRUNCATION_M: float = 0.02
 """Truncation of the lifted signed distance, metres."""
+
+
+@dataclass(frozen=True)
+class CropBox:
+    """The jaw-aligned box, in the gripper frame, where the local shape feature is sampled.
+
+    Attributes:
+        extent_m: Its size along the gripper's x (finger width), y (closing) and z
+            (approach), metres.
+        center_z_m: Where along the approach axis it is centred, gripper frame, metres.
+    """
+
+    extent_m: tuple[float, float, float]
+    center_z_m: float
+
+    @classmethod
+    def for_gripper(cls, gripper: GripperConfig) -> CropBox:
+        """The box around a gripper's closing region.
+
+        Across the fingers: the finger width and 1 mm either side. Along the closing axis:
+        the open jaws and 5 mm beyond each finger's inner face. Along the approach: from the
+        back of the palm to 1 cm beyond the fingertips, so the box sees what the palm would
+        touch and what lies just past the pads.
+        """
+        back = -(gripper.finger_length / 2.0 + gripper.palm_depth)
+        front = gripper.finger_length / 2.0 + 0.01
+        extent = (gripper.finger_width + 0.002, gripper.max_opening + 0.01, front - back)
+        return cls(
+            extent_m=tuple(round(e, 6) for e in extent),
+            center_z_m=round((front + back) / 2.0, 6),
+        )
+
+
+def prepare_views(rgb: np.ndarray, depth: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Reduce the camera's 128 x 128 views to what the critic sees (`IMAGE_SIZE`).
+
+    Args:
+        rgb: (V, H, W, 3) uint8.
+        depth: (V, H, W) float32 metres.
+        mask: (V, H, W) uint8 or bool.
+
+    Returns:
+        rgb (V, 3, h, w) uint8 (2 x 2 means), depth (V, h, w) float16 and mask (V, h, w) uint8
+        (pixel ``(2i + 1, 2j + 1)`` of the original), ``h = H // 2``.
+
+    Raises:
+        ValueError: for images whose size is not twice `IMAGE_SIZE`.
+    """
+    if rgb.ndim != 4 or rgb.shape[-1] != 3 or rgb.shape[1:3] != (2 * IMAGE_SIZE,) * 2:
+        raise ValueError(
+            f"views must be (V, {2 * IMAGE_SIZE}, {2 * IMAGE_SIZE}, 3) RGB, got {rgb.shape}"
+        )
+    v, h, w, _ = rgb.shape
+    small = rgb.reshape(v, h // 2, 2, w // 2, 2, 3).astype(np.float32).mean((2, 4))
+    rgb_small = np.rint(small).astype(np.uint8).transpose(0, 3, 1, 2)
+    depth_small = depth[:, PIXEL_OFFSET::PIXEL_STRIDE, PIXEL_OFFSET::PIXEL_STRIDE]
+    mask_small = mask[:, PIXEL_OFFSET::PIXEL_STRIDE, PIXEL_OFFSET::PIXEL_STRIDE]
+    return (
+        np.ascontiguousarray(rgb_small),
+        np.ascontiguousarray(depth_small.astype(np.float16)),
+        np.ascontiguousarray((mask_small > 0).astype(np.uint8)),
+    )
 
 
 def pose_rotations(quaternion_xyzw: np.ndarray) -> np.ndarray:
@@ -142,14 +220,13 @@ def lift_depth(
     """
     b = depth.shape[0]
     points = _voxel_grid_points(lower.to(torch.float32)).reshape(b, -1, 3)
-    view = _unflatten(view_matrix.to(torch.float32))
-    proj = _unflatten(projection_matrix.to(torch.float32))
-    cam = points @ view[:, :3, :3].transpose(1, 2) + view[:, None, :3, 3]
-    z = -cam[..., 2].clamp(max=-1e-4)  # depth along the optical axis
-    x_ndc = (proj[:, None, 0, 0] * cam[..., 0] + proj[:, None, 0, 2] * cam[..., 2]) / z
-    y_ndc = (proj[:, None, 1, 1] * cam[..., 1] + proj[:, None, 1, 2] * cam[..., 2]) / z
-    u = (x_ndc + 1.0) * 0.5 * width  # continuous pixel coordinates of the full image
-    v = (1.0 - y_ndc) * 0.5 * height
+    u, v, z = project_points(
+        points,
+        view_matrix.to(torch.float32),
+        projection_matrix.to(torch.float32),
+        width,
+        height,
+    )
     h, w = depth.shape[1:]
     # Array pixel j holds full-image pixel stride * j + offset, centred at stride * j + offset
     # + 0.5; grid_sample's (align_corners=False) normalized coordinate of array pixel j's
@@ -194,24 +271,44 @@ def pose_input(
     return torch.cat([rel_cam / 0.1, axes_cam, rel / 0.1, axes_world], dim=-1)
 
 
-def crop_points(position: torch.Tensor, rotation: torch.Tensor) -> torch.Tensor:
+def crop_points(position: torch.Tensor, rotation: torch.Tensor, box: CropBox) -> torch.Tensor:
     """World coordinates of the local crop's sample points.
 
     Args:
         position: (..., 3) gripper origin, world, metres.
         rotation: (..., 3, 3) gripper axes as columns, world.
+        box: The crop's box in the gripper frame.
 
     Returns:
-        (..., 4, 8, 6, 3) float32: cell centres of the jaw-aligned box (`CROP_SHAPE`,
-        `CROP_EXTENT_M`), world, metres.
+        (..., 4, 8, 6, 3) float32: cell centres of the jaw-aligned box (`CROP_SHAPE` cells),
+        world, metres.
     """
     axes = []
-    for n, extent in zip(CROP_SHAPE, CROP_EXTENT_M, strict=True):
+    for n, extent in zip(CROP_SHAPE, box.extent_m, strict=True):
         axes.append(((torch.arange(n, dtype=torch.float32) + 0.5) / n - 0.5) * extent)
     gx, gy, gz = torch.meshgrid(*axes, indexing="ij")
-    local = torch.stack([gx, gy, gz + CROP_CENTER_Z_M], dim=-1)  # (4, 8, 6, 3) gripper frame
+    local = torch.stack([gx, gy, gz + box.center_z_m], dim=-1)  # (4, 8, 6, 3) gripper frame
     world = torch.einsum("...ij,abcj->...abci", rotation, local)
     return world + position[..., None, None, None, :]
+
+
+def crop_coords(
+    position: torch.Tensor, rotation: torch.Tensor, box: CropBox, lower: torch.Tensor
+) -> torch.Tensor:
+    """The crop's sample points as `grid_sample` coordinates of each view's grid.
+
+    Args:
+        position: (B, N, 3) gripper origins, world, metres.
+        rotation: (B, N, 3, 3) gripper axes as columns, world.
+        box: The crop's box in the gripper frame.
+        lower: (B, 3) each view's grid lower corner, metres.
+
+    Returns:
+        (B, N, 4, 8, 6, 3) coordinates in [-1, 1] inside the grid (`critic.grid.sample_coords`).
+    """
+    points = crop_points(position, rotation, box)
+    b = position.shape[0]
+    return sample_coords(points.reshape(b, -1, 3), lower).reshape(points.shape)
 
 
 def view_batch(
@@ -238,8 +335,6 @@ def view_batch(
         {"image": (B, 5, 64, 64), "camera": (B, 12), "lifted": (B, 3, 32, 32, 32),
         "placement": (B, 3), "lower": (B, 3), "view_matrix": (B, 16)}, float32.
     """
-    from critic.grid import grid_lower, placement_from_view
-
     view_matrix = view_matrix.to(torch.float32)
     placement_np = placement_from_view(view_matrix.numpy().astype(np.float64))
     placement = torch.from_numpy(placement_np.reshape(-1, 3).astype(np.float32))
@@ -252,31 +347,3 @@ def view_batch(
         "lower": lower,
         "view_matrix": view_matrix,
     }
-
-
-def pose_batch(
-    position: torch.Tensor,
-    rotation: torch.Tensor,
-    views: dict[str, torch.Tensor],
-    with_crop: bool = True,
-) -> dict[str, torch.Tensor]:
-    """The per-pose inputs of the outcome networks.
-
-    Args:
-        position: (B, N, 3) gripper origins, world, metres.
-        rotation: (B, N, 3, 3) gripper axes as columns, world (`pose_rotations`).
-        views: `view_batch` of the B views the poses are scored from.
-        with_crop: Also the crop coordinates (only the geometry-aware network reads them).
-
-    Returns:
-        {"pose": (B, N, 18), "crop": (B, N, 4, 8, 6, 3) `grid_sample` coordinates}.
-    """
-    from critic.grid import sample_coords
-
-    pose = pose_input(position, rotation, views["view_matrix"], views["placement"])
-    if not with_crop:
-        return {"pose": pose}
-    points = crop_points(position, rotation)
-    b = position.shape[0]
-    crop = sample_coords(points.reshape(b, -1, 3), views["lower"]).reshape(points.shape)
-    return {"pose": pose, "crop": crop}

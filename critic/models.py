@@ -1,50 +1,30 @@
 """The critic's networks room: shape network, baseline and geometry-aware outcome networks (torch).
 
-Everything here is a `torch.nn.Module` plus its frozen config; data handling lives in
-`critic.inputs` and `critic.data`, training in `critic.train`.
+Everything here is a `torch.nn.Module` plus its frozen config; the learning-free inputs live
+in `critic.inputs`, data in `critic.data`, training in `critic.train`.
 
-Design notes (measured on the project's 2-core CPU, PyTorch 2.13; ``benchmarks/
-critic_throughput.py`` reproduces the figures):
+Every outcome network has one interface (`OutcomeNet`), split where the work is:
 
-- Inputs are 64 x 64 (the dataset's 128 x 128 halved). The encoders see RGB, depth relative to
-  the placement point and the mask, plus the camera (12 numbers), because the grid is
-  world-aligned and does not turn with the camera.
-- Shape network: a 2D encoder to a 256-d shape code, and a 3D decoder to the 32^3 grid that
-  also reads the depth image lifted into the grid (`critic.inputs.lift_depth`, learning-free):
-  the view already says which voxels are seen empty, which lie on the seen surface and which are
-  hidden, so the decoder only has to complete the hidden side from the code. The decoder is a
-  small U-net (32^3 -> 4^3 -> 32^3) that ends in C = 8 channels at 32^3: channel 0 is the
-  occupancy logit, the rest a feature volume for the outcome network. It is decoded once per
-  image.
-- Local shape feature: instead of a 3D conv per pose over a crop cut from the grid (0.9-4.5K
-  poses/s in CRITIC_NOTES.md), the 3D convolutions run once per image in the decoder, and per
-  pose one batched `grid_sample` reads the C = 8 channels at 4 x 8 x 6 jaw-aligned points
-  (1,536 values), which one strided 3D conv (kernel 2) and the MLP combine. Per image: encode,
-  decode; per pose: sample and combine.
-- Outcome networks: per-image terms (the image code, the shape code) pass their first linear
-  layer once per image and are broadcast over the poses; a pose adds its pose features and
-  (geometry-aware) its local feature. Both networks get the same pose features (camera frame
-  and world frame), so the measured difference between them is the shape.
+- ``encode(views)``, once per image: everything that depends on the view alone (the image
+  code; for the geometry-aware network also the shape code and the decoded feature volume);
+- ``score(encoding, position, rotation)``, per pose: the network builds its own per-pose
+  inputs from the encoding (pose features; the geometry-aware network also its local crop)
+  and returns one success logit per pose.
 
-Measured (2 threads, nothing else running; `benchmarks/critic_throughput.py --data data/full`):
+Callers never ask which network they hold; what differs between the networks (the shape
+network, its parameter group, its frozen state) is asked of the network itself.
 
-- geometry-aware scoring, one image, 4,096 poses per call: 34,300 poses/s (119 ms a call);
-  its image encoding (lift + shape network + image encoder): 12 ms;
-- baseline scoring / encoding: 1.38 M poses/s / 3.5 ms;
-- stage 1 step, 16 scenes x 4 views projected at 32 x 32, 32 samples per ray: 0.30 s
-  (54 scenes/s); stage 2 step, 16 scenes x 30 grasps: geometry-aware (frozen) 0.11 s,
-  baseline 0.036 s (fine-tuned: 0.24 s, from the run's ``elapsed_s``).
-
-Measured once with throwaway probes while designing (no script reproduces these):
-
-- a 3x3x3 conv at 32^3 (11 -> 8 channels, batch 16, forward + backward): about 1 s, as
-  PyTorch runs `slow_conv3d`, hence none at 32^3; the kernel-2 transposed conv plus the 1x1x1
-  conv used instead: about 0.05 s; 64 samples per ray instead of 32: about 3.5x slower;
-- without the occupancy prior at initialization (`ShapeNet._init_occupancy_prior`) the first
-  steps of stage 1 carve everything away (silhouette IoU 0.01 after 40 steps on ``small``,
-  0.51 with it).
-
-Parameters: shape network 2.5 M, geometry-aware (with its shape network) 4.5 M, baseline 1.7 M.
+The shape network: a 2D encoder to a 256-d shape code, and a small 3D U-net (32^3 -> 4^3 ->
+32^3) that also reads the depth image lifted into the grid (`critic.inputs.lift_depth`): the
+view already says which voxels are seen empty, which lie on the seen surface and which are
+hidden, so the decoder only completes the hidden side from the code. It ends in C = 8
+channels at 32^3: channel 0 the occupancy logit, the rest a feature volume for the outcome
+network. The local shape feature is read per pose by one batched `grid_sample` at 4 x 8 x 6
+jaw-aligned points (`critic.inputs.CropBox`, sized from the gripper in the config) and one
+strided 3D conv. Per-image terms pass their first linear layer once per image and are
+broadcast over the poses. Both outcome networks get the same pose features, so the measured
+difference between them is the shape. Why these choices, and what they cost: ``docs/
+critic_design.md`` (figures from ``python benchmarks/critic_throughput.py``).
 """
 
 from __future__ import annotations
@@ -56,22 +36,30 @@ import torch.nn.functional as F
 from torch import nn
 
 from critic.grid import RESOLUTION
-from critic.inputs import CROP_SHAPE
+from critic.inputs import CROP_SHAPE, CropBox, crop_coords, pose_input
+from grasp_env.gripper import GripperConfig
 
 __all__ = [
+    "OUTCOME_KINDS",
+    "BaselineNet",
     "EncoderConfig",
     "GeometryAwareNet",
-    "BaselineNet",
     "OutcomeConfig",
+    "OutcomeNet",
     "ShapeConfig",
     "ShapeNet",
     "build_outcome",
 ]
 
+if RESOLUTION != 32:  # a module-level fact of critic.grid, not user input
+    raise ImportError("the shape decoder's U-net is built for the 32^3 grid of critic.grid")
+
 IMAGE_CHANNELS = 5
 CAMERA_FEATURES = 12
 POSE_FEATURES = 18
 LIFT_CHANNELS = 3
+OUTCOME_KINDS: tuple[str, ...] = ("baseline", "geometry-aware")
+"""The outcome networks `build_outcome` makes (`OutcomeConfig.kind`)."""
 
 
 @dataclass(frozen=True)
@@ -120,6 +108,8 @@ class OutcomeConfig:
         hidden: Widths of the MLP's hidden layers.
         local_channels: Output channels of the strided 3D conv over the crop.
         shape: The shape network it reads (geometry-aware only).
+        gripper: The gripper the network scores grasps of; the local crop's box derives from
+            it (`crop`), and a critic used with another gripper says so (`critic.api`).
     """
 
     kind: str = "geometry-aware"
@@ -127,10 +117,23 @@ class OutcomeConfig:
     hidden: tuple[int, ...] = (256, 128)
     local_channels: int = 32
     shape: ShapeConfig = field(default_factory=ShapeConfig)
+    gripper: GripperConfig = field(default_factory=GripperConfig)
 
     def __post_init__(self) -> None:
-        if self.kind not in ("baseline", "geometry-aware"):
-            raise ValueError(f"kind must be 'baseline' or 'geometry-aware', got {self.kind!r}")
+        if self.kind not in OUTCOME_KINDS:
+            raise ValueError(f"kind must be one of {OUTCOME_KINDS}, got {self.kind!r}")
+        if not isinstance(self.gripper, GripperConfig):
+            raise TypeError(f"gripper must be a GripperConfig, got {type(self.gripper).__name__}")
+
+    @property
+    def reads_shape(self) -> bool:
+        """Whether the network reads a shape network (and so needs stage 1's weights)."""
+        return _NETWORKS[self.kind].reads_shape
+
+    @property
+    def crop(self) -> CropBox:
+        """The local crop's box in the gripper frame (`CropBox.for_gripper`)."""
+        return CropBox.for_gripper(self.gripper)
 
 
 class ImageEncoder(nn.Module):
@@ -246,44 +249,110 @@ class _OutcomeHead(nn.Module):
         return self.mlp(F.relu(h))[..., 0]
 
 
-class BaselineNet(nn.Module):
-    """The paper's baseline: image (state) encoder + grasp pose -> success logit.
+class OutcomeNet(nn.Module):
+    """The one interface of the outcome networks: encode a view batch once, score poses on it.
 
-    forward(image (B, 5, 64, 64), camera (B, 12), pose (B, N, 18)) -> (B, N) logits;
-    `encode` and `score` split it into the per-image and per-pose parts.
+    ``views`` is `critic.inputs.view_batch`'s dict for B views; ``position`` (B, N, 3) and
+    ``rotation`` (B, N, 3, 3) are N world poses per view (`critic.inputs.pose_rotations`).
     """
+
+    reads_shape: bool = False
+    """Whether the network has a shape network (`occupancy`, `load_shape` work)."""
 
     def __init__(self, config: OutcomeConfig) -> None:
         super().__init__()
         self.config = config
+
+    def encode(self, views: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """Per-image part: B views -> a dict of (B, ...) tensors that `score` reads."""
+        raise NotImplementedError
+
+    def score(
+        self, encoding: dict[str, torch.Tensor], position: torch.Tensor, rotation: torch.Tensor
+    ) -> torch.Tensor:
+        """Per-pose part: (B, N) success logits of the poses on the encoded views."""
+        raise NotImplementedError
+
+    def forward(
+        self, views: dict[str, torch.Tensor], position: torch.Tensor, rotation: torch.Tensor
+    ) -> torch.Tensor:
+        """``score(encode(views), position, rotation)``: (B, N) logits."""
+        return self.score(self.encode(views), position, rotation)
+
+    def _view_geometry(self, views: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """What per-pose inputs need of the views: camera, placement point, grid corner."""
+        return {k: views[k] for k in ("view_matrix", "placement", "lower")}
+
+    def _pose_features(
+        self, encoding: dict[str, torch.Tensor], position: torch.Tensor, rotation: torch.Tensor
+    ) -> torch.Tensor:
+        return pose_input(position, rotation, encoding["view_matrix"], encoding["placement"])
+
+    # -- what the networks differ in, asked of the network ------------------------------------
+    def occupancy(self, encoding: dict[str, torch.Tensor]) -> torch.Tensor:
+        """(B, 32, 32, 32) predicted occupancy probabilities of the encoded views.
+
+        Raises:
+            ValueError: for a network without a shape network.
+        """
+        raise ValueError(
+            f"the {self.config.kind!r} critic has no shape network; load 'geometry-aware'"
+        )
+
+    def load_shape(self, state: dict[str, torch.Tensor]) -> None:
+        """Load a stage-1 shape network's weights.
+
+        Raises:
+            ValueError: for a network without a shape network.
+        """
+        raise ValueError(f"the {self.config.kind!r} network reads no shape network")
+
+    def parameter_groups(
+        self, lr: float, fine_tune: bool, shape_lr_scale: float
+    ) -> list[dict[str, object]]:
+        """Adam parameter groups: everything at `lr` (networks with a shape network override).
+
+        Args:
+            lr: The learning rate.
+            fine_tune: Whether a shape network, if any, is trained too.
+            shape_lr_scale: Its learning-rate factor when fine-tuned.
+        """
+        return [{"params": list(self.parameters())}]
+
+
+class BaselineNet(OutcomeNet):
+    """The paper's baseline: image (state) encoder + grasp pose -> success logit."""
+
+    def __init__(self, config: OutcomeConfig) -> None:
+        super().__init__(config)
         self.encoder = ImageEncoder(config.encoder)
         self.head = _OutcomeHead(config.encoder.code_dim, POSE_FEATURES, config.hidden)
 
-    def encode(self, image: torch.Tensor, camera: torch.Tensor, **_: torch.Tensor) -> dict:
-        """Per-image part: {"image_code": (B, D)}."""
-        return {"image_code": self.encoder(image, camera)}
+    def encode(self, views: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """Per-image part: the image code (B, D) and the views' geometry."""
+        return {
+            "image_code": self.encoder(views["image"], views["camera"]),
+            **self._view_geometry(views),
+        }
 
-    def score(self, encoded: dict, pose: torch.Tensor, **_: torch.Tensor) -> torch.Tensor:
-        """Per-pose part: encoded (from `encode`), pose (B, N, 18) -> (B, N) logits."""
-        return self.head(encoded["image_code"], pose)
-
-    def forward(self, image, camera, pose, **extra) -> torch.Tensor:
-        """See the class doc."""
-        return self.score(self.encode(image, camera, **extra), pose, **extra)
+    def score(
+        self, encoding: dict[str, torch.Tensor], position: torch.Tensor, rotation: torch.Tensor
+    ) -> torch.Tensor:
+        """Per-pose part: pose features (B, N, 18) -> (B, N) logits."""
+        return self.head(encoding["image_code"], self._pose_features(encoding, position, rotation))
 
 
-class GeometryAwareNet(nn.Module):
+class GeometryAwareNet(OutcomeNet):
     """Image + pose + global shape code + local shape crop -> success logit.
 
-    The shape network is a submodule (frozen or fine-tuned by the trainer). ``encode`` takes
-    the image, camera and lifted depth; ``score`` takes the pose features and the crop's
-    sample coordinates (`critic.grid.sample_coords` of `critic.inputs.crop_points`,
-    (B, N, 4, 8, 6, 3)).
+    The shape network is a submodule, frozen or fine-tuned (`parameter_groups`); a frozen
+    shape network stays in evaluation mode while the rest trains.
     """
 
+    reads_shape = True
+
     def __init__(self, config: OutcomeConfig) -> None:
-        super().__init__()
-        self.config = config
+        super().__init__(config)
         self.shape = ShapeNet(config.shape)
         self.encoder = ImageEncoder(config.encoder)
         c = config.shape.feature_channels
@@ -295,25 +364,27 @@ class GeometryAwareNet(nn.Module):
         )
         image_dims = config.encoder.code_dim + config.shape.encoder.code_dim
         self.head = _OutcomeHead(image_dims, POSE_FEATURES + local_dims, config.hidden)
+        self.crop = config.crop
+        self._shape_frozen = False
 
-    def encode(
-        self, image: torch.Tensor, camera: torch.Tensor, lifted: torch.Tensor, **_: torch.Tensor
-    ) -> dict:
-        """Per-image part: image code, shape code and the feature volume."""
-        shape_code, volume = self.shape(image, camera, lifted)
+    def encode(self, views: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """Per-image part: image code, shape code, the feature volume and the views' geometry."""
+        shape_code, volume = self.shape(views["image"], views["camera"], views["lifted"])
         features = torch.cat([torch.sigmoid(volume[:, :1]), volume[:, 1:]], dim=1)
         return {
-            "image_code": self.encoder(image, camera),
+            "image_code": self.encoder(views["image"], views["camera"]),
             "shape_code": shape_code,
             "volume": features,
+            **self._view_geometry(views),
         }
 
     def score(
-        self, encoded: dict, pose: torch.Tensor, crop: torch.Tensor, **_: torch.Tensor
+        self, encoding: dict[str, torch.Tensor], position: torch.Tensor, rotation: torch.Tensor
     ) -> torch.Tensor:
-        """Per-pose part: pose (B, N, 18), crop coords (B, N, 4, 8, 6, 3) -> (B, N) logits."""
-        b, n = pose.shape[:2]
-        volume = encoded["volume"]
+        """Per-pose part: pose features and the local crop -> (B, N) logits."""
+        b, n = position.shape[:2]
+        crop = crop_coords(position, rotation, self.crop, encoding["lower"])
+        volume = encoding["volume"]
         sampled = F.grid_sample(
             volume,
             crop.reshape(b, n * CROP_SHAPE[0], CROP_SHAPE[1], CROP_SHAPE[2], 3),
@@ -326,17 +397,44 @@ class GeometryAwareNet(nn.Module):
             sampled.reshape(b, c, n, *CROP_SHAPE).transpose(1, 2).reshape(b * n, c, *CROP_SHAPE)
         )
         local = self.local(sampled).reshape(b, n, -1)
-        image_terms = torch.cat([encoded["image_code"], encoded["shape_code"]], dim=1)
+        image_terms = torch.cat([encoding["image_code"], encoding["shape_code"]], dim=1)
+        pose = self._pose_features(encoding, position, rotation)
         return self.head(image_terms, torch.cat([pose, local], dim=-1))
 
-    def forward(self, image, camera, pose, lifted, crop) -> torch.Tensor:
-        """See the class doc."""
-        return self.score(self.encode(image, camera, lifted), pose, crop)
+    def occupancy(self, encoding: dict[str, torch.Tensor]) -> torch.Tensor:
+        """(B, 32, 32, 32) predicted occupancy probabilities of the encoded views."""
+        return encoding["volume"][:, 0]
+
+    def load_shape(self, state: dict[str, torch.Tensor]) -> None:
+        """Load a stage-1 shape network's weights."""
+        self.shape.load_state_dict(state)
+
+    def parameter_groups(
+        self, lr: float, fine_tune: bool, shape_lr_scale: float
+    ) -> list[dict[str, object]]:
+        """The shape network trains at ``lr * shape_lr_scale`` if fine-tuned, else not at all."""
+        self._shape_frozen = not fine_tune
+        self.shape.requires_grad_(fine_tune)
+        rest = [p for n, p in self.named_parameters() if not n.startswith("shape.")]
+        groups: list[dict[str, object]] = [{"params": rest}]
+        if fine_tune:
+            groups.append({"params": list(self.shape.parameters()), "lr": lr * shape_lr_scale})
+        return groups
+
+    def train(self, mode: bool = True) -> GeometryAwareNet:
+        """As `nn.Module.train`, but a frozen shape network stays in evaluation mode."""
+        super().train(mode)
+        if self._shape_frozen:
+            self.shape.eval()
+        return self
 
 
-def build_outcome(config: OutcomeConfig) -> nn.Module:
+_NETWORKS: dict[str, type[OutcomeNet]] = {
+    "baseline": BaselineNet,
+    "geometry-aware": GeometryAwareNet,
+}
+
+
+def build_outcome(config: OutcomeConfig) -> OutcomeNet:
     """The outcome network a config describes."""
-    return BaselineNet(config) if config.kind == "baseline" else GeometryAwareNet(config)
-
-
-assert RESOLUTION == 32, "the decoder's U-net is built for the 32^3 grid of critic.grid"
+    return _NETWORKS[config.kind](config)

@@ -24,71 +24,10 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from critic.camera import camera_rays
 from critic.grid import SIZE_M, grid_lower, sample_coords
 
-__all__ = ["camera_pose", "camera_rays", "project", "render_agreement", "subsample"]
-
-
-def _unflatten(matrix: torch.Tensor) -> torch.Tensor:
-    """(..., 16) column-major OpenGL matrices -> (..., 4, 4) row-major."""
-    return matrix.reshape(*matrix.shape[:-1], 4, 4).transpose(-1, -2)
-
-
-def camera_pose(view_matrix: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Eyes and rotations of pybullet cameras.
-
-    Args:
-        view_matrix: (..., 16) float, OpenGL view matrices, column-major.
-
-    Returns:
-        eye: (..., 3) camera centres, world, metres.
-        rotation: (..., 3, 3) world-to-OpenGL-camera rotations.
-    """
-    view = _unflatten(view_matrix)
-    rotation = view[..., :3, :3]
-    eye = -(rotation.transpose(-1, -2) @ view[..., :3, 3:4])[..., 0]
-    return eye, rotation
-
-
-def camera_rays(
-    view_matrix: torch.Tensor,
-    projection_matrix: torch.Tensor,
-    width: int,
-    height: int,
-    stride: int = 1,
-    offset: int | None = None,
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """Eyes and per-pixel ray directions of pybullet cameras.
-
-    Args:
-        view_matrix: (..., 16) float, OpenGL view matrices, column-major.
-        projection_matrix: (..., 16) float, OpenGL projection matrices, column-major.
-        width: Width of the camera's image, pixels.
-        height: Height of the camera's image, pixels.
-        stride: Keep every stride-th pixel in each direction (see the module doc).
-        offset: Which pixel of each stride x stride block; None: ``stride // 2``.
-
-    Returns:
-        eye: (..., 3) camera centres, world, metres.
-        direction: (..., h, w, 3) ray directions, world, scaled so that a step of 1 along a
-        ray is 1 m of depth along the optical axis; ``h = height // stride``.
-    """
-    eye, rotation = camera_pose(view_matrix.to(torch.float64))  # rotation: world -> GL camera
-    proj = _unflatten(projection_matrix.to(torch.float64))
-    start = stride // 2 if offset is None else offset
-    rows = torch.arange(height // stride, dtype=torch.float64) * stride + start + 0.5
-    cols = torch.arange(width // stride, dtype=torch.float64) * stride + start + 0.5
-    v, u = torch.meshgrid(rows, cols, indexing="ij")
-    x_ndc, y_ndc = 2.0 * u / width - 1.0, 1.0 - 2.0 * v / height
-    # A GL-camera point at depth 1 (z = -1) lands on NDC ((P00 x - P02) , (P11 y - P12)).
-    p00, p02 = proj[..., 0, 0, None, None], proj[..., 0, 2, None, None]
-    p11, p12 = proj[..., 1, 1, None, None], proj[..., 1, 2, None, None]
-    x_cam = (x_ndc + p02) / p00
-    y_cam = (y_ndc + p12) / p11
-    d_cam = torch.stack([x_cam, y_cam, -torch.ones_like(x_cam)], dim=-1)  # (..., h, w, 3)
-    direction = torch.einsum("...ij,...hwj->...hwi", rotation.transpose(-1, -2), d_cam)
-    dtype = view_matrix.dtype if view_matrix.is_floating_point() else torch.float32
-    return eye.to(dtype), direction.to(dtype)
+__all__ = ["project", "render_agreement", "subsample"]
 
 
 def _clip_to_cube(

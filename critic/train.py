@@ -6,7 +6,8 @@ depth the projection layer renders from the predicted occupancy; loss
 ``lambda_M * L2(silhouette) + lambda_D * L1(foreground depth, metres)`` with the paper's
 lambda_M = 10 and lambda_D = 0.5, Adam. Stage 2 (`train_outcome`) learns an outcome network
 (baseline or geometry-aware) with binary cross-entropy, Adam, the shape network frozen
-(default) or fine-tuned.
+(default) or fine-tuned; seven training objects (`grasp_env.objects.VALIDATION_OBJECTS`) are
+held out to pick its best step.
 
 One process::
 
@@ -18,21 +19,21 @@ Several processes (DistributedDataParallel; gloo on CPU, nccl on CUDA), unchange
 
     torchrun --standalone --nproc_per_node 2 -m vrgrasp.cli critic train-shape ...
 
-Every step draws its batch from ``default_rng([seed, step, rank])``, so a run killed and
-started again with the same command continues from its last checkpoint and ends where an
-unbroken run would (the model, the optimizer and the step are in the checkpoint). A
-checkpoint is one dict: stage, model kind, model config, training config, state dicts,
-step, metrics, elapsed time, package and torch versions, and the data digest.
+Both stages run the one loop of `_fit`, which reads top to bottom: resume, then per step draw
+the batch from ``default_rng([seed, step, rank])``, step the optimizer, log, validate, save a
+checkpoint. A run killed and started again with the same command continues from its last
+checkpoint and ends where an unbroken run would (the model, the optimizer and the step are in
+the checkpoint). A checkpoint is one dict of plain values (`critic.checkpoint`): stage, model
+kind, model config, training config, state dicts, step, metrics, elapsed time, package and
+torch versions, the data digest, and the gripper and camera the data was made with.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import json
+import hashlib
 import os
 import pathlib
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -41,45 +42,33 @@ import torch.distributed as dist
 import torch.nn.functional as F
 from tqdm import tqdm
 
-from critic.data import (
-    PIXEL_OFFSET,
-    PIXEL_STRIDE,
-    SceneSet,
-    load_scene_folder,
-    merge_scenes,
-    pack_scenes,
-    read_torch_dict,
-)
-from critic.inputs import pose_batch, pose_rotations, view_batch
-from critic.models import GeometryAwareNet, OutcomeConfig, ShapeConfig, ShapeNet, build_outcome
-from critic.projection import project, subsample
+from critic.batches import draw_outcome_batch, outcome_batch, shape_batch, usable_scenes
+from critic.checkpoint import config_to_dict, read_torch_dict, save_torch_atomic
+from critic.data import SceneSet, load_scene_folder, merge_scenes, pack_scenes
+from critic.inputs import PIXEL_OFFSET, PIXEL_STRIDE
+from critic.models import OutcomeConfig, OutcomeNet, ShapeConfig, ShapeNet, build_outcome
+from critic.projection import project
+from grasp_env import __version__
 from grasp_env.camera import TRAIN_ELEVATIONS_DEG
+from grasp_env.objects import VALIDATION_OBJECTS
 
 __all__ = [
+    "BEST_NAME",
     "CHECKPOINT_NAME",
     "OutcomeTrainConfig",
     "ShapeTrainConfig",
     "load_checkpoint",
-    "outcome_batch",
-    "shape_batch",
+    "outcome_logits",
+    "outcome_loss",
+    "shape_loss",
     "train_outcome",
     "train_shape",
+    "validation_accuracy",
 ]
 
 CHECKPOINT_NAME = "checkpoint.pt"
 BEST_NAME = "best.pt"
 TRAIN_ELEVATIONS = TRAIN_ELEVATIONS_DEG
-VALIDATION_OBJECTS: tuple[str, ...] = (
-    "bottle_00",
-    "bowl_00",
-    "cup_01",
-    "plate_01",
-    "mug_00",
-    "sugarbowl_00",
-    "teapot_00",
-)
-"""Training objects held out of stage 2 to choose its checkpoint (the first of each category);
-the novel objects are never looked at during training."""
 
 
 @dataclass(frozen=True)
@@ -183,60 +172,11 @@ class OutcomeTrainConfig:
     def __post_init__(self) -> None:
         if not 0.0 < self.extra_fraction < 1.0:
             raise ValueError(f"extra_fraction must be in (0, 1), got {self.extra_fraction!r}")
+        if self.shape_checkpoint is not None and not self.model.reads_shape:
+            raise ValueError(f"the {self.model.kind} network reads no shape network; drop --shape")
 
 
-# -- batches ---------------------------------------------------------------------------------
-
-
-def _pick_views(
-    scenes: SceneSet, scene_ids: np.ndarray, elevations, rng: np.random.Generator, k: int
-) -> np.ndarray:
-    """(B, k) view indices per scene, drawn without replacement where the scene has enough."""
-    out = np.empty((len(scene_ids), k), np.int64)
-    for b, s in enumerate(scene_ids):
-        views = scenes.views_of(int(s), elevations)
-        out[b] = rng.choice(views, size=k, replace=len(views) < k)
-    return out
-
-
-def _views(scenes: SceneSet, index: np.ndarray) -> dict[str, torch.Tensor]:
-    ix = torch.from_numpy(index)
-    return view_batch(
-        scenes.rgb[ix],
-        scenes.depth[ix].float(),
-        scenes.mask[ix],
-        scenes.view_matrix[ix],
-        scenes.projection_matrix[ix],
-        scenes.width,
-        scenes.height,
-    )
-
-
-def _usable_scenes(scenes: SceneSet, elevations) -> np.ndarray:
-    return np.array(
-        [s for s in range(scenes.n_scenes) if len(scenes.views_of(s, elevations))], np.int64
-    )
-
-
-def shape_batch(
-    scenes: SceneSet, config: ShapeTrainConfig, rng: np.random.Generator, pool: np.ndarray
-) -> dict[str, torch.Tensor]:
-    """One stage-1 batch: input views and the supervision views of the same scenes.
-
-    Returns:
-        `view_batch` of the B input views plus "target_view" and "target_projection" (B, K, 16)
-        and "target_mask", "target_depth" (B, K, h, w) at the projection layer's pixels.
-    """
-    scene_ids = rng.choice(pool, size=config.batch_scenes, replace=len(pool) < config.batch_scenes)
-    inputs = _pick_views(scenes, scene_ids, config.elevations, rng, 1)[:, 0]
-    targets = _pick_views(scenes, scene_ids, config.elevations, rng, config.supervision_views)
-    batch = _views(scenes, inputs)
-    t = torch.from_numpy(targets)
-    batch["target_view"] = scenes.view_matrix[t]
-    batch["target_projection"] = scenes.projection_matrix[t]
-    batch["target_mask"] = subsample(scenes.mask[t], config.target_stride).float()
-    batch["target_depth"] = subsample(scenes.depth[t], config.target_stride).float()
-    return batch
+# -- losses and validation -------------------------------------------------------------------
 
 
 def _target_pixels(target_stride: int) -> tuple[int, int]:
@@ -247,13 +187,13 @@ def _target_pixels(target_stride: int) -> tuple[int, int]:
 def shape_loss(
     net: torch.nn.Module, batch: dict, config: ShapeTrainConfig, width: int, height: int
 ) -> tuple[torch.Tensor, dict[str, float]]:
-    """Stage-1 loss of a batch and its metrics (silhouette IoU, depth error in mm)."""
-    _, volume = net(batch["image"], batch["camera"], batch["lifted"])
-    occupancy = ShapeNet.occupancy(volume)
+    """Stage-1 loss of a `critic.batches.shape_batch` and its metrics (IoU, depth error, mm)."""
+    views = batch["views"]
+    _, volume = net(views["image"], views["camera"], views["lifted"])
     stride, offset = _target_pixels(config.target_stride)
     silhouette, depth = project(
-        occupancy,
-        batch["lower"],
+        ShapeNet.occupancy(volume),
+        views["lower"],
         batch["target_view"],
         batch["target_projection"],
         width,
@@ -279,80 +219,180 @@ def shape_loss(
     }
 
 
-def outcome_batch(
-    scenes: SceneSet,
-    view_ids: np.ndarray,
-    grasp_ids: np.ndarray,
-) -> dict[str, torch.Tensor]:
-    """Views, poses and labels for scoring grasps (B scenes x G grasps).
-
-    Args:
-        scenes: The packed scenes.
-        view_ids: (B,) the view each scene is scored from.
-        grasp_ids: (B, G) grasps of those scenes.
-
-    Returns:
-        `view_batch` + `pose_batch` + "success" (B, G) float32.
-    """
-    batch = _views(scenes, view_ids)
-    g = torch.from_numpy(grasp_ids)
-    pose = scenes.grasp_pose[g]
-    rotation = torch.from_numpy(pose_rotations(pose[..., 3:].reshape(-1, 4).numpy()))
-    batch.update(pose_batch(pose[..., :3], rotation.reshape(*g.shape, 3, 3), batch))
-    batch["success"] = scenes.grasp_success[g]
-    return batch
-
-
-def _draw_scenes(pool: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
-    return rng.choice(pool, size=n, replace=len(pool) < n)
-
-
-def _train_outcome_batch(
-    scenes: SceneSet,
-    config: OutcomeTrainConfig,
-    rng: np.random.Generator,
-    pool: np.ndarray,
-    extra_pool: np.ndarray | None = None,
-) -> dict[str, torch.Tensor]:
-    if extra_pool is not None and len(extra_pool):
-        n_extra = max(1, round(config.batch_scenes * config.extra_fraction))
-        scene_ids = np.concatenate(
-            [
-                _draw_scenes(pool, config.batch_scenes - n_extra, rng),
-                _draw_scenes(extra_pool, n_extra, rng),
-            ]
-        )
-    else:
-        scene_ids = _draw_scenes(pool, config.batch_scenes, rng)
-    views = _pick_views(scenes, scene_ids, config.elevations, rng, 1)[:, 0]
-    grasps = np.empty((len(scene_ids), config.grasps_per_scene), np.int64)
-    for b, s in enumerate(scene_ids):
-        own = scenes.grasps_of(int(s))
-        grasps[b] = rng.choice(
-            own, size=config.grasps_per_scene, replace=len(own) < config.grasps_per_scene
-        )
-    return outcome_batch(scenes, views, grasps)
-
-
 def outcome_logits(net: torch.nn.Module, batch: dict) -> torch.Tensor:
-    """(B, G) success logits of a `outcome_batch`."""
-    return net(
-        image=batch["image"],
-        camera=batch["camera"],
-        pose=batch["pose"],
-        lifted=batch["lifted"],
-        crop=batch["crop"],
-    )
+    """(B, G) success logits of a `critic.batches.outcome_batch`."""
+    return net(batch["views"], batch["position"], batch["rotation"])
 
 
-# -- the loop --------------------------------------------------------------------------------
+def outcome_loss(
+    net: torch.nn.Module, batch: dict, weights: tuple[float, float] | None
+) -> tuple[torch.Tensor, dict[str, float]]:
+    """Stage-2 loss (BCE, optionally class-weighted) of an outcome batch and its metrics."""
+    logits = outcome_logits(net, batch)
+    target = batch["success"]
+    w = None
+    if weights is not None:
+        w = target * weights[0] + (1.0 - target) * weights[1]
+    loss = F.binary_cross_entropy_with_logits(logits, target, weight=w)
+    with torch.no_grad():
+        acc = ((logits > 0).float() == target).float().mean()
+    return loss, {"loss": float(loss.detach()), "accuracy": float(acc)}
+
+
+def validation_accuracy(
+    net: torch.nn.Module, scenes: SceneSet, scene_ids: np.ndarray, elevations
+) -> dict[str, float]:
+    """Balanced accuracy (%) of an outcome network on one view of each scene, all its grasps."""
+    probs, labels = [], []
+    with torch.inference_mode():
+        for s in scene_ids:
+            view = scenes.views_of(int(s), elevations)[:1]
+            batch = outcome_batch(scenes, view, scenes.grasps_of(int(s))[None])
+            probs.append(torch.sigmoid(outcome_logits(net, batch))[0].numpy())
+            labels.append(batch["success"][0].numpy())
+    p, y = np.concatenate(probs), np.concatenate(labels) > 0.5
+    pred = p > 0.5
+    tpr = float((pred & y).sum() / max(y.sum(), 1))
+    tnr = float((~pred & ~y).sum() / max((~y).sum(), 1))
+    return {"balanced_accuracy": 100.0 * (tpr + tnr) / 2, "n": int(len(p))}
+
+
+# -- the two stages: what a step's loss is, and what validation measures ------------------------
+
+
+@dataclass
+class _ShapeStage:
+    """Stage 1's batches and loss."""
+
+    config: ShapeTrainConfig
+    scenes: SceneSet
+    pool: np.ndarray
+    validates = False
+
+    def loss(self, net: torch.nn.Module, rng: np.random.Generator):
+        c = self.config
+        batch = shape_batch(
+            self.scenes,
+            self.pool,
+            rng,
+            c.batch_scenes,
+            c.supervision_views,
+            c.target_stride,
+            c.elevations,
+        )
+        return shape_loss(net, batch, c, self.scenes.width, self.scenes.height)
+
+
+@dataclass
+class _OutcomeStage:
+    """Stage 2's batches, loss and validation on the held-out training objects."""
+
+    config: OutcomeTrainConfig
+    scenes: SceneSet
+    pool: np.ndarray
+    extra_pool: np.ndarray
+    val_scenes: np.ndarray
+    weights: tuple[float, float] | None
+
+    @property
+    def validates(self) -> bool:
+        return len(self.val_scenes) > 0
+
+    def loss(self, net: torch.nn.Module, rng: np.random.Generator):
+        c = self.config
+        batch = draw_outcome_batch(
+            self.scenes,
+            rng,
+            self.pool,
+            self.extra_pool,
+            c.batch_scenes,
+            c.grasps_per_scene,
+            c.extra_fraction,
+            c.elevations,
+        )
+        return outcome_loss(net, batch, self.weights)
+
+    def validate(self, net: torch.nn.Module) -> dict[str, float]:
+        return validation_accuracy(net, self.scenes, self.val_scenes, self.config.elevations)
+
+
+@dataclass
+class _Run:
+    """What `_fit` trains: a stage's model, optimizer, data and what the checkpoint records."""
+
+    stage: str
+    kind: str
+    config: ShapeTrainConfig | OutcomeTrainConfig
+    model_config: ShapeConfig | OutcomeConfig
+    model: torch.nn.Module
+    optimizer: torch.optim.Optimizer
+    task: _ShapeStage | _OutcomeStage
+    record: dict = field(default_factory=dict)
+
+
+@dataclass
+class _State:
+    """Where a run stands; saved in every checkpoint."""
+
+    step: int = 0
+    elapsed_s: float = 0.0
+    history: list = field(default_factory=list)
+    best: dict = field(default_factory=dict)
+    metrics: dict = field(default_factory=dict)
+
+
+# -- the loop ----------------------------------------------------------------------------------
+
+
+def _fit(run: _Run, progress: bool) -> dict:
+    """Train `run` to ``config.steps``, resuming from its checkpoint; the one training loop."""
+    config = run.config
+    rank, world = _distributed()
+    out = pathlib.Path(config.out)
+    state = _resume(run, out / CHECKPOINT_NAME, world)
+    net = torch.nn.parallel.DistributedDataParallel(run.model) if world > 1 else run.model
+    logger = _Logger(run, rank, state.step, progress)
+    running: dict[str, float] = {}
+    for step in range(state.step, config.steps):
+        t0 = time.perf_counter()
+        rng = np.random.default_rng([config.seed, step, rank])
+        net.train()
+        loss, values = run.task.loss(net, rng)
+        run.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        run.optimizer.step()
+        state.elapsed_s += time.perf_counter() - t0
+        for k, v in values.items():
+            running[k] = running.get(k, 0.0) + v
+        logger.bar.update(1)
+        if _due(step, config.log_every, config.steps):
+            _log_metrics(state, running, step, config.log_every, logger)
+            running = {}
+        if rank == 0 and run.task.validates and _due(step, config.val_every, config.steps):
+            _validate(run, net, state, step, logger, out / BEST_NAME, world)
+        if _due(step, config.checkpoint_every, config.steps):
+            state.step = step + 1
+            _save_checkpoint(run, state, out / CHECKPOINT_NAME, rank, world)
+    logger.close()
+    if world > 1:
+        dist.barrier()
+    result = {"checkpoint": str(out / CHECKPOINT_NAME), "metrics": state.metrics}
+    result["elapsed_s"] = state.elapsed_s
+    if state.best:
+        result.update(best=str(out / BEST_NAME), best_val=state.best)
+    return result
+
+
+def _due(step: int, every: int, steps: int) -> bool:
+    """Whether something done every `every` steps (and at the end) is due after `step`."""
+    return (step + 1) % every == 0 or step + 1 == steps
 
 
 def _distributed() -> tuple[int, int]:
+    """This process's rank and the world size (torchrun's variables); joins the group."""
     world = int(os.environ.get("WORLD_SIZE", "1"))
     if world > 1 and not dist.is_initialized():
-        backend = "nccl" if torch.cuda.is_available() else "gloo"
-        dist.init_process_group(backend)
+        dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
     rank = dist.get_rank() if dist.is_initialized() else 0
     if world > 1:
         local = int(os.environ.get("LOCAL_WORLD_SIZE", str(world)))
@@ -360,14 +400,36 @@ def _distributed() -> tuple[int, int]:
     return rank, world
 
 
-def _unwrap(model: torch.nn.Module) -> torch.nn.Module:
-    return model.module if hasattr(model, "module") else model
-
-
-def _save_atomic(obj: dict, path: pathlib.Path) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
+def _resume(run: _Run, path: pathlib.Path, world: int) -> _State:
+    """The state of the run's checkpoint (model and optimizer loaded), or a fresh state."""
+    if not path.is_file():
+        return _State()
+    ckpt = load_checkpoint(path)
+    if not _same_run(ckpt["train_config"], config_to_dict(run.config)) or (
+        ckpt["world_size"] != world
+    ):
+        raise ValueError(
+            f"{path} was written by another configuration; resume with the same "
+            "command (only --steps may grow), or choose another --out"
+        )
+    digest = run.task.scenes.digest
+    if ckpt["data_digest"] != digest:
+        raise ValueError(
+            f"{path} was trained on other data (digest {ckpt['data_digest'][:12]}..., "
+            f"this data {digest[:12]}...); choose another --out"
+        )
+    if ckpt["step"] > run.config.steps:
+        raise ValueError(f"{path} is at step {ckpt['step']}, past --steps {run.config.steps}")
+    run.model.load_state_dict(ckpt["model"])
+    run.optimizer.load_state_dict(ckpt["optimizer"])
+    history = ckpt["history"]
+    return _State(
+        step=ckpt["step"],
+        elapsed_s=ckpt["elapsed_s"],
+        history=history,
+        best=ckpt.get("best", {}),
+        metrics=history[-1] if history else {},
+    )
 
 
 def _same_run(recorded: dict, wanted: dict) -> bool:
@@ -381,9 +443,116 @@ def _same_run(recorded: dict, wanted: dict) -> bool:
     }
 
 
-def _state_digest(model: torch.nn.Module) -> str:
-    import hashlib
+class _Logger:
+    """The progress bar and, on rank 0, TensorBoard (the config as a table at the start)."""
 
+    def __init__(self, run: _Run, rank: int, start: int, progress: bool) -> None:
+        self.stage = run.stage
+        self.writer = None
+        if rank == 0:
+            from torch.utils.tensorboard import SummaryWriter
+
+            out = pathlib.Path(run.config.out)
+            out.mkdir(parents=True, exist_ok=True)
+            self.writer = SummaryWriter(str(out / "tb"), purge_step=start)
+            if start == 0:
+                rows = "\n".join(f"|{k}|{v}|" for k, v in config_to_dict(run.config).items())
+                self.writer.add_text("config", "|key|value|\n|-|-|\n" + rows)
+        self.bar = tqdm(
+            total=run.config.steps,
+            initial=start,
+            desc=f"{run.stage} {run.kind}",
+            disable=not progress or rank,
+        )
+
+    def scalars(self, values: dict, step: int, prefix: str = "") -> None:
+        if self.writer is not None:
+            for k, v in values.items():
+                if k != "step":
+                    self.writer.add_scalar(f"{self.stage}/{prefix}{k}", v, step)
+
+    def close(self) -> None:
+        self.bar.close()
+        if self.writer is not None:
+            self.writer.close()
+
+
+def _log_metrics(
+    state: _State, running: dict[str, float], step: int, every: int, logger: _Logger
+) -> None:
+    """Average the metrics since the last log into the history, the bar and TensorBoard."""
+    n = (step % every) + 1
+    metrics = {k: v / n for k, v in running.items()}
+    metrics.update(step=step + 1, elapsed_s=round(state.elapsed_s, 1))
+    state.metrics = metrics
+    state.history.append(metrics)
+    logger.bar.set_postfix({k: f"{v:.3g}" for k, v in metrics.items() if k != "step"})
+    logger.scalars(metrics, step + 1)
+
+
+def _validate(
+    run: _Run,
+    net: torch.nn.Module,
+    state: _State,
+    step: int,
+    logger: _Logger,
+    best_path: pathlib.Path,
+    world: int,
+) -> None:
+    """Validate (rank 0); a new best balanced accuracy saves the model as ``best.pt``."""
+    net.eval()
+    val = run.task.validate(_unwrap(net))
+    val["step"] = step + 1
+    state.metrics = {**state.metrics, **{f"val_{k}": v for k, v in val.items() if k != "step"}}
+    state.history.append({"step": step + 1, **{f"val_{k}": v for k, v in val.items()}})
+    logger.scalars(val, step + 1, prefix="val_")
+    if not state.best or val["balanced_accuracy"] > state.best["balanced_accuracy"]:
+        state.best = dict(val)
+        best = _checkpoint_dict(run, state, world, step + 1)
+        save_torch_atomic({**best, "optimizer": None}, best_path)
+
+
+def _save_checkpoint(run: _Run, state: _State, path: pathlib.Path, rank: int, world: int) -> None:
+    """Save the checkpoint (rank 0), with every rank's parameter digest to check they agree."""
+    digests = [_state_digest(run.model)]
+    if world > 1:
+        digests = [None] * world
+        dist.all_gather_object(digests, _state_digest(run.model))
+    if rank == 0:
+        data = _checkpoint_dict(run, state, world, state.step)
+        save_torch_atomic({**data, "rank_digests": digests}, path)
+
+
+def _checkpoint_dict(run: _Run, state: _State, world: int, step: int) -> dict:
+    """A checkpoint: plain values only, so it loads with ``weights_only=True``."""
+    return {
+        "format": "vrgrasp-critic",
+        "stage": run.stage,
+        "kind": run.kind,
+        "model_config": config_to_dict(run.model_config),
+        "train_config": config_to_dict(run.config),
+        "model": _unwrap(run.model).state_dict(),
+        "optimizer": run.optimizer.state_dict(),
+        "step": step,
+        "metrics": state.metrics,
+        "history": state.history,
+        "best": state.best,
+        "elapsed_s": state.elapsed_s,
+        "world_size": world,
+        "version": __version__,
+        "torch": str(torch.__version__),
+        "data_digest": run.task.scenes.digest,
+        "gripper": run.task.scenes.meta.get("gripper"),
+        "camera": run.task.scenes.meta.get("camera"),
+        **run.record,
+    }
+
+
+def _unwrap(model: torch.nn.Module) -> torch.nn.Module:
+    return model.module if hasattr(model, "module") else model
+
+
+def _state_digest(model: torch.nn.Module) -> str:
     h = hashlib.sha256()
     for name, tensor in sorted(model.state_dict().items()):
         h.update(name.encode())
@@ -392,7 +561,7 @@ def _state_digest(model: torch.nn.Module) -> str:
 
 
 def load_checkpoint(path: str | os.PathLike) -> dict:
-    """Read a checkpoint written by this module.
+    """Read a checkpoint written by this module (nothing in the file runs).
 
     Raises:
         FileNotFoundError: if it does not exist.
@@ -404,165 +573,16 @@ def load_checkpoint(path: str | os.PathLike) -> dict:
     return ckpt
 
 
-def _config_dict(config) -> dict:
-    return json.loads(json.dumps(dataclasses.asdict(config)))
+# -- stage 1 -----------------------------------------------------------------------------------
 
 
-def _run(
-    stage: str,
-    kind: str,
-    config,
-    model: torch.nn.Module,
-    optimizer: torch.optim.Optimizer,
-    scenes: SceneSet,
-    step_fn: Callable[[torch.nn.Module, np.random.Generator], tuple[torch.Tensor, dict]],
-    model_config,
-    progress: bool,
-    extra: dict | None = None,
-    validate: Callable[[torch.nn.Module], dict] | None = None,
-    val_every: int = 0,
-) -> dict:
-    rank, world = _distributed()
-    out = pathlib.Path(config.out)
-    ckpt_path = out / CHECKPOINT_NAME
-    start, elapsed, history, best = 0, 0.0, [], {}
-    if ckpt_path.is_file():
-        ckpt = load_checkpoint(ckpt_path)
-        if not _same_run(ckpt["train_config"], _config_dict(config)) or ckpt["world_size"] != world:
-            raise ValueError(
-                f"{ckpt_path} was written by another configuration; resume with the same "
-                "command (only --steps may grow), or choose another --out"
-            )
-        if ckpt["data_digest"] != scenes.digest:
-            raise ValueError(
-                f"{ckpt_path} was trained on other data (digest {ckpt['data_digest'][:12]}..., "
-                f"this data {scenes.digest[:12]}...); choose another --out"
-            )
-        if ckpt["step"] > config.steps:
-            raise ValueError(f"{ckpt_path} is at step {ckpt['step']}, past --steps {config.steps}")
-        model.load_state_dict(ckpt["model"])
-        optimizer.load_state_dict(ckpt["optimizer"])
-        start, elapsed, history = ckpt["step"], ckpt["elapsed_s"], ckpt["history"]
-        best = ckpt.get("best", {})
-    net: torch.nn.Module = model
-    if world > 1:
-        net = torch.nn.parallel.DistributedDataParallel(model)
-    writer = None
-    if rank == 0:
-        out.mkdir(parents=True, exist_ok=True)
-        from torch.utils.tensorboard import SummaryWriter
-
-        writer = SummaryWriter(str(out / "tb"), purge_step=start)
-        if start == 0:
-            table = "\n".join(f"|{k}|{v}|" for k, v in _config_dict(config).items())
-            writer.add_text("config", "|key|value|\n|-|-|\n" + table)
-
-    def record(
-        step: int,
-        metrics: dict,
-        path: pathlib.Path,
-        optimizer_state: bool,
-        more: dict | None = None,
-    ) -> None:
-        import critic
-
-        _save_atomic(
-            {
-                "format": "vrgrasp-critic",
-                "stage": stage,
-                "kind": kind,
-                "model_config": _config_dict(model_config),
-                "train_config": _config_dict(config),
-                "model": _unwrap(net).state_dict(),
-                "optimizer": optimizer.state_dict() if optimizer_state else None,
-                "step": step,
-                "metrics": metrics,
-                "history": history,
-                "best": best,
-                "elapsed_s": elapsed,
-                "world_size": world,
-                "version": critic.__version__,
-                "torch": torch.__version__,
-                "data_digest": scenes.digest,
-                **(extra or {}),
-                **(more or {}),
-            },
-            path,
-        )
-
-    def checkpoint(step: int, metrics: dict) -> None:
-        digests = [_state_digest(model)]
-        if world > 1:  # every rank's parameters, so a reader can check that they agree
-            digests = [None] * world
-            dist.all_gather_object(digests, _state_digest(model))
-        if rank != 0:
-            return
-        record(step, metrics, ckpt_path, True, {"rank_digests": digests})
-
-    bar = tqdm(
-        total=config.steps, initial=start, desc=f"{stage} {kind}", disable=not progress or rank
-    )
-    running: dict[str, float] = {}
-    metrics: dict = history[-1] if history else {}
-    for step in range(start, config.steps):
-        t0 = time.perf_counter()
-        rng = np.random.default_rng([config.seed, step, rank])
-        net.train()
-        loss, values = step_fn(net, rng)
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        optimizer.step()
-        elapsed += time.perf_counter() - t0
-        for k, v in values.items():
-            running[k] = running.get(k, 0.0) + v
-        bar.update(1)
-        if (step + 1) % config.log_every == 0 or step + 1 == config.steps:
-            n = (step % config.log_every) + 1
-            metrics = {k: v / n for k, v in running.items()}
-            metrics.update(step=step + 1, elapsed_s=round(elapsed, 1))
-            running = {}
-            history.append(metrics)
-            bar.set_postfix({k: f"{v:.3g}" for k, v in metrics.items() if k != "step"})
-            if writer is not None:
-                for k, v in metrics.items():
-                    if k != "step":
-                        writer.add_scalar(f"{stage}/{k}", v, step + 1)
-        if (
-            validate is not None
-            and rank == 0
-            and ((step + 1) % val_every == 0 or step + 1 == config.steps)
-        ):
-            net.eval()
-            val = validate(_unwrap(net))
-            val["step"] = step + 1
-            metrics = {**metrics, **{f"val_{k}": v for k, v in val.items() if k != "step"}}
-            history.append({"step": step + 1, **{f"val_{k}": v for k, v in val.items()}})
-            if writer is not None:
-                for k, v in val.items():
-                    if k != "step":
-                        writer.add_scalar(f"{stage}/val_{k}", v, step + 1)
-            if not best or val["balanced_accuracy"] > best["balanced_accuracy"]:
-                best = dict(val)
-                record(step + 1, metrics, out / BEST_NAME, False)
-        if (step + 1) % config.checkpoint_every == 0 or step + 1 == config.steps:
-            checkpoint(step + 1, metrics)
-    bar.close()
-    if writer is not None:
-        writer.close()
-    if world > 1:
-        dist.barrier()
-    result = {"checkpoint": str(ckpt_path), "metrics": metrics, "elapsed_s": elapsed}
-    if best:
-        result.update(best=str(out / BEST_NAME), best_val=best)
-    return result
-
-
-def _load_scenes(config, progress: bool) -> SceneSet:
+def _load_scenes(config: ShapeTrainConfig | OutcomeTrainConfig, progress: bool) -> SceneSet:
+    """The training split, packed once: under torchrun rank 0 writes the cache, then the rest."""
     rank = int(os.environ.get("RANK", "0"))
     if int(os.environ.get("WORLD_SIZE", "1")) > 1:
         _distributed()
         if rank != 0:
-            dist.barrier()  # rank 0 writes the pack cache first
+            dist.barrier()
     scenes = pack_scenes(
         config.data,
         "train",
@@ -578,16 +598,81 @@ def _load_scenes(config, progress: bool) -> SceneSet:
 def train_shape(config: ShapeTrainConfig, progress: bool = True) -> dict:
     """Run (or resume) stage 1; returns {"checkpoint", "metrics", "elapsed_s"}."""
     scenes = _load_scenes(config, progress)
-    pool = _usable_scenes(scenes, config.elevations)
+    task = _ShapeStage(config, scenes, usable_scenes(scenes, config.elevations))
     torch.manual_seed(config.seed)
     model = ShapeNet(config.model)
     optimizer = torch.optim.Adam(model.parameters(), lr=config.lr)
+    run = _Run("shape", "shape", config, config.model, model, optimizer, task)
+    return _fit(run, progress)
 
-    def step(net, rng):
-        batch = shape_batch(scenes, config, rng, pool)
-        return shape_loss(net, batch, config, scenes.width, scenes.height)
 
-    return _run("shape", "shape", config, model, optimizer, scenes, step, config.model, progress)
+# -- stage 2 -----------------------------------------------------------------------------------
+
+
+def train_outcome(config: OutcomeTrainConfig, progress: bool = True) -> dict:
+    """Run (or resume) stage 2 for an outcome network; returns as `train_shape` (+ the best)."""
+    torch.manual_seed(config.seed)
+    model = build_outcome(config.model)
+    record: dict = {}
+    if config.init is not None:
+        record["init_source"] = _init_from(model, config)
+    elif config.shape_checkpoint is not None:
+        record["shape_source"] = _load_shape(model, config.shape_checkpoint, config.model.shape)
+    elif config.model.reads_shape:
+        raise ValueError(f"the {config.model.kind} network needs --shape (a stage-1 checkpoint)")
+    groups = model.parameter_groups(config.lr, config.fine_tune, config.shape_lr_scale)
+    optimizer = torch.optim.Adam(groups, lr=config.lr, weight_decay=config.weight_decay)
+    dataset = _load_scenes(config, progress)
+    pool, val_scenes = _split_validation(
+        dataset, usable_scenes(dataset, config.elevations), config.validation_objects
+    )
+    if not len(pool):
+        raise ValueError("no training scenes are left after holding out validation_objects")
+    weights = _balance_weights(dataset, pool) if config.balance else None
+    scenes, extra_pool = _load_extra(config, dataset)
+    if config.extra_data:
+        record["extra_data"] = {
+            "folders": list(config.extra_data),
+            "scenes": len(extra_pool),
+            "grasps": int(sum(len(scenes.grasps_of(int(s))) for s in extra_pool)),
+        }
+    task = _OutcomeStage(config, scenes, pool, extra_pool, val_scenes, weights)
+    run = _Run("outcome", config.model.kind, config, config.model, model, optimizer, task, record)
+    return _fit(run, progress)
+
+
+def _init_from(model: OutcomeNet, config: OutcomeTrainConfig) -> dict:
+    """Load `config.init`'s weights into the model; returns where they came from."""
+    from critic.api import outcome_config, resolve_weights
+
+    path, data = resolve_weights(config.init)
+    if outcome_config(data) != config.model:
+        raise ValueError(f"{path} holds a critic of another configuration than --model's")
+    model.load_state_dict({k: v.float() for k, v in data["model"].items()})
+    return {"path": str(path), "kind": data["kind"], "data_digest": data["data_digest"]}
+
+
+def _load_shape(model: OutcomeNet, path: str, shape_config: ShapeConfig) -> dict:
+    """Load stage 1's shape network into the model; returns where it came from."""
+    shape = load_checkpoint(path)
+    if shape["stage"] != "shape" or shape["model_config"] != config_to_dict(shape_config):
+        raise ValueError(f"{path} is not a shape checkpoint of this configuration")
+    model.load_shape(shape["model"])
+    return {
+        "path": str(path),
+        "step": shape["step"],
+        "metrics": shape["metrics"],
+        "elapsed_s": shape["elapsed_s"],
+    }
+
+
+def _split_validation(
+    scenes: SceneSet, pool: np.ndarray, objects: tuple[str, ...]
+) -> tuple[np.ndarray, np.ndarray]:
+    """The pool without the validation objects' scenes, and those scenes."""
+    held = [i for i, name in enumerate(scenes.objects) if name in objects]
+    is_held = np.isin(scenes.scene_object.numpy()[pool], held)
+    return pool[~is_held], pool[is_held]
 
 
 def _balance_weights(scenes: SceneSet, pool: np.ndarray) -> tuple[float, float]:
@@ -597,83 +682,12 @@ def _balance_weights(scenes: SceneSet, pool: np.ndarray) -> tuple[float, float]:
     return 0.5 / max(p, 1e-6), 0.5 / max(1.0 - p, 1e-6)
 
 
-def outcome_loss(
-    net: torch.nn.Module, batch: dict, weights: tuple[float, float] | None
-) -> tuple[torch.Tensor, dict[str, float]]:
-    """Stage-2 loss (weighted BCE) of a batch and its metrics."""
-    logits = outcome_logits(net, batch)
-    target = batch["success"]
-    w = None
-    if weights is not None:
-        w = target * weights[0] + (1.0 - target) * weights[1]
-    loss = F.binary_cross_entropy_with_logits(logits, target, weight=w)
-    with torch.no_grad():
-        acc = ((logits > 0).float() == target).float().mean()
-    return loss, {"loss": float(loss.detach()), "accuracy": float(acc)}
-
-
-def _split_validation(
-    scenes: SceneSet, pool: np.ndarray, objects: tuple[str, ...]
-) -> tuple[np.ndarray, np.ndarray]:
-    held = [i for i, name in enumerate(scenes.objects) if name in objects]
-    is_held = np.isin(scenes.scene_object.numpy()[pool], held)
-    return pool[~is_held], pool[is_held]
-
-
-def validation_accuracy(
-    net: torch.nn.Module, scenes: SceneSet, scene_ids: np.ndarray, elevations
-) -> dict[str, float]:
-    """Balanced accuracy and loss of an outcome network on one view of each scene."""
-    probs, labels = [], []
-    with torch.inference_mode():
-        for chunk in np.array_split(scene_ids, max(1, len(scene_ids) // 16)):
-            for s in chunk:
-                view = scenes.views_of(int(s), elevations)[:1]
-                grasps = scenes.grasps_of(int(s))[None]
-                batch = outcome_batch(scenes, view, grasps)
-                probs.append(torch.sigmoid(outcome_logits(net, batch))[0].numpy())
-                labels.append(batch["success"][0].numpy())
-    p, y = np.concatenate(probs), np.concatenate(labels) > 0.5
-    pred = p > 0.5
-    tpr = float((pred & y).sum() / max(y.sum(), 1))
-    tnr = float((~pred & ~y).sum() / max((~y).sum(), 1))
-    return {"balanced_accuracy": 100.0 * (tpr + tnr) / 2, "n": int(len(p))}
-
-
-def _init_from(model: torch.nn.Module, config: OutcomeTrainConfig) -> dict:
-    """Load `config.init`'s weights into the model; returns where they came from."""
-    from critic.api import resolve_weights
-
-    path, data = resolve_weights(config.init)
-    if data["model_config"] != _config_dict(config.model):
-        raise ValueError(f"{path} holds a critic of another configuration than --model's")
-    model.load_state_dict({k: v.float() for k, v in data["model"].items()})
-    return {"path": str(path), "kind": data["kind"], "data_digest": data["data_digest"]}
-
-
-def _load_shape(model: GeometryAwareNet, config: OutcomeTrainConfig) -> dict:
-    """Load stage 1's shape network into the model; returns where it came from."""
-    if config.shape_checkpoint is None:
-        raise ValueError("the geometry-aware network needs --shape (a stage-1 checkpoint)")
-    shape = load_checkpoint(config.shape_checkpoint)
-    if shape["stage"] != "shape" or shape["model_config"] != _config_dict(config.model.shape):
-        raise ValueError(
-            f"{config.shape_checkpoint} is not a shape checkpoint of this configuration"
-        )
-    model.shape.load_state_dict(shape["model"])
-    return {
-        "path": str(config.shape_checkpoint),
-        "step": shape["step"],
-        "metrics": shape["metrics"],
-        "elapsed_s": shape["elapsed_s"],
-    }
-
-
 def _load_extra(config: OutcomeTrainConfig, scenes: SceneSet) -> tuple[SceneSet, np.ndarray]:
     """The dataset's scenes merged with `extra_data`'s, and the usable extra scenes' indices."""
     if not config.extra_data:
         return scenes, np.zeros(0, np.int64)
     merged = merge_scenes(scenes, *(load_scene_folder(folder) for folder in config.extra_data))
+    merged.meta.update(gripper=scenes.meta.get("gripper"), camera=scenes.meta.get("camera"))
     extra = [
         s
         for s in range(scenes.n_scenes, merged.n_scenes)
@@ -682,65 +696,3 @@ def _load_extra(config: OutcomeTrainConfig, scenes: SceneSet) -> tuple[SceneSet,
     if not extra:
         raise ValueError(f"extra_data holds no scenes with views at {config.elevations}")
     return merged, np.array(extra, np.int64)
-
-
-def train_outcome(config: OutcomeTrainConfig, progress: bool = True) -> dict:
-    """Run (or resume) stage 2 for the baseline or the geometry-aware network."""
-    torch.manual_seed(config.seed)
-    model = build_outcome(config.model)
-    extra: dict = {}
-    if config.init is not None:
-        extra["init_source"] = _init_from(model, config)
-    params: list = [{"params": list(model.parameters())}]
-    if isinstance(model, GeometryAwareNet):
-        if config.init is None:
-            extra["shape_source"] = _load_shape(model, config)
-        model.shape.requires_grad_(config.fine_tune)
-        rest = [p for n, p in model.named_parameters() if not n.startswith("shape.")]
-        params = [{"params": rest}]
-        if config.fine_tune:
-            params.append(
-                {"params": list(model.shape.parameters()), "lr": config.lr * config.shape_lr_scale}
-            )
-    optimizer = torch.optim.Adam(params, lr=config.lr, weight_decay=config.weight_decay)
-    dataset = _load_scenes(config, progress)
-    pool, val_scenes = _split_validation(
-        dataset, _usable_scenes(dataset, config.elevations), config.validation_objects
-    )
-    if not len(pool):
-        raise ValueError("no training scenes are left after holding out validation_objects")
-    weights = _balance_weights(dataset, pool) if config.balance else None
-    scenes, extra_pool = _load_extra(config, dataset)
-    if config.extra_data:
-        extra["extra_data"] = {
-            "folders": list(config.extra_data),
-            "scenes": len(extra_pool),
-            "grasps": int(sum(len(scenes.grasps_of(int(s))) for s in extra_pool)),
-        }
-
-    def step(net, rng):
-        if isinstance(_unwrap(net), GeometryAwareNet) and not config.fine_tune:
-            _unwrap(net).shape.eval()
-        batch = _train_outcome_batch(scenes, config, rng, pool, extra_pool)
-        return outcome_loss(net, batch, weights)
-
-    validate = None
-    if len(val_scenes):
-
-        def validate(net):
-            return validation_accuracy(net, scenes, val_scenes, config.elevations)
-
-    return _run(
-        "outcome",
-        config.model.kind,
-        config,
-        model,
-        optimizer,
-        scenes,
-        step,
-        config.model,
-        progress,
-        extra,
-        validate,
-        config.val_every,
-    )

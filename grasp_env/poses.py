@@ -1,13 +1,38 @@
-"""Pose batches room: validation of (N, 7) world poses, xyz + quaternion xyzw (numpy only).
+"""Pose batches room: validation of (N, 7) world poses, xyz + quaternion xyzw (numpy, scipy).
 
-Shared by the critic and the planners; it imports neither pybullet nor torch.
+Shared by the critic and the planners; it imports neither pybullet nor torch. Also the one
+statement of the parallel jaw's symmetry: rolling the gripper by 180 degrees about its approach
+axis swaps the fingers and gives the same grasp (`FINGER_SWAP`, `nearest_finger_swap`).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
-__all__ = ["validate_poses"]
+__all__ = ["FINGER_SWAP", "nearest_finger_swap", "validate_poses"]
+
+FINGER_SWAP = Rotation.from_euler("z", np.pi)
+"""A 180-degree roll about the gripper's approach axis (z): the same grasp, fingers swapped."""
+
+
+def nearest_finger_swap(rotations: Rotation, reference: Rotation) -> tuple[Rotation, np.ndarray]:
+    """Each rotation or its finger-swapped twin, whichever lies closer to a reference.
+
+    Args:
+        rotations: N gripper rotations.
+        reference: One rotation.
+
+    Returns:
+        The N rotations, each replaced by ``rotation * FINGER_SWAP`` where that is closer to
+        `reference`, and (N,) their angles to `reference`, radians in [0, pi].
+    """
+    swapped = rotations * FINGER_SWAP
+    direct_angle = (reference.inv() * rotations).magnitude()
+    swapped_angle = (reference.inv() * swapped).magnitude()
+    use = swapped_angle < direct_angle
+    quats = np.where(use[:, None], swapped.as_quat(), rotations.as_quat())
+    return Rotation.from_quat(quats), np.minimum(direct_angle, swapped_angle)
 
 
 def validate_poses(poses, unit_tolerance: float | None = None) -> np.ndarray:

@@ -32,7 +32,7 @@ def _gripper_lines(pose: np.ndarray, opening: float = 0.085) -> np.ndarray:
     """(3, 2, 3) world segments of an open gripper's sketch: palm bar and two fingers."""
     from scipy.spatial.transform import Rotation
 
-    from grasp_env.sim.gripper import GripperConfig
+    from grasp_env.gripper import GripperConfig
 
     g = GripperConfig()
     half = min(opening, g.max_opening) / 2.0
@@ -179,7 +179,6 @@ def run_demo(
     import torch
 
     import agents
-    import critic
     import grasp_env
     from agents.evaluation import episode_set, run_episodes, summarize
     from grasp_env.objects import build_all
@@ -189,8 +188,9 @@ def run_demo(
     out.mkdir(parents=True, exist_ok=True)
     names = objects or grasp_env.list_objects(split="test")
     build_all(names, progress=progress)
-    scorer = critic.load(critic_name)
-    planner = agents.CEMPlanner(scorer, seed=seed)
+    named = critic_name in agents.planners.scorer_names()
+    planner = agents.planners.build(f"cem-{critic_name}" if named else f"cem:{critic_name}", seed)
+    scorer = planner.scorer
     env = gym.make("VRGrasp-v0", render_mode="rgb_array")
     episodes = episode_set(names, 4 * len(names), seed=seed)
     wanted = [n for n in FIGURE_OBJECTS if n in names] or list(names[:4])
@@ -201,9 +201,10 @@ def run_demo(
             s["object"] == result.episode.object for s in shown
         ):
             return
-        occupancy, lower = (
-            scorer.predict_shape(obs) if scorer.kind == "geometry-aware" else (None, None)
-        )
+        try:
+            occupancy, lower = scorer.predict_shape(obs)
+        except ValueError:  # a critic without a shape network (the baseline)
+            occupancy, lower = None, None
         shown.append(
             {
                 "object": result.episode.object,

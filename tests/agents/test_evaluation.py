@@ -9,7 +9,6 @@ import pytest
 from agents import RandomPlanner
 from agents.evaluation import (
     OUTCOMES,
-    build_planner,
     episode_set,
     run_episodes,
     summarize,
@@ -41,7 +40,7 @@ def test_episode_set_is_fixed_per_seed_and_disjoint_across_seeds():
     ("kwargs", "message"),
     [
         ({"objects": "novel", "episodes": 5}, "split must be"),
-        ({"objects": "test", "episodes": 0}, "positive int"),
+        ({"objects": "test", "episodes": 0}, r"episodes must be an int >= 1"),
         ({"objects": "test", "episodes": 5, "seed": -1}, "seed"),
         ({"objects": [], "episodes": 5}, "empty"),
         ({"objects": "test", "episodes": 5, "elevations_deg": [95.0]}, "elevations_deg"),
@@ -100,9 +99,6 @@ def test_run_episodes_takes_act_planners(env):
     assert np.isclose(np.linalg.norm(results[0].pose[3:]), 1.0)
 
 
-def test_build_planner_names_the_methods():
-    assert isinstance(build_planner("random", seed=2), RandomPlanner)
-    with pytest.raises(ValueError, match="unknown method"):
-        build_planner("dexnet")
+def test_run_episodes_refuses_what_neither_plans_nor_acts():
     with pytest.raises(TypeError, match="plan"):
         run_episodes(None, object(), [])

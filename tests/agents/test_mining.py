@@ -32,7 +32,7 @@ def mined(tmp_path_factory):
 
 def test_mined_scenes_hold_the_searchs_best_poses_labelled_by_the_simulator(mined, env):
     from critic.data import load_scene_folder
-    from critic.train import VALIDATION_OBJECTS
+    from grasp_env.objects import VALIDATION_OBJECTS
 
     out, summary = mined
     scenes = load_scene_folder(out)

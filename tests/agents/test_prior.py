@@ -66,7 +66,7 @@ def test_save_and_load_round_trip_and_corrupt_files(tmp_path):
 def test_the_shipped_prior_holds_training_grasps_only():
     prior = shipped_prior()
     assert len(prior) == 20_000 and prior.meta["grasps_available"] > 50_000
-    from critic.train import VALIDATION_OBJECTS
+    from grasp_env.objects import VALIDATION_OBJECTS
 
     assert set(prior.meta["excluded_objects"]) == set(VALIDATION_OBJECTS)
     assert np.abs(prior.offsets).max() < 0.2  # metres: near their anchors

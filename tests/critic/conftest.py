@@ -32,7 +32,7 @@ def trained_runs(critic_dataset, tmp_path_factory):
                 steps=3,
                 batch_scenes=2,
                 grasps_per_scene=8,
-                shape_checkpoint=shape,
+                shape_checkpoint=shape if kind == "geometry-aware" else None,
                 log_every=1,
                 validation_objects=("mug_00",),
                 val_every=3,

@@ -83,7 +83,14 @@ def test_predict_shape(trained_runs, observation):
     "change, error, match",
     [
         (lambda o: o.pop("depth"), ValueError, "lacks"),
-        (lambda o: o.update(rgb=o["rgb"][:64]), ValueError, r"rgb.*\(128, 128, 3\) uint8"),
+        (lambda o: o.update(rgb=o["rgb"][:64]), ValueError, r"one size.*'rgb': \(64, 128\)"),
+        (
+            lambda o: o.update(
+                rgb=o["rgb"][::2, ::2], depth=o["depth"][::2, ::2], mask=o["mask"][::2, ::2]
+            ),
+            ValueError,
+            r"rgb.*\(128, 128, 3\) uint8",
+        ),
         (lambda o: o.update(rgb=o["rgb"].astype(np.float32)), ValueError, "uint8"),
         (lambda o: o.update(depth=o["depth"].astype(np.int32)), ValueError, "float"),
         (lambda o: o.update(depth=np.full_like(o["depth"], np.nan)), ValueError, "non-finite"),
@@ -170,3 +177,75 @@ def test_the_critic_never_imports_pybullet_and_the_world_never_imports_torch():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
+
+
+class _RunsCode:
+    """Pickles as a call that would create a marker file when unpickled."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        import pathlib
+
+        return (pathlib.Path.touch, (pathlib.Path(self.marker),))
+
+
+def test_loading_a_crafted_file_runs_no_code(trained_runs, tmp_path):
+    from critic.data import load_scenes
+    from critic.train import load_checkpoint
+
+    marker = tmp_path / "ran"
+    ckpt = torch.load(trained_runs["ga"], weights_only=True)
+    evil = tmp_path / "evil.pt"
+    torch.save({**ckpt, "payload": _RunsCode(marker)}, evil)
+    for load in (critic.load, load_checkpoint, load_scenes):
+        with pytest.raises(ValueError, match="nothing in it ran"):
+            load(evil)
+    assert not marker.exists()
+    # the trap is real: an unrestricted load would have run it
+    torch.load(evil, weights_only=False)
+    assert marker.exists()
+
+
+def test_checkpoints_and_cards_record_the_gripper_and_the_camera(trained_runs, tmp_path):
+    from critic.train import load_checkpoint
+
+    ckpt = load_checkpoint(trained_runs["ga"])
+    assert ckpt["gripper"]["max_opening"] == 0.11 and ckpt["camera"]["width"] == 128
+    assert ckpt["model_config"]["gripper"] == ckpt["gripper"]
+    card = read_card(export_weights(trained_runs["ga"], tmp_path / "ga.pt"))
+    assert card["gripper"] == ckpt["gripper"] and card["camera"] == ckpt["camera"]
+    for name in critic.SHIPPED:
+        shipped = critic.load(name)
+        assert shipped.gripper.max_opening == 0.11 and shipped.camera.width == 128
+
+
+def test_another_gripper_or_camera_is_named(trained_runs):
+    import dataclasses
+    import warnings
+
+    from critic.api import CriticMismatchWarning
+    from grasp_env.camera import CameraConfig
+    from grasp_env.gripper import GripperConfig
+
+    c = critic.load(trained_runs["ga"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert c.check_compatible(GripperConfig(), CameraConfig()) == []
+        assert c.check_compatible(camera=CameraConfig(renderer="egl")) == []
+    small = GripperConfig(max_opening=0.07)
+    with pytest.warns(CriticMismatchWarning, match="gripper.max_opening is 0.07"):
+        found = c.check_compatible(small, CameraConfig(fov_deg=60.0))
+    assert len(found) == 2 and "camera.fov_deg is 60.0" in found[1]
+    with pytest.raises(ValueError, match="another gripper or camera"):
+        c.check_compatible(small, strict=True)
+
+    class Env:  # what check_env reads of a VRGrasp-v0 env
+        unwrapped = None
+
+    env = Env()
+    env.unwrapped = type("Base", (), {"gripper": small, "camera": CameraConfig()})()
+    with pytest.raises(ValueError, match="max_opening"):
+        c.check_env(env, strict=True)
+    assert dataclasses.asdict(c.gripper) == dataclasses.asdict(GripperConfig())

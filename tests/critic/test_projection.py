@@ -5,7 +5,8 @@ import pytest
 import torch
 
 from critic import grid
-from critic.projection import _clip_to_cube, camera_rays, project, render_agreement, subsample
+from critic.camera import camera_rays
+from critic.projection import _clip_to_cube, project, render_agreement, subsample
 from critic.voxelize import voxelize_object
 
 

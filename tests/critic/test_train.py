@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 
+from critic import batches as B
 from critic import train as T
 from critic.models import OutcomeConfig, ShapeNet, build_outcome
 
@@ -27,8 +28,10 @@ def _fit(net, loss_of, steps=12, lr=1e-3):
 def test_shape_steps_lower_the_loss_on_a_fixed_batch(train_scenes):
     torch.manual_seed(0)
     config = T.ShapeTrainConfig(batch_scenes=3)
-    pool = T._usable_scenes(train_scenes, config.elevations)
-    batch = T.shape_batch(train_scenes, config, np.random.default_rng(0), pool)
+    pool = B.usable_scenes(train_scenes, config.elevations)
+    batch = B.shape_batch(
+        train_scenes, pool, np.random.default_rng(0), 3, 4, config.target_stride, config.elevations
+    )
     net = ShapeNet(config.model)
     losses = _fit(net, lambda n: T.shape_loss(n, batch, config, 128, 128)[0], steps=30, lr=2e-3)
     assert losses[-1] < 0.7 * losses[0]
@@ -38,8 +41,17 @@ def test_shape_steps_lower_the_loss_on_a_fixed_batch(train_scenes):
 def test_outcome_steps_lower_the_loss_on_a_fixed_batch(train_scenes, kind):
     torch.manual_seed(0)
     config = T.OutcomeTrainConfig(batch_scenes=3, grasps_per_scene=8)
-    pool = T._usable_scenes(train_scenes, config.elevations)
-    batch = T._train_outcome_batch(train_scenes, config, np.random.default_rng(0), pool)
+    pool = B.usable_scenes(train_scenes, config.elevations)
+    batch = B.draw_outcome_batch(
+        train_scenes,
+        np.random.default_rng(0),
+        pool,
+        np.zeros(0, np.int64),
+        3,
+        8,
+        0.5,
+        config.elevations,
+    )
     net = build_outcome(OutcomeConfig(kind=kind))
     losses = _fit(net, lambda n: T.outcome_loss(n, batch, None)[0], steps=30)
     assert losses[-1] < 0.7 * losses[0]
@@ -176,7 +188,7 @@ def test_validation_picks_the_best_step_on_held_out_training_objects(trained_run
 
 
 def test_validation_objects_never_train(train_scenes):
-    pool = T._usable_scenes(train_scenes, T.TRAIN_ELEVATIONS)
+    pool = B.usable_scenes(train_scenes, T.TRAIN_ELEVATIONS)
     train_ids, val_ids = T._split_validation(train_scenes, pool, ("mug_00",))
     names = [train_scenes.objects[int(train_scenes.scene_object[s])] for s in train_ids]
     assert "mug_00" not in names and len(val_ids) > 0
@@ -232,7 +244,9 @@ def test_refining_starts_from_a_critic_and_draws_extra_scenes(
     merged, extra_pool = T._load_extra(config, train_scenes)
     assert list(extra_pool) == list(range(train_scenes.n_scenes, 2 * train_scenes.n_scenes))
     pool = np.arange(train_scenes.n_scenes)
-    batch = T._train_outcome_batch(merged, config, np.random.default_rng(0), pool, extra_pool)
+    batch = B.draw_outcome_batch(
+        merged, np.random.default_rng(0), pool, extra_pool, 4, 8, 0.5, config.elevations
+    )
     assert batch["success"].shape == (4, 8)
     T.train_outcome(config, progress=False)
     ckpt = T.load_checkpoint(tmp_path / "refined" / T.CHECKPOINT_NAME)

@@ -1,0 +1,284 @@
+"""The planner registry: every planner's name, label and factory, in one place.
+
+The grasp-success benchmark, the demo, the CLI and the tests build planners by name here::
+
+    from agents import planners
+    planner = planners.build("cem-geometry-aware-refined", seed=0)   # CEM over a shipped critic
+    planner = planners.build("cem-antipodal")                        # CEM over any scorer
+    planners.names()                                                 # what can be named
+
+Names:
+
+- a registered planner (`names`): ``"random"``, ``"antipodal"`` and whatever a user adds with
+  `register_planner`;
+- ``"cem-<scorer>"``: CEM (`agents.cem.CEMPlanner`, default knobs) over a registered scorer
+  (`scorer_names`): the shipped critics (``"geometry-aware"``, ``"geometry-aware-refined"``,
+  ``"baseline"``), ``"antipodal"``, or a user's own (`register_scorer`);
+- ``"cem:<path>"``: CEM over a critic file (`critic.load`);
+- ``"rl:<run folder>"``: a policy `agents.rl.train` saved (it acts rather than plans).
+
+A factory is called as ``factory(seed=..., device=...)``. Torch, a critic or stable-baselines3
+are imported only when a planner that needs them is built.
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from agents.scoring import Planner, Scorer
+
+__all__ = [
+    "BENCHMARK",
+    "PlannerSpec",
+    "build",
+    "build_scorer",
+    "describe",
+    "names",
+    "register_planner",
+    "register_scorer",
+    "scorer_names",
+]
+
+
+@dataclass(frozen=True)
+class PlannerSpec:
+    """A named way to make a planner or a scorer.
+
+    Attributes:
+        name: What it is called (``"antipodal"``).
+        label: Its row in the benchmark's table.
+        short: Its label in plots.
+        factory: ``factory(seed=..., device=...)`` -> the planner or scorer.
+        budget: What a plan costs, for the table (e.g. poses scored per plan).
+    """
+
+    name: str
+    label: str
+    short: str
+    factory: Callable[..., Any]
+    budget: dict = field(default_factory=dict)
+
+
+_PLANNERS: dict[str, PlannerSpec] = {}
+_SCORERS: dict[str, PlannerSpec] = {}
+
+
+def _add(table: dict[str, PlannerSpec], spec: PlannerSpec, replace: bool) -> None:
+    if not isinstance(spec.name, str) or not spec.name or any(c in spec.name for c in ":/"):
+        raise ValueError(f"a name must be a non-empty string without ':' or '/', got {spec.name!r}")
+    if not callable(spec.factory):
+        raise TypeError(f"factory for {spec.name!r} must be callable, got {spec.factory!r}")
+    if spec.name in table and not replace:
+        raise ValueError(f"{spec.name!r} is already registered; pass replace=True to replace it")
+    table[spec.name] = spec
+
+
+def register_planner(
+    name: str,
+    factory: Callable[..., Planner],
+    label: str | None = None,
+    short: str | None = None,
+    replace: bool = False,
+) -> None:
+    """Make a planner buildable by name (the benchmark, the demo, the CLI).
+
+    Args:
+        name: Its name (no ``:`` or ``/``).
+        factory: ``factory(seed=0, device="cpu")`` -> an object with ``plan(observation)``
+            (and ideally ``reseed(seed)``, `agents.scoring.Planner`).
+        label: Its row in the benchmark's table. Defaults to `name`.
+        short: Its label in plots. Defaults to `name`.
+        replace: Replace a planner registered under the same name.
+
+    Raises:
+        ValueError: For a bad or taken name.
+    """
+    _add(_PLANNERS, PlannerSpec(name, label or name, short or name, factory), replace)
+
+
+def register_scorer(
+    name: str,
+    factory: Callable[..., Scorer],
+    label: str | None = None,
+    short: str | None = None,
+    replace: bool = False,
+) -> None:
+    """Make a scorer usable by CEM by name: ``build("cem-<name>")``.
+
+    Args:
+        name: Its name (no ``:`` or ``/``).
+        factory: ``factory(device="cpu")`` -> an object with ``score(observation, poses)``.
+        label: How the table names CEM over it. Defaults to ``"CEM, <name>"``.
+        short: Its label in plots. Defaults to ``"CEM <name>"``.
+        replace: Replace a scorer registered under the same name.
+
+    Raises:
+        ValueError: For a bad or taken name.
+    """
+    spec = PlannerSpec(name, label or f"CEM, {name}", short or f"CEM {name}", factory)
+    _add(_SCORERS, spec, replace)
+
+
+def names() -> tuple[str, ...]:
+    """Every planner name `build` accepts without a path.
+
+    The registered planners, then CEM over each registered scorer (``cem-<scorer>``).
+    """
+    return (*_PLANNERS, *(f"cem-{s}" for s in _SCORERS))
+
+
+def scorer_names() -> tuple[str, ...]:
+    """The registered scorers' names (``cem-<name>`` plans with each)."""
+    return tuple(_SCORERS)
+
+
+def _unknown(name: str) -> ValueError:
+    return ValueError(
+        f"unknown planner {name!r}; expected one of {list(names())}, 'cem-<scorer>' with a "
+        f"scorer in {list(scorer_names())}, 'cem:<critic file>' or 'rl:<run folder>'"
+    )
+
+
+def build_scorer(name: str, device: str = "cpu") -> Scorer:
+    """A registered scorer by name, or a critic file by path (``critic.load``)."""
+    if name in _SCORERS:
+        return _SCORERS[name].factory(device=device)
+    if pathlib.Path(name).suffix == ".pt":
+        import critic
+
+        return critic.load(name, device=device)
+    raise ValueError(f"unknown scorer {name!r}; expected one of {list(scorer_names())} or a .pt")
+
+
+def build(name: str, seed: int = 0, device: str = "cpu") -> Any:
+    """A planner by name (see the module docstring).
+
+    Args:
+        name: A registered planner, ``"cem-<scorer>"``, ``"cem:<critic file>"`` or
+            ``"rl:<run folder>"``.
+        seed: The planner's seed (the benchmark reseeds per episode).
+        device: Where a critic or policy runs.
+
+    Returns:
+        An object with ``plan(observation)`` (or ``act(observation)`` for an RL policy).
+
+    Raises:
+        ValueError: For an unknown name, listing the known ones.
+    """
+    from agents.cem import CEMPlanner
+
+    if name in _PLANNERS:
+        return _PLANNERS[name].factory(seed=seed, device=device)
+    if name.startswith("cem-") and name[4:] in _SCORERS:
+        return CEMPlanner(build_scorer(name[4:], device=device), seed=seed)
+    if name.startswith("cem:"):
+        return CEMPlanner(build_scorer(name[4:], device=device), seed=seed)
+    if name.startswith("rl:"):
+        from agents.rl.policy import load_policy
+
+        return load_policy(name[3:])
+    raise _unknown(name)
+
+
+def describe(name: str) -> dict[str, Any]:
+    """A planner's label, short label and budget, as the benchmark's table prints them.
+
+    Raises:
+        ValueError: For an unknown name.
+    """
+    if name.startswith("rl:"):
+        return _describe_run(pathlib.Path(name[3:]))
+    if name in _PLANNERS:
+        spec = _PLANNERS[name]
+        return {"label": spec.label, "short": spec.short, "budget": dict(spec.budget)}
+    if name.startswith(("cem-", "cem:")):
+        from agents.cem import CEMConfig
+
+        scorer = _SCORERS.get(name[4:])
+        label = scorer.label if scorer else f"CEM, critic file {name[4:]}"
+        short = scorer.short if scorer else "CEM file"
+        return {
+            "label": label,
+            "short": short,
+            "budget": {"poses_scored_per_plan": CEMConfig().total_samples},
+        }
+    raise _unknown(name)
+
+
+def _describe_run(folder: pathlib.Path) -> dict[str, Any]:
+    """An RL run's label and budget from its ``config.json``."""
+    run = json.loads((folder / "config.json").read_text())
+    config = run.get("config", {})
+    algo, reward = str(config.get("algo", "?")).upper(), config.get("reward", "?")
+    return {
+        "label": f"{algo}, {reward} reward",
+        "short": f"{algo} {reward}",
+        "budget": {
+            "steps": config.get("steps"),
+            "train_minutes": round(run.get("wall_s", float("nan")) / 60.0, 1),
+            "episodes_per_s": run.get("episodes_per_s"),
+        },
+    }
+
+
+# -- what ships ------------------------------------------------------------------------------
+
+
+def _random(seed: int = 0, device: str = "cpu") -> Planner:
+    from agents.heuristics import RandomPlanner
+
+    return RandomPlanner(seed=seed)
+
+
+def _antipodal(seed: int = 0, device: str = "cpu") -> Planner:
+    from agents.heuristics import AntipodalPlanner
+
+    return AntipodalPlanner(seed=seed)
+
+
+def _antipodal_scorer(device: str = "cpu") -> Scorer:
+    from agents.heuristics import AntipodalScorer
+
+    return AntipodalScorer()
+
+
+def _shipped_critic(name: str) -> Callable[..., Scorer]:
+    def factory(device: str = "cpu") -> Scorer:
+        import critic
+
+        return critic.load(name, device=device)
+
+    return factory
+
+
+register_planner("random", _random, "random poses near the object", "random")
+register_planner(
+    "antipodal", _antipodal, "antipodal heuristic (1,000 proposals ranked)", "antipodal"
+)
+register_scorer("baseline", _shipped_critic("baseline"), "CEM, baseline critic", "CEM baseline")
+register_scorer(
+    "geometry-aware",
+    _shipped_critic("geometry-aware"),
+    "CEM, geometry-aware critic",
+    "CEM GA",
+)
+register_scorer(
+    "geometry-aware-refined",
+    _shipped_critic("geometry-aware-refined"),
+    "CEM, geometry-aware critic refined on mined failures",
+    "CEM GA refined",
+)
+register_scorer("antipodal", _antipodal_scorer, "CEM, antipodal heuristic's score", "CEM antipodal")
+
+BENCHMARK: tuple[str, ...] = (
+    "random",
+    "antipodal",
+    "cem-baseline",
+    "cem-geometry-aware",
+    "cem-geometry-aware-refined",
+)
+"""The grasp-success benchmark's planners that need no training run, in table order."""

@@ -1,0 +1,169 @@
+"""The critic's batch room: what training and evaluation draw from packed scenes (numpy, torch).
+
+A batch is drawn from `critic.data.SceneSet` by index arrays and a `numpy.random.Generator`
+(training draws each step's batch from ``default_rng([seed, step, rank])``, so a batch depends
+on nothing but those three numbers). Views become network inputs through
+`critic.inputs.view_batch`; poses stay world positions and rotation matrices, which each
+outcome network turns into its own per-pose inputs (`critic.models.OutcomeNet.score`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from critic.data import SceneSet
+from critic.inputs import pose_rotations, view_batch
+from critic.projection import subsample
+
+__all__ = [
+    "draw_outcome_batch",
+    "outcome_batch",
+    "pick_views",
+    "scene_views",
+    "shape_batch",
+    "usable_scenes",
+]
+
+
+def usable_scenes(scenes: SceneSet, elevations: tuple[float, ...]) -> np.ndarray:
+    """(S',) int64 indices of the scenes that have views at the elevations (degrees)."""
+    return np.array(
+        [s for s in range(scenes.n_scenes) if len(scenes.views_of(s, elevations))], np.int64
+    )
+
+
+def pick_views(
+    scenes: SceneSet,
+    scene_ids: np.ndarray,
+    elevations: tuple[float, ...],
+    rng: np.random.Generator,
+    k: int,
+) -> np.ndarray:
+    """(B, k) view indices per scene, drawn without replacement where the scene has enough."""
+    out = np.empty((len(scene_ids), k), np.int64)
+    for b, s in enumerate(scene_ids):
+        views = scenes.views_of(int(s), elevations)
+        out[b] = rng.choice(views, size=k, replace=len(views) < k)
+    return out
+
+
+def scene_views(scenes: SceneSet, view_ids: np.ndarray) -> dict[str, torch.Tensor]:
+    """`critic.inputs.view_batch` of packed views (B,) -> the networks' per-view inputs."""
+    ix = torch.from_numpy(np.asarray(view_ids))
+    return view_batch(
+        scenes.rgb[ix],
+        scenes.depth[ix].float(),
+        scenes.mask[ix],
+        scenes.view_matrix[ix],
+        scenes.projection_matrix[ix],
+        scenes.width,
+        scenes.height,
+    )
+
+
+def shape_batch(
+    scenes: SceneSet,
+    pool: np.ndarray,
+    rng: np.random.Generator,
+    batch_scenes: int,
+    supervision_views: int,
+    target_stride: int,
+    elevations: tuple[float, ...],
+) -> dict:
+    """One stage-1 batch: input views and the supervision views of the same scenes.
+
+    Args:
+        scenes: The packed scenes.
+        pool: Scenes to draw from (`usable_scenes`).
+        rng: The step's generator.
+        batch_scenes: B, scenes drawn.
+        supervision_views: K, views per scene the prediction is projected to.
+        target_stride: Supervision pixels: every n-th pixel of the 64 x 64 views.
+        elevations: Elevations (degrees) whose views are used.
+
+    Returns:
+        {"views": `scene_views` of the B input views, "target_view" and "target_projection"
+        (B, K, 16), "target_mask" and "target_depth" (B, K, h, w) at the projection layer's
+        pixels}.
+    """
+    scene_ids = rng.choice(pool, size=batch_scenes, replace=len(pool) < batch_scenes)
+    inputs = pick_views(scenes, scene_ids, elevations, rng, 1)[:, 0]
+    targets = torch.from_numpy(pick_views(scenes, scene_ids, elevations, rng, supervision_views))
+    return {
+        "views": scene_views(scenes, inputs),
+        "target_view": scenes.view_matrix[targets],
+        "target_projection": scenes.projection_matrix[targets],
+        "target_mask": subsample(scenes.mask[targets], target_stride).float(),
+        "target_depth": subsample(scenes.depth[targets], target_stride).float(),
+    }
+
+
+def outcome_batch(scenes: SceneSet, view_ids: np.ndarray, grasp_ids: np.ndarray) -> dict:
+    """Views, poses and labels for scoring grasps (B scenes x G grasps).
+
+    Args:
+        scenes: The packed scenes.
+        view_ids: (B,) the view each scene is scored from.
+        grasp_ids: (B, G) grasps of those scenes.
+
+    Returns:
+        {"views": `scene_views`, "position" (B, G, 3), "rotation" (B, G, 3, 3) world,
+        "success" (B, G) float32}.
+    """
+    g = torch.from_numpy(grasp_ids)
+    pose = scenes.grasp_pose[g]
+    rotation = torch.from_numpy(pose_rotations(pose[..., 3:].reshape(-1, 4).numpy()))
+    return {
+        "views": scene_views(scenes, view_ids),
+        "position": pose[..., :3],
+        "rotation": rotation.reshape(*g.shape, 3, 3),
+        "success": scenes.grasp_success[g],
+    }
+
+
+def _draw_scenes(pool: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    return rng.choice(pool, size=n, replace=len(pool) < n)
+
+
+def draw_outcome_batch(
+    scenes: SceneSet,
+    rng: np.random.Generator,
+    pool: np.ndarray,
+    extra_pool: np.ndarray,
+    batch_scenes: int,
+    grasps_per_scene: int,
+    extra_fraction: float,
+    elevations: tuple[float, ...],
+) -> dict:
+    """One stage-2 training batch: scenes, one view each, grasps drawn from each scene.
+
+    Args:
+        scenes: The packed scenes (the dataset's, then any extra scene folders').
+        rng: The step's generator.
+        pool: The dataset's training scenes.
+        extra_pool: The extra scenes (mined grasps); empty for none.
+        batch_scenes: Scenes per batch.
+        grasps_per_scene: Grasps drawn per scene (with replacement only if it has fewer).
+        extra_fraction: Share of the scenes drawn from `extra_pool` when it is not empty.
+        elevations: Elevations (degrees) whose views are used.
+
+    Returns:
+        `outcome_batch` of the drawn scenes and grasps.
+    """
+    if len(extra_pool):
+        n_extra = max(1, round(batch_scenes * extra_fraction))
+        scene_ids = np.concatenate(
+            [
+                _draw_scenes(pool, batch_scenes - n_extra, rng),
+                _draw_scenes(extra_pool, n_extra, rng),
+            ]
+        )
+    else:
+        scene_ids = _draw_scenes(pool, batch_scenes, rng)
+    views = pick_views(scenes, scene_ids, elevations, rng, 1)[:, 0]
+    grasps = np.empty((len(scene_ids), grasps_per_scene), np.int64)
+    for b, s in enumerate(scene_ids):
+        own = scenes.grasps_of(int(s))
+        grasps[b] = rng.choice(own, size=grasps_per_scene, replace=len(own) < grasps_per_scene)
+    return outcome_batch(scenes, views, grasps)

@@ -1,0 +1,98 @@
+"""The planner registry: every name in one place, CEM over any scorer, a user's own in one call."""
+
+import numpy as np
+import pytest
+
+from agents import AntipodalScorer, CEMPlanner, RandomPlanner, planners
+from agents.evaluation import episode_set, run_episodes
+from agents.scoring import Planner, Scorer
+from grasp_env.outcomes import OUTCOMES
+
+
+def test_the_benchmark_names_build_and_carry_their_table_labels():
+    assert planners.BENCHMARK == (
+        "random",
+        "antipodal",
+        "cem-baseline",
+        "cem-geometry-aware",
+        "cem-geometry-aware-refined",
+    )
+    assert set(planners.BENCHMARK) <= set(planners.names())
+    labels = {name: planners.describe(name)["label"] for name in planners.BENCHMARK}
+    assert labels == {
+        "random": "random poses near the object",
+        "antipodal": "antipodal heuristic (1,000 proposals ranked)",
+        "cem-baseline": "CEM, baseline critic",
+        "cem-geometry-aware": "CEM, geometry-aware critic",
+        "cem-geometry-aware-refined": "CEM, geometry-aware critic refined on mined failures",
+    }
+    assert planners.describe("cem-baseline")["budget"] == {"poses_scored_per_plan": 1756}
+    assert isinstance(planners.build("random", seed=2), RandomPlanner)
+
+
+def test_cem_combines_with_any_scorer_by_name():
+    planner = planners.build("cem-antipodal", seed=0)
+    assert isinstance(planner, CEMPlanner) and isinstance(planner.scorer, AntipodalScorer)
+    assert "cem-antipodal" in planners.names()
+    assert set(planners.scorer_names()) >= {
+        "antipodal",
+        "baseline",
+        "geometry-aware",
+        "geometry-aware-refined",
+    }
+
+
+def test_unknown_names_list_what_is_known():
+    with pytest.raises(ValueError, match="unknown planner 'dexnet'.*'random'"):
+        planners.build("dexnet")
+    with pytest.raises(ValueError, match="unknown planner"):
+        planners.build("cem-nothing")
+    with pytest.raises(ValueError, match="unknown scorer"):
+        planners.build_scorer("nothing")
+
+
+class _Centre:
+    """Grasps straight down at the object's placement point: a user's planner."""
+
+    def __init__(self, seed: int = 0) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def reseed(self, seed: int) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def plan(self, observation) -> np.ndarray:
+        from agents.geometry import ObjectCloud
+
+        cloud = ObjectCloud.from_observation(observation)
+        x, y, _ = cloud.points.mean(axis=0)
+        return np.array([x, y, cloud.upper[2] - 0.02, 1.0, 0.0, 0.0, 0.0])
+
+
+def test_a_user_planner_is_registered_in_one_call_and_runs_in_the_benchmark_loop(env):
+    planners.register_planner("test-centre", lambda seed=0, device="cpu": _Centre(seed))
+    try:
+        planner = planners.build("test-centre", seed=3)
+        assert isinstance(planner, Planner) and "test-centre" in planners.names()
+        assert planners.describe("test-centre")["label"] == "test-centre"
+        results = run_episodes(env, planner, episode_set(["bottle_06"], 1), progress=False)
+        assert len(results) == 1 and results[0].outcome in OUTCOMES
+        with pytest.raises(ValueError, match="already registered"):
+            planners.register_planner("test-centre", lambda seed=0, device="cpu": _Centre(seed))
+        with pytest.raises(ValueError, match="without ':'"):
+            planners.register_planner("cem:x", lambda seed=0, device="cpu": _Centre(seed))
+    finally:
+        planners._PLANNERS.pop("test-centre", None)
+
+
+def test_a_user_scorer_plans_with_cem_by_name():
+    class Flat:
+        def score(self, observation, poses):
+            return np.full(len(poses), 0.5)
+
+    planners.register_scorer("test-flat", lambda device="cpu": Flat())
+    try:
+        planner = planners.build("cem-test-flat")
+        assert isinstance(planner, CEMPlanner) and isinstance(planner.scorer, Scorer)
+        assert planners.describe("cem-test-flat")["label"] == "CEM, test-flat"
+    finally:
+        planners._SCORERS.pop("test-flat", None)
