@@ -65,8 +65,8 @@ class CEMConfig:
     """The CEM planner's knobs.
 
     The number of poses scored per plan is ``initial_samples + iterations *
-    samples_per_iteration + robust_candidates * robust_samples`` (1,756 by default; a plan over
-    the geometry-aware critic takes a median 92 ms on one core, `benchmarks/grasp_success.py`).
+    samples_per_iteration + robust_candidates * robust_samples`` (`total_samples`; what a plan
+    costs is measured by ``python benchmarks/grasp_success.py``).
 
     Attributes:
         initial_samples: Proposals scored in the first round. Defaults to 600.

@@ -3,13 +3,10 @@
 It holds where successful grasps sit relative to the surface the camera saw. Planners draw
 proposals from it, so they search where the critic's training data lives.
 
-Why: CEM with the geometry-aware critic failed every plate in the benchmark although the critic
-rates the plates' few good grasps (a pinch of the rim, from about 36 degrees off vertical, 3-5
-cm above the table) at 0.97 on average and the failing ones at 0.04, while the best pose plain
-CEM found scored a median 0.43 (12 plate scenes, ``python benchmarks/planner_diagnostics.py``):
-the search never proposed a pose near the good grasps. Proposals built from geometry alone
-(straight down or from the side) miss such narrow modes; the training set's successes hold
-them.
+Why: proposals built from geometry alone (straight down or from the side) miss narrow modes
+such as a plate's rim pinch from part-way off vertical, which a critic rates well but a search
+never reaches unless it is proposed; the training set's successes hold them (the figures behind
+this: ``python benchmarks/planner_diagnostics.py``).
 
 How: for every successful training grasp, its *anchor* is the visible object point nearest to
 the gripper's origin in one view of its scene (the observation a planner would see). The
@@ -24,7 +21,7 @@ vertical axis, so the frame transfers across yaw, size and view.
 The shipped prior (``agents/data/grasp_prior.npz``, 0.3 MB) comes from ``full``'s training
 objects except the critic's validation objects::
 
-    vrgrasp agents prior --data data/full      # about 1 minute
+    vrgrasp agents prior --data data/full
 """
 
 from __future__ import annotations

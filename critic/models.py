@@ -188,8 +188,8 @@ class ShapeNet(nn.Module):
         self.fuse8 = _conv3(2 * w8, w8)
         self.up16 = _up3(w8, w16)
         self.fuse16 = _conv3(2 * w16, w16)
-        # At 32^3 only cheap layers (a 3x3x3 conv there costs ~1 s per batch of 16 here):
-        # a kernel-2 transposed conv from 16^3 plus a 1x1x1 conv of the lifted depth.
+        # At 32^3 only cheap layers (a 3x3x3 conv there is PyTorch's slow path on the CPU,
+        # docs/critic_design.md): a kernel-2 transposed conv from 16^3 plus a 1x1x1 conv.
         self.up32 = nn.ConvTranspose3d(w16, config.feature_channels, 2, stride=2)
         self.skip32 = nn.Conv3d(LIFT_CHANNELS, config.feature_channels, 1)
         self._init_occupancy_prior()

@@ -36,12 +36,12 @@ Conventions:
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
-from grasp_env.validation import positive_int
+from grasp_env.validation import config_from_mapping, positive_int
 
 RENDERERS: tuple[str, ...] = ("tiny", "egl")
 """Renderer names ``World.render`` accepts: CPU TinyRenderer or the GPU EGL plugin."""
@@ -145,13 +145,7 @@ class CameraConfig:
             ValueError: If `data` is not a mapping, names an unknown field, or a value is
                 invalid.
         """
-        if not isinstance(data, Mapping):
-            raise ValueError(f"a camera must be a JSON object, got {type(data).__name__}")
-        known = [f.name for f in fields(cls)]
-        unknown = sorted(set(data) - set(known))
-        if unknown:
-            raise ValueError(f"unknown CameraConfig key(s) {unknown}; known: {known}")
-        return cls(**data)
+        return config_from_mapping(cls, data)
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ actuation. The simulator (`grasp_env.sim.gripper`) builds its URDF from it; the 
 the grasp heuristics and the presets read their widths from it; datasets, checkpoints and
 weight cards record it (`GripperConfig.to_dict`). Importing this module never imports pybullet.
 
-The gripper frame (DESIGN.md): origin between the finger pads, +z the approach direction (from
+The gripper frame: origin between the finger pads, +z the approach direction (from
 the palm towards the object), +y the closing direction. The pads are the fingers' inner faces:
 the URDF has no pad bodies distinct from the fingers, so the pad is `finger_length` long along
 z and `finger_width` wide along x.
@@ -18,6 +18,8 @@ import numbers
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import Any
+
+from grasp_env.validation import config_from_mapping
 
 __all__ = ["GRASP_WIDTH_MARGIN", "LIMITS", "GripperConfig"]
 
@@ -71,8 +73,8 @@ class GripperConfig:
         pad_friction: Lateral friction coefficient of the pads (pybullet multiplies it with
             the object's). Defaults to 1.0.
         pad_spinning_friction: Torsional friction of the pads, >= 0; 0.001-0.002 stops an
-            object from pivoting about a single contact point (PHYSICS_NOTES.md). Defaults to
-            0.002.
+            object from pivoting about a single contact point (``docs/physics_notes.md``).
+            Defaults to 0.002.
         hold_force: Maximum force of the constraint that carries the free-floating palm,
             newtons. Defaults to 600.
     """
@@ -153,10 +155,4 @@ class GripperConfig:
             ValueError: If `data` is not a mapping, names an unknown field, or a value is out of
                 range.
         """
-        if not isinstance(data, Mapping):
-            raise ValueError(f"a gripper must be a JSON object, got {type(data).__name__}")
-        known = [f.name for f in fields(cls)]
-        unknown = sorted(set(data) - set(known))
-        if unknown:
-            raise ValueError(f"unknown GripperConfig key(s) {unknown}; known: {known}")
-        return cls(**data)
+        return config_from_mapping(cls, data)

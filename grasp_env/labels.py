@@ -3,7 +3,7 @@
 Grasps are drawn the way the dataset draws them: antipodal grasps from the object's mesh,
 perturbed by a few millimetres and degrees, so the sample holds clear successes, clear failures
 and the uncertain band at the edge of success where a critic's accuracy is decided
-(PHYSICS_NOTES.md). Used by `benchmarks/label_stability.py` and the protocol tests.
+(``docs/physics_notes.md``). Used by `benchmarks/label_stability.py` and the protocol tests.
 """
 
 from __future__ import annotations

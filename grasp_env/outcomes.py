@@ -1,8 +1,8 @@
 """Outcomes room: the names a grasp trial can end with (pure Python, no simulator).
 
-The simulator (`grasp_env.sim.trial`) labels every trial with one of them, the dataset stores
-their index (``/grasps/outcome``), the env reports one as ``info["outcome"]`` and the agents'
-tables count them, all in this order.
+The simulator (`grasp_env.sim`, running `grasp_env.trial`'s protocol) labels every trial
+with one of them, the dataset stores their index (``/grasps/outcome``), the env reports one
+as ``info["outcome"]`` and the agents' tables count them, all in this order.
 """
 
 from __future__ import annotations

@@ -2,14 +2,19 @@
 
 Configs and functions across the package validate their integer arguments here, so every
 message reads the same way and a ``bool`` (which Python counts as an int) is refused
-everywhere alike.
+everywhere alike; flat config dataclasses are rebuilt from JSON objects here too.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import numbers
+from collections.abc import Mapping
+from typing import Any, TypeVar
 
-__all__ = ["positive_int"]
+__all__ = ["config_from_mapping", "positive_int"]
+
+T = TypeVar("T")
 
 
 def positive_int(name: str, value: object, minimum: int = 1) -> int:
@@ -29,3 +34,26 @@ def positive_int(name: str, value: object, minimum: int = 1) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
         raise ValueError(f"{name} must be an int >= {minimum}, got {value!r}")
     return int(value)
+
+
+def config_from_mapping(cls: type[T], data: Any) -> T:
+    """Rebuild a flat config dataclass from a JSON object; fields left out take their defaults.
+
+    Args:
+        cls: The dataclass (its ``__post_init__`` validates the values).
+        data: Field names to values.
+
+    Returns:
+        The config.
+
+    Raises:
+        ValueError: If `data` is not a mapping or names an unknown field (listing the known
+            ones), or a value is invalid.
+    """
+    if not isinstance(data, Mapping):
+        raise ValueError(f"a {cls.__name__} must be a JSON object, got {type(data).__name__}")
+    known = [f.name for f in dataclasses.fields(cls)]
+    unknown = sorted(set(data) - set(known))
+    if unknown:
+        raise ValueError(f"unknown {cls.__name__} key(s) {unknown}; known: {known}")
+    return cls(**data)

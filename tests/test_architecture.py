@@ -127,3 +127,20 @@ def test_only_the_models_module_names_the_outcome_networks():
         text = path.read_text()
         found += [f"{name}: {cls}" for cls in ("GeometryAwareNet", "BaselineNet") if cls in text]
     assert found == []
+
+
+def test_the_rig_is_data_that_imports_no_simulator():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from grasp_env.dataset.presets import load_preset; "
+        "from grasp_env.trial import FAST; from grasp_env.gripper import GripperConfig; "
+        "from grasp_env.camera import CameraConfig; from grasp_env.objects import "
+        "VALIDATION_OBJECTS; from grasp_env.outcomes import OUTCOMES; "
+        "load_preset('small'); GripperConfig(max_opening=0.06); CameraConfig(); "
+        "import agents.planners, agents.mining, agents.prior; agents.mining.MiningConfig(); "
+        "bad = [m for m in ('pybullet', 'torch') if m in sys.modules]; print(bad)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.strip() == "[]", out.stdout + out.stderr

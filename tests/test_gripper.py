@@ -23,12 +23,12 @@ def test_one_class_and_one_outcome_table_everywhere():
     import grasp_env
     import grasp_env.sim
     import grasp_env.sim.gripper
-    import grasp_env.sim.trial
+    import grasp_env.trial
     from grasp_env.outcomes import OUTCOMES
 
     assert grasp_env.GripperConfig is grasp_env.sim.GripperConfig is GripperConfig
     assert grasp_env.sim.gripper.GripperConfig is GripperConfig
-    assert grasp_env.OUTCOMES is grasp_env.sim.OUTCOMES is grasp_env.sim.trial.OUTCOMES
+    assert grasp_env.OUTCOMES is grasp_env.sim.OUTCOMES is grasp_env.trial.OUTCOMES
     assert OUTCOMES == ("success", "collision", "empty", "dropped")
 
 

@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass, field, fields
 
 from grasp_env.camera import ELEVATIONS_DEG, CameraConfig
 from grasp_env.gripper import GripperConfig
+from grasp_env.trial import PROTOCOLS
 from grasp_env.validation import positive_int
 
 __all__ = ["DatasetPreset", "load_preset", "PRESET_NAMES", "PRESET_DIR"]
@@ -150,8 +151,6 @@ class DatasetPreset:
             raise ValueError(
                 f"DatasetPreset.placement_jitter must be in [0, 0.1] m, got {self.placement_jitter}"
             )
-        from grasp_env.sim.trial import PROTOCOLS  # pure Python module, no pybullet
-
         if self.protocol not in PROTOCOLS:
             raise ValueError(
                 f"DatasetPreset.protocol must be one of {sorted(PROTOCOLS)}, got {self.protocol!r}"

@@ -31,7 +31,8 @@ __all__ = ["BodySpec", "parse_simple_urdf", "count_hulls", "BodyFactory"]
 # What one body leaves behind until `resetSimulation` (pybullet 3.2.7, measured; see above).
 UNFREED_BYTES_PER_BODY = 2048
 UNFREED_BYTES_PER_HULL = 450
-# `loadURDF` also leaks the collision shapes it creates (PHYSICS_NOTES.md: about 200 kB a load).
+# `loadURDF` also leaks the collision shapes it creates (about 200 kB a load;
+# ``docs/physics_notes.md``).
 UNFREED_BYTES_PER_URDF_LOAD = 200_000
 
 

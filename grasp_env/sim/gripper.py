@@ -4,7 +4,7 @@ This module lives inside `grasp_env.sim`, the only package that talks to pybulle
 gripper's geometry (`grasp_env.gripper.GripperConfig`, plain data) into a URDF, and owns how the
 gripper is loaded, posed, opened, closed and moved.
 
-The gripper frame (DESIGN.md): origin between the finger pads, +z the approach direction (from the
+The gripper frame: origin between the finger pads, +z the approach direction (from the
 palm towards the object), +y the closing direction. The palm sits behind the pads (at negative z),
 the two fingers slide along y on prismatic joints coupled by a gear constraint, so they always
 close symmetrically about the origin.
@@ -53,8 +53,8 @@ def gripper_urdf(config: GripperConfig) -> str:
 
     The base link's frame *is* the gripper frame, and its inertial origin is put there too:
     pybullet's base-pose calls act on the inertial frame, so with the two frames equal a pose set
-    on the base is exactly the gripper pose (PHYSICS_NOTES.md). The palm is carried by a stiff
-    constraint, so where its centre of mass sits does not change the grasp.
+    on the base is exactly the gripper pose (``docs/physics_notes.md``). The palm is carried by a
+    stiff constraint, so where its centre of mass sits does not change the grasp.
 
     Args:
         config: The gripper's geometry and masses.

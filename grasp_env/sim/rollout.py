@@ -2,7 +2,7 @@
 
 Part of `grasp_env.sim` (the pybullet boundary), split from `world.py` so each reads at once.
 `World.run_trial` restores the settled state and calls `run_trial` here; the protocol (time
-step, phases, early exits) comes from `grasp_env.sim.trial`. This module sits below the world:
+step, phases, early exits) comes from `grasp_env.trial`. This module sits below the world:
 it never imports `world.py` (no import cycle) and needs of the world only what `TrialScene`
 lists, which `World` provides.
 """
@@ -15,7 +15,7 @@ from typing import Protocol
 import numpy as np
 
 from grasp_env.sim.gripper import Gripper
-from grasp_env.sim.trial import TrialProtocol, TrialResult, lift_profile, shake_offset
+from grasp_env.trial import TrialProtocol, TrialResult, lift_profile, shake_offset
 
 __all__ = ["TrialScene", "run_trial"]
 

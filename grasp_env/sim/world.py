@@ -4,7 +4,7 @@
 `BulletClient` (never the module-level client), so any number of worlds live side by side in
 one process. Trials are made independent of history by settling the object once, saving the
 physics state, and restoring it before every trial (bit-identical to a fresh world,
-PHYSICS_NOTES.md).
+``docs/physics_notes.md``).
 
 Memory stays flat over any number of episodes: every object body pybullet creates leaves memory
 behind that only `resetSimulation` frees (`grasp_env.sim.bodies`), so a world rebuilds its scene
@@ -32,7 +32,7 @@ from grasp_env.sim import rollout
 from grasp_env.sim.bodies import BodyFactory
 from grasp_env.sim.display import require_display
 from grasp_env.sim.gripper import Gripper
-from grasp_env.sim.trial import FAST, TrialProtocol, TrialResult, get_protocol
+from grasp_env.trial import FAST, TrialProtocol, TrialResult, get_protocol
 from grasp_env.validation import positive_int
 
 __all__ = ["World", "ObjectState", "RENDERER_FLAGS", "REBUILD_BUDGET_BYTES"]

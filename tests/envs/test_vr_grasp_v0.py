@@ -12,8 +12,8 @@ from grasp_env.envs import VRGraspEnv
 # Warnings we accept from check_env, each with the reason.
 ALLOWED_WARNINGS = (
     # stable-baselines3 expects every image-shaped key to be a uint8 picture in [0, 255] for its
-    # CNN policy. Our depth is metric float32 and our mask is 0/1 on purpose (DESIGN.md); the
-    # RL baselines wrap the observation for SB3 instead.
+    # CNN policy. Our depth is metric float32 and our mask is 0/1 on purpose (the env's
+    # docstring); the RL baselines wrap the observation for SB3 instead.
     "observation depth is an image but its `dtype` is (float32)",
     "observation space depth is an image but the upper and lower bounds are not in [0, 255]",
     "observation space mask is an image but the upper and lower bounds are not in [0, 255]",

@@ -1,6 +1,7 @@
 """One grasp trial: the protocol that turns a proposed pre-grasp pose into a labelled outcome.
 
-Part of `grasp_env.sim` (the pybullet boundary). A trial places the open gripper at the pose,
+The protocol is data (numpy only, no simulator): `grasp_env.sim` runs it (`World.grasp`,
+`grasp_env.sim.rollout`), presets and labels name it. A trial places the open gripper at the pose,
 fails with `collision` if it intersects the object or the table there, else closes the fingers
 under force control, lifts 15 cm, shakes, holds, and succeeds if the object is still held between
 both fingers well above the table.
