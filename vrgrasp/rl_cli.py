@@ -1,14 +1,41 @@
-"""`vrgrasp rl ...`: train the stable-baselines3 PPO/SAC baselines and evaluate them in simulation.
+"""`vrgrasp rl ...`: train the stable-baselines3 baselines (PPO, SAC, ...) and evaluate them.
 
-Imports torch and stable-baselines3 only when an rl command runs.
+An algorithm's settings are set generically, as SB3 keyword arguments (``--set n_steps=128
+--set ent_coef=0.01``, see `agents.rl.algorithms`). Imports torch and stable-baselines3 only
+when an rl command runs.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+from typing import Any
 
-__all__ = ["add_rl"]
+__all__ = ["add_rl", "parse_settings"]
+
+
+def parse_settings(items: list[str] | None) -> dict[str, Any]:
+    """``--set KEY=VALUE`` items as a dict; each value parsed as JSON, else kept as a string.
+
+    Args:
+        items: ``["n_steps=128", "ent_coef=auto", "policy_kwargs={...}"]``.
+
+    Returns:
+        ``{"n_steps": 128, "ent_coef": "auto", ...}``; a later item wins over an earlier one.
+
+    Raises:
+        ValueError: For an item without ``=`` or with an empty key.
+    """
+    settings: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"--set takes KEY=VALUE (an SB3 keyword argument), got {item!r}")
+        try:
+            settings[key.strip()] = json.loads(text)
+        except ValueError:
+            settings[key.strip()] = text  # a bare word such as auto
+    return settings
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -22,8 +49,8 @@ def _train(args: argparse.Namespace) -> int:
         "n_envs": args.n_envs,
         "vec": args.vec,
         "seed": args.seed,
-        "learning_rate": args.lr,
         "checkpoint_every": args.checkpoint_every,
+        "algo_kwargs": parse_settings(args.set),
     }
     config = RLConfig(**{k: v for k, v in fields.items() if v is not None})
     out = args.out or f"runs/rl/{config.algo}-{config.reward}"
@@ -51,7 +78,8 @@ def _eval(args: argparse.Namespace) -> int:
     from agents.evaluation import episode_set, run_episodes, summarize
     from agents.rl import load_policy
 
-    policy = load_policy(args.model_dir)  # before any episode: a bad path fails at once
+    # Before any episode: a bad path fails at once.
+    policy = load_policy(args.model_dir, algo=args.algo)
     episodes = episode_set(args.split, args.episodes, seed=args.seed)
     env = gym.make("VRGrasp-v0")
     try:
@@ -84,11 +112,11 @@ def _eval(args: argparse.Namespace) -> int:
 
 def add_rl(sub) -> None:
     """Add the ``rl`` subcommands to the `vrgrasp` parser."""
-    rl = sub.add_parser("rl", help="stable-baselines3 PPO/SAC baselines").add_subparsers(
+    rl = sub.add_parser("rl", help="stable-baselines3 baselines (PPO, SAC)").add_subparsers(
         dest="rl_command", required=True
     )
-    train = rl.add_parser("train", help="train PPO or SAC (resumable with --resume)")
-    train.add_argument("--algo", choices=["ppo", "sac"], default="ppo")
+    train = rl.add_parser("train", help="train PPO, SAC, ... (resumable with --resume)")
+    train.add_argument("--algo", default="ppo", help="a registered algorithm: ppo (default), sac")
     train.add_argument("--reward", choices=["sim", "critic"], default="sim")
     train.add_argument("--steps", type=int, required=True, help="env steps (= episodes)")
     train.add_argument(
@@ -99,7 +127,14 @@ def add_rl(sub) -> None:
     train.add_argument("--n-envs", type=int, default=None, help="parallel envs (default 2)")
     train.add_argument("--vec", choices=["subproc", "dummy"], default=None)
     train.add_argument("--seed", type=int, default=None, help="default 0")
-    train.add_argument("--lr", type=float, default=None, help="learning rate (default 3e-4)")
+    train.add_argument(
+        "--set",
+        action="append",
+        default=None,
+        metavar="KEY=VALUE",
+        help="an SB3 setting of the algorithm, value as JSON (repeatable): --set n_steps=128 "
+        "--set learning_rate=1e-3 --set 'policy_kwargs={\"net_arch\": [64]}'",
+    )
     train.add_argument("--checkpoint-every", type=int, default=None, help="env steps")
     train.add_argument("--out", default=None, help="run folder (default runs/rl/ALGO-REWARD)")
     train.add_argument("--resume", action="store_true", help="continue the run in --out")
@@ -108,6 +143,9 @@ def add_rl(sub) -> None:
 
     evaluate = rl.add_parser("eval", help="success rate of a trained policy in simulation")
     evaluate.add_argument("model_dir", help="run folder (or a model .zip)")
+    evaluate.add_argument(
+        "--algo", default=None, help="the algorithm of a bare model .zip (no config.json)"
+    )
     evaluate.add_argument("--episodes", type=int, default=84, help="default 84")
     evaluate.add_argument("--split", choices=["train", "test", "all"], default="test")
     evaluate.add_argument("--seed", type=int, default=0, help="which episode set")

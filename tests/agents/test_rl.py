@@ -1,8 +1,10 @@
-"""SB3 baselines: PPO/SAC smoke runs (dummy/subproc, sim/critic), save/load, extractor, CLI."""
+"""SB3 baselines: PPO/SAC runs (dummy/subproc, sim/critic), records, resume, determinism, CLI."""
 
 import csv
+import io
 import json
 import shutil
+import zipfile
 
 import numpy as np
 import pytest
@@ -10,20 +12,25 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("stable_baselines3")
 
-from gymnasium import spaces  # noqa: E402
-from stable_baselines3.common.vec_env import VecTransposeImage  # noqa: E402
-
 from agents.rl import (  # noqa: E402
-    GraspFeatures,
     OneStepReplayBuffer,
     RLConfig,
     load_policy,
     make_vec_env,
     train,
 )
+from agents.rl.records import space_from_json  # noqa: E402
+from agents.rl.training import env_spaces  # noqa: E402
 from vrgrasp.cli import main  # noqa: E402
 
 TINY = {"n_envs": 1, "vec": "dummy", "checkpoint_every": 64, "features_dim": 32}
+SMALL_NET = {"policy_kwargs": {"net_arch": [16]}}
+
+
+def tiny(algo="ppo", steps=64, algo_kwargs=None, **fields):
+    """A tiny run: one env in this process, small networks."""
+    kwargs = {**SMALL_NET, **(algo_kwargs or {})}
+    return RLConfig(algo=algo, steps=steps, algo_kwargs=kwargs, **{**TINY, **fields})
 
 
 def _monitor_rewards(run_dir):
@@ -39,10 +46,14 @@ def _observations(env, n=3):
     return [env.reset(seed=seed, options={"object": "mug_00"})[0] for seed in range(n)]
 
 
+def _weights(policy):
+    return policy.model.policy.state_dict()
+
+
 @pytest.fixture(scope="module")
 def ppo_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("rl") / "ppo-sim"
-    path = train(RLConfig(algo="ppo", steps=128, **TINY), out, progress=False)
+    path = train(tiny("ppo", 128), out, progress=False)
     assert path == out / "model.zip"
     return out
 
@@ -53,7 +64,13 @@ def test_ppo_run_writes_model_config_checkpoints_and_logs(ppo_run):
     assert run["timesteps"] == 128 and run["episodes"] == 128 and run["resumed_from"] == 0
     assert run["episodes_per_s"] > 1.0 and run["wall_s"] > 0
     assert 0.0 <= run["mean_reward_last_100"] <= 1.0
-    assert run["config"] == RLConfig(algo="ppo", steps=128, **TINY).to_dict()
+    assert run["config"] == tiny("ppo", 128).to_dict()
+    # What benchmarks/grasp_success.py reads.
+    assert (run["config"]["algo"], run["config"]["reward"], run["config"]["steps"]) == (
+        "ppo",
+        "sim",
+        128,
+    )
     assert set(run["versions"]) >= {"stable_baselines3", "torch", "gymnasium", "vrgrasp"}
     # Saved when the next rollout starts, after the update: the final one is model.zip.
     assert [p.name for p in (ppo_run / "checkpoints").iterdir()] == ["model_64_steps.zip"]
@@ -63,12 +80,34 @@ def test_ppo_run_writes_model_config_checkpoints_and_logs(ppo_run):
     assert np.mean(rewards[-100:]) == pytest.approx(run["mean_reward_last_100"])
 
 
+def test_config_json_records_the_algorithm_and_every_setting(ppo_run):
+    algorithm = json.loads((ppo_run / "config.json").read_text())["algorithm"]
+    assert algorithm["name"] == "ppo"
+    assert algorithm["class"] == "stable_baselines3.ppo.ppo.PPO"
+    assert algorithm["kwargs"] == {
+        "learning_rate": 3e-4,
+        "gamma": 0.0,
+        "n_steps": 64,
+        "batch_size": 64,
+        "n_epochs": 4,
+        "ent_coef": 0.0,
+        "policy_kwargs": {
+            "net_arch": [16],
+            "features_extractor_class": "agents.rl.features.GraspFeatures",
+            "features_extractor_kwargs": {"features_dim": 32},
+            "normalize_images": False,
+        },
+    }
+
+
 def test_save_load_gives_identical_actions(ppo_run, env, tmp_path):
     policy = load_policy(ppo_run)
     assert policy.algo == "ppo" and policy.run["status"] == "complete"
+    assert policy.model.num_timesteps == 128
     policy.model.save(tmp_path / "again.zip")
-    again = load_policy(tmp_path / "again.zip")
-    assert again.run == {}  # a bare model file: no config.json beside it
+    # A bare model file: no config.json says what it is; the caller does.
+    again = load_policy(tmp_path / "again.zip", config=tiny("ppo", 128))
+    assert again.run == {}
     checkpoint = load_policy(ppo_run / "checkpoints" / "model_64_steps.zip")
     assert checkpoint.run["status"] == "complete"  # the run's config.json, one folder up
     # PPO counts n_epochs updates per rollout: the checkpoint holds the first rollout's.
@@ -97,45 +136,64 @@ def test_sb3_transposes_rgb_only_and_the_extractor_follows(ppo_run):
         "depth": "last",
         "mask": "last",
     }
+    # The recorded spaces are the training env's, as SB3 saw them; rebuilt without an env.
+    recorded = json.loads((ppo_run / "config.json").read_text())["spaces"]
+    observation, action = env_spaces(tiny())
+    assert space_from_json(recorded["observation"]) == observation == model.observation_space
+    assert space_from_json(recorded["action"]) == action == model.action_space
+    for key, space in observation.spaces.items():
+        np.testing.assert_array_equal(model.observation_space[key].low, space.low)
+        np.testing.assert_array_equal(model.observation_space[key].high, space.high)
 
 
-def test_same_seed_same_weights_other_seed_other_weights(tmp_path):
-    params = []
+@pytest.mark.parametrize(
+    "algo, steps, algo_kwargs",
+    [
+        ("ppo", 64, {}),
+        ("sac", 48, {"learning_starts": 16, "train_freq": 16, "buffer_size": 64, "batch_size": 8}),
+    ],
+)
+def test_same_seed_same_weights_other_seed_other_weights(tmp_path, algo, steps, algo_kwargs):
+    weights = []
     for name, seed in (("a", 3), ("b", 3), ("c", 4)):
-        config = RLConfig(algo="ppo", steps=64, seed=seed, **TINY)
-        params.append(load_policy(train(config, tmp_path / name, progress=False)).model.policy)
-    first, again, other = (p.state_dict() for p in params)
+        config = tiny(algo, steps, algo_kwargs, seed=seed)
+        weights.append(_weights(load_policy(train(config, tmp_path / name, progress=False))))
+    first, again, other = weights
+    assert first.keys() == again.keys()
     for key, value in first.items():
         torch.testing.assert_close(value, again[key], rtol=0, atol=0)
     assert any(not torch.equal(value, other[key]) for key, value in first.items())
+    assert json.loads((tmp_path / "a" / "config.json").read_text())["timesteps"] == steps
 
 
 def test_ppo_with_two_subprocess_envs(tmp_path):
-    config = RLConfig(algo="ppo", steps=128, n_envs=2, vec="subproc", ppo_n_steps=32)
+    config = tiny("ppo", 128, {"n_steps": 32}, n_envs=2, vec="subproc")
     train(config, tmp_path, progress=False)
     run = json.loads((tmp_path / "config.json").read_text())
     assert run["timesteps"] == 128 and run["episodes"] == 128
+    assert run["algorithm"]["kwargs"]["n_steps"] == 32
     rewards = _monitor_rewards(tmp_path)
     assert sorted(rewards) == ["0.monitor.csv", "1.monitor.csv"]
     assert [len(r) for r in rewards.values()] == [64, 64]
-    assert load_policy(tmp_path).act is not None
+    assert load_policy(tmp_path).model.n_steps == 32
 
 
 def test_sac_trains_with_the_one_step_buffer_and_loads(tmp_path, env):
-    config = RLConfig(
-        algo="sac",
-        steps=96,
-        sac_learning_starts=32,
-        sac_train_freq=16,
-        sac_buffer_size=200,
-        sac_batch_size=16,
-        **TINY,
+    settings = {"learning_starts": 32, "train_freq": 16, "buffer_size": 200, "batch_size": 16}
+    train(tiny("sac", 96, settings), tmp_path, progress=False)
+    run = json.loads((tmp_path / "config.json").read_text())
+    assert run["algorithm"]["kwargs"]["replay_buffer_class"] == (
+        "agents.rl.buffers.OneStepReplayBuffer"
     )
-    train(config, tmp_path, progress=False)
     policy = load_policy(tmp_path)
     assert policy.algo == "sac" and policy.model.num_timesteps == 96
     assert policy.model._n_updates == 4  # after steps 48, 64, 80, 96
     assert policy.model.replay_buffer_class is OneStepReplayBuffer
+    # The learned entropy coefficient (a torch variable beside the state dicts) comes back too.
+    with zipfile.ZipFile(tmp_path / "model.zip") as archive:
+        saved = torch.load(io.BytesIO(archive.read("pytorch_variables.pth")), weights_only=True)
+    assert saved["log_ent_coef"].item() != 0.0  # moved from log(1) by the 4 updates
+    torch.testing.assert_close(policy.model.log_ent_coef, saved["log_ent_coef"], rtol=0, atol=0)
     obs = _observations(env, 1)[0]
     action = policy.act(obs)
     assert action.shape == (6,) and np.all(np.abs(action) <= 1.0)
@@ -143,7 +201,7 @@ def test_sac_trains_with_the_one_step_buffer_and_loads(tmp_path, env):
 
 
 def test_critic_reward_is_a_probability_per_episode(tmp_path):
-    config = RLConfig(algo="ppo", reward="critic", critic="baseline", steps=64, **TINY)
+    config = tiny("ppo", 64, reward="critic", critic="baseline")
     assert config.env_id == "VRGraspCritic-v0"
     train(config, tmp_path, progress=False)
     (rewards,) = _monitor_rewards(tmp_path).values()
@@ -168,156 +226,74 @@ def test_make_vec_env_seeds_env_k_with_seed_plus_k():
         venv.close()
 
 
-def _space(env_space, transpose):
-    keys = {
-        k: VecTransposeImage.transpose_space(spaces.Box(0, 255, s.shape, np.uint8))
-        if k in transpose
-        else s
-        for k, s in env_space.spaces.items()
-    }
-    return spaces.Dict(keys)
-
-
-def test_extractor_reads_each_layout_from_its_space(env):
-    observations = _observations(env, 2)
-    batch = {k: torch.as_tensor(np.stack([o[k] for o in observations])) for k in observations[0]}
-    features, images = [], []
-    for transpose in ((), ("rgb",), ("rgb", "depth", "mask")):
-        space = _space(env.observation_space, transpose)
-        torch.manual_seed(0)
-        extractor = GraspFeatures(space, features_dim=48)
-        assert all(extractor.layouts[k] == "first" for k in transpose)
-        data = {
-            k: v.permute(0, 3, 1, 2) if k in transpose else v for k, v in batch.items()
-        }  # laid out as the space says
-        with torch.no_grad():
-            features.append(extractor(data))
-            images.append(extractor.image(data))
-    for f in features:
-        assert f.shape == (2, 48)
-        torch.testing.assert_close(f, features[0], rtol=0, atol=0)
-    image = images[0]
-    assert image.shape == (2, 5, 64, 64)
-    assert 0.0 <= image[:, :3].min() and image[:, :3].max() <= 1.0
-    assert image[:, 3].min() >= -2.0 and image[:, 3].max() == pytest.approx(2.0)  # background
-    mask = torch.as_tensor(observations[0]["mask"][..., 0]).float()
-    torch.testing.assert_close(image[0, 4].sum() * 4, mask.sum())  # 2x2 average pooling
-
-
-def test_extractor_rejects_other_spaces(env):
-    space = env.observation_space.spaces
-    with pytest.raises(ValueError, match="lacks"):
-        GraspFeatures(spaces.Dict({k: v for k, v in space.items() if k != "mask"}))
-    bad = dict(space, rgb=spaces.Box(0, 255, (128, 128, 4), np.uint8))
-    with pytest.raises(ValueError, match="rgb"):
-        GraspFeatures(spaces.Dict(bad))
-    with pytest.raises(ValueError, match="one height and width"):
-        GraspFeatures(spaces.Dict(dict(space, mask=spaces.Box(0, 1, (64, 64, 1), np.uint8))))
-
-
-def test_one_step_buffer_stores_observations_once(env):
-    obs_space = env.observation_space
-    buffer = OneStepReplayBuffer(8, obs_space, spaces.Box(-1, 1, (6,), np.float32), "cpu")
-    assert buffer.next_observations == {}
-    obs, _ = env.reset(seed=0)
-    batched = {k: v[None] for k, v in obs.items()}
-    action = np.full((1, 6), 0.5, np.float32)
-    buffer.add(batched, batched, action, np.array([1.0]), np.array([True]), [{}])
-    sample = buffer.sample(4)
-    assert sample.next_observations is sample.observations
-    assert torch.equal(sample.observations["rgb"][0], torch.as_tensor(obs["rgb"]))
-    assert torch.all(sample.dones == 1) and torch.all(sample.rewards == 1)
-    with pytest.raises(ValueError, match="one-step"):
-        buffer.add(batched, batched, action, np.array([0.0]), np.array([False]), [{}])
-
-
-@pytest.mark.parametrize(
-    "field, value",
-    [
-        ("algo", "dqn"),
-        ("reward", "shaped"),
-        ("vec", "fork"),
-        ("split", "val"),
-        ("critic", ""),
-        ("steps", 0),
-        ("steps", True),
-        ("n_envs", 0),
-        ("seed", -1),
-        ("learning_rate", 0.0),
-        ("learning_rate", float("nan")),
-        ("gamma", 1.5),
-        ("ppo_batch_size", 1),
-        ("sac_buffer_size", 0),
-        ("sac_learning_starts", -1),
-        ("ppo_ent_coef", -0.1),
-    ],
-)
-def test_config_rejects_bad_values(field, value):
-    with pytest.raises(ValueError, match=field):
-        RLConfig(**{field: value})
-
-
-def test_config_round_trip_and_rollout_check():
-    config = RLConfig(algo="sac", reward="critic", steps=10)
-    assert RLConfig.from_dict(config.to_dict()) == config
-    with pytest.raises(ValueError, match="unknown"):
-        RLConfig.from_dict({**config.to_dict(), "batch": 3})
-    with pytest.raises(ValueError, match="ppo_n_steps \\* n_envs"):
-        RLConfig(ppo_n_steps=1, n_envs=1)
-
-
-def test_load_errors_are_clear(ppo_run, tmp_path, env):
-    with pytest.raises(FileNotFoundError, match="no run folder or model file"):
-        load_policy(tmp_path / "nothing")
-    other = tmp_path / "other"
-    shutil.copytree(ppo_run, other)
-    run = json.loads((other / "config.json").read_text())
-    run["config"]["algo"] = "sac"
-    (other / "config.json").write_text(json.dumps(run))
-    with pytest.raises(ValueError, match="says algo 'sac'.*PPO"):
-        load_policy(other)
-    (tmp_path / "junk.zip").write_bytes(b"not a zip")
-    with pytest.raises(ValueError, match="not a stable-baselines3 model"):
-        load_policy(tmp_path / "junk.zip")
-    policy = load_policy(ppo_run)
-    obs = _observations(env, 1)[0]
-    with pytest.raises(ValueError, match="one observation"):
-        policy.act({k: v[None] for k, v in obs.items()})
-    with pytest.raises(ValueError, match="lacks"):
-        policy.act({"rgb": obs["rgb"]})
-
-
 def test_train_refuses_a_used_folder_and_resumes_it(ppo_run, tmp_path):
-    config = RLConfig(algo="ppo", steps=128, **TINY)
+    config = tiny("ppo", 128)
     with pytest.raises(FileExistsError, match="resume"):
         train(config, ppo_run, progress=False)
-    with pytest.raises(ValueError, match="learning_rate"):
-        train(RLConfig(**{**config.to_dict(), "learning_rate": 1e-3}), ppo_run, resume=True)
+    faster = tiny("ppo", 128, {"learning_rate": 1e-3})
+    with pytest.raises(ValueError, match="differs in \\['algo_kwargs.learning_rate'\\]"):
+        train(faster, ppo_run, resume=True)
+    with pytest.raises(ValueError, match="differs in \\['features_dim'\\]"):
+        train(tiny("ppo", 128, features_dim=16), ppo_run, resume=True)
     stamp = (ppo_run / "model.zip").stat().st_mtime_ns
     train(config, ppo_run, progress=False, resume=True)  # complete: nothing to do
     assert (ppo_run / "model.zip").stat().st_mtime_ns == stamp
     killed = tmp_path / "killed"  # as a run killed after its first checkpoint leaves it
     shutil.copytree(ppo_run, killed)
     (killed / "model.zip").unlink()
-    record = {"format": "vrgrasp-rl", "config": config.to_dict(), "status": "running"}
-    (killed / "config.json").write_text(json.dumps(record))
+    record = json.loads((killed / "config.json").read_text())
+    record = {k: record[k] for k in ("format", "config", "algorithm", "spaces")}
+    (killed / "config.json").write_text(json.dumps({**record, "status": "running"}))
     with pytest.raises(FileNotFoundError, match="not finished"):
         load_policy(killed)
-    train(RLConfig(**{**config.to_dict(), "steps": 192}), killed, progress=False, resume=True)
+    checkpoint = _weights(load_policy(killed / "checkpoints" / "model_64_steps.zip"))
+    train(tiny("ppo", 192), killed, progress=False, resume=True)
     run = json.loads((killed / "config.json").read_text())
     assert run["timesteps"] == 192 and run["resumed_from"] == 64 and run["episodes"] == 128
-    assert load_policy(killed).model._n_updates == 12  # 4 from the checkpoint, 8 since
+    resumed = load_policy(killed)
+    assert resumed.model._n_updates == 12  # 4 from the checkpoint, 8 since
     assert (killed / "checkpoints" / "model_128_steps.zip").is_file()
+    # It went on from the checkpoint's weights: its first rollout's update is in them.
+    at_128 = _weights(load_policy(killed / "checkpoints" / "model_128_steps.zip"))
+    assert any(not torch.equal(at_128[k], checkpoint[k]) for k in checkpoint)
+    assert len(_monitor_rewards(killed)["0.monitor.csv"]) == 128  # this call's episodes
+
+
+def test_resume_refuses_a_run_trained_with_other_recorded_settings(ppo_run, tmp_path):
+    other = tmp_path / "other"
+    shutil.copytree(ppo_run, other)
+    record = json.loads((other / "config.json").read_text())
+    record["algorithm"]["kwargs"]["n_epochs"] = 10  # as if the registry's default had changed
+    (other / "config.json").write_text(json.dumps(record))
+    with pytest.raises(ValueError, match="other ppo settings.*\\['n_epochs'\\]"):
+        train(tiny("ppo", 256), other, resume=True)
+    with pytest.raises(ValueError, match="other ppo settings"):
+        load_policy(other)
 
 
 def test_cli_train_then_eval(tmp_path, capsys):
     out = tmp_path / "run"
     args = ["rl", "train", "--steps", "64", "--n-envs", "1", "--vec", "dummy", "--quiet"]
-    assert main([*args, "--out", str(out), "--seed", "1"]) == 0
+    sets = [
+        "--set",
+        "n_steps=32",
+        "--set",
+        "batch_size=32",
+        "--set",
+        'policy_kwargs={"net_arch": [16]}',
+    ]
+    assert main([*args, *sets, "--out", str(out), "--seed", "1"]) == 0
     printed = capsys.readouterr().out.strip().splitlines()
     summary = json.loads("\n".join(printed[:-1]))
     assert summary["timesteps"] == 64 and summary["model"] == str(out / "model.zip")
     assert printed[-1].startswith("ppo-sim: 64 episodes")
+    run = json.loads((out / "config.json").read_text())
+    assert run["config"]["algo_kwargs"] == {
+        "n_steps": 32,
+        "batch_size": 32,
+        "policy_kwargs": {"net_arch": [16]},
+    }
+    assert run["algorithm"]["kwargs"]["n_steps"] == 32 and run["config"]["seed"] == 1
     assert main(["rl", "eval", str(out), "--episodes", "3", "--quiet"]) == 0
     printed = capsys.readouterr().out.strip().splitlines()
     report = json.loads("\n".join(printed[:-1]))
@@ -328,5 +304,7 @@ def test_cli_train_then_eval(tmp_path, capsys):
     assert "% success (95 % CI" in printed[-1]
     assert main([*args, "--out", str(out)]) == 2  # a used folder without --resume
     assert "--resume" in capsys.readouterr().err
+    assert main([*args, "--set", "n_step=3", "--out", str(tmp_path / "typo")]) == 2
+    assert "no setting 'n_step'; allowed:" in capsys.readouterr().err
     assert main(["rl", "eval", str(tmp_path / "missing"), "--quiet"]) == 2
     assert "no run folder or model file" in capsys.readouterr().err

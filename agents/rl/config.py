@@ -1,0 +1,154 @@
+"""RL run room: `RLConfig`, what one run is (algorithm, reward, budget, seeds, overrides).
+
+Pure data and checks; the algorithm's settings come from `agents.rl.algorithms`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Mapping
+from types import MappingProxyType
+from typing import Any
+
+from agents.rl.algorithms import Algorithm, get_algorithm
+from grasp_env.validation import positive_int
+
+__all__ = ["REWARDS", "SPLITS", "VECS", "RLConfig"]
+
+REWARDS: tuple[str, ...] = ("sim", "critic")
+VECS: tuple[str, ...] = ("subproc", "dummy")
+SPLITS: tuple[str, ...] = ("train", "test", "all")
+_LEGACY_PREFIXES = ("ppo_", "sac_")
+
+
+@dataclasses.dataclass(frozen=True)
+class RLConfig:
+    """One RL run: algorithm, reward, budget, seed, and overrides of the algorithm's settings.
+
+    The algorithm's own settings (PPO's ``n_steps``, SAC's ``buffer_size``, the shared
+    ``learning_rate`` and ``gamma``, ...) are SB3 keyword arguments kept per algorithm in
+    `agents.rl.algorithms`; ``algo_kwargs`` changes some of them and `settings` gives them all.
+
+    Attributes:
+        algo (str): A registered algorithm (`agents.rl.algorithm_names`: ``"ppo"``, ``"sac"``,
+            ...). Defaults to ``"ppo"``.
+        reward (str): ``"sim"`` (the simulated trial, ``VRGrasp-v0``) or ``"critic"`` (the
+            critic's probability, ``VRGraspCritic-v0``, no physics). Defaults to ``"sim"``.
+        critic (str): The critic for ``reward="critic"``: ``"geometry-aware"``, ``"baseline"``
+            or a checkpoint path; each env process loads its own. Defaults to
+            ``"geometry-aware"``.
+        steps (int): Environment steps (= episodes) to train; on-policy algorithms round up to
+            whole rollouts of ``n_steps * n_envs``. Defaults to 50 000.
+        n_envs (int): Parallel envs. Defaults to 2.
+        vec (str): ``"subproc"`` (one process per env) or ``"dummy"`` (in this process).
+            Defaults to ``"subproc"``.
+        seed (int): Seeds everything (see `agents.rl`). Defaults to 0.
+        split (str): Objects trained on: ``"train"``, ``"test"`` or ``"all"``. Defaults to
+            ``"train"``.
+        features_dim (int): `GraspFeatures` output size. Defaults to 256.
+        checkpoint_every (int): Env steps between checkpoints. Defaults to 5 000.
+        torch_threads (int): Torch threads in this process and in every env process.
+            Defaults to 1.
+        algo_kwargs (Mapping[str, Any]): SB3 keyword arguments overriding the algorithm's
+            settings, JSON values only (``{"n_steps": 128, "ent_coef": 0.01}``,
+            ``{"policy_kwargs": {"net_arch": [16]}}``); unknown keys raise ValueError listing
+            the allowed ones. Defaults to none.
+    """
+
+    algo: str = "ppo"
+    reward: str = "sim"
+    critic: str = "geometry-aware"
+    steps: int = 50_000
+    n_envs: int = 2
+    vec: str = "subproc"
+    seed: int = 0
+    split: str = "train"
+    features_dim: int = 256
+    checkpoint_every: int = 5_000
+    torch_threads: int = 1
+    algo_kwargs: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        get_algorithm(self.algo)  # ValueError naming RLConfig.algo and the registered ones
+        for name, allowed in (("reward", REWARDS), ("vec", VECS), ("split", SPLITS)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(
+                    f"RLConfig.{name} must be one of {allowed}, got {getattr(self, name)!r}"
+                )
+        if not isinstance(self.critic, str) or not self.critic:
+            raise ValueError(f"RLConfig.critic must be a critic name or path, got {self.critic!r}")
+        for name in ("steps", "n_envs", "features_dim", "checkpoint_every", "torch_threads"):
+            positive_int(f"RLConfig.{name}", getattr(self, name))
+        positive_int("RLConfig.seed", self.seed, 0)
+        object.__setattr__(self, "algo_kwargs", MappingProxyType(_json_dict(self.algo_kwargs)))
+        self.settings()  # every override known and valid
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (type(self).from_dict, (self.to_dict(),))  # the mapping proxy does not pickle
+
+    @property
+    def algorithm(self) -> Algorithm:
+        """The registered `Algorithm` named by ``algo``."""
+        return get_algorithm(self.algo)
+
+    @property
+    def env_id(self) -> str:
+        """``"VRGrasp-v0"`` for the simulated reward, ``"VRGraspCritic-v0"`` for the critic's."""
+        return "VRGrasp-v0" if self.reward == "sim" else "VRGraspCritic-v0"
+
+    def settings(self) -> dict[str, Any]:
+        """The algorithm's effective SB3 keyword arguments (`Algorithm.settings`)."""
+        return self.algorithm.settings(self.algo_kwargs, n_envs=self.n_envs)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a JSON-ready dict (``algo_kwargs`` as a plain dict)."""
+        data = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        data["algo_kwargs"] = _json_dict(self.algo_kwargs)
+        return data
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> RLConfig:
+        """Rebuild from `to_dict`'s output; unknown keys raise ValueError.
+
+        A ``config.json`` written before ``algo_kwargs`` (flat ``learning_rate``, ``gamma``,
+        ``ppo_*`` and ``sac_*`` fields) is read too: the run's own algorithm's fields that
+        differ from its settings today become ``algo_kwargs``.
+        """
+        data = dict(data)
+        if "algo_kwargs" not in data:
+            data["algo_kwargs"] = _legacy_overrides(data)
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ValueError(f"unknown RLConfig field(s) {unknown}")
+        return cls(**data)
+
+
+def _json_dict(value: Any) -> dict[str, Any]:
+    """A JSON round trip of ``value`` (tuples become lists), so a saved config reads back equal."""
+    if not isinstance(value, Mapping) or not all(isinstance(k, str) for k in value):
+        raise ValueError(f"RLConfig.algo_kwargs must be a dict with str keys, got {value!r}")
+    try:
+        return json.loads(json.dumps(dict(value), allow_nan=False))
+    except (TypeError, ValueError) as err:
+        raise ValueError(
+            f"RLConfig.algo_kwargs must hold JSON values (numbers, strings, lists, dicts): {err}"
+        ) from err
+
+
+def _legacy_overrides(data: dict[str, Any]) -> dict[str, Any]:
+    """Pop the flat fields of a config.json from before ``algo_kwargs``; their overrides."""
+    flat = {
+        k: data.pop(k)
+        for k in list(data)
+        if k in ("learning_rate", "gamma") or k.startswith(_LEGACY_PREFIXES)
+    }
+    algo = data.get("algo", "ppo")
+    own = {
+        k.removeprefix(f"{algo}_"): v
+        for k, v in flat.items()
+        if not k.startswith(_LEGACY_PREFIXES) or k.startswith(f"{algo}_")
+    }
+    defaults = get_algorithm(algo).settings()
+    return {k: v for k, v in own.items() if defaults.get(k) != v}

@@ -1,0 +1,149 @@
+"""RL features room: `GraspFeatures`, the network that reads a VRGrasp-v0 observation (torch).
+
+SB3 builds it inside every policy (``policy_kwargs["features_extractor_class"]``); it touches
+neither the env nor SB3's algorithms.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from types import MappingProxyType
+
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from torch import nn
+from torch.nn import functional as F
+
+__all__ = [
+    "DEPTH_CENTER_M",
+    "DEPTH_SCALE_M",
+    "IMAGE_CHANNELS",
+    "MATRIX_KEYS",
+    "OBSERVATION_KEYS",
+    "GraspFeatures",
+]
+
+DEPTH_CENTER_M = 0.5
+"""Depth maps to ``(depth - 0.5 m) / 0.25 m`` clipped to [-2, 2]: 0.5 m is the default camera's
+distance to its aim point, so 0 to 1 m (object and table) spans the range and the background
+(``far`` = 2.5 m) saturates at +2."""
+DEPTH_SCALE_M = 0.25
+IMAGE_CHANNELS: Mapping[str, int] = MappingProxyType({"rgb": 3, "depth": 1, "mask": 1})
+"""The image keys of a VRGrasp-v0 observation and their channel counts."""
+MATRIX_KEYS: tuple[str, ...] = ("view_matrix", "projection_matrix")
+OBSERVATION_KEYS: tuple[str, ...] = (*IMAGE_CHANNELS, *MATRIX_KEYS)
+"""Every key a policy reads."""
+
+
+def _layout(key: str, space: spaces.Space, channels: int) -> str:
+    """``"first"`` for (C, H, W), ``"last"`` for (H, W, C)."""
+    shape = getattr(space, "shape", None)
+    if not isinstance(space, spaces.Box) or shape is None or len(shape) != 3:
+        raise ValueError(f"observation space {key!r} must be a 3-D Box, got {space}")
+    if shape[-1] == channels:
+        return "last"
+    if shape[0] == channels:
+        return "first"
+    raise ValueError(
+        f"observation space {key!r} must have {channels} channel(s) first or last, got {shape}"
+    )
+
+
+class GraspFeatures(BaseFeaturesExtractor):
+    """A small CNN over the RGBD + mask image, concatenated with an MLP over the camera matrices.
+
+    The image is 5 channels: rgb / 255, depth as ``(depth - DEPTH_CENTER_M) / DEPTH_SCALE_M``
+    clipped to [-2, 2], and the 0/1 mask, average-pooled to ``image_size`` x ``image_size``,
+    then four stride-2 convolutions. Each image key may be channel-first or channel-last (SB3
+    transposes only ``rgb``, see `agents.rl`); the layout is read from the space.
+
+    Args:
+        observation_space: VRGrasp-v0's Dict space, possibly with transposed image keys.
+        features_dim: Size of the output vector. Defaults to 256.
+        image_size: Side the image is pooled to, pixels. Defaults to 64.
+
+    Raises:
+        ValueError: If a key is missing or has an unexpected shape.
+    """
+
+    def __init__(
+        self, observation_space: spaces.Dict, features_dim: int = 256, image_size: int = 64
+    ) -> None:
+        if not isinstance(observation_space, spaces.Dict):
+            raise ValueError(f"GraspFeatures needs a Dict space, got {observation_space}")
+        missing = [k for k in OBSERVATION_KEYS if k not in observation_space.spaces]
+        if missing:
+            raise ValueError(f"observation space lacks {missing}; expected VRGrasp-v0's")
+        if features_dim < 1 or image_size < 8:
+            raise ValueError(
+                f"features_dim must be >= 1 and image_size >= 8, got {features_dim}, {image_size}"
+            )
+        super().__init__(observation_space, features_dim)
+        self.layouts = {k: _layout(k, observation_space[k], c) for k, c in IMAGE_CHANNELS.items()}
+        sizes = {
+            k: tuple(
+                observation_space[k].shape[1:] if lay == "first" else observation_space[k].shape[:2]
+            )
+            for k, lay in self.layouts.items()
+        }
+        if len(set(sizes.values())) != 1:
+            raise ValueError(f"rgb, depth and mask must have one height and width, got {sizes}")
+        for key in MATRIX_KEYS:
+            if observation_space[key].shape != (16,):
+                raise ValueError(f"{key!r} must be (16,), got {observation_space[key].shape}")
+        self.image_size = int(image_size)
+        self.cnn = nn.Sequential(
+            nn.Conv2d(5, 16, 5, stride=2, padding=2),
+            nn.ReLU(),
+            nn.Conv2d(16, 32, 3, stride=2, padding=1),
+            nn.ReLU(),
+            nn.Conv2d(32, 64, 3, stride=2, padding=1),
+            nn.ReLU(),
+            nn.Conv2d(64, 64, 3, stride=2, padding=1),
+            nn.ReLU(),
+            nn.Flatten(),
+        )
+        with torch.no_grad():
+            n_cnn = self.cnn(torch.zeros(1, 5, self.image_size, self.image_size)).shape[1]
+        self.matrices = nn.Sequential(nn.Linear(32, 64), nn.ReLU(), nn.Linear(64, 64), nn.ReLU())
+        self.head = nn.Sequential(nn.Linear(n_cnn + 64, features_dim), nn.ReLU())
+
+    def _channels_first(self, observations: Mapping[str, torch.Tensor], key: str) -> torch.Tensor:
+        x = observations[key].float()
+        if self.layouts[key] == "first":
+            return x
+        if x.shape[-1] == 1:  # (B, H, W, 1) -> (B, 1, H, W) is the same memory: no copy
+            return x.reshape(x.shape[0], 1, *x.shape[1:3])
+        return x.permute(0, 3, 1, 2)
+
+    def _pool(self, x: torch.Tensor) -> torch.Tensor:
+        h, w = x.shape[-2:]
+        size = self.image_size
+        if h % size == 0 and w % size == 0:  # avg_pool2d is faster than the adaptive one
+            return F.avg_pool2d(x, (h // size, w // size))
+        return F.adaptive_avg_pool2d(x, size)
+
+    def image(self, observations: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        """The network's input image.
+
+        Args:
+            observations: Batched tensors laid out as this extractor's observation space.
+
+        Returns:
+            (B, 5, image_size, image_size) float32: rgb in [0, 1], depth in [-2, 2], mask
+            in [0, 1] (the fraction of each pooled cell on the object).
+        """
+        # Pool each key before stacking: full-resolution copies cost more than the CNN.
+        rgb = self._pool(self._channels_first(observations, "rgb")) / 255.0
+        depth = self._channels_first(observations, "depth")
+        depth = self._pool(((depth - DEPTH_CENTER_M) / DEPTH_SCALE_M).clamp(-2.0, 2.0))
+        mask = self._pool(self._channels_first(observations, "mask"))
+        return torch.cat([rgb, depth, mask], dim=1)
+
+    def forward(self, observations: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        """(B, features_dim) features of a batch of observations."""
+        matrices = torch.cat([observations[k].float() for k in MATRIX_KEYS], dim=1)
+        return self.head(
+            torch.cat([self.cnn(self.image(observations)), self.matrices(matrices)], 1)
+        )
