@@ -37,6 +37,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from agents.geometry import ObjectCloud
+from grasp_env.files import atomic_path
 from grasp_env.objects import VALIDATION_OBJECTS
 from grasp_env.validation import positive_int
 
@@ -167,17 +168,15 @@ class GraspPrior:
     def save(self, path: str | os.PathLike) -> pathlib.Path:
         """Write the prior as a compressed ``.npz`` (float16 arrays, JSON metadata)."""
         path = pathlib.Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.stem}.tmp.npz")
-        np.savez_compressed(
-            tmp,
-            offsets=self.offsets.astype(np.float16),
-            rotations=self.rotations.astype(np.float16),
-            places=self.places.astype(np.float16),
-            bins=np.array(self.bins),
-            meta=np.array(json.dumps({"format": _FORMAT, **self.meta})),
-        )
-        os.replace(tmp, path)
+        with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+            np.savez_compressed(
+                fh,
+                offsets=self.offsets.astype(np.float16),
+                rotations=self.rotations.astype(np.float16),
+                places=self.places.astype(np.float16),
+                bins=np.array(self.bins),
+                meta=np.array(json.dumps({"format": _FORMAT, **self.meta})),
+            )
         return path
 
 

@@ -51,3 +51,18 @@ def test_env_accepts_a_mesh_path_as_object(tmp_path):
     assert result["outcome"] == "success", result
     assert abs(result["opening_closed"] - 0.06) < 0.004
     env.close()
+
+
+def test_planners_are_listed_and_evaluated_by_name(capsys):
+    assert main(["agents", "planners", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert rows["cem-geometry-aware-refined"].startswith("CEM, geometry-aware critic refined")
+    assert "cem-antipodal" in rows
+    args = ["agents", "evaluate", "random", "--split", "test", "--episodes", "3", "--quiet"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    report = json.loads(out[: out.rindex("}") + 1])
+    assert report["planner"] == "random" and report["episodes"] == 3
+    assert sum(report["outcomes"].values()) == 3 and "% held" in out
+    assert main(["agents", "evaluate", "dexnet", "--episodes", "3"]) == 2
+    assert "unknown planner 'dexnet'" in capsys.readouterr().err

@@ -1,4 +1,4 @@
-"""`vrgrasp agents ...`: fit the planners' grasp prior; mine the grasps a planner over-rates.
+"""`vrgrasp agents ...`: list and evaluate planners by name, fit the grasp prior, mine.
 
 Imports torch only when a command runs.
 """
@@ -44,11 +44,65 @@ def _prior(args: argparse.Namespace) -> int:
     return 0
 
 
+def _planners(args: argparse.Namespace) -> int:
+    from agents import planners
+
+    rows = {name: planners.describe(name)["label"] for name in planners.names()}
+    if args.json:
+        print(json.dumps(rows, indent=1))
+        return 0
+    width = max(len(name) for name in rows)
+    for name, label in rows.items():
+        print(f"{name:{width}s}  {label}")
+    print(f"(also 'cem:<critic file>' and 'rl:<run folder>'; scorers: {planners.scorer_names()})")
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    import gymnasium as gym
+
+    import grasp_env  # noqa: F401 - registers VRGrasp-v0
+    from agents import planners
+    from agents.evaluation import episode_set, run_episodes, summarize
+
+    planner = planners.build(args.planner, seed=args.seed)  # a bad name fails before any episode
+    episodes = episode_set(args.split, args.episodes, seed=args.seed)
+    env = gym.make("VRGrasp-v0")
+    try:
+        results = run_episodes(env, planner, episodes, progress=not args.quiet, desc=args.planner)
+    finally:
+        env.close()
+    summary = summarize(results)
+    keys = ("episodes", "success", "ci95", "outcomes", "plan_ms", "by_category")
+    report = {"planner": args.planner, "split": args.split, "seed": args.seed}
+    report.update({k: summary[k] for k in keys})
+    print(json.dumps(report, indent=1))
+    low, high = summary["ci95"]
+    print(
+        f"{args.planner}: {100 * summary['success']:.1f} % held (95 % CI {100 * low:.1f}-"
+        f"{100 * high:.1f}) over {summary['episodes']} {args.split} episodes, plan "
+        f"{summary['plan_ms']['median']:.0f} ms (median)"
+    )
+    return 0
+
+
 def add_agents(sub) -> None:
     """Add the ``agents`` subcommands to the `vrgrasp` parser."""
     agents = sub.add_parser("agents", help="planners that use the critic").add_subparsers(
         dest="agents_command", required=True
     )
+    listing = agents.add_parser("planners", help="every planner name and its label")
+    listing.add_argument("--json", action="store_true", help="print {name: label} as JSON")
+    listing.set_defaults(func=_planners)
+    evaluate = agents.add_parser(
+        "evaluate", help="grasp success of a planner by name on the benchmark's episode set"
+    )
+    evaluate.add_argument("planner", help="a name from 'vrgrasp agents planners', cem:, rl:")
+    evaluate.add_argument("--split", default="test", help="train, test or all")
+    evaluate.add_argument("--episodes", type=int, default=84, help="default 84")
+    evaluate.add_argument("--seed", type=int, default=0, help="which episode set")
+    evaluate.add_argument("--quiet", action="store_true", help="no progress bar")
+    evaluate.set_defaults(func=_evaluate)
     prior = agents.add_parser(
         "prior", help="fit the grasp prior CEM proposes from (agents/data/grasp_prior.npz)"
     )
