@@ -37,6 +37,7 @@ import torch
 from critic.checkpoint import config_from_dict, config_to_dict, read_torch_dict, save_torch_atomic
 from critic.inputs import IMAGE_SIZE, pose_rotations, prepare_views, view_batch
 from critic.models import OutcomeConfig, OutcomeNet, build_outcome
+from critic.views import to_critic_camera
 from grasp_env import __version__
 from grasp_env.camera import CameraConfig
 from grasp_env.files import write_json_atomic
@@ -88,15 +89,12 @@ def outcome_config(data: Mapping) -> OutcomeConfig:
     )
 
 
-def _check_observation(observation: Mapping) -> dict[str, np.ndarray]:
-    """`grasp_env.observation.check_observation`, plus the critic's own image size."""
+def _critic_arrays(observation: Mapping) -> dict[str, np.ndarray]:
+    """An observation in the critic's camera as the arrays its inputs read (float32 matrices)."""
     obs = check_observation(observation)
     side = 2 * IMAGE_SIZE
-    if obs["rgb"].shape != (side, side, 3):
-        raise ValueError(
-            f"observation['rgb'] must be ({side}, {side}, 3) uint8, got {obs['rgb'].shape}: the "
-            f"critic reads the {side} x {side} camera it was trained with"
-        )
+    if obs["rgb"].shape != (side, side, 3):  # `to_critic_camera` makes it so; a guard
+        raise ValueError(f"the critic reads {side} x {side} views, got {obs['rgb'].shape}")
     return {
         "rgb": obs["rgb"],
         "depth": obs["depth"].astype(np.float32),
@@ -123,6 +121,8 @@ class GraspCritic:
         self.kind: str = meta["kind"]
         self._cache_key: bytes | None = None
         self._cache: tuple[dict, dict] | None = None
+        self.aim = "view"
+        """Where the critic's camera aims (`critic.views.AIMS`): ``"view"`` or ``"content"``."""
 
     def __repr__(self) -> str:
         return f"GraspCritic(kind={self.kind!r}, device={str(self.device)!r})"
@@ -220,10 +220,16 @@ class GraspCritic:
 
     # -- per observation --------------------------------------------------------------------
     def _encode(self, observation: Mapping) -> tuple[dict, dict]:
-        """The observation's per-view inputs and their encoding, computed once per observation."""
-        obs = _check_observation(observation)
-        key = observation_key(obs)
+        """The observation's per-view inputs and their encoding, computed once per observation.
+
+        The observation is first resampled into the critic's own camera
+        (`critic.views.to_critic_camera`, aiming as `aim` says); at that camera it passes
+        through unchanged.
+        """
+        raw = check_observation(observation)
+        key = observation_key(raw) + self.aim.encode()
         if key != self._cache_key or self._cache is None:
+            obs = _critic_arrays(to_critic_camera(raw, self.camera or CameraConfig(), self.aim))
             rgb, depth, mask = prepare_views(
                 obs["rgb"][None], obs["depth"][None], obs["mask"][None]
             )

@@ -84,13 +84,6 @@ def test_predict_shape(trained_runs, observation):
     [
         (lambda o: o.pop("depth"), ValueError, "lacks"),
         (lambda o: o.update(rgb=o["rgb"][:64]), ValueError, r"one size.*'rgb': \(64, 128\)"),
-        (
-            lambda o: o.update(
-                rgb=o["rgb"][::2, ::2], depth=o["depth"][::2, ::2], mask=o["mask"][::2, ::2]
-            ),
-            ValueError,
-            r"rgb.*\(128, 128, 3\) uint8",
-        ),
         (lambda o: o.update(rgb=o["rgb"].astype(np.float32)), ValueError, "uint8"),
         (lambda o: o.update(depth=o["depth"].astype(np.int32)), ValueError, "float"),
         (lambda o: o.update(depth=np.full_like(o["depth"], np.nan)), ValueError, "non-finite"),
@@ -249,3 +242,21 @@ def test_another_gripper_or_camera_is_named(trained_runs):
     with pytest.raises(ValueError, match="max_opening"):
         c.check_env(env, strict=True)
     assert dataclasses.asdict(c.gripper) == dataclasses.asdict(GripperConfig())
+
+
+def test_another_resolution_is_resampled_not_refused(loaded, observation):
+    import gymnasium as gym
+
+    from grasp_env.camera import CameraConfig
+
+    env = gym.make("VRGrasp-v0", camera=CameraConfig(width=256, height=256))
+    big, _ = env.reset(seed=3, options={"object": "mug_00", "elevation": 30})
+    env.close()
+    poses = _poses(200)
+    a, b = loaded.score(observation, poses), loaded.score(big, poses)
+    assert b.shape == (200,) and np.isfinite(b).all()
+    assert np.mean(np.abs(a - b)) < 0.05  # the same scene, twice the pixels
+    assert loaded.mismatches(camera=CameraConfig(width=256, height=256)) == [
+        "camera.width is 256, the critic's is 128",
+        "camera.height is 256, the critic's is 128",
+    ]

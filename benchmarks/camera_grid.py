@@ -1,0 +1,108 @@
+"""CEM with a critic on the 21 novel objects, seen through other cameras than the trained one.
+
+Each camera of the grid changes one thing from the default (0.5 m, fov 45 degrees, 128 x 128):
+the distance, the field of view or the resolution (and aspect). Every camera runs the same
+seeded episodes (`agents.evaluation.episode_set("test", N, seed=0)`), and each observation is
+resampled into the critic's own camera (`critic.views`) with the critic aiming where the
+camera's optical axis says (``aim="view"``) or at the object's visible points
+(``aim="content"``). Success carries its 95 % Wilson interval; success, unlike plan time, does
+not depend on what else runs on the machine (every plan is seeded).
+
+    python benchmarks/camera_grid.py --out docs/benchmarks/camera_grid.json   # ~10 minutes
+    python benchmarks/camera_grid.py --episodes 21 --cameras default fov-60   # a quick look
+
+Prints the JSON and a one-line summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from _report import emit  # benchmarks/ is the script's folder, first on sys.path
+
+CAMERAS: dict[str, dict] = {
+    "default": {},
+    "distance-0.35": {"distance": 0.35},
+    "distance-0.7": {"distance": 0.7},
+    "distance-0.9": {"distance": 0.9},
+    "fov-35": {"fov_deg": 35.0},
+    "fov-60": {"fov_deg": 60.0},
+    "fov-75": {"fov_deg": 75.0},
+    "96x96": {"width": 96, "height": 96},
+    "256x256": {"width": 256, "height": 256},
+    "640x480": {"width": 640, "height": 480},
+}
+"""The issue's grid: one change from the default camera each."""
+
+
+def run_camera(name: str, planner_name: str, aim: str, episodes: int, progress: bool) -> dict:
+    """Success of one planner through one camera of the grid."""
+    import gymnasium as gym
+
+    import grasp_env  # noqa: F401 - registers VRGrasp-v0
+    from agents import planners
+    from agents.evaluation import episode_set, run_episodes, summarize
+    from grasp_env.camera import CameraConfig
+
+    planner = planners.build(planner_name, seed=0)
+    planner.scorer.aim = aim
+    env = gym.make("VRGrasp-v0", camera=CameraConfig(**CAMERAS[name]))
+    start = time.perf_counter()
+    try:
+        results = run_episodes(
+            env, planner, episode_set("test", episodes, seed=0), progress, desc=f"{name} {aim}"
+        )
+    finally:
+        env.close()
+    summary = summarize(results)
+    return {
+        "camera": CAMERAS[name],
+        "aim": aim,
+        "episodes": summary["episodes"],
+        "success": summary["success"],
+        "ci95": summary["ci95"],
+        "outcomes": summary["outcomes"],
+        "by_category": {k: v["success"] for k, v in summary["by_category"].items()},
+        "wall_s": round(time.perf_counter() - start, 1),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--planner", default="cem-geometry-aware-refined")
+    parser.add_argument("--episodes", type=int, default=84, help="per camera (default 84)")
+    parser.add_argument("--cameras", nargs="+", default=list(CAMERAS), choices=list(CAMERAS))
+    parser.add_argument("--aims", nargs="+", default=["view", "content"])
+    parser.add_argument("--out", default=None, help="JSON path")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    args = parser.parse_args(argv)
+
+    import torch
+
+    torch.set_num_threads(1)
+    rows = {}
+    for aim in args.aims:
+        for name in args.cameras:
+            row = run_camera(name, args.planner, aim, args.episodes, not args.quiet)
+            rows[f"{name}/{aim}"] = row
+            low, high = row["ci95"]
+            print(
+                f"  {name:14s} {aim:8s} {row['success']:6.1%} [{low:.1%}, {high:.1%}]",
+                file=sys.stderr,
+            )
+    report = {
+        "command": "python benchmarks/camera_grid.py " + " ".join(argv or sys.argv[1:]),
+        "planner": args.planner,
+        "episodes_per_camera": args.episodes,
+        "cameras": rows,
+    }
+    emit(report, args.out)
+    line = ", ".join(f"{k} {v['success']:.1%}" for k, v in rows.items())
+    print(f"camera_grid ({args.planner}, {args.episodes} novel episodes each): {line}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,191 @@
+"""The critic's view room: an observation from any camera, as the critic's own camera sees it.
+
+The critic was trained on one camera (its card records it: 128 x 128, a 45-degree field of
+view, 0.5 m from a point 9 cm above the object's placement point). An observation from another
+camera is resampled into that camera before anything else reads it (numpy, learning-free):
+
+- a **virtual camera** at the real camera's eye, turned to look at the aim point (the
+  placement point raised by the trained camera's aim height) and zoomed so that the object
+  spans the angle it would at the trained distance: its focal length scales with the real
+  distance over the trained one. Turning and zooming a camera about its eye changes no
+  occlusion, so every virtual pixel is a real pixel's ray: resampling is exact up to the
+  pixel grid (nearest real pixel for depth and mask, a small box filter for colour);
+- **depth** is converted from the real optical axis to the virtual one along the same ray;
+  real background, and virtual pixels outside the real image, read the trained camera's far
+  plane with no mask, as background does in training.
+
+Where the placement point comes from (`aim`): ``"view"`` finds it where the optical axis meets
+the plane at the aim height (`critic.grid.placement_from_view`, correct for cameras aimed like
+the trained one); ``"content"`` takes the horizontal centroid of the object's back-projected
+points, so a camera aimed anywhere works. At the trained camera with ``aim="view"`` the virtual
+camera is the real one and the observation passes through untouched (bit for bit).
+
+The rest of the critic then reads the virtual observation as it reads a training view.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+
+from critic.grid import placement_from_view
+from grasp_env.camera import (
+    CameraConfig,
+    backproject_depth,
+    cam2world_cv,
+    intrinsic_cv,
+    look_at_view_matrix,
+    near_far,
+    perspective_projection_matrix,
+)
+from grasp_env.observation import check_observation
+
+__all__ = ["AIMS", "virtual_camera", "to_critic_camera"]
+
+AIMS: tuple[str, ...] = ("view", "content")
+"""Where the virtual camera aims (see the module doc)."""
+_FAR_MARGIN = 1e-4  # depth within this fraction of the far plane is background
+_MATRIX_TOLERANCE = 1e-6  # matrices this close count as the trained camera's
+
+
+def _placement(obs: dict[str, np.ndarray], camera: CameraConfig, aim: str) -> np.ndarray:
+    if aim == "view":
+        return placement_from_view(obs["view_matrix"], camera.target_height)
+    points = backproject_depth(
+        obs["depth"], obs["view_matrix"], obs["projection_matrix"], obs["mask"]
+    )
+    if not len(points):
+        raise ValueError(
+            "the observation shows no object (its mask holds no pixel in front of the far "
+            "plane), so there is nothing to aim the critic's camera at"
+        )
+    return np.array([points[:, 0].mean(), points[:, 1].mean(), 0.0])
+
+
+def virtual_camera(
+    view_matrix: np.ndarray, placement: np.ndarray, camera: CameraConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """The trained camera's view of a placement point from a real camera's eye.
+
+    Args:
+        view_matrix: (16,) the real camera's OpenGL view matrix, column-major.
+        placement: (3,) the object's placement point, world, metres.
+        camera: The camera the critic was trained with.
+
+    Returns:
+        The virtual camera's view and projection matrices, (16,) float32 each.
+
+    Raises:
+        ValueError: for an eye at the aim point or straight above it.
+    """
+    eye = cam2world_cv(view_matrix)[:3, 3]
+    target = np.asarray(placement, np.float64) + np.array([0.0, 0.0, camera.target_height])
+    distance = float(np.linalg.norm(target - eye))
+    if distance < 1e-6:
+        raise ValueError(f"the camera's eye {eye} is at the point it should look at")
+    half = math.atan(math.tan(math.radians(camera.fov_deg) / 2.0) * camera.distance / distance)
+    view = look_at_view_matrix(eye, target)
+    projection = perspective_projection_matrix(
+        math.degrees(2.0 * half), camera.aspect, camera.near, camera.far
+    )
+    return view, projection
+
+
+def _sample_rgb(rgb: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Bilinear colour at continuous pixel coordinates (pixel centres at +0.5), edge-clamped."""
+    h, w = rgb.shape[:2]
+    x = np.clip(u - 0.5, 0.0, w - 1.0)
+    y = np.clip(v - 0.5, 0.0, h - 1.0)
+    x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
+    x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
+    fx, fy = (x - x0)[..., None], (y - y0)[..., None]
+    image = rgb.astype(np.float64)
+    top = image[y0, x0] * (1 - fx) + image[y0, x1] * fx
+    bottom = image[y1, x0] * (1 - fx) + image[y1, x1] * fx
+    return top * (1 - fy) + bottom * fy
+
+
+def to_critic_camera(
+    observation: Mapping, camera: CameraConfig, aim: str = "view"
+) -> dict[str, np.ndarray]:
+    """Resample an observation from any camera into the critic's trained camera.
+
+    Args:
+        observation: An observation dict (VRGrasp-v0's layout, any resolution and camera).
+        camera: The camera the critic was trained with (`critic.GraspCritic.camera`).
+        aim: ``"view"`` or ``"content"``: where the placement point comes from.
+
+    Returns:
+        The observation as the trained camera sees it: rgb (H, W, 3) uint8, depth (H, W, 1)
+        float32 metres, mask (H, W, 1) uint8, view_matrix and projection_matrix (16,)
+        float32, with H, W the trained camera's. At the trained camera with ``aim="view"``:
+        the input's arrays, unchanged.
+
+    Raises:
+        ValueError: for a malformed observation, an unknown `aim`, an observation that shows
+            no object (with ``aim="content"``) or a camera looking straight down.
+    """
+    if aim not in AIMS:
+        raise ValueError(f"aim must be one of {AIMS}, got {aim!r}")
+    obs = check_observation(observation)
+    view, projection = virtual_camera(obs["view_matrix"], _placement(obs, camera, aim), camera)
+    h, w = obs["depth"].shape
+    same = (
+        (h, w) == (camera.height, camera.width)
+        and np.allclose(view, obs["view_matrix"], atol=_MATRIX_TOLERANCE, rtol=0.0)
+        and np.allclose(projection, obs["projection_matrix"], atol=_MATRIX_TOLERANCE, rtol=0.0)
+    )
+    if same:
+        return {k: np.asarray(observation[k]) for k in obs}
+    return _resample(obs, view, projection, camera)
+
+
+def _resample(
+    obs: dict[str, np.ndarray], view: np.ndarray, projection: np.ndarray, camera: CameraConfig
+) -> dict[str, np.ndarray]:
+    """Every virtual pixel's ray, looked up in the real image (see the module doc)."""
+    h, w = obs["depth"].shape
+    real_k = intrinsic_cv(obs["projection_matrix"], w, h)
+    real_r = cam2world_cv(obs["view_matrix"])[:3, :3]
+    _, real_far = near_far(obs["projection_matrix"])
+    virtual_k = intrinsic_cv(projection, camera.width, camera.height)
+    virtual_r = cam2world_cv(view)[:3, :3]
+    # How many real pixels one virtual pixel spans: colour is averaged over s x s samples.
+    s = int(np.clip(math.ceil(real_k[1, 1] / virtual_k[1, 1]), 1, 4))
+    offsets = (np.arange(s) + 0.5) / s
+    u, v = np.meshgrid(np.arange(camera.width), np.arange(camera.height))
+
+    def rays(du: float, dv: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        pixels = np.stack([u + du, v + dv, np.ones_like(u, dtype=np.float64)], axis=-1)
+        in_virtual = pixels @ np.linalg.inv(virtual_k).T  # virtual camera frame, z = 1
+        in_real = in_virtual @ (real_r.T @ virtual_r).T  # the same rays, real camera frame
+        z = in_real[..., 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            uv = (in_real / z[..., None]) @ real_k.T
+        return uv[..., 0], uv[..., 1], z
+
+    ru, rv, z = rays(0.5, 0.5)
+    col, row = np.floor(ru).astype(np.int64), np.floor(rv).astype(np.int64)
+    inside = (z > 0) & (col >= 0) & (col < w) & (row >= 0) & (row < h)
+    col, row = np.clip(col, 0, w - 1), np.clip(row, 0, h - 1)
+    real_depth = obs["depth"][row, col]
+    seen = inside & (real_depth < real_far * (1.0 - _FAR_MARGIN))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        depth = np.where(seen, real_depth / z, camera.far)  # along the virtual optical axis
+    depth = np.minimum(depth, camera.far)
+    mask = inside & obs["mask"][row, col] & (depth < camera.far)
+    colour = np.zeros((camera.height, camera.width, 3))
+    for dv in offsets:
+        for du in offsets:
+            su, sv, _ = rays(du, dv)
+            colour += _sample_rgb(obs["rgb"], su, sv)
+    colour = np.where(inside[..., None], colour / (s * s), 0.0)
+    return {
+        "rgb": np.clip(np.rint(colour), 0, 255).astype(np.uint8),
+        "depth": depth.astype(np.float32)[..., None],
+        "mask": mask.astype(np.uint8)[..., None],
+        "view_matrix": np.asarray(view, np.float32),
+        "projection_matrix": np.asarray(projection, np.float32),
+    }

@@ -1,0 +1,84 @@
+"""Any camera into the critic's: identity at the trained camera, the same view from others."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from critic.views import to_critic_camera, virtual_camera
+from grasp_env.camera import CameraConfig
+
+TRAINED = CameraConfig()
+
+
+def _observe(camera: CameraConfig, seed: int = 3, name: str = "mug_00", elevation: float = 30):
+    env = gym.make("VRGrasp-v0", camera=camera)
+    obs, info = env.reset(seed=seed, options={"object": name, "elevation": elevation})
+    env.close()
+    return obs, info
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return _observe(TRAINED)
+
+
+def test_the_trained_camera_passes_through_untouched(reference):
+    obs, _ = reference
+    out = to_critic_camera(obs, TRAINED)
+    for key in ("rgb", "view_matrix", "projection_matrix"):
+        assert np.array_equal(out[key], obs[key])
+    assert np.array_equal(np.asarray(out["depth"]).reshape(128, 128), obs["depth"][..., 0])
+
+
+@pytest.mark.parametrize(
+    "camera",
+    [
+        CameraConfig(width=256, height=256),
+        CameraConfig(width=640, height=480),
+        CameraConfig(fov_deg=60.0),
+        CameraConfig(distance=0.7),
+    ],
+    ids=["256", "640x480", "fov60", "d0.7"],
+)
+def test_other_cameras_resample_to_the_trained_view(reference, camera):
+    obs, _ = reference
+    other, _ = _observe(camera)
+    out = to_critic_camera(other, TRAINED)
+    assert out["rgb"].shape == (128, 128, 3) and out["depth"].shape == (128, 128, 1)
+    a, b = obs["mask"][..., 0] > 0, out["mask"][..., 0] > 0
+    iou = (a & b).sum() / (a | b).sum()
+    both = a & b
+    depth_error = np.median(np.abs(obs["depth"][..., 0][both] - out["depth"][..., 0][both]))
+    if camera.distance == TRAINED.distance:  # the same eye: the same picture, resampled
+        assert iou > 0.9 and depth_error < 0.003
+        assert np.allclose(out["view_matrix"], obs["view_matrix"], atol=1e-5)
+    else:  # farther away and zoomed in: the same outline, seen from a little further off
+        assert iou > 0.75
+        assert not np.allclose(out["view_matrix"], obs["view_matrix"], atol=1e-3)
+
+
+def test_content_aim_finds_the_object_wherever_the_camera_looks(reference):
+    _, info = reference
+    obs, info = _observe(CameraConfig(target_height=0.03))  # aimed lower than trained
+    out = to_critic_camera(obs, TRAINED, aim="content")
+    from critic.grid import placement_from_view
+
+    found = placement_from_view(out["view_matrix"], TRAINED.target_height)
+    # the visible points' centroid: within a few cm of the true placement point
+    assert np.linalg.norm(found[:2] - np.asarray(info["placement_point"])[:2]) < 0.03
+    assert out["mask"].sum() > 100
+
+
+def test_bad_input_is_refused(reference):
+    obs, _ = reference
+    with pytest.raises(ValueError, match="aim must be one of"):
+        to_critic_camera(obs, TRAINED, aim="centre")
+    empty = dict(obs, mask=np.zeros_like(obs["mask"]))
+    with pytest.raises(ValueError, match="shows no object"):
+        to_critic_camera(empty, TRAINED, aim="content")
+    with pytest.raises(ValueError, match="is at the point"):
+        eye_at_target = np.array([0.0, 0.0, TRAINED.target_height])
+        from grasp_env.camera import look_at_view_matrix
+
+        view = look_at_view_matrix(eye_at_target, eye_at_target + [0.1, 0, -0.1])
+        virtual_camera(view, np.zeros(3), TRAINED)
