@@ -36,7 +36,7 @@ Conventions:
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -646,3 +646,206 @@ def project_points(
         ndc = clip[:, :2] / clip[:, 3:4]
     uv = np.stack([(ndc[:, 0] + 1.0) * width / 2.0, (1.0 - ndc[:, 1]) * height / 2.0], axis=1)
     return uv, -eye[:, 2]
+
+
+def projection_matrix_from_intrinsic(
+    intrinsic: Sequence[Sequence[float]] | np.ndarray,
+    width: int,
+    height: int,
+    near: float,
+    far: float,
+) -> np.ndarray:
+    """The OpenGL projection matrix of pinhole intrinsics (the inverse of ``intrinsic_cv``).
+
+    Pixel convention: this module's, pixel ``(row i, column j)`` centred at
+    ``(j + 0.5, i + 0.5)``; an OpenCV ``K`` (integer pixel centres) needs 0.5 added to ``cx``
+    and ``cy`` first (``grasp_env.rgbd`` does that). For a centred ``intrinsic`` of focal length
+    ``height / (2 tan(fov / 2))`` the result equals ``perspective_projection_matrix``.
+
+    Args:
+        intrinsic ((3, 3) float): ``[[fx, s, cx], [0, fy, cy], [0, 0, 1]]``, pixels (unchecked:
+            validate user input first, e.g. with ``grasp_env.rgbd.check_intrinsic``).
+        width (int): Image width, pixels.
+        height (int): Image height, pixels.
+        near (float): Near clipping plane, metres, > 0.
+        far (float): Far clipping plane, metres, > near.
+
+    Returns:
+        (16,) float32: OpenGL projection matrix, flattened column-major.
+    """
+    positive_int("width", width)
+    positive_int("height", height)
+    if not 0.0 < near < far:
+        raise ValueError(f"need 0 < near < far, got near={near!r}, far={far!r}")
+    k = np.asarray(intrinsic, dtype=np.float64)
+    if k.shape != (3, 3):
+        raise ValueError(f"intrinsic must have shape (3, 3), got shape {k.shape}")
+    fx, skew, cx, fy, cy = k[0, 0], k[0, 1], k[0, 2], k[1, 1], k[1, 2]
+    rows = np.zeros((4, 4))
+    # Inverts intrinsic_cv: fx = W/2 P00, s = -W/2 P01, cx = W/2 (1 - P02), fy = H/2 P11,
+    # cy = H/2 (1 + P12).
+    rows[0, 0] = 2.0 * fx / width
+    rows[0, 1] = -2.0 * skew / width
+    rows[0, 2] = 1.0 - 2.0 * cx / width
+    rows[1, 1] = 2.0 * fy / height
+    rows[1, 2] = 2.0 * cy / height - 1.0
+    rows[2, 2] = (far + near) / (near - far)
+    rows[2, 3] = 2.0 * far * near / (near - far)
+    rows[3, 2] = -1.0
+    return rows.T.reshape(16).astype(np.float32)
+
+
+def view_matrix_from_cam2world_cv(cam_to_world: np.ndarray) -> np.ndarray:
+    """The OpenGL view matrix of an OpenCV camera pose (the inverse of ``cam2world_cv``).
+
+    Args:
+        cam_to_world ((4, 4) float): Rigid transform of the OpenCV camera frame (x right, y
+            down, z forward) in the world, ``x_world = T @ x_cam_cv``, metres (unchecked:
+            validate user input first, e.g. with ``grasp_env.rgbd.check_cam_to_world``).
+
+    Returns:
+        (16,) float32: OpenGL view matrix (world to OpenGL camera), flattened column-major.
+    """
+    pose = np.asarray(cam_to_world, dtype=np.float64)
+    if pose.shape != (4, 4):
+        raise ValueError(f"cam_to_world must have shape (4, 4), got shape {pose.shape}")
+    gl_pose = pose @ _GL_TO_CV  # _GL_TO_CV is its own inverse
+    rotation, translation = gl_pose[:3, :3], gl_pose[:3, 3]
+    rows = np.eye(4)
+    rows[:3, :3] = rotation.T
+    rows[:3, 3] = -rotation.T @ translation
+    return rows.T.reshape(16).astype(np.float32)
+
+
+def _range(name: str, value: Sequence[float], low: float, high: float) -> tuple[float, float]:
+    """A ``(lo, hi)`` pair of finite numbers with ``low <= lo <= hi <= high``."""
+    try:
+        lo, hi = (float(x) for x in value)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"CameraRanges.{name} must be a (low, high) pair, got {value!r}") from err
+    if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
+        raise ValueError(
+            f"CameraRanges.{name} must be finite with low <= high, got ({lo!r}, {hi!r})"
+        )
+    if lo < low or hi > high:
+        raise ValueError(f"CameraRanges.{name} must lie in [{low}, {high}], got ({lo!r}, {hi!r})")
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class CameraRanges:
+    """Ranges a randomized camera is drawn from, uniformly, once per episode.
+
+    VRGrasp-v0 takes one as ``camera_ranges``. The defaults are the range the critic should
+    accept (issue 14): distance 0.3-1.0 m, fov 30-80 degrees, elevation 10-80 degrees. The
+    resolution, clipping planes and renderer are not drawn: they stay the env's
+    ``CameraConfig``'s, so the observation's shapes never change. A range with equal ends fixes
+    that value.
+
+    Attributes:
+        distance (tuple[float, float]): Eye-to-aim distance, metres, ``0 < low``. Defaults to
+            (0.3, 1.0).
+        fov_deg (tuple[float, float]): Vertical field of view, degrees, in (0, 180). Defaults to
+            (30, 80).
+        elevation_deg (tuple[float, float]): Eye elevation above the table plane, degrees, in
+            [-89, 89.9]. Defaults to (10, 80).
+        azimuth_deg (tuple[float, float]): Eye azimuth about +z from +x, degrees. Defaults to
+            (0, 360).
+        target_height (tuple[float, float]): Height of the aim point above the placement point,
+            metres, in [-1, 1]. Defaults to (0.05, 0.15).
+        aim_offset (float): The aim point also moves horizontally off the placement point by up
+            to this much in x and in y (each uniform in ``[-aim_offset, aim_offset]``), metres,
+            in [0, 1]. Defaults to 0.
+    """
+
+    distance: tuple[float, float] = (0.3, 1.0)
+    fov_deg: tuple[float, float] = (30.0, 80.0)
+    elevation_deg: tuple[float, float] = (10.0, 80.0)
+    azimuth_deg: tuple[float, float] = (0.0, 360.0)
+    target_height: tuple[float, float] = (0.05, 0.15)
+    aim_offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        bounds = {
+            "distance": (1e-6, np.inf),
+            "fov_deg": (1e-6, 180.0 - 1e-6),
+            "elevation_deg": (-89.0, 89.9),
+            "azimuth_deg": (-720.0, 720.0),
+            "target_height": (-1.0, 1.0),
+        }
+        for name, (low, high) in bounds.items():
+            object.__setattr__(self, name, _range(name, getattr(self, name), low, high))
+        offset = self.aim_offset
+        if isinstance(offset, bool) or not isinstance(offset, (int, float, np.number)):
+            raise ValueError(f"CameraRanges.aim_offset must be metres, got {offset!r}")
+        if not (np.isfinite(offset) and 0.0 <= offset <= 1.0):
+            raise ValueError(f"CameraRanges.aim_offset must be in [0, 1] metres, got {offset!r}")
+        object.__setattr__(self, "aim_offset", float(offset))
+
+    def check_camera(self, camera: CameraConfig) -> None:
+        """Check that a camera's distance, field of view and aim height lie in these ranges.
+
+        Args:
+            camera (CameraConfig): The camera to check.
+
+        Raises:
+            ValueError: Naming the first field outside its range.
+        """
+        for name in ("distance", "fov_deg", "target_height"):
+            lo, hi = getattr(self, name)
+            value = getattr(camera, name)
+            if not lo - 1e-9 <= value <= hi + 1e-9:
+                raise ValueError(
+                    f"camera {name} {value!r} is outside the camera ranges' [{lo}, {hi}]"
+                )
+
+    def draw(
+        self, rng: np.random.Generator, base: CameraConfig
+    ) -> tuple[CameraConfig, float, float, np.ndarray]:
+        """Draw one camera.
+
+        Always draws seven numbers, in this order, each with ``rng.uniform``: distance, field
+        of view, elevation, azimuth, aim height, aim offset x, aim offset y (so a seed means
+        the same camera whatever the ranges' widths).
+
+        Args:
+            rng (numpy.random.Generator): The only source of randomness.
+            base (CameraConfig): Supplies resolution, clipping planes and renderer.
+
+        Returns:
+            tuple: ``(camera, elevation_deg, azimuth_deg, aim_offset)``: the ``CameraConfig``
+            (``base`` with the drawn distance, fov and aim height), the elevation and azimuth in
+            degrees, and the (2,) float64 horizontal aim offset in metres.
+
+        Raises:
+            ValueError: If a drawn distance is not within ``base``'s (near, far).
+        """
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        distance, fov, elevation, azimuth, height = (
+            float(rng.uniform(*getattr(self, name)))
+            for name in ("distance", "fov_deg", "elevation_deg", "azimuth_deg", "target_height")
+        )
+        offset = rng.uniform(-self.aim_offset, self.aim_offset, size=2)
+        camera = replace(base, distance=distance, fov_deg=fov, target_height=height)
+        return camera, elevation, azimuth, offset
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ranges as a JSON-serialisable dict (every field; pairs as lists)."""
+        return {key: list(v) if isinstance(v, tuple) else v for key, v in asdict(self).items()}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> CameraRanges:
+        """Rebuild ranges from `to_dict`'s output; fields left out take their defaults.
+
+        Args:
+            data: Field names to values.
+
+        Returns:
+            The validated ranges.
+
+        Raises:
+            ValueError: If `data` is not a mapping, names an unknown field, or a value is
+                invalid.
+        """
+        return config_from_mapping(cls, data)
