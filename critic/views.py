@@ -11,8 +11,12 @@ camera is resampled into that camera before anything else reads it (numpy, learn
   occlusion, so every virtual pixel is a real pixel's ray: resampling is exact up to the
   pixel grid (nearest real pixel for depth and mask, a small box filter for colour);
 - **depth** is converted from the real optical axis to the virtual one along the same ray;
-  real background, and virtual pixels outside the real image, read the trained camera's far
-  plane with no mask, as background does in training.
+  real background reads the trained camera's far plane with no mask, as in training;
+- virtual pixels **outside the real image** (a real camera with a narrower view than the
+  trained one) show the table, the plane z = 0 the critic's grid stands on, where their ray
+  meets it and the frame's nearest edge shows table too (in the median colour of the real
+  table pixels), and background elsewhere: what the trained camera would have seen there
+  unless the object reaches out of the frame.
 
 Where the placement point comes from (`aim`): ``"view"`` finds it where the optical axis meets
 the plane at the aim height (`critic.grid.placement_from_view`, correct for cameras aimed like
@@ -142,6 +146,35 @@ def to_critic_camera(
     return _resample(obs, view, projection, camera)
 
 
+def _outside_view(
+    obs: dict[str, np.ndarray],
+    view: np.ndarray,
+    virtual_k: np.ndarray,
+    camera: CameraConfig,
+    real_far: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What the virtual camera sees where the real one does not: the table plane z = 0.
+
+    Returns:
+        The virtual depth of each pixel's ray where it meets z = 0 (inf above the horizon),
+        (H, W); the median colour of the real image's table pixels (not the object, not
+        background) and of its background pixels, (3,) each (the table's where it has none).
+    """
+    pose = cam2world_cv(view)
+    u, v = np.meshgrid(np.arange(camera.width) + 0.5, np.arange(camera.height) + 0.5)
+    pixels = np.stack([u, v, np.ones_like(u)], axis=-1) @ np.linalg.inv(virtual_k).T
+    down = (pixels @ pose[:3, :3].T)[..., 2]  # world z of each ray per unit virtual depth
+    with np.errstate(divide="ignore", invalid="ignore"):
+        depth = np.where(down < -1e-9, -pose[2, 3] / down, np.inf)
+    background = obs["depth"] >= real_far * (1.0 - _FAR_MARGIN)
+    table = ~background & ~obs["mask"]
+    table_colour = np.median(obs["rgb"][table], axis=0) if table.any() else np.zeros(3)
+    background_colour = (
+        np.median(obs["rgb"][background], axis=0) if background.any() else table_colour
+    )
+    return depth, table_colour, background_colour
+
+
 def _resample(
     obs: dict[str, np.ndarray], view: np.ndarray, projection: np.ndarray, camera: CameraConfig
 ) -> dict[str, np.ndarray]:
@@ -174,6 +207,12 @@ def _resample(
     seen = inside & (real_depth < real_far * (1.0 - _FAR_MARGIN))
     with np.errstate(divide="ignore", invalid="ignore"):
         depth = np.where(seen, real_depth / z, camera.far)  # along the virtual optical axis
+    table_depth, table_colour, background_colour = _outside_view(
+        obs, view, virtual_k, camera, real_far
+    )
+    # Beyond the frame the table goes on where the frame's nearest edge shows table.
+    table_depth = np.where(real_depth < real_far * (1.0 - _FAR_MARGIN), table_depth, np.inf)
+    depth = np.where(inside, depth, table_depth)
     depth = np.minimum(depth, camera.far)
     mask = inside & obs["mask"][row, col] & (depth < camera.far)
     colour = np.zeros((camera.height, camera.width, 3))
@@ -181,7 +220,8 @@ def _resample(
         for du in offsets:
             su, sv, _ = rays(du, dv)
             colour += _sample_rgb(obs["rgb"], su, sv)
-    colour = np.where(inside[..., None], colour / (s * s), 0.0)
+    outside = np.where((table_depth < camera.far)[..., None], table_colour, background_colour)
+    colour = np.where(inside[..., None], colour / (s * s), outside)
     return {
         "rgb": np.clip(np.rint(colour), 0, 255).astype(np.uint8),
         "depth": depth.astype(np.float32)[..., None],
