@@ -20,9 +20,12 @@ camera is resampled into that camera before anything else reads it (numpy, learn
 
 Where the placement point comes from (`aim`): ``"view"`` finds it where the optical axis meets
 the plane at the aim height (`critic.grid.placement_from_view`, correct for cameras aimed like
-the trained one); ``"content"`` takes the horizontal centroid of the object's back-projected
-points, so a camera aimed anywhere works. At the trained camera with ``aim="view"`` the virtual
-camera is the real one and the observation passes through untouched (bit for bit).
+the trained one); ``"content"`` takes the centre of the horizontal bounding box of the object's
+back-projected points, so a camera aimed anywhere works. (The bounding box, not the centroid:
+the visible points lie on the side facing the camera, and their centroid is pulled towards it.
+``python benchmarks/camera_grid.py`` measures what each aim costs.) At the trained camera with
+``aim="view"`` the virtual camera is the real one and the observation passes through untouched
+(bit for bit).
 
 The rest of the critic then reads the virtual observation as it reads a training view.
 """
@@ -65,7 +68,8 @@ def _placement(obs: dict[str, np.ndarray], camera: CameraConfig, aim: str) -> np
             "the observation shows no object (its mask holds no pixel in front of the far "
             "plane), so there is nothing to aim the critic's camera at"
         )
-    return np.array([points[:, 0].mean(), points[:, 1].mean(), 0.0])
+    low, high = points[:, :2].min(axis=0), points[:, :2].max(axis=0)
+    return np.array([*(low + high) / 2.0, 0.0])
 
 
 def virtual_camera(
