@@ -30,7 +30,7 @@ from grasp_env.outcomes import OUTCOMES
 
 __version__ = "0.1.0"
 
-ENV_IDS = ("VRGrasp-v0",)
+ENV_IDS = ("VRGrasp-v0", "VRGraspObjectCentric-v0", "VRGraspTopDown-v0")
 
 __all__ = [
     "CATEGORIES",
@@ -61,3 +61,24 @@ if "VRGrasp-v0" not in registry:
             ),
         ),
     )
+
+# The action designs for RL (grasp_env.envs.designs), each taking observation="compact" too;
+# the design wrappers belong to the entry point, so the env's spec lists only the guard.
+for _design, _id in (
+    ("object-centric", "VRGraspObjectCentric-v0"),
+    ("top-down", "VRGraspTopDown-v0"),
+):
+    if _id not in registry:
+        register(
+            id=_id,
+            entry_point="grasp_env.envs.designs:make_design_env",
+            kwargs={"design": _design},
+            disable_env_checker=False,
+            additional_wrappers=(
+                WrapperSpec(
+                    name="CheckerResetGuard",
+                    entry_point="grasp_env.envs.checker_guard:CheckerResetGuard",
+                    kwargs={},
+                ),
+            ),
+        )
