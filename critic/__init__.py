@@ -12,7 +12,14 @@ cameras through `grasp_env.camera`.
 
 from grasp_env import __version__
 
-__all__ = ["SHIPPED", "CriticMismatchWarning", "GraspCritic", "load", "__version__"]
+__all__ = [
+    "SHIPPED",
+    "CriticMismatchWarning",
+    "GraspCritic",
+    "load",
+    "observation_from_rgbd",
+    "__version__",
+]
 
 
 def __getattr__(name: str):
@@ -20,4 +27,8 @@ def __getattr__(name: str):
         from critic import api
 
         return getattr(api, name)
+    if name == "observation_from_rgbd":  # numpy only: it lives with the camera in grasp_env
+        from grasp_env.rgbd import observation_from_rgbd
+
+        return observation_from_rgbd
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -9,7 +9,8 @@ Importing the package registers the Gymnasium environment::
     obs, info = env.reset(seed=0, options={"object": "mug_03", "elevation": 30})
 
 The gripper (`GripperConfig`) and the trial's `OUTCOMES` are plain data, importable without
-the simulator.
+the simulator. `observation_from_rgbd` turns a real camera's frame (OpenCV conventions) into an
+observation; `to_opencv` does the reverse.
 
 This package never imports torch; only its `sim` subpackage imports pybullet.
 """
@@ -27,6 +28,7 @@ from grasp_env.objects import (
     register_object,
 )
 from grasp_env.outcomes import OUTCOMES
+from grasp_env.rgbd import observation_from_rgbd, to_opencv
 
 __version__ = "0.1.0"
 
@@ -42,7 +44,9 @@ __all__ = [
     "get_object",
     "list_objects",
     "load_mesh",
+    "observation_from_rgbd",
     "register_object",
+    "to_opencv",
     "__version__",
 ]
 

@@ -61,6 +61,10 @@ MAX_FLOAT_DEPTH: float = 20.0
 # How far a rotation may be from orthonormal (max |R^T R - I|) and still count as rigid: it
 # admits matrices stored with 6 decimals or computed in float32, not a scale or a shear.
 _RIGID_TOLERANCE = 1e-4
+# A point just beneath a candidate table plane is evidence against it (nothing stands under
+# the table): it outweighs this many points on the plane. Above 1, so that a tilted plane through
+# the table and a plate's floor loses to the table (measured on VRGrasp-v0's plates at 0.3 m).
+_BENEATH_WEIGHT = 3.0
 # Relative margin below `far` under which a depth counts as geometry (as grasp_env.camera).
 _FAR_MARGIN = 1e-4
 
@@ -80,6 +84,11 @@ class TableSegmentation:
             0.001 (16 pixels at 128 x 128, 307 at 640 x 480).
         min_table_fraction (float): The plane must hold at least this fraction of the pixels
             with a depth reading, or no table is found. Defaults to 0.2.
+        below_band (float): Nothing stands just under a table: each point between
+            ``plane_tolerance`` and this far below a candidate plane counts against it, three
+            times as much as a point on it counts for it, so the floor of a plate filling the
+            view loses to the table around it, metres. Defaults to 0.05 (a floor beyond the
+            table's edge is further down and does not count).
         iterations (int): RANSAC hypotheses (planes through 3 random points). Defaults to 200.
         sample_size (int): Points each hypothesis is scored on (a random subset; the best
             plane is then refitted by least squares on all its inliers). Defaults to 4096.
@@ -91,12 +100,19 @@ class TableSegmentation:
     min_height: float = 0.005
     min_blob_fraction: float = 0.001
     min_table_fraction: float = 0.2
+    below_band: float = 0.05
     iterations: int = 200
     sample_size: int = 4096
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("plane_tolerance", "min_height", "min_blob_fraction", "min_table_fraction"):
+        for name in (
+            "plane_tolerance",
+            "min_height",
+            "min_blob_fraction",
+            "min_table_fraction",
+            "below_band",
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
                 raise ValueError(f"TableSegmentation.{name} must be a number, got {value!r}")
@@ -265,11 +281,15 @@ def _depth_metres(depth: np.ndarray, depth_scale: float) -> np.ndarray:
 def fit_table_plane(
     points: np.ndarray, eye: np.ndarray, segmentation: TableSegmentation | None = None
 ) -> TablePlane:
-    """Fit the dominant plane of a cloud by RANSAC, refined by least squares on its inliers.
+    """Fit the table plane of a cloud by RANSAC, refined by least squares on its inliers.
 
-    The plane with the most points within ``plane_tolerance`` wins (the table fills most of a
-    tabletop frame); nothing is assumed about where it is or how it is tilted, only that the
-    camera is above it (its normal is turned towards ``eye``).
+    Each hypothesis (a plane through 3 random points, its normal turned towards ``eye``) scores
+    the points within ``plane_tolerance`` of it less three times the points between that and
+    ``below_band`` under it; the best one wins. The table is thus the largest plane with
+    nothing just beneath it (a plate's floor, however large in view, has the table beneath).
+    Nothing is assumed about where the table is or how it is tilted, only that the camera is
+    above it and that it is the largest such plane in view (crop the frame if a floor or a
+    wall fills more of it).
 
     Args:
         points: (N, 3) world points, metres (the frame's back-projected depth).
@@ -298,11 +318,16 @@ def fit_table_plane(
     lengths = np.linalg.norm(normals, axis=1)
     good = lengths > 1e-9
     best_count, best = -1, None
+    eye = np.asarray(eye, dtype=np.float64)
     if good.any():
         normals = normals[good] / lengths[good, None]
         offsets = -np.einsum("ij,ij->i", normals, triples[good, 0])
-        counts = (np.abs(sample @ normals.T + offsets) < seg.plane_tolerance).sum(axis=0)
-        index = int(np.argmax(counts))
+        flip = np.where(normals @ eye + offsets < 0.0, -1.0, 1.0)
+        normals, offsets = normals * flip[:, None], offsets * flip
+        signed = sample @ normals.T + offsets  # (S, I), positive on the camera's side
+        counts = (np.abs(signed) < seg.plane_tolerance).sum(axis=0)
+        beneath = ((signed <= -seg.plane_tolerance) & (signed > -seg.below_band)).sum(axis=0)
+        index = int(np.argmax(counts - _BENEATH_WEIGHT * beneath))
         best_count, best = int(counts[index]), (normals[index], offsets[index])
     if best is None or best_count < 3:
         raise ValueError("no table plane could be fitted: the depth points are degenerate")
@@ -324,7 +349,6 @@ def fit_table_plane(
             f"{100 * seg.min_table_fraction:g} %: does the frame show the table around the "
             "object?"
         )
-    eye = np.asarray(eye, dtype=np.float64)
     if normal @ eye + offset < 0.0:
         normal, offset = -normal, -offset
     rms = float(np.sqrt(np.mean(distance[inside] ** 2)))

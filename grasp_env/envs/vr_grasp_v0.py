@@ -18,6 +18,7 @@ from gymnasium.utils import EzPickle
 from grasp_env.camera import (
     ELEVATIONS_DEG,
     CameraConfig,
+    CameraRanges,
     Viewpoint,
     camera_matrices,
     linearize_depth,
@@ -39,7 +40,7 @@ from grasp_env.sim import FAST, TrialProtocol, World, get_protocol, require_disp
 
 __all__ = ["VRGraspEnv"]
 
-RESET_OPTIONS = ("object", "split", "elevation", "azimuth")
+RESET_OPTIONS = ("object", "split", "elevation", "azimuth", "camera")
 SPLITS = ("train", "test", "all")
 VIEWER_CAMERA = CameraConfig(width=320, height=240, fov_deg=50.0, distance=0.65)
 
@@ -88,7 +89,19 @@ class VRGraspEnv(gym.Env, EzPickle):
     [0, 360) degrees, position uniform within `placement_jitter` of the table centre, lets it
     settle, and renders. Options: `object` (a name like `"mug_03"`, a registered name, or a
     path to a URDF or mesh file), `split` (`"train"`, `"test"` or `"all"`), `elevation` (degrees;
-    default: one of 15/30/45/60 at random) and `azimuth` (degrees; default: uniform).
+    default: one of 15/30/45/60 at random, or drawn from `camera_ranges`), `azimuth` (degrees;
+    default: uniform, or drawn from `camera_ranges`) and `camera` (a `CameraConfig` for this
+    episode: its distance, field of view and aim height replace the env's or the drawn ones; its
+    resolution, clipping planes and renderer must be the env's, and without `camera_ranges` its
+    distance, fov and aim height too, since the observation space bounds them).
+
+    With `camera_ranges`, every reset draws a camera (`CameraRanges.draw`: distance, fov,
+    elevation, azimuth, aim height, aim offset) after all the draws above, so the object and its
+    placement for a seed are the same with and without ranges; without it (the default) nothing
+    more is drawn and episodes are exactly those of the fixed camera. `info["camera"]` is the
+    episode's `CameraConfig` and `info["aim_point"]` the (3,) world point the camera aims at;
+    with `elevation_deg` and `azimuth_deg` they describe the view, and the observation's
+    matrices always carry it.
 
     ## Episode End
     Terminates after the single `step`. There is no truncation.
@@ -101,6 +114,11 @@ class VRGraspEnv(gym.Env, EzPickle):
       instead of letting pybullet's GUI connect hang.
     - `split`: default object split, `"train"` (80 objects), `"test"` (21 novel) or `"all"`.
     - `camera`: a `CameraConfig` (resolution, field of view, distance, renderer).
+    - `camera_ranges`: a `grasp_env.camera.CameraRanges` (distance 0.3-1.0 m, fov 30-80
+      degrees, elevation 10-80 degrees, full azimuth, aim height 5-15 cm by default) to draw a
+      camera from at every reset, or `None` (default) for `camera` at `elevations_deg`. The
+      resolution, clipping planes and renderer stay `camera`'s; the observation space's view
+      and projection bounds widen to cover the ranges.
     - `protocol`: `"fast"` (default) or `"reference"` or a `TrialProtocol`.
     - `elevations_deg`: elevations drawn from when `elevation` is not given.
     - `placement_jitter`: half side of the square of placement positions, metres.
@@ -135,6 +153,7 @@ class VRGraspEnv(gym.Env, EzPickle):
         placement_jitter: float = 0.03,
         workspace: Workspace | None = None,
         gripper: GripperConfig | None = None,
+        camera_ranges: CameraRanges | None = None,
     ) -> None:
         EzPickle.__init__(
             self,
@@ -146,6 +165,7 @@ class VRGraspEnv(gym.Env, EzPickle):
             placement_jitter,
             workspace,
             gripper,
+            camera_ranges,
         )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -163,6 +183,19 @@ class VRGraspEnv(gym.Env, EzPickle):
         self.render_mode = render_mode
         self.split = split
         self.camera = camera or CameraConfig()
+        if camera_ranges is not None and not isinstance(camera_ranges, CameraRanges):
+            raise TypeError(
+                f"camera_ranges must be a CameraRanges or None, got {type(camera_ranges).__name__}"
+            )
+        if camera_ranges is not None and not (
+            self.camera.near < camera_ranges.distance[0]
+            and camera_ranges.distance[1] < self.camera.far
+        ):
+            raise ValueError(
+                f"camera_ranges.distance {camera_ranges.distance} must lie within the camera's "
+                f"(near, far) = ({self.camera.near}, {self.camera.far}) metres"
+            )
+        self.camera_ranges = camera_ranges
         self._viewer_camera = dataclasses.replace(VIEWER_CAMERA, renderer=self.camera.renderer)
         self.protocol = get_protocol(protocol)
         self.elevations_deg = tuple(float(e) for e in elevations_deg)
@@ -181,14 +214,17 @@ class VRGraspEnv(gym.Env, EzPickle):
                 "rgb": spaces.Box(0, 255, shape=(h, w, 3), dtype=np.uint8),
                 "depth": spaces.Box(0.0, self.camera.far, shape=(h, w, 1), dtype=np.float32),
                 "mask": spaces.Box(0, 1, shape=(h, w, 1), dtype=np.uint8),
-                "view_matrix": _view_matrix_space(self.camera, self.placement_jitter),
-                "projection_matrix": _projection_matrix_space(self.camera),
+                "view_matrix": _view_matrix_space(
+                    self.camera, self.placement_jitter, camera_ranges
+                ),
+                "projection_matrix": _projection_matrix_space(self.camera, camera_ranges),
             }
         )
         self._asset: ObjectAsset | None = None
         self._origin = np.zeros(3)
         self._observation: dict[str, np.ndarray] | None = None
         self._viewpoint: Viewpoint | None = None
+        self._episode_camera: CameraConfig | None = None
         self._episode_info: dict[str, Any] = {}
         self._needs_reset = True
         self._closed = False
@@ -212,6 +248,13 @@ class VRGraspEnv(gym.Env, EzPickle):
         if self._viewpoint is None:
             raise RuntimeError("call reset() first")
         return self._viewpoint
+
+    @property
+    def episode_camera(self) -> CameraConfig:
+        """The camera of the current episode (`camera`, or the one drawn or given at reset)."""
+        if self._episode_camera is None:
+            raise RuntimeError("call reset() first")
+        return self._episode_camera
 
     @property
     def gripper(self) -> GripperConfig:
@@ -291,6 +334,7 @@ class VRGraspEnv(gym.Env, EzPickle):
         rng = self.np_random
         split = options.get("split", self.split)
         _check_split(split)
+        camera_option = self._camera_option(options.get("camera"))
         if options.get("object") is not None:
             asset = resolve_object(str(options["object"]))
         else:
@@ -302,6 +346,10 @@ class VRGraspEnv(gym.Env, EzPickle):
         jitter = rng.uniform(-self.placement_jitter, self.placement_jitter, size=2)
         elevation_draw = self.elevations_deg[int(rng.integers(len(self.elevations_deg)))]
         azimuth_draw = float(rng.uniform(0.0, 360.0))
+        camera, offset = self.camera, np.zeros(2)
+        if self.camera_ranges is not None:  # new draws only with ranges, after all the others
+            camera, elevation_draw, azimuth_draw, offset = self.camera_ranges.draw(rng, self.camera)
+        camera = camera_option or camera
         elevation = _option_angle(options, "elevation", elevation_draw, -89.0, 89.9)
         azimuth = _option_angle(options, "azimuth", azimuth_draw, -720.0, 720.0)
 
@@ -310,8 +358,10 @@ class VRGraspEnv(gym.Env, EzPickle):
         self.world.load_object(str(asset.urdf_path), tuple(self._origin), quaternion)
         settled = self.world.settle()
         self._asset = asset
-        self._viewpoint = make_viewpoint(self._origin, self.camera, elevation, azimuth)
-        self._observation = self._render_observation(self._viewpoint)
+        aim_base = self._origin + np.array([offset[0], offset[1], 0.0])
+        self._viewpoint = make_viewpoint(aim_base, camera, elevation, azimuth)
+        self._episode_camera = camera
+        self._observation = self._render_observation(self._viewpoint, camera)
         self._episode_info = {
             "object": asset.name,
             "category": asset.category,
@@ -321,6 +371,8 @@ class VRGraspEnv(gym.Env, EzPickle):
             "yaw_deg": math.degrees(yaw),
             "placement_point": self._origin.copy(),
             "settled": settled,
+            "camera": camera,
+            "aim_point": np.asarray(self._viewpoint.target, dtype=np.float64),
         }
         self._needs_reset = False
         return _copy_obs(self._observation), self._info()
@@ -398,8 +450,39 @@ class VRGraspEnv(gym.Env, EzPickle):
         )
         return rgb, zbuffer, seg, view, proj
 
-    def _render_observation(self, viewpoint: Viewpoint) -> dict[str, np.ndarray]:
-        cam = self.camera
+    def _camera_option(self, camera: Any) -> CameraConfig | None:
+        """Check the `camera` reset option against what the observation space allows."""
+        if camera is None:
+            return None
+        if not isinstance(camera, CameraConfig):
+            raise ValueError(f"option 'camera' must be a CameraConfig, got {type(camera).__name__}")
+        own = self.camera
+        for name in ("width", "height", "near", "far", "renderer"):
+            if getattr(camera, name) != getattr(own, name):
+                raise ValueError(
+                    f"option 'camera' must keep the env's {name} ({getattr(own, name)!r}: the "
+                    f"observation space depends on it), got {getattr(camera, name)!r}"
+                )
+        if self.camera_ranges is not None:
+            try:
+                self.camera_ranges.check_camera(camera)
+            except ValueError as err:
+                raise ValueError(f"option 'camera': {err}") from err
+            return camera
+        for name in ("distance", "fov_deg", "target_height"):
+            if getattr(camera, name) != getattr(own, name):
+                raise ValueError(
+                    f"option 'camera' changes {name} ({getattr(own, name)!r} -> "
+                    f"{getattr(camera, name)!r}), which the observation space of an env "
+                    "without camera_ranges fixes: make the env with camera_ranges covering it"
+                )
+        return camera
+
+    def _render_observation(
+        self, viewpoint: Viewpoint, cam: CameraConfig | None = None
+    ) -> dict[str, np.ndarray]:
+        # `cam` defaults to the episode's camera (benchmarks time this call at a viewpoint).
+        cam = cam or self._episode_camera or self.camera
         rgb, zbuffer, seg, view, proj = self._render(viewpoint, cam)
         depth = linearize_depth(zbuffer, cam.near, cam.far)
         return {
@@ -411,13 +494,21 @@ class VRGraspEnv(gym.Env, EzPickle):
         }
 
 
-def _view_matrix_space(camera: CameraConfig, jitter: float) -> spaces.Box:
+def _view_matrix_space(
+    camera: CameraConfig, jitter: float, ranges: CameraRanges | None = None
+) -> spaces.Box:
     """Bounds of a look-at view matrix.
 
     Rotation entries lie in [-1, 1]; the translation column is no longer than the eye's
-    distance from the world origin (camera distance + aim point).
+    distance from the world origin (camera distance + aim point), with `ranges` the largest
+    distance, aim height and aim offset they allow.
     """
-    reach = camera.distance + camera.target_height + math.sqrt(2.0) * jitter + 1e-3
+    if ranges is None:
+        reach = camera.distance + camera.target_height + math.sqrt(2.0) * jitter + 1e-3
+    else:
+        height = max(abs(h) for h in ranges.target_height)
+        horizontal = math.sqrt(2.0) * (jitter + ranges.aim_offset)
+        reach = ranges.distance[1] + math.hypot(height, horizontal) + 1e-3
     high = np.ones(16, dtype=np.float32)
     high[12:15] = reach  # column-major: the translation is entries 12, 13, 14
     low = -high
@@ -427,14 +518,26 @@ def _view_matrix_space(camera: CameraConfig, jitter: float) -> spaces.Box:
     return spaces.Box(low, high, dtype=np.float32)
 
 
-def _projection_matrix_space(camera: CameraConfig) -> spaces.Box:
-    """The projection matrix is fixed by the camera config: a Box tightly around it."""
-    proj = np.asarray(
-        perspective_projection_matrix(camera.fov_deg, camera.aspect, camera.near, camera.far),
-        dtype=np.float32,
+def _projection_matrix_space(
+    camera: CameraConfig, ranges: CameraRanges | None = None
+) -> spaces.Box:
+    """A Box tightly around the projection matrices of the camera (or of its fov range).
+
+    Only the two focal entries (0 and 5, column-major) depend on the field of view; they
+    shrink as it widens.
+    """
+    fovs = (camera.fov_deg,) if ranges is None else ranges.fov_deg
+    projs = [
+        np.asarray(
+            perspective_projection_matrix(fov, camera.aspect, camera.near, camera.far),
+            dtype=np.float32,
+        )
+        for fov in fovs
+    ]
+    low, high = np.minimum.reduce(projs), np.maximum.reduce(projs)
+    return spaces.Box(
+        low - 1e-3 * (np.abs(low) + 1.0), high + 1e-3 * (np.abs(high) + 1.0), dtype=np.float32
     )
-    slack = 1e-3 * (np.abs(proj) + 1.0)
-    return spaces.Box(proj - slack, proj + slack, dtype=np.float32)
 
 
 def _check_split(split: str) -> None:
