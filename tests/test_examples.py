@@ -42,3 +42,10 @@ def test_own_object(tmp_path, capsys):
     outcomes = _example("own_object").main(["--episodes", "2"])
     assert len(outcomes) == 2 and set(outcomes) <= OUTCOMES
     assert "tin.obj" in capsys.readouterr().out
+
+
+def test_real_camera(capsys):
+    rows = _example("real_camera").main(["--objects", "mug_01"])
+    assert [r["object"] for r in rows] == ["mug_01"]
+    assert rows[0]["mask_iou"] > 0.95 and isinstance(rows[0]["success"], bool)
+    assert "planned from frames without a mask" in capsys.readouterr().out
