@@ -1,8 +1,9 @@
 """`vrgrasp rl ...`: train the stable-baselines3 baselines (PPO, SAC, ...) and evaluate them.
 
 An algorithm's settings are set generically, as SB3 keyword arguments (``--set n_steps=128
---set ent_coef=0.01``, see `agents.rl.algorithms`). Imports torch and stable-baselines3 only
-when an rl command runs.
+--set ent_coef=0.01``, see `agents.rl.algorithms`); the action design and observation with
+``--design top-down --observation compact`` (`grasp_env.envs.designs`), which ``rl eval``
+reads back from the run. Imports torch and stable-baselines3 only when an rl command runs.
 """
 
 from __future__ import annotations
@@ -38,6 +39,14 @@ def parse_settings(items: list[str] | None) -> dict[str, Any]:
     return settings
 
 
+def _run_name(config: Any) -> str:
+    """``ALGO-REWARD``, then ``-DESIGN-OBSERVATION`` unless both are ``full``."""
+    name = f"{config.algo}-{config.reward}"
+    if (config.design, config.observation) != ("full", "full"):
+        name += f"-{config.design}-{config.observation}"
+    return name
+
+
 def _train(args: argparse.Namespace) -> int:
     from agents.rl import RLConfig, train
 
@@ -51,9 +60,11 @@ def _train(args: argparse.Namespace) -> int:
         "seed": args.seed,
         "checkpoint_every": args.checkpoint_every,
         "algo_kwargs": parse_settings(args.set),
+        "design": args.design,
+        "observation": args.observation,
     }
     config = RLConfig(**{k: v for k, v in fields.items() if v is not None})
-    out = args.out or f"runs/rl/{config.algo}-{config.reward}"
+    out = args.out or f"runs/rl/{_run_name(config)}"
     try:
         path = train(config, out, progress=not args.quiet, resume=args.resume)
     except FileExistsError as err:  # the CLI reports ValueErrors as usage errors (exit 2)
@@ -65,7 +76,7 @@ def _train(args: argparse.Namespace) -> int:
     reward = summary["mean_reward_last_100"]
     shown = "n/a" if reward is None else f"{reward:.3f}"
     print(
-        f"{config.algo}-{config.reward}: {summary['timesteps']} episodes, "
+        f"{_run_name(config)}: {summary['timesteps']} episodes, "
         f"{summary['episodes_per_s']} episodes/s, mean reward (last 100) {shown}; wrote {path}"
     )
     return 0
@@ -76,14 +87,18 @@ def _eval(args: argparse.Namespace) -> int:
 
     import grasp_env  # noqa: F401 - registers VRGrasp-v0
     from agents.evaluation import episode_set, run_episodes, summarize
-    from agents.rl import load_policy
+    from agents.rl import load_policy, run_env_episodes
 
     # Before any episode: a bad path fails at once.
     policy = load_policy(args.model_dir, algo=args.algo)
     episodes = episode_set(args.split, args.episodes, seed=args.seed)
-    env = gym.make("VRGrasp-v0")
+    full = (policy.config.design, policy.config.observation) == ("full", "full")
+    # The full design runs through run_episodes, as the benchmark does; a design's action and
+    # a compact observation only make sense in the policy's own env, which is stepped directly.
+    env = gym.make("VRGrasp-v0") if full else policy.make_env()
     try:
-        results = run_episodes(env, policy, episodes, progress=not args.quiet, desc="rl eval")
+        run = run_episodes if full else run_env_episodes
+        results = run(env, policy, episodes, progress=not args.quiet, desc="rl eval")
     finally:
         env.close()
     summary = summarize(results)
@@ -91,6 +106,8 @@ def _eval(args: argparse.Namespace) -> int:
         "model": str(args.model_dir),
         "algo": policy.algo,
         "trained": policy.run.get("config"),
+        "design": policy.config.design,
+        "observation": policy.config.observation,
         "split": args.split,
         "seed": args.seed,
         "episodes": summary["episodes"],
@@ -135,13 +152,32 @@ def add_rl(sub) -> None:
         help="an SB3 setting of the algorithm, value as JSON (repeatable): --set n_steps=128 "
         "--set learning_rate=1e-3 --set 'policy_kwargs={\"net_arch\": [64]}'",
     )
+    train.add_argument(
+        "--design",
+        choices=["full", "object-centric", "top-down"],
+        default=None,
+        help="action design: full (VRGrasp-v0's 6-DoF box, default), object-centric (6-DoF "
+        "around the visible object) or top-down (x, y, height, yaw)",
+    )
+    train.add_argument(
+        "--observation",
+        choices=["full", "compact"],
+        default=None,
+        help="full (VRGrasp-v0's images, default) or compact (64x64 depth crop + camera)",
+    )
     train.add_argument("--checkpoint-every", type=int, default=None, help="env steps")
-    train.add_argument("--out", default=None, help="run folder (default runs/rl/ALGO-REWARD)")
+    train.add_argument(
+        "--out",
+        default=None,
+        help="run folder (default runs/rl/ALGO-REWARD, then -DESIGN-OBSERVATION unless full)",
+    )
     train.add_argument("--resume", action="store_true", help="continue the run in --out")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     train.set_defaults(func=_train)
 
-    evaluate = rl.add_parser("eval", help="success rate of a trained policy in simulation")
+    evaluate = rl.add_parser(
+        "eval", help="success rate of a trained policy in simulation (in its design's env)"
+    )
     evaluate.add_argument("model_dir", help="run folder (or a model .zip)")
     evaluate.add_argument(
         "--algo", default=None, help="the algorithm of a bare model .zip (no config.json)"

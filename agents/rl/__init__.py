@@ -1,9 +1,10 @@
 """RL baselines: stable-baselines3 PPO and SAC (or any registered algorithm) on VRGrasp-v0.
 
 Imports torch and SB3; no pybullet of its own (the envs it trains on use it). A policy maps one
-observation to one grasp action in ``Box(-1, 1, (6,))`` (an episode is one grasp), trained on
-the simulated 0/1 reward (``reward="sim"``, ``VRGrasp-v0``) or on a critic's success
-probability (``reward="critic"``, ``VRGraspCritic-v0`` in ``mode="critic"``: no physics)::
+observation to one grasp action (``Box(-1, 1, (6,))`` in the full design; an episode is one
+grasp), trained on the simulated 0/1 reward (``reward="sim"``, ``VRGrasp-v0``) or on a critic's
+success probability (``reward="critic"``, ``VRGraspCritic-v0`` in ``mode="critic"``: no
+physics)::
 
     from agents.rl import RLConfig, load_policy, train
     config = RLConfig(algo="ppo", reward="critic", steps=50_000, algo_kwargs={"n_steps": 128})
@@ -12,12 +13,23 @@ probability (``reward="critic"``, ``VRGraspCritic-v0`` in ``mode="critic"``: no 
     action = policy.act(obs)                                   # obs straight from env.reset()
     position, quaternion = env.unwrapped.action_to_pose(action)
 
+Action designs and observations (`grasp_env.envs.designs`): ``RLConfig(design="top-down",
+observation="compact")`` trains on ``VRGraspTopDown-v0`` with the 64 x 64 depth crop
+(`make_env` builds a config's env, on either reward); the policy's actions are that design's,
+so it is evaluated by stepping its own env (`run_env_episodes`, ``policy.make_env()``)::
+
+    config = RLConfig(design="top-down", observation="compact", steps=20_000)
+    policy = load_policy(train(config, "runs/rl/ppo-top-down"))
+    env = policy.make_env()
+    results = run_env_episodes(env, policy, episode_set("test", 84))   # agents.evaluation
+
 `agents/__init__` does not import this package (``import agents`` stays free of torch and
 SB3): import it as ``agents.rl``. The modules: `algorithms` (the registry: each algorithm's
 SB3 class and settings; `register_algorithm` adds one), `config` (`RLConfig`), `features`
-(`GraspFeatures`), `buffers` (`OneStepReplayBuffer`), `models` (building a model, reading a
-zip's weights), `records` (``config.json``), `training` (vec envs, `train`, resuming),
-`policy` (`RLPolicy`, `load_policy`).
+(`GraspFeatures`, for either observation), `buffers` (`OneStepReplayBuffer`), `models`
+(building a model, reading a zip's weights), `records` (``config.json``), `training` (envs,
+vec envs, `train`, resuming), `policy` (`RLPolicy`, `load_policy`), `episodes`
+(`run_env_episodes`, `RandomPolicy`).
 
 Algorithms and settings: `RLConfig` holds the run (algorithm, reward, budget, seed, ...); the
 algorithm's settings are SB3 keyword arguments kept per algorithm in `agents.rl.algorithms`
@@ -59,17 +71,20 @@ from agents.rl.algorithms import (
     register_algorithm,
 )
 from agents.rl.buffers import OneStepReplayBuffer
-from agents.rl.config import REWARDS, SPLITS, VECS, RLConfig
+from agents.rl.config import DESIGNS, OBSERVATIONS, REWARDS, SPLITS, VECS, RLConfig
+from agents.rl.episodes import RandomPolicy, run_env_episodes
 from agents.rl.features import DEPTH_CENTER_M, DEPTH_SCALE_M, GraspFeatures
 from agents.rl.policy import RLPolicy, load_policy
 from agents.rl.records import FORMAT
-from agents.rl.training import START_METHOD, make_vec_env, train
+from agents.rl.training import START_METHOD, make_env, make_vec_env, train
 
 __all__ = [
     "COMMON_KWARGS",
     "DEPTH_CENTER_M",
     "DEPTH_SCALE_M",
+    "DESIGNS",
     "FORMAT",
+    "OBSERVATIONS",
     "REWARDS",
     "SPLITS",
     "START_METHOD",
@@ -78,11 +93,14 @@ __all__ = [
     "GraspFeatures",
     "OneStepReplayBuffer",
     "RLConfig",
+    "RandomPolicy",
     "RLPolicy",
     "algorithm_names",
     "get_algorithm",
     "load_policy",
+    "make_env",
     "make_vec_env",
     "register_algorithm",
+    "run_env_episodes",
     "train",
 ]

@@ -1,6 +1,7 @@
-"""RL run room: `RLConfig`, what one run is (algorithm, reward, budget, seeds, overrides).
+"""RL run room: `RLConfig`, what one run is (algorithm, reward, design, budget, seeds, overrides).
 
-Pure data and checks; the algorithm's settings come from `agents.rl.algorithms`.
+Pure data and checks; the algorithm's settings come from `agents.rl.algorithms`, the action
+designs and observations from `grasp_env.envs.designs`.
 """
 
 from __future__ import annotations
@@ -12,9 +13,10 @@ from types import MappingProxyType
 from typing import Any
 
 from agents.rl.algorithms import Algorithm, get_algorithm
+from grasp_env.envs.designs import DESIGN_IDS, DESIGNS, OBSERVATIONS
 from grasp_env.validation import positive_int
 
-__all__ = ["REWARDS", "SPLITS", "VECS", "RLConfig"]
+__all__ = ["DESIGNS", "OBSERVATIONS", "REWARDS", "SPLITS", "VECS", "RLConfig"]
 
 REWARDS: tuple[str, ...] = ("sim", "critic")
 VECS: tuple[str, ...] = ("subproc", "dummy")
@@ -54,6 +56,11 @@ class RLConfig:
             settings, JSON values only (``{"n_steps": 128, "ent_coef": 0.01}``,
             ``{"policy_kwargs": {"net_arch": [16]}}``); unknown keys raise ValueError listing
             the allowed ones. Defaults to none.
+        design (str): The action design (`grasp_env.envs.designs`): ``"full"`` (VRGrasp-v0's
+            6-DoF box), ``"object-centric"`` or ``"top-down"``. Defaults to ``"full"``.
+        observation (str): ``"full"`` (VRGrasp-v0's images and matrices) or ``"compact"`` (a
+            64 x 64 depth crop around the visible object and the camera). Defaults to
+            ``"full"``. Config files written before these two fields read as the defaults.
     """
 
     algo: str = "ppo"
@@ -68,10 +75,19 @@ class RLConfig:
     checkpoint_every: int = 5_000
     torch_threads: int = 1
     algo_kwargs: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    design: str = "full"
+    observation: str = "full"
 
     def __post_init__(self) -> None:
         get_algorithm(self.algo)  # ValueError naming RLConfig.algo and the registered ones
-        for name, allowed in (("reward", REWARDS), ("vec", VECS), ("split", SPLITS)):
+        choices = (
+            ("reward", REWARDS),
+            ("vec", VECS),
+            ("split", SPLITS),
+            ("design", DESIGNS),
+            ("observation", OBSERVATIONS),
+        )
+        for name, allowed in choices:
             if getattr(self, name) not in allowed:
                 raise ValueError(
                     f"RLConfig.{name} must be one of {allowed}, got {getattr(self, name)!r}"
@@ -94,8 +110,13 @@ class RLConfig:
 
     @property
     def env_id(self) -> str:
-        """``"VRGrasp-v0"`` for the simulated reward, ``"VRGraspCritic-v0"`` for the critic's."""
-        return "VRGrasp-v0" if self.reward == "sim" else "VRGraspCritic-v0"
+        """The registered env the run's envs are made from.
+
+        The design's id for the simulated reward (``"VRGrasp-v0"`` for ``"full"``,
+        ``"VRGraspTopDown-v0"``, ...), ``"VRGraspCritic-v0"`` for the critic's (the design and
+        observation wrapped around it: `agents.rl.make_env`).
+        """
+        return DESIGN_IDS[self.design] if self.reward == "sim" else "VRGraspCritic-v0"
 
     def settings(self) -> dict[str, Any]:
         """The algorithm's effective SB3 keyword arguments (`Algorithm.settings`)."""

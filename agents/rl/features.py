@@ -1,7 +1,9 @@
 """RL features room: `GraspFeatures`, the network that reads a VRGrasp-v0 observation (torch).
 
 SB3 builds it inside every policy (``policy_kwargs["features_extractor_class"]``); it touches
-neither the env nor SB3's algorithms.
+neither the env nor SB3's algorithms. It reads either observation of `grasp_env.envs.designs`:
+VRGrasp-v0's full one (rgb, depth, mask, matrices) or the compact one (a 64 x 64 depth crop,
+optionally its mask, and the camera and object vectors), told apart by the space's keys.
 """
 
 from __future__ import annotations
@@ -15,13 +17,18 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 from torch.nn import functional as F
 
+from grasp_env.envs.designs import DEPTH_RANGE_M
+
 __all__ = [
+    "COMPACT_KEYS",
+    "COMPACT_VECTOR_SCALE",
     "DEPTH_CENTER_M",
     "DEPTH_SCALE_M",
     "IMAGE_CHANNELS",
     "MATRIX_KEYS",
     "OBSERVATION_KEYS",
     "GraspFeatures",
+    "is_compact",
 ]
 
 DEPTH_CENTER_M = 0.5
@@ -33,7 +40,20 @@ IMAGE_CHANNELS: Mapping[str, int] = MappingProxyType({"rgb": 3, "depth": 1, "mas
 """The image keys of a VRGrasp-v0 observation and their channel counts."""
 MATRIX_KEYS: tuple[str, ...] = ("view_matrix", "projection_matrix")
 OBSERVATION_KEYS: tuple[str, ...] = (*IMAGE_CHANNELS, *MATRIX_KEYS)
-"""Every key a policy reads."""
+"""Every key a policy of the full observation reads."""
+COMPACT_KEYS: tuple[str, ...] = ("depth", "camera", "object")
+"""The keys a policy of the compact observation reads (``mask`` too where the space has it)."""
+COMPACT_VECTOR_SCALE: Mapping[str, tuple[float, ...]] = MappingProxyType(
+    {"camera": (0.5, 0.5, 0.5, 1.0, 1.0, 1.0), "object": (0.1,) * 7}
+)
+"""The compact vectors are divided by these (metres; the axis is unit) to be of order 1: the eye
+is about 0.5 m from the object, the object's box about 0.1 m."""
+
+
+def is_compact(observation_space: spaces.Space) -> bool:
+    """Whether a Dict space is the compact observation's (``camera`` and no ``rgb``)."""
+    keys = getattr(observation_space, "spaces", {})
+    return "camera" in keys and "rgb" not in keys
 
 
 def _layout(key: str, space: spaces.Space, channels: int) -> str:
@@ -51,15 +71,23 @@ def _layout(key: str, space: spaces.Space, channels: int) -> str:
 
 
 class GraspFeatures(BaseFeaturesExtractor):
-    """A small CNN over the RGBD + mask image, concatenated with an MLP over the camera matrices.
+    """A small CNN over the observation's image, concatenated with an MLP over its vectors.
 
-    The image is 5 channels: rgb / 255, depth as ``(depth - DEPTH_CENTER_M) / DEPTH_SCALE_M``
-    clipped to [-2, 2], and the 0/1 mask, average-pooled to ``image_size`` x ``image_size``,
-    then four stride-2 convolutions. Each image key may be channel-first or channel-last (SB3
-    transposes only ``rgb``, see `agents.rl`); the layout is read from the space.
+    The full observation: the image is 5 channels, rgb / 255, depth as
+    ``(depth - DEPTH_CENTER_M) / DEPTH_SCALE_M`` clipped to [-2, 2], and the 0/1 mask,
+    average-pooled to ``image_size`` x ``image_size``, then four stride-2 convolutions; the MLP
+    reads the two camera matrices (32 numbers).
+
+    The compact observation (`grasp_env.envs.designs.CompactObservation`): the image is the
+    64 x 64 depth crop divided by its range (0.25 m, so in [-1, 1]) and, where the space has it,
+    the mask crop, through the same four convolutions; the MLP reads ``camera`` (6) and
+    ``object`` (7) divided by `COMPACT_VECTOR_SCALE`.
+
+    Each image key may be channel-first or channel-last (SB3 transposes only ``rgb``, see
+    `agents.rl`); the layout is read from the space.
 
     Args:
-        observation_space: VRGrasp-v0's Dict space, possibly with transposed image keys.
+        observation_space: Either observation's Dict space, possibly with transposed image keys.
         features_dim: Size of the output vector. Defaults to 256.
         image_size: Side the image is pooled to, pixels. Defaults to 64.
 
@@ -72,7 +100,9 @@ class GraspFeatures(BaseFeaturesExtractor):
     ) -> None:
         if not isinstance(observation_space, spaces.Dict):
             raise ValueError(f"GraspFeatures needs a Dict space, got {observation_space}")
-        missing = [k for k in OBSERVATION_KEYS if k not in observation_space.spaces]
+        compact = is_compact(observation_space)
+        keys = COMPACT_KEYS if compact else OBSERVATION_KEYS
+        missing = [k for k in keys if k not in observation_space.spaces]
         if missing:
             raise ValueError(f"observation space lacks {missing}; expected VRGrasp-v0's")
         if features_dim < 1 or image_size < 8:
@@ -80,6 +110,10 @@ class GraspFeatures(BaseFeaturesExtractor):
                 f"features_dim must be >= 1 and image_size >= 8, got {features_dim}, {image_size}"
             )
         super().__init__(observation_space, features_dim)
+        self.compact = compact
+        if compact:
+            self._build_compact(observation_space, features_dim, image_size)
+            return
         self.layouts = {k: _layout(k, observation_space[k], c) for k, c in IMAGE_CHANNELS.items()}
         sizes = {
             k: tuple(
@@ -109,6 +143,38 @@ class GraspFeatures(BaseFeaturesExtractor):
         self.matrices = nn.Sequential(nn.Linear(32, 64), nn.ReLU(), nn.Linear(64, 64), nn.ReLU())
         self.head = nn.Sequential(nn.Linear(n_cnn + 64, features_dim), nn.ReLU())
 
+    def _build_compact(
+        self, observation_space: spaces.Dict, features_dim: int, image_size: int
+    ) -> None:
+        channels = {k: 1 for k in ("depth", "mask") if k in observation_space.spaces}
+        self.layouts = {k: _layout(k, observation_space[k], 1) for k in channels}
+        for key, scale in COMPACT_VECTOR_SCALE.items():
+            if observation_space[key].shape != (len(scale),):
+                raise ValueError(
+                    f"{key!r} must be ({len(scale)},), got {observation_space[key].shape}"
+                )
+        self.image_size = int(image_size)
+        self.cnn = nn.Sequential(
+            nn.Conv2d(len(channels), 16, 5, stride=2, padding=2),
+            nn.ReLU(),
+            nn.Conv2d(16, 32, 3, stride=2, padding=1),
+            nn.ReLU(),
+            nn.Conv2d(32, 64, 3, stride=2, padding=1),
+            nn.ReLU(),
+            nn.Conv2d(64, 64, 3, stride=2, padding=1),
+            nn.ReLU(),
+            nn.Flatten(),
+        )
+        with torch.no_grad():
+            size = (1, len(channels), self.image_size, self.image_size)
+            n_cnn = self.cnn(torch.zeros(size)).shape[1]
+        scale = torch.tensor([v for k in COMPACT_VECTOR_SCALE for v in COMPACT_VECTOR_SCALE[k]])
+        self.register_buffer("vector_scale", scale, persistent=False)
+        self.vectors = nn.Sequential(
+            nn.Linear(len(scale), 64), nn.ReLU(), nn.Linear(64, 64), nn.ReLU()
+        )
+        self.head = nn.Sequential(nn.Linear(n_cnn + 64, features_dim), nn.ReLU())
+
     def _channels_first(self, observations: Mapping[str, torch.Tensor], key: str) -> torch.Tensor:
         x = observations[key].float()
         if self.layouts[key] == "first":
@@ -132,8 +198,15 @@ class GraspFeatures(BaseFeaturesExtractor):
 
         Returns:
             (B, 5, image_size, image_size) float32: rgb in [0, 1], depth in [-2, 2], mask
-            in [0, 1] (the fraction of each pooled cell on the object).
+            in [0, 1] (the fraction of each pooled cell on the object); for the compact
+            observation (B, 2 or 1, image_size, image_size): depth in [-1, 1], the mask.
         """
+        if self.compact:
+            depth = self._pool(self._channels_first(observations, "depth")) / DEPTH_RANGE_M
+            crops = [depth.clamp(-1.0, 1.0)]
+            if "mask" in self.layouts:
+                crops.append(self._pool(self._channels_first(observations, "mask")))
+            return torch.cat(crops, dim=1)
         # Pool each key before stacking: full-resolution copies cost more than the CNN.
         rgb = self._pool(self._channels_first(observations, "rgb")) / 255.0
         depth = self._channels_first(observations, "depth")
@@ -143,6 +216,10 @@ class GraspFeatures(BaseFeaturesExtractor):
 
     def forward(self, observations: Mapping[str, torch.Tensor]) -> torch.Tensor:
         """(B, features_dim) features of a batch of observations."""
+        if self.compact:
+            vectors = torch.cat([observations[k].float() for k in COMPACT_VECTOR_SCALE], dim=1)
+            vectors = self.vectors(vectors / self.vector_scale)
+            return self.head(torch.cat([self.cnn(self.image(observations)), vectors], 1))
         matrices = torch.cat([observations[k].float() for k in MATRIX_KEYS], dim=1)
         return self.head(
             torch.cat([self.cnn(self.image(observations)), self.matrices(matrices)], 1)

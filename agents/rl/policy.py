@@ -6,6 +6,7 @@ see `agents.rl` for where SB3 would unpickle and why this does not.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import pathlib
 from collections.abc import Mapping
@@ -15,44 +16,70 @@ import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from agents.rl.config import RLConfig
-from agents.rl.features import OBSERVATION_KEYS
 from agents.rl.models import build_model, load_weights, model_settings
 from agents.rl.records import check_recorded_settings, read_record, space_from_json
-from agents.rl.training import env_spaces
+from agents.rl.training import env_spaces, make_env
 
 __all__ = ["RLPolicy", "load_policy"]
 
 
 class RLPolicy:
-    """A trained policy that maps one VRGrasp-v0 observation to one action.
+    """A trained policy that maps one observation of its env to one action.
 
     ``act`` takes the observation as ``env.reset()`` returns it (unbatched, channel-last) and
-    returns the deterministic action; ``env.unwrapped.action_to_pose(action)`` turns it into a
-    world pose (the conversion needs the episode's placement point, which only the env knows).
-    `agents.evaluation.run_episodes` accepts it as a planner.
+    returns the deterministic action. `make_env` builds the env the policy was trained in (its
+    design and observation); stepping that env with the action runs the grasp. For the full
+    design ``env.unwrapped.action_to_pose(action)`` turns the action into a world pose (the
+    conversion needs the episode's placement point, which only the env knows), and
+    `agents.evaluation.run_episodes` accepts the policy as a planner; a design's action means a
+    pose only to its own wrapper (`agents.rl.run_env_episodes` steps the env itself).
 
     Args:
         model: The SB3 model.
         algo: The registered algorithm's name (``"ppo"``, ``"sac"``, ...).
         run: The run's ``config.json`` contents, or None for a bare model file.
+        config: The run's `RLConfig` (read from ``run`` when not given; the defaults with
+            ``algo`` when neither is).
     """
 
-    def __init__(self, model: BaseAlgorithm, algo: str, run: Mapping[str, Any] | None = None):
+    def __init__(
+        self,
+        model: BaseAlgorithm,
+        algo: str,
+        run: Mapping[str, Any] | None = None,
+        config: RLConfig | None = None,
+    ):
         self.model = model
         self.algo = algo
         self.run = dict(run or {})
+        if config is None:
+            recorded = self.run.get("config")
+            config = RLConfig.from_dict(recorded) if recorded else RLConfig(algo=algo)
+        self.config = config
 
     def __repr__(self) -> str:
         return f"RLPolicy(algo={self.algo!r}, timesteps={self.model.num_timesteps})"
+
+    def make_env(self, **env_kwargs: Any) -> Any:
+        """A new env of the policy's design and observation, on the simulated reward.
+
+        Args:
+            **env_kwargs: `VRGraspEnv` arguments (``split`` defaults to the training split).
+
+        Returns:
+            The env (``agents.rl.make_env``); close it when done.
+        """
+        return make_env(dataclasses.replace(self.config, reward="sim"), **env_kwargs)
 
     def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
         """The policy's deterministic action on one observation.
 
         Args:
-            observation: VRGrasp-v0's observation dict, unbatched (``rgb`` (H, W, 3) uint8).
+            observation: The env's observation dict, unbatched (VRGrasp-v0's ``rgb`` (H, W, 3)
+                uint8, or the compact one's ``depth`` (64, 64, 1)).
 
         Returns:
-            (6,) float32 action in [-1, 1].
+            (6,) float32 action in [-1, 1] (the design's action size: 4 for top-down).
 
         Raises:
             TypeError: If ``observation`` is not a dict.
@@ -60,16 +87,22 @@ class RLPolicy:
         """
         if not isinstance(observation, Mapping):
             raise TypeError(f"observation must be a dict, got {type(observation).__name__}")
-        missing = [k for k in OBSERVATION_KEYS if k not in observation]
+        keys = list(self.model.observation_space.spaces)
+        missing = [k for k in keys if k not in observation]
         if missing:
-            raise ValueError(f"observation lacks {missing}; pass VRGrasp-v0's observation dict")
-        if np.ndim(observation["rgb"]) != 3:
             raise ValueError(
-                f"act takes one observation (rgb (H, W, 3)), got rgb {np.shape(observation['rgb'])}"
+                f"observation lacks {missing}; pass the observation dict of the policy's env "
+                f"(design {self.config.design!r}, observation {self.config.observation!r})"
             )
-        obs = {k: np.asarray(observation[k]) for k in OBSERVATION_KEYS}
+        image = "rgb" if "rgb" in keys else "depth"
+        if np.ndim(observation[image]) != 3:
+            raise ValueError(
+                f"act takes one observation ({image} (H, W, C)), got {image} "
+                f"{np.shape(observation[image])}"
+            )
+        obs = {k: np.asarray(observation[k]) for k in keys}
         action, _ = self.model.predict(obs, deterministic=True)
-        return np.asarray(action, dtype=np.float32).reshape(6)
+        return np.asarray(action, dtype=np.float32).reshape(self.model.action_space.shape)
 
 
 def _locate(path: pathlib.Path) -> tuple[pathlib.Path, pathlib.Path]:
@@ -141,4 +174,4 @@ def load_policy(
         observation, action = env_spaces(config_now)
     model = build_model(config_now, policy_spaces=(observation, action))
     load_weights(model, model_path)
-    return RLPolicy(model, config_now.algo, run)
+    return RLPolicy(model, config_now.algo, run, config=config_now)

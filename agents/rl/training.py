@@ -34,9 +34,10 @@ from agents.rl.records import (
     versions,
     write_record,
 )
+from grasp_env.envs.designs import wrap
 from grasp_env.files import write_bytes_atomic
 
-__all__ = ["START_METHOD", "env_spaces", "make_vec_env", "save_model", "train"]
+__all__ = ["START_METHOD", "env_spaces", "make_env", "make_vec_env", "save_model", "train"]
 
 START_METHOD = "forkserver"
 """SubprocVecEnv's start method: workers fork from a clean server process, never from a parent
@@ -44,20 +45,45 @@ that holds a pybullet client or torch's thread pools (plain ``fork`` risks both)
 ``spawn``, a script that trains with ``vec="subproc"`` needs ``if __name__ == "__main__":``."""
 
 
-def _build_env(
-    rank: int, env_id: str, env_kwargs: dict[str, Any], monitor_dir: str | None, threads: int
-) -> gym.Env:
-    """One env of a vector env (module level, so SubprocVecEnv can pickle it)."""
-    torch.set_num_threads(threads)
-    import agents.wrappers  # noqa: F401 - registers VRGraspCritic-v0
-    import grasp_env  # noqa: F401 - registers VRGrasp-v0
+def make_env(config: RLConfig, **env_kwargs: Any) -> gym.Env:
+    """One env of ``config``'s reward, design and observation (not Monitor-wrapped).
 
+    ``reward="sim"``: ``gym.make(config.env_id, ...)`` (``VRGrasp-v0``, or a design's id with
+    ``observation=config.observation``; the full design's compact observation wraps
+    ``VRGrasp-v0`` in `grasp_env.envs.designs.CompactObservation`). ``reward="critic"``:
+    ``VRGraspCritic-v0`` with ``config.critic`` (loaded here) and ``mode="critic"``, wrapped in
+    the design and observation (`grasp_env.envs.designs.wrap`), so the critic scores the pose
+    the design's action means on the full observation.
+
+    Args:
+        config: The run's config.
+        **env_kwargs: More `VRGraspEnv` arguments (``render_mode``, ``camera``, ...); ``split``
+            defaults to ``config.split``.
+
+    Returns:
+        The env; close it when done.
+    """
+    import agents.wrappers  # noqa: F401 - registers VRGraspCritic-v0
+    import grasp_env  # noqa: F401 - registers VRGrasp-v0 and the designs
+
+    env_kwargs = {"split": config.split, **env_kwargs}
+    if config.reward == "critic":
+        env_kwargs.update(critic=config.critic, mode="critic")
+        return wrap(gym.make(config.env_id, **env_kwargs), config.design, config.observation)
+    if config.design == "full":
+        return wrap(gym.make(config.env_id, **env_kwargs), "full", config.observation)
+    return gym.make(config.env_id, observation=config.observation, **env_kwargs)
+
+
+def _build_env(rank: int, config: RLConfig, monitor_dir: str | None) -> gym.Env:
+    """One env of a vector env (module level, so SubprocVecEnv can pickle it)."""
+    torch.set_num_threads(config.torch_threads)
     filename = None if monitor_dir is None else os.path.join(monitor_dir, str(rank))
-    return Monitor(gym.make(env_id, **env_kwargs), filename=filename)
+    return Monitor(make_env(config), filename=filename)
 
 
 def make_vec_env(config: RLConfig, monitor_dir: str | os.PathLike | None = None) -> VecEnv:
-    """``config.n_envs`` Monitor-wrapped envs in a `SubprocVecEnv` or a `DummyVecEnv`.
+    """``config.n_envs`` Monitor-wrapped envs (`make_env`) in a `SubprocVecEnv` or a `DummyVecEnv`.
 
     Env ``k`` resets first with ``config.seed + k``. For ``reward="critic"`` each env (each
     process with ``vec="subproc"``) loads ``config.critic`` itself; torch runs on
@@ -71,16 +97,10 @@ def make_vec_env(config: RLConfig, monitor_dir: str | os.PathLike | None = None)
     Returns:
         The vector env; close it when done.
     """
-    env_kwargs: dict[str, Any] = {"split": config.split}
-    if config.reward == "critic":
-        env_kwargs.update(critic=config.critic, mode="critic")
     if monitor_dir is not None:
         os.makedirs(monitor_dir, exist_ok=True)
     folder = None if monitor_dir is None else os.fspath(monitor_dir)
-    fns = [
-        functools.partial(_build_env, k, config.env_id, env_kwargs, folder, config.torch_threads)
-        for k in range(config.n_envs)
-    ]
+    fns = [functools.partial(_build_env, k, config, folder) for k in range(config.n_envs)]
     venv = (
         SubprocVecEnv(fns, start_method=START_METHOD)
         if config.vec == "subproc"
@@ -93,12 +113,11 @@ def make_vec_env(config: RLConfig, monitor_dir: str | os.PathLike | None = None)
 def env_spaces(config: RLConfig) -> tuple[spaces.Dict, spaces.Space]:
     """The (observation, action) spaces a policy of ``config`` trains on, as SB3 sees them.
 
-    Read from one VRGrasp-v0 env (``VRGraspCritic-v0`` keeps its spaces), observation as
-    `agents.rl.models.sb3_space` turns it; for model files without a recorded run.
+    Read from one env of ``config``'s design and observation on the simulated reward (the
+    critic's reward keeps the spaces), observation as `agents.rl.models.sb3_space` turns it;
+    for model files without a recorded run.
     """
-    import grasp_env  # noqa: F401 - registers VRGrasp-v0
-
-    env = gym.make("VRGrasp-v0", split=config.split)
+    env = make_env(dataclasses.replace(config, reward="sim"))
     try:
         return sb3_space(env.observation_space), env.action_space
     finally:
@@ -235,7 +254,7 @@ def _resume_point(
 def train(
     config: RLConfig, out_dir: str | os.PathLike, progress: bool = True, resume: bool = False
 ) -> pathlib.Path:
-    """Train ``config``'s algorithm on VRGrasp-v0 and save the model beside its config and figures.
+    """Train ``config``'s algorithm on its env and save the model beside its config and figures.
 
     Writes into ``out_dir``: ``tb/`` (TensorBoard: SB3's losses and episode rewards, the config
     and settings as a table), ``monitor/`` (every episode's reward),
