@@ -97,6 +97,7 @@ from grasp_env.camera import backproject_depth, cam2world_cv, intrinsic_cv, near
 from grasp_env.observation import GEOMETRY_KEYS, check_observation
 
 __all__ = [
+    "ACTION_BOXES",
     "CROP_SIZE",
     "DEPTH_RANGE_M",
     "DESIGNS",
@@ -124,6 +125,28 @@ DESIGN_IDS: Mapping[str, str] = {
 }
 """Each action design's registered env id."""
 DESIGNS: tuple[str, ...] = tuple(DESIGN_IDS)
+ACTION_BOXES: Mapping[str, tuple[str, ...]] = {
+    "full": (
+        "x, y: the placement point +-0.18 m",
+        "z: 0 to 0.34 m above the table",
+        "approach azimuth: [-pi, pi]",
+        "approach polar: [0, pi] (0 straight down)",
+        "roll: [-pi/2, pi/2]",
+    ),
+    "object-centric": (
+        "x, y: the visible centroid +-r in the object frame",
+        "z: 0.01 m to the visible top + 0.02 m above the table",
+        "approach azimuth: [-pi, pi] in the object frame",
+        "approach polar: [0, pi/2] (0 straight down)",
+        "roll: [-pi/2, pi/2]",
+    ),
+    "top-down": (
+        "x, y: the visible centroid +-r in the object frame",
+        "z: L/2 + 0.003 m (fingertips over the table) to the visible top",
+        "yaw: [-pi/2, pi/2] from the object frame's x (approach straight down)",
+    ),
+}
+"""Each design's action box in words (metres, radians), entry by entry; r is the reach."""
 OBSERVATIONS: tuple[str, ...] = ("full", "compact")
 """``"full"``: VRGrasp-v0's images and matrices; ``"compact"``: `CompactObservation`."""
 

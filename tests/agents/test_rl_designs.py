@@ -184,3 +184,30 @@ def test_cli_trains_and_evaluates_a_design(tmp_path, capsys):
         3,
     )
     assert sum(report["outcomes"].values()) == 3
+
+
+def test_benchmark_reports_every_design_and_a_trained_run(top_down_run, tmp_path, capsys):
+    import importlib.util
+    import pathlib
+    import sys
+
+    folder = pathlib.Path(__file__).resolve().parents[2] / "benchmarks"
+    sys.path.insert(0, str(folder))  # the script imports its siblings _report and _machine
+    try:
+        spec = importlib.util.spec_from_file_location("bench_rl_designs", folder / "rl_designs.py")
+        bench = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(bench)
+    finally:
+        sys.path.remove(str(folder))
+    out = tmp_path / "rl_designs.json"
+    argv = ["--episodes", "2", "--timing-episodes", "2", "--rounds", "1", "--quiet"]
+    assert bench.main([*argv, "--rl", str(top_down_run), "--out", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert set(report["designs"]) == {"full", "object-centric", "top-down"}
+    for row in report["designs"].values():
+        assert row["random"]["episodes"] == 2 and sum(row["random"]["outcomes"].values()) == 2
+        assert row["episodes_per_s"]["full"] > 0 and row["episodes_per_s"]["compact"] > 0
+    assert report["designs"]["top-down"]["env_id"] == "VRGraspTopDown-v0"
+    (run,) = report["trained"].values()
+    assert run["timesteps"] == 64 and run["config"]["design"] == "top-down" and run["episodes"] == 2
+    assert capsys.readouterr().out.strip().splitlines()[-1].startswith("rl_designs (2 novel")
