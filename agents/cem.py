@@ -45,6 +45,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from agents.geometry import CloudCache
+from agents.heuristics import AntipodalScorer
 from agents.prior import GraspPrior, shipped_prior
 from agents.sampling import (
     ProposalConfig,
@@ -82,6 +83,14 @@ class CEMConfig:
             radians. Defaults to 0.04.
         prior_fraction: Share of the first round's proposals drawn from the grasp prior,
             in [0, 1]. Defaults to 0.8.
+        antipodal_fraction: Share of the first round's proposals that are the antipodal
+            heuristic's picks: the best `antipodal_fraction * initial_samples` of
+            `antipodal_pool` times as many geometric proposals, ranked by
+            `agents.heuristics.AntipodalScorer` on the depth cloud, so the scorer also ranks
+            what geometry finds. ``prior_fraction + antipodal_fraction`` is at most 1; the rest
+            are geometric proposals. Defaults to 0.
+        antipodal_pool: How many geometric proposals the heuristic ranks per pick, >= 1.
+            Defaults to 4.
         robust_candidates: Best poses of the search re-scored at perturbations (0: return the
             single best pose). Defaults to 16.
         robust_samples: Perturbations per candidate, the candidate itself included.
@@ -101,6 +110,8 @@ class CEMConfig:
     position_std_floor: float = 0.003
     rotation_std_floor: float = 0.04
     prior_fraction: float = 0.8
+    antipodal_fraction: float = 0.0
+    antipodal_pool: int = 4
     robust_candidates: int = 16
     robust_samples: int = 16
     robust_position_std: float = 0.005
@@ -118,6 +129,15 @@ class CEMConfig:
             raise ValueError(
                 f"CEMConfig.prior_fraction must be in [0, 1], got {self.prior_fraction!r}"
             )
+        if not (
+            isinstance(self.antipodal_fraction, (int, float))
+            and 0.0 <= self.antipodal_fraction <= 1.0 - self.prior_fraction + 1e-12
+        ):
+            raise ValueError(
+                "CEMConfig.antipodal_fraction must be in [0, 1 - prior_fraction] = "
+                f"[0, {1.0 - self.prior_fraction:g}], got {self.antipodal_fraction!r}"
+            )
+        positive_int("CEMConfig.antipodal_pool", self.antipodal_pool)
         if not (isinstance(self.elite_fraction, (int, float)) and 0.0 < self.elite_fraction <= 1.0):
             raise ValueError(
                 f"CEMConfig.elite_fraction must be in (0, 1], got {self.elite_fraction!r}"
@@ -264,6 +284,7 @@ class CEMPlanner:
             prior = shipped_prior()
         self.prior = prior
         self._clouds = CloudCache()
+        self._antipodal = AntipodalScorer()
         c = config
         self._floor = np.array([c.position_std_floor] * 3 + [c.rotation_std_floor] * 3)
 
@@ -305,7 +326,7 @@ class CEMPlanner:
         config = self.config
         cloud = self._clouds.get(observation)
         bounds = position_bounds(cloud, config.proposals)
-        samples = self._proposals(cloud, bounds)
+        samples = self._proposals(observation, cloud, bounds)
         history: list[CEMIteration] = []
         best_pose, best_score, scorer_s = samples[0], -math.inf, 0.0
         gaussian: tuple[np.ndarray, Rotation, np.ndarray] | None = None
@@ -348,19 +369,25 @@ class CEMPlanner:
         )
         return self.last_result
 
-    def _proposals(self, cloud, bounds: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-        """The first round's (initial_samples, 7) poses: geometric, then from the prior."""
+    def _proposals(
+        self, observation: Mapping, cloud, bounds: tuple[np.ndarray, np.ndarray]
+    ) -> np.ndarray:
+        """The first round's (initial_samples, 7) poses: geometric, the prior's, antipodal."""
         c = self.config
         n_prior = round(c.initial_samples * c.prior_fraction) if self.prior is not None else 0
+        n_antipodal = round(c.initial_samples * c.antipodal_fraction)
+        n_geometric = c.initial_samples - n_prior - n_antipodal
         parts = []
-        if n_prior < c.initial_samples:
-            parts.append(
-                sample_proposals(cloud, c.initial_samples - n_prior, self.rng, c.proposals)
-            )
+        if n_geometric > 0:
+            parts.append(sample_proposals(cloud, n_geometric, self.rng, c.proposals))
         if n_prior:
             drawn = self.prior.sample(cloud, n_prior, self.rng)
             drawn[:, :3] = clip_positions(drawn[:, :3], bounds)
             parts.append(drawn)
+        if n_antipodal:
+            pool = sample_proposals(cloud, n_antipodal * c.antipodal_pool, self.rng, c.proposals)
+            ranked = np.argsort(-self._antipodal.score(observation, pool), kind="stable")
+            parts.append(pool[ranked[:n_antipodal]])
         return np.concatenate(parts)
 
     def _score(self, observation: Mapping, poses: np.ndarray) -> np.ndarray:

@@ -22,6 +22,7 @@ from grasp_env.poses import nearest_finger_swap, validate_poses
 __all__ = [
     "Planner",
     "PoseBumpScorer",
+    "ProductScorer",
     "Scorer",
     "check_poses",
     "check_scores",
@@ -213,3 +214,44 @@ class PoseBumpScorer:
         d2 = np.sum((arr[:, :3] - self.pose[:3]) ** 2, axis=1) / self.position_scale**2
         a2 = (symmetric_angle(arr[:, 3:], self._rotation) / self.angle_scale) ** 2
         return self.peak * np.exp(-0.5 * (d2 + a2))
+
+
+class ProductScorer:
+    """Two scorers combined: ``a ** weights[0] * b ** weights[1]`` per pose.
+
+    A critic's opinion tempered by geometry: with an antipodal heuristic as ``b`` and a weight
+    below 1 on it, a pose the critic likes but whose jaws would close on nothing scores low,
+    while the critic still ranks the poses geometry allows.
+
+    Args:
+        a: The first scorer (e.g. a critic).
+        b: The second (e.g. `agents.AntipodalScorer`).
+        weights: Exponents of the two, >= 0 each. Defaults to (1, 0.5).
+    """
+
+    def __init__(self, a: Scorer, b: Scorer, weights: tuple[float, float] = (1.0, 0.5)) -> None:
+        for name, scorer in (("a", a), ("b", b)):
+            if not callable(getattr(scorer, "score", None)):
+                raise TypeError(f"{name} must have a score(observation, poses) method")
+        w = tuple(float(x) for x in weights)
+        if len(w) != 2 or not all(np.isfinite(x) and x >= 0.0 for x in w):
+            raise ValueError(f"weights must be two numbers >= 0, got {weights!r}")
+        self.a, self.b, self.weights = a, b, w
+
+    def __repr__(self) -> str:
+        return f"ProductScorer({_name(self.a)}, {_name(self.b)}, weights={self.weights})"
+
+    def score(self, observation: Mapping, poses: np.ndarray) -> np.ndarray:
+        """(N,) ``a ** w0 * b ** w1`` of (N, 7) poses, in [0, 1]."""
+        first = score_poses(self.a, observation, poses)
+        second = score_poses(self.b, observation, poses)
+        return first ** self.weights[0] * second ** self.weights[1]
+
+    def check_env(self, env: object, strict: bool = False) -> list[str]:
+        """What either scorer says of an env's gripper and camera (`critic.GraspCritic`)."""
+        found: list[str] = []
+        for scorer in (self.a, self.b):
+            check = getattr(scorer, "check_env", None)
+            if callable(check):
+                found += check(env, strict=strict)
+        return found

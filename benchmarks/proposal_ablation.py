@@ -1,0 +1,134 @@
+"""Where CEM's proposals come from, and what it ranks them by, on objects beyond tableware.
+
+CEM with the refined critic, varying two things (issue 13, section 3):
+
+- the first round's proposals: the shipped mix (80 % from the grasp prior, 20 % geometric),
+  or with a share replaced by the antipodal heuristic's picks from the depth cloud
+  (`CEMConfig.antipodal_fraction`);
+- the score: the critic alone, or the critic times the square root of the antipodal score
+  (`agents.scoring.ProductScorer`).
+
+Sets: the 21 novel tableware objects; KukaDiverseObjectEnv's test objects (pybullet_data's
+`random_urdfs` numbered ...0, never trained on); pybullet_data's duck, teddy and mug. The
+antipodal heuristic alone is the reference row. Every set is a fixed seeded episode set
+(`agents.evaluation.episode_set`), the same for every row; success carries its 95 % Wilson
+interval and does not depend on what else runs on the machine.
+
+    python benchmarks/proposal_ablation.py --out docs/benchmarks/proposal_ablation.json
+
+Prints the JSON and a one-line summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from _report import emit  # benchmarks/ is the script's folder, first on sys.path
+
+PROPOSALS: dict[str, dict] = {
+    "shipped": {},
+    "antipodal-20": {"prior_fraction": 0.6, "antipodal_fraction": 0.2},
+    "antipodal-40": {"prior_fraction": 0.4, "antipodal_fraction": 0.4},
+}
+"""First-round mixes: prior / antipodal / geometric shares (geometric: the rest, 20 %)."""
+SCORERS = ("critic", "critic-x-sqrt-antipodal")
+
+
+def pybullet_objects(kind: str) -> list[str]:
+    """Absolute paths of pybullet_data objects.
+
+    ``"kuka-test"``: random_urdfs numbered ...0 (KukaDiverseObjectEnv's test split);
+    ``"extra"``: the duck, the teddy and the mug.
+    """
+    import pybullet_data
+
+    root = pybullet_data.getDataPath()
+    if kind == "kuka-test":
+        names = [f"random_urdfs/{i:03d}/{i:03d}.urdf" for i in range(0, 1000, 10)]
+    else:
+        names = ["duck_vhacd.urdf", "teddy_vhacd.urdf", "objects/mug.urdf"]
+    return [os.path.join(root, n) for n in names]
+
+
+def make_planner(critic_obj, scorer: str, proposals: str):
+    """CEM over the critic (or its product with the antipodal score) with a proposal mix."""
+    from agents import AntipodalScorer, CEMConfig, CEMPlanner
+    from agents.scoring import ProductScorer
+
+    target = critic_obj if scorer == "critic" else ProductScorer(critic_obj, AntipodalScorer())
+    return CEMPlanner(target, CEMConfig(**PROPOSALS[proposals]))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--critic", default="geometry-aware-refined")
+    parser.add_argument("--novel", type=int, default=84, help="episodes on the novel objects")
+    parser.add_argument("--kuka", type=int, default=100, help="episodes on Kuka's test objects")
+    parser.add_argument("--extra", type=int, default=12, help="episodes on duck, teddy, mug")
+    parser.add_argument("--out", default=None, help="JSON path")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    args = parser.parse_args(argv)
+
+    import gymnasium as gym
+    import torch
+
+    torch.set_num_threads(1)
+    import critic
+    import grasp_env  # noqa: F401 - registers VRGrasp-v0
+    from agents import AntipodalPlanner
+    from agents.evaluation import episode_set, run_episodes, summarize
+
+    sets = {
+        "novel": episode_set("test", args.novel, seed=0),
+        "kuka-test": episode_set(pybullet_objects("kuka-test"), args.kuka, seed=0),
+        "extra": episode_set(pybullet_objects("extra"), args.extra, seed=0),
+    }
+    loaded = critic.load(args.critic)
+    rows: dict = {"antipodal heuristic": {"planner": AntipodalPlanner(seed=0)}}
+    for scorer in SCORERS:
+        for proposals in PROPOSALS:
+            rows[f"{scorer} / {proposals}"] = {
+                "planner": make_planner(loaded, scorer, proposals),
+                "proposals": PROPOSALS[proposals],
+            }
+    env = gym.make("VRGrasp-v0")
+    report_rows: dict = {}
+    try:
+        for name, row in rows.items():
+            out = {"proposals": row.get("proposals"), "sets": {}}
+            for set_name, episodes in sets.items():
+                results = run_episodes(
+                    env, row["planner"], episodes, not args.quiet, desc=f"{name} {set_name}"
+                )
+                s = summarize(results)
+                out["sets"][set_name] = {
+                    k: s[k] for k in ("episodes", "success", "ci95", "outcomes")
+                }
+                out["sets"][set_name]["plan_ms_median"] = s["plan_ms"]["median"]
+                print(f"  {name:40s} {set_name:9s} {s['success']:6.1%}", file=sys.stderr)
+            report_rows[name] = out
+    finally:
+        env.close()
+    report = {
+        "benchmark": "proposal_ablation",
+        "command": "python benchmarks/proposal_ablation.py " + " ".join(argv or sys.argv[1:]),
+        "critic": args.critic,
+        "episodes": {k: len(v) for k, v in sets.items()},
+        "rows": report_rows,
+    }
+    emit(report, args.out)
+    print(
+        "proposal_ablation: "
+        + "; ".join(
+            f"{name} " + " / ".join(f"{r['sets'][s]['success']:.1%}" for s in sets)
+            for name, r in report_rows.items()
+        )
+        + f" ({' / '.join(sets)})"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
