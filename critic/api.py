@@ -207,16 +207,28 @@ class GraspCritic:
 
         Args:
             env: A VRGrasp-v0 env (wrapped or not): its ``unwrapped.gripper`` and
-                ``unwrapped.camera`` are compared.
+                ``unwrapped.camera`` are compared; an env that draws its camera per episode
+                (``camera_ranges``) is named as such.
             strict: Raise instead of warning.
 
         Returns:
             The differences (`mismatches`).
         """
         base = getattr(env, "unwrapped", env)
-        return self.check_compatible(
-            getattr(base, "gripper", None), getattr(base, "camera", None), strict
+        gripper, camera = getattr(base, "gripper", None), getattr(base, "camera", None)
+        ranges = getattr(base, "camera_ranges", None)
+        if ranges is None:
+            return self.check_compatible(gripper, camera, strict)
+        found = self.check_compatible(gripper, None, strict)
+        note = (
+            f"the {self.kind!r} critic was trained on one camera and the env draws each "
+            f"episode's camera from {ranges}; every observation is resampled into the "
+            "critic's camera (critic.views)"
         )
+        if strict:
+            raise ValueError(note)
+        warnings.warn(note, CriticMismatchWarning, stacklevel=2)
+        return [*found, note]
 
     # -- per observation --------------------------------------------------------------------
     def _encode(self, observation: Mapping) -> tuple[dict, dict]:

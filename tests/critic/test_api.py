@@ -260,3 +260,18 @@ def test_another_resolution_is_resampled_not_refused(loaded, observation):
         "camera.width is 256, the critic's is 128",
         "camera.height is 256, the critic's is 128",
     ]
+
+
+def test_an_env_with_random_cameras_is_named(trained_runs):
+    import gymnasium as gym
+
+    from critic.api import CriticMismatchWarning
+    from grasp_env.camera import CameraRanges
+
+    c = critic.load(trained_runs["ga"])
+    env = gym.make("VRGrasp-v0", camera_ranges=CameraRanges())
+    with pytest.warns(CriticMismatchWarning, match="draws each episode's camera"):
+        assert len(c.check_env(env)) == 1
+    with pytest.raises(ValueError, match="draws each episode's camera"):
+        c.check_env(env, strict=True)
+    env.close()
