@@ -20,7 +20,11 @@ from gymnasium.envs.registration import WrapperSpec, register, registry
 from grasp_env.gripper import GripperConfig
 from grasp_env.objects import (
     CATEGORIES,
+    DIVERSE_CATEGORIES,
+    DIVERSE_FAMILIES,
+    EVAL_ONLY_OBJECTS,
     OBJECT_COUNTS,
+    OBJECT_SPLITS,
     ObjectAsset,
     get_object,
     list_objects,
@@ -36,8 +40,12 @@ ENV_IDS = ("VRGrasp-v0", "VRGraspObjectCentric-v0", "VRGraspTopDown-v0")
 
 __all__ = [
     "CATEGORIES",
+    "DIVERSE_CATEGORIES",
+    "DIVERSE_FAMILIES",
     "ENV_IDS",
+    "EVAL_ONLY_OBJECTS",
     "OBJECT_COUNTS",
+    "OBJECT_SPLITS",
     "OUTCOMES",
     "GripperConfig",
     "ObjectAsset",

@@ -13,10 +13,26 @@ import sys
 __all__ = ["main", "build_parser"]
 
 
-def _assets_build(args: argparse.Namespace) -> int:
-    from grasp_env.objects import build_all, build_object, cache_dir, list_objects
+def _asset_names(args: argparse.Namespace) -> list[str]:
+    """The objects `assets build` / `assets list` select: names, or splits x categories."""
+    from grasp_env.objects import DIVERSE_FAMILIES, list_objects
 
-    names = args.names or list_objects()
+    if args.names:
+        return list(args.names)
+    categories: list[str | None] = []
+    for category in args.category or [None]:
+        categories += list(DIVERSE_FAMILIES) if category == "families" else [category]
+    names: list[str] = []
+    for split in args.split or [None]:
+        for category in categories:
+            names += [n for n in list_objects(split=split, category=category) if n not in names]
+    return names
+
+
+def _assets_build(args: argparse.Namespace) -> int:
+    from grasp_env.objects import build_all, build_object, cache_dir
+
+    names = _asset_names(args)
     if args.force:
         from tqdm import tqdm
 
@@ -28,10 +44,9 @@ def _assets_build(args: argparse.Namespace) -> int:
 
 
 def _assets_list(args: argparse.Namespace) -> int:
-    from grasp_env.objects import list_objects
     from grasp_env.objects.split import split_of
 
-    names = list_objects(split=args.split, category=args.category)
+    names = _asset_names(args)
     if args.json:
         print(json.dumps(names))
     else:
@@ -119,17 +134,36 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="vrgrasp", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
-    assets = sub.add_parser("assets", help="the 101 procedural objects").add_subparsers(
-        dest="assets_command", required=True
+    assets = sub.add_parser(
+        "assets", help="the objects: 101 tableware, the diverse families, Kuka's random_urdfs"
+    ).add_subparsers(dest="assets_command", required=True)
+    selection = argparse.ArgumentParser(add_help=False)
+    selection.add_argument(
+        "--split",
+        action="append",
+        help="objects of this split: train, test (the 101), diverse-train, diverse-test, "
+        "eval-only (repeatable); without --split or names: the 101 tableware objects, or "
+        "every object of the --category",
     )
-    build = assets.add_parser("build", help="build and cache objects (all by default)")
-    build.add_argument("names", nargs="*", help="object names (default: all 101)")
+    selection.add_argument(
+        "--category",
+        action="append",
+        help="objects of this category (repeatable; 'families' = every procedural family)",
+    )
+    build = assets.add_parser(
+        "build",
+        parents=[selection],
+        help="build and cache objects (the 101 by default; "
+        "e.g. --split diverse-train --split diverse-test --category families)",
+    )
+    build.add_argument("names", nargs="*", help="object names (default: the selection)")
     build.add_argument("--workers", type=int, default=1, help="parallel processes")
     build.add_argument("--force", action="store_true", help="rebuild even if cached")
     build.set_defaults(func=_assets_build)
-    listing = assets.add_parser("list", help="list object names and their split")
-    listing.add_argument("--split", choices=["train", "test"], default=None)
-    listing.add_argument("--category", default=None)
+    listing = assets.add_parser(
+        "list", parents=[selection], help="list object names and their split"
+    )
+    listing.set_defaults(names=[])
     listing.add_argument("--json", action="store_true")
     listing.set_defaults(func=_assets_list)
 

@@ -1,4 +1,8 @@
-"""The 101 procedural objects: recipes, the novel-object split, the asset cache.
+"""The objects: 101 tableware recipes, diverse families, pybullet_data's objects, the cache.
+
+The tableware keeps its novel-object split; the diverse families (boxes to blob unions),
+Kuka's random_urdfs and the evaluation-only pybullet_data objects have their own
+(`grasp_env.objects.diverse`).
 
 This subpackage never imports pybullet; it writes URDF/OBJ files that
 ``grasp_env.sim`` loads.
@@ -16,6 +20,13 @@ from grasp_env.objects.catalog import (
     register_object,
     resolve_object,
 )
+from grasp_env.objects.diverse import (
+    DIVERSE_CATEGORIES,
+    EVAL_ONLY_OBJECTS,
+    OBJECT_SPLITS,
+    TRAINING_SPLITS,
+)
+from grasp_env.objects.families import DIVERSE_FAMILIES, FAMILY_COUNTS, build_family_geometry
 from grasp_env.objects.recipes import (
     CATEGORIES,
     COLLISION_MARGIN,
@@ -29,13 +40,20 @@ from grasp_env.objects.split import TEST_OBJECTS, VALIDATION_OBJECTS, split_of
 __all__ = [
     "CATEGORIES",
     "COLLISION_MARGIN",
+    "DIVERSE_CATEGORIES",
+    "DIVERSE_FAMILIES",
+    "EVAL_ONLY_OBJECTS",
+    "FAMILY_COUNTS",
     "OBJECT_COUNTS",
+    "OBJECT_SPLITS",
     "TEST_OBJECTS",
+    "TRAINING_SPLITS",
     "VALIDATION_OBJECTS",
     "ObjectAsset",
     "ObjectGeometry",
     "UnknownObjectError",
     "build_all",
+    "build_family_geometry",
     "build_geometry",
     "build_object",
     "cache_dir",

@@ -28,7 +28,7 @@ import platformdirs
 import trimesh
 from tqdm import tqdm
 
-from grasp_env.objects import custom
+from grasp_env.objects import custom, diverse, external, families
 from grasp_env.objects.recipes import (
     CATEGORIES,
     GENERATOR_VERSION,
@@ -42,7 +42,7 @@ from grasp_env.validation import positive_int
 
 logger = logging.getLogger(__name__)
 
-SPLITS: tuple[str, ...] = ("train", "test")
+SPLITS: tuple[str, ...] = diverse.OBJECT_SPLITS
 FILES: tuple[str, ...] = ("visual.obj", "collision.obj", "object.urdf")
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 _REGISTRY: dict[str, ObjectAsset] = {}
@@ -55,8 +55,10 @@ class ObjectAsset:
 
     Attributes:
         name: object name, e.g. ``"mug_03"``.
-        category: one of ``CATEGORIES``, or the category given at registration.
-        split: ``"train"``, ``"test"`` or ``"custom"`` (registered objects).
+        category: one of ``CATEGORIES`` or ``DIVERSE_CATEGORIES``, ``"pybullet-extra"``, or
+            the category given at registration.
+        split: ``"train"``, ``"test"``, ``"diverse-train"``, ``"diverse-test"``,
+            ``"eval-only"`` or ``"custom"`` (registered objects).
         urdf_path: the URDF to load.
         visual_mesh_path: the visual mesh, object frame, metres.
         mass: kg.
@@ -97,10 +99,13 @@ def list_objects(split: str | None = None, category: str | None = None) -> list[
     """Names of the known objects.
 
     Args:
-        split: None (all), ``"train"`` or ``"test"``; registered objects are
-            listed only when ``split`` is None.
-        category: None (all) or a category (``CATEGORIES``, or one used by a
-            registered object, e.g. ``"custom"``).
+        split: None (the 101 tableware objects and the registered ones), ``"train"`` or
+            ``"test"`` (the tableware's 80/21 split), ``"diverse-train"`` or
+            ``"diverse-test"`` (the procedural families and Kuka's random_urdfs) or
+            ``"eval-only"`` (pybullet_data's duck, teddy and mug); see `SPLITS`.
+        category: None (all), a tableware category (``CATEGORIES``), a diverse one
+            (``DIVERSE_CATEGORIES`` or ``"pybullet-extra"``: with split None, all of that
+            category's objects), or one used by a registered object, e.g. ``"custom"``.
 
     Returns:
         Sorted-by-category list of names.
@@ -109,11 +114,16 @@ def list_objects(split: str | None = None, category: str | None = None) -> list[
         ValueError: for an unknown split or category.
     """
     if split is not None and split not in SPLITS:
-        raise ValueError(f"split must be None, 'train' or 'test', got {split!r}")
+        raise ValueError(f"split must be None or one of {SPLITS}, got {split!r}")
     extra = sorted({a.category for a in _REGISTRY.values()} | {"custom"} - set(CATEGORIES))
-    if category is not None and category not in CATEGORIES + tuple(extra):
-        allowed = CATEGORIES + tuple(extra)
+    diverse_categories = (*diverse.DIVERSE_CATEGORIES, diverse.EVAL_ONLY_CATEGORY)
+    if category is not None and category not in CATEGORIES + tuple(extra) + diverse_categories:
+        allowed = CATEGORIES + tuple(extra) + diverse_categories
         raise ValueError(f"category must be None or one of {allowed}, got {category!r}")
+    if split in diverse.DIVERSE_SPLITS or (split is None and category in diverse_categories):
+        if category is not None and category not in diverse_categories:
+            return []
+        return diverse.diverse_names(split, category)
     names = [n for n in builtin_names() if split is None or split_of(n) == split]
     names = [n for n in names if category is None or parse_name(n)[0] == category]
     if split is None:
@@ -137,7 +147,9 @@ def _obj_text(groups: list[tuple[str | None, np.ndarray, np.ndarray]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _urdf_text(name: str, mass: float, com: np.ndarray, inertia: np.ndarray, rgba) -> str:
+def _urdf_text(
+    name: str, mass: float, com: np.ndarray, inertia: np.ndarray, rgba, friction: float = 0.6
+) -> str:
     # Diagonal inertia in the object frame: pybullet would otherwise rotate the base
     # frame onto the principal axes (an upright mug then reported a 41-degree tilt).
     # Our objects are near-axisymmetric, so the dropped off-diagonals are small.
@@ -148,7 +160,7 @@ def _urdf_text(name: str, mass: float, com: np.ndarray, inertia: np.ndarray, rgb
 <robot name="{name}">
   <link name="base">
     <contact>
-      <lateral_friction value="0.6"/>
+      <lateral_friction value="{friction:g}"/>
       <spinning_friction value="0.001"/>
       <rolling_friction value="0.0"/>
     </contact>
@@ -172,9 +184,16 @@ def _urdf_text(name: str, mass: float, com: np.ndarray, inertia: np.ndarray, rgb
 
 
 def _write_entry(
-    name: str, mesh: trimesh.Trimesh, hulls, mass: float, com, inertia, meta: dict
+    name: str,
+    mesh: trimesh.Trimesh,
+    hulls,
+    mass: float,
+    com,
+    inertia,
+    meta: dict,
+    friction: float = 0.6,
 ) -> ObjectAsset:
-    """Write one cache entry atomically and return its asset."""
+    """Write one cache entry atomically and return its asset (``friction``: lateral)."""
     hull_groups = []
     for i, pts in enumerate(hulls):
         hull = trimesh.convex.convex_hull(np.asarray(pts, dtype=float))
@@ -190,7 +209,8 @@ def _write_entry(
     try:
         (tmp / "visual.obj").write_text(_obj_text([(None, mesh.vertices, mesh.faces)]))
         (tmp / "collision.obj").write_text(_obj_text(hull_groups))
-        (tmp / "object.urdf").write_text(_urdf_text(name, mass, com, inertia, meta["color"]))
+        urdf = _urdf_text(name, mass, com, inertia, meta["color"], friction)
+        (tmp / "object.urdf").write_text(urdf)
         meta = {
             **meta,
             "name": name,
@@ -247,18 +267,21 @@ def _read_valid(folder: pathlib.Path, key: str, value: str) -> tuple[dict | None
 
 
 def build_object(name: str, force: bool = False) -> ObjectAsset:
-    """Build (or reuse) the cache entry of a built-in object.
+    """Build (or reuse) the cache entry of a built-in or diverse object.
 
     Args:
-        name: built-in object name.
+        name: a tableware (``"mug_03"``), family (``"box_007"``), Kuka (``"kuka_001"``) or
+            evaluation-only (``"pybullet_duck"``) object name.
         force: rebuild even if a valid entry exists.
 
     Returns:
         The asset.
 
     Raises:
-        ValueError: if ``name`` is not a built-in object.
+        ValueError: if ``name`` is none of these.
     """
+    if diverse.is_diverse(name):
+        return _build_diverse(name, force)
     category, index = parse_name(name)
     folder = _entry_dir(name)
     digest = recipe_hash(category)
@@ -281,12 +304,54 @@ def build_object(name: str, force: bool = False) -> ObjectAsset:
     return _write_entry(name, mesh, geo.hulls, geo.mass, mesh.center_mass, inertia, meta)
 
 
+def _build_diverse(name: str, force: bool) -> ObjectAsset:
+    """A family object (from its recipe) or a pybullet_data object (from its files)."""
+    folder = _entry_dir(name)
+    split = diverse.diverse_split(name)
+    is_family = split != "eval-only" and not name.startswith(diverse.KUKA_CATEGORY + "_")
+    if is_family:
+        family, index = families.parse_family_name(name)
+        digest = families.family_hash(family)
+    else:
+        digest = external.source_hash(name)
+    if not force:
+        meta, reason = _read_valid(folder, "recipe_hash", digest)
+        if meta is not None:
+            return _asset_from_meta(folder, meta)
+        if folder.exists():
+            logger.warning("rebuilding object %s: %s", name, reason)
+    meta = {"split": split, "recipe_hash": digest}
+    if is_family:
+        geo = families.build_family_geometry(family, index)
+        mesh = geo.mesh
+        inertia = np.asarray(mesh.moment_inertia) * (geo.mass / float(mesh.mass))
+        meta.update(category=geo.category, params=geo.params, color=list(geo.color))
+        friction = geo.params["friction"]
+        return _write_entry(
+            name, mesh, geo.hulls, geo.mass, mesh.center_mass, inertia, meta, friction
+        )
+    ext = external.external_geometry(name)
+    meta.update(category=ext.category, params=ext.params, color=list(ext.color))
+    return _write_entry(
+        name, ext.mesh, ext.hulls, ext.mass, ext.com, ext.inertia, meta, ext.friction
+    )
+
+
+def _known(name: str) -> bool:
+    """Whether ``name`` is a tableware or diverse object (not a registered one)."""
+    try:
+        parse_name(name)
+    except ValueError:
+        return diverse.is_diverse(name)
+    return True
+
+
 def _unknown(name: str) -> UnknownObjectError:
-    known = builtin_names() + list(_REGISTRY)
+    known = builtin_names() + list(_REGISTRY) + diverse.diverse_names()
     close = difflib.get_close_matches(name, known, n=5, cutoff=0.5)
     hint = f"; did you mean {', '.join(close)}?" if close else ""
     return UnknownObjectError(
-        f"unknown object {name!r}{hint} (built-ins are like 'mug_03'; "
+        f"unknown object {name!r}{hint} (built-ins are like 'mug_03', 'box_007', 'kuka_001'; "
         "register_object() adds your own, resolve_object() accepts a file path)"
     )
 
@@ -305,10 +370,8 @@ def get_object(name: str) -> ObjectAsset:
     """
     if name in _REGISTRY:
         return _REGISTRY[name]
-    try:
-        parse_name(name)
-    except ValueError:
-        raise _unknown(name) from None
+    if not _known(name):
+        raise _unknown(name)
     return build_object(name)
 
 
@@ -317,10 +380,11 @@ def _build_quiet(name: str) -> ObjectAsset:
 
 
 def build_all(names=None, workers: int = 1, progress: bool = True) -> list[ObjectAsset]:
-    """Build (or reuse) many built-in objects with a progress bar.
+    """Build (or reuse) many built-in or diverse objects with a progress bar.
 
     Args:
-        names: iterable of built-in names; None for all 101.
+        names: iterable of object names (tableware, family, Kuka, evaluation-only); None
+            for the 101 tableware objects.
         workers: processes (spawn context) when > 1.
         progress: show a tqdm bar.
 
@@ -329,7 +393,8 @@ def build_all(names=None, workers: int = 1, progress: bool = True) -> list[Objec
     """
     names = builtin_names() if names is None else list(names)
     for n in names:
-        parse_name(n)
+        if not _known(n):
+            parse_name(n)  # raises, naming what a built-in name looks like
     workers = positive_int("workers", workers)
     bar = tqdm(total=len(names), desc="objects", unit="obj", disable=not progress)
     try:
@@ -378,7 +443,7 @@ def register_object(
     """
     if not isinstance(name, str) or not _NAME_RE.match(name):
         raise ValueError(f"object name must match {_NAME_RE.pattern}, got {name!r}")
-    if name in builtin_names():
+    if _known(name):
         raise ValueError(f"{name!r} is a built-in object; choose another name")
     path = pathlib.Path(path).expanduser().resolve()
     if not path.is_file():
@@ -467,7 +532,7 @@ def resolve_object(name_or_path: str | os.PathLike) -> ObjectAsset:
         ValueError: the file cannot be registered.
     """
     text = os.fspath(name_or_path)
-    if text in _REGISTRY or text in builtin_names():
+    if text in _REGISTRY or _known(text):
         return get_object(text)
     path = pathlib.Path(text).expanduser()
     if not path.is_file():
