@@ -5,8 +5,8 @@ CEM with the refined critic, varying two things (issue 13, section 3):
 - the first round's proposals: the shipped mix (80 % from the grasp prior, 20 % geometric),
   or with a share replaced by the antipodal heuristic's picks from the depth cloud
   (`CEMConfig.antipodal_fraction`);
-- the score: the critic alone, or the critic times the square root of the antipodal score
-  (`agents.scoring.ProductScorer`).
+- the score: the critic alone, or the critic times a power of the antipodal score
+  (`agents.scoring.ProductScorer`; ``--antipodal-weights``, default the square root).
 
 Sets: the 21 novel tableware objects; KukaDiverseObjectEnv's test objects (pybullet_data's
 `random_urdfs` numbered ...0, never trained on); pybullet_data's duck, teddy and mug. The
@@ -33,7 +33,6 @@ PROPOSALS: dict[str, dict] = {
     "antipodal-40": {"prior_fraction": 0.4, "antipodal_fraction": 0.4},
 }
 """First-round mixes: prior / antipodal / geometric shares (geometric: the rest, 20 %)."""
-SCORERS = ("critic", "critic-x-sqrt-antipodal")
 
 
 def pybullet_objects(kind: str) -> list[str]:
@@ -52,12 +51,14 @@ def pybullet_objects(kind: str) -> list[str]:
     return [os.path.join(root, n) for n in names]
 
 
-def make_planner(critic_obj, scorer: str, proposals: str):
-    """CEM over the critic (or its product with the antipodal score) with a proposal mix."""
+def make_planner(critic_obj, antipodal_weight: float, proposals: str):
+    """CEM over the critic times ``antipodal ** antipodal_weight`` (0: the critic alone)."""
     from agents import AntipodalScorer, CEMConfig, CEMPlanner
     from agents.scoring import ProductScorer
 
-    target = critic_obj if scorer == "critic" else ProductScorer(critic_obj, AntipodalScorer())
+    target = critic_obj
+    if antipodal_weight > 0:
+        target = ProductScorer(critic_obj, AntipodalScorer(), (1.0, antipodal_weight))
     return CEMPlanner(target, CEMConfig(**PROPOSALS[proposals]))
 
 
@@ -67,6 +68,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--novel", type=int, default=84, help="episodes on the novel objects")
     parser.add_argument("--kuka", type=int, default=100, help="episodes on Kuka's test objects")
     parser.add_argument("--extra", type=int, default=12, help="episodes on duck, teddy, mug")
+    parser.add_argument(
+        "--antipodal-weights",
+        nargs="+",
+        type=float,
+        default=[0.0, 0.5],
+        help="exponents of the antipodal score in the product (0: the critic alone)",
+    )
+    parser.add_argument("--proposals", nargs="+", default=list(PROPOSALS), choices=PROPOSALS)
     parser.add_argument("--out", default=None, help="JSON path")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
@@ -87,17 +96,23 @@ def main(argv: list[str] | None = None) -> int:
     }
     loaded = critic.load(args.critic)
     rows: dict = {"antipodal heuristic": {"planner": AntipodalPlanner(seed=0)}}
-    for scorer in SCORERS:
-        for proposals in PROPOSALS:
+    for weight in args.antipodal_weights:
+        scorer = "critic" if weight == 0 else f"critic x antipodal^{weight:g}"
+        for proposals in args.proposals:
             rows[f"{scorer} / {proposals}"] = {
-                "planner": make_planner(loaded, scorer, proposals),
+                "planner": make_planner(loaded, weight, proposals),
                 "proposals": PROPOSALS[proposals],
+                "antipodal_weight": weight,
             }
     env = gym.make("VRGrasp-v0")
     report_rows: dict = {}
     try:
         for name, row in rows.items():
-            out = {"proposals": row.get("proposals"), "sets": {}}
+            out = {
+                "proposals": row.get("proposals"),
+                "antipodal_weight": row.get("antipodal_weight"),
+                "sets": {},
+            }
             for set_name, episodes in sets.items():
                 results = run_episodes(
                     env, row["planner"], episodes, not args.quiet, desc=f"{name} {set_name}"
