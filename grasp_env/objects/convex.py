@@ -116,12 +116,19 @@ def union(pieces: list[np.ndarray]) -> trimesh.Trimesh:
         pieces: list of (K_i, 3) point sets, metres.
 
     Returns:
-        The union (one hull when there is one piece).
+        The union (one hull when there is one piece), without internal zero-volume sheets.
     """
     meshes = [hull_mesh(p) for p in pieces]
     if len(meshes) == 1:
         return meshes[0]
-    return trimesh.boolean.union(meshes, engine="manifold")
+    merged = trimesh.boolean.union(meshes, engine="manifold")
+    # Pieces that share a face (sectors, segments, a letter's boxes) can leave zero-volume
+    # sheets inside the union; they would stop rays cast through the solid.
+    bodies = merged.split(only_watertight=False)
+    solid = [b for b in bodies if b.volume > 1e-6 * merged.volume]
+    if len(solid) == len(bodies):
+        return merged
+    return trimesh.util.concatenate(solid)
 
 
 def _support(normal: np.ndarray, points: np.ndarray, com: np.ndarray) -> tuple[float, float]:

@@ -151,7 +151,7 @@ def _color(rng: np.random.Generator) -> tuple[float, float, float, float]:
 
 def _rounded(value):
     if isinstance(value, float):
-        return round(value, 6)
+        return round(float(value), 6)
     if isinstance(value, (list, tuple)):
         return [_rounded(v) for v in value]
     if isinstance(value, (np.floating, np.integer)):

@@ -292,7 +292,9 @@ def ring(rng: np.random.Generator, size: str) -> Shape:
     """Ring lying flat: a torus (round tube) or an annulus (washer, tape roll, pipe section)."""
     style = str(rng.choice(["torus", "annulus"]))
     if style == "torus":
-        tube = {"large": (LARGE_WIDTH, 0.115), "flat": (0.004, 0.008)}.get(size, (0.01, 0.04))
+        # large: a round tube of 10.7 cm or more has no chord narrower than 9.5 cm in the
+        # friction cone (atan 0.5) the antipodal planners use
+        tube = {"large": (0.107, 0.115), "flat": (0.004, 0.008)}.get(size, (0.01, 0.04))
         r = _u(rng, *tube) / 2
         hole = _u(rng, 0.01, 0.0125) if size == "large" else _u(rng, 0.01, 0.08)
         major = r + hole
@@ -338,7 +340,7 @@ def _torus_segments(major: float, minor: float) -> list[np.ndarray]:
     """
     n_sag = np.ceil(np.pi / np.arccos(1.0 - 0.7e-3 / (major + minor)))
     n = int(np.clip(min(n_sag, 2.0 * np.pi * (major - minor) // MIN_CHORD), 8, 40))
-    phi = np.linspace(0.0, 2.0 * np.pi, 12, endpoint=False) - np.pi / 2  # a vertex at the bottom
+    phi = np.linspace(0.0, 2.0 * np.pi, 12, endpoint=False) - np.pi / 2 + np.pi / 12  # flat base
     section = np.column_stack([major + minor * np.cos(phi), minor * np.sin(phi)])
     t = np.linspace(0.0, 2.0 * np.pi, n + 1)
     rings = [
