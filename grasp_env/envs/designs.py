@@ -94,7 +94,7 @@ from gymnasium.utils import EzPickle
 from scipy.spatial.transform import Rotation
 
 from grasp_env.camera import backproject_depth, cam2world_cv, intrinsic_cv, near_far
-from grasp_env.observation import GEOMETRY_KEYS, check_observation
+from grasp_env.observation import GEOMETRY_KEYS, check_observation, observation_key
 
 __all__ = [
     "ACTION_BOXES",
@@ -448,6 +448,8 @@ class CompactObservation(gym.ObservationWrapper, EzPickle):
         if self.with_mask:
             keys["mask"] = spaces.Box(0, 1, shape=size, dtype=np.uint8)
         self.observation_space = spaces.Dict(keys)
+        # VRGrasp-v0's step returns the observation reset returned: computed once per episode.
+        self._last: tuple[bytes, dict[str, np.ndarray]] | None = None
 
     @property
     def spec(self) -> Any:
@@ -456,8 +458,11 @@ class CompactObservation(gym.ObservationWrapper, EzPickle):
 
     def observation(self, observation: Mapping) -> dict[str, np.ndarray]:
         """The compact observation of one VRGrasp-v0 observation."""
-        visible = visible_object(observation)
         obs = check_observation(observation, GEOMETRY_KEYS)
+        key = observation_key(obs, GEOMETRY_KEYS)
+        if self._last is not None and self._last[0] == key:
+            return {k: v.copy() for k, v in self._last[1].items()}
+        visible = visible_object(observation)
         depth, mask = crop(obs, visible)
         space = self.observation_space
         local_eye = visible.frame.T @ (visible.eye - visible.centroid)
@@ -470,6 +475,7 @@ class CompactObservation(gym.ObservationWrapper, EzPickle):
         }
         if self.with_mask:
             out["mask"] = mask[:, :, None].astype(np.uint8)
+        self._last = (key, {k: v.copy() for k, v in out.items()})
         return out
 
 
