@@ -58,13 +58,20 @@ __all__ = [
     "__version__",
 ]
 
-if "VRGrasp-v0" not in registry:
+
+def _register(env_id: str, entry_point: str, kwargs: dict | None = None) -> None:
+    """Register an env id, with the wrapper that keeps Gymnasium's checker working.
+
+    The guard (`grasp_env.envs.checker_guard`) survives a rejected first reset or step (a typo
+    in an object name); all of the checker's checks still run.
+    """
+    if env_id in registry:
+        return
     register(
-        id="VRGrasp-v0",
-        entry_point="grasp_env.envs.vr_grasp_v0:VRGraspEnv",
+        id=env_id,
+        entry_point=entry_point,
+        kwargs=kwargs or {},
         disable_env_checker=False,
-        # Keeps Gymnasium's env checker working after a rejected first reset or step (a typo
-        # in an object name); all of the checker's checks still run.
         additional_wrappers=(
             WrapperSpec(
                 name="CheckerResetGuard",
@@ -74,23 +81,13 @@ if "VRGrasp-v0" not in registry:
         ),
     )
 
+
+_register("VRGrasp-v0", "grasp_env.envs.vr_grasp_v0:VRGraspEnv")
 # The action designs for RL (grasp_env.envs.designs), each taking observation="compact" too;
 # the design wrappers belong to the entry point, so the env's spec lists only the guard.
-for _design, _id in (
-    ("object-centric", "VRGraspObjectCentric-v0"),
-    ("top-down", "VRGraspTopDown-v0"),
-):
-    if _id not in registry:
-        register(
-            id=_id,
-            entry_point="grasp_env.envs.designs:make_design_env",
-            kwargs={"design": _design},
-            disable_env_checker=False,
-            additional_wrappers=(
-                WrapperSpec(
-                    name="CheckerResetGuard",
-                    entry_point="grasp_env.envs.checker_guard:CheckerResetGuard",
-                    kwargs={},
-                ),
-            ),
-        )
+_register(
+    "VRGraspObjectCentric-v0",
+    "grasp_env.envs.designs:make_design_env",
+    {"design": "object-centric"},
+)
+_register("VRGraspTopDown-v0", "grasp_env.envs.designs:make_design_env", {"design": "top-down"})
