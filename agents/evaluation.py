@@ -16,8 +16,8 @@ episode's result does not depend on which episodes ran before it.
 
 A planner is anything with ``plan(observation) -> (7,) world pose`` (`agents.scoring.Planner`:
 the planners of `agents.cem` and `agents.heuristics`, by name from `agents.planners`) or
-``act(observation) -> (6,) action`` (an RL policy; the action is converted with the env's
-`action_to_pose`).
+``act(observation) -> action`` (an RL policy, stepped in the env it acts in: VRGrasp-v0 or an
+action design, ``policy.make_env()``).
 """
 
 from __future__ import annotations
@@ -154,11 +154,14 @@ def episode_set(
     )
 
 
-def _pose_of(planner: Any, env: Any, observation: Mapping) -> np.ndarray:
+def _action_of(
+    planner: Any, env: Any, observation: Mapping
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """The env action of a planner's choice, and its world pose if the planner said it."""
     if callable(getattr(planner, "plan", None)):
-        return validate_poses(np.asarray(planner.plan(observation), dtype=np.float64))[0]
-    position, quaternion = env.unwrapped.action_to_pose(np.asarray(planner.act(observation)))
-    return np.concatenate([position, quaternion])
+        pose = validate_poses(np.asarray(planner.plan(observation), dtype=np.float64))[0]
+        return env.unwrapped.pose_to_action(pose[:3], pose[3:]), pose
+    return np.asarray(planner.act(observation)), None
 
 
 def run_episodes(
@@ -172,8 +175,12 @@ def run_episodes(
     """Run a planner on every episode in simulation.
 
     Args:
-        env: A VRGrasp-v0 env (``gym.make("VRGrasp-v0")``); its reward is the simulated trial.
-        planner: ``plan(observation) -> (7,) pose`` or ``act(observation) -> (6,) action``;
+        env: A VRGrasp-v0 env (``gym.make("VRGrasp-v0")``), or for an ``act`` policy the env
+            it acts in (an action design, `grasp_env.envs.designs`, ``policy.make_env()``);
+            its reward is the simulated trial.
+        planner: ``plan(observation) -> (7,) world pose`` (tried through
+            ``env.unwrapped.pose_to_action``) or ``act(observation) -> action`` (stepped as it
+            is; the pose recorded is the one the trial tried, from the step's ``info``);
             reseeded per episode if it has ``reseed(seed)``.
         episodes: From `episode_set`.
         progress: Show a progress bar with the running success rate.
@@ -204,10 +211,11 @@ def run_episodes(
         if callable(getattr(planner, "reseed", None)):
             planner.reseed(episode.seed)
         start = time.perf_counter()
-        pose = _pose_of(planner, env, obs)
+        action, pose = _action_of(planner, env, obs)
         plan_s = time.perf_counter() - start
-        action = env.unwrapped.pose_to_action(pose[:3], pose[3:])
         _, reward, _, _, step_info = env.step(action)
+        if pose is None:
+            pose = np.concatenate([step_info["position"], step_info["quaternion"]])
         score = getattr(planner, "last_score", None)
         result = EpisodeResult(
             episode=episode,

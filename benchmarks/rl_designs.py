@@ -4,7 +4,7 @@ For each design of `grasp_env.envs.designs` (the full 6-DoF box of VRGrasp-v0, t
 object-centric 6-DoF box and the top-down 4-DoF box around the visible object) a uniformly
 random policy (`agents.rl.RandomPolicy`, reseeded with each episode's seed) acts on the 21
 novel objects' episodes (`agents.evaluation.episode_set("test", 84, seed=0)`: every object at
-each of the four elevations), stepping the design's own env (`agents.rl.run_env_episodes`);
+each of the four elevations), stepping the design's own env (`agents.evaluation.run_episodes`);
 success with its 95 % Wilson interval. Then random-action episodes per second (a reset and one
 simulated trial, median over rounds, one process) for each design with the full and the compact
 observation. ``--rl RUN ...`` adds trained runs (``vrgrasp rl train``), evaluated on the same
@@ -31,12 +31,12 @@ from _report import emit  # benchmarks/ is the script's folder, first on sys.pat
 
 
 def _random_success(design: str, episodes, progress: bool) -> dict:
-    from agents.evaluation import summarize
-    from agents.rl import RandomPolicy, RLConfig, make_env, run_env_episodes
+    from agents.evaluation import run_episodes, summarize
+    from agents.rl import RandomPolicy, RLConfig, make_env
 
     env = make_env(RLConfig(design=design), split="test")
     try:
-        results = run_env_episodes(
+        results = run_episodes(
             env, RandomPolicy(env.action_space), episodes, progress=progress, desc=design
         )
     finally:
@@ -88,17 +88,19 @@ def _trained(run: str, episodes, progress: bool) -> dict:
     import gymnasium as gym
 
     from agents.evaluation import run_episodes, summarize
-    from agents.rl import load_policy, run_env_episodes
+    from agents.rl import load_policy
 
     policy = load_policy(run)
     record = json.loads((pathlib.Path(run) / "config.json").read_text())
     config = policy.config
     if (config.design, config.observation) == ("full", "full"):
-        env, loop = gym.make("VRGrasp-v0"), run_episodes  # as vrgrasp rl eval does
+        env = gym.make("VRGrasp-v0")  # as vrgrasp rl eval does
     else:
-        env, loop = policy.make_env(split="test"), run_env_episodes
+        env = policy.make_env(split="test")
     try:
-        results = loop(env, policy, episodes, progress=progress, desc=pathlib.Path(run).name)
+        results = run_episodes(
+            env, policy, episodes, progress=progress, desc=pathlib.Path(run).name
+        )
     finally:
         env.close()
     summary = summarize(results)

@@ -87,18 +87,16 @@ def _eval(args: argparse.Namespace) -> int:
 
     import grasp_env  # noqa: F401 - registers VRGrasp-v0
     from agents.evaluation import episode_set, run_episodes, summarize
-    from agents.rl import load_policy, run_env_episodes
+    from agents.rl import load_policy
 
     # Before any episode: a bad path fails at once.
     policy = load_policy(args.model_dir, algo=args.algo)
     episodes = episode_set(args.split, args.episodes, seed=args.seed)
+    # A design's action and a compact observation only make sense in the policy's own env.
     full = (policy.config.design, policy.config.observation) == ("full", "full")
-    # The full design runs through run_episodes, as the benchmark does; a design's action and
-    # a compact observation only make sense in the policy's own env, which is stepped directly.
     env = gym.make("VRGrasp-v0") if full else policy.make_env()
     try:
-        run = run_episodes if full else run_env_episodes
-        results = run(env, policy, episodes, progress=not args.quiet, desc="rl eval")
+        results = run_episodes(env, policy, episodes, progress=not args.quiet, desc="rl eval")
     finally:
         env.close()
     summary = summarize(results)

@@ -16,12 +16,13 @@ physics)::
 Action designs and observations (`grasp_env.envs.designs`): ``RLConfig(design="top-down",
 observation="compact")`` trains on ``VRGraspTopDown-v0`` with the 64 x 64 depth crop
 (`make_env` builds a config's env, on either reward); the policy's actions are that design's,
-so it is evaluated by stepping its own env (`run_env_episodes`, ``policy.make_env()``)::
+so it is evaluated by stepping its own env (``policy.make_env()``,
+`agents.evaluation.run_episodes`)::
 
     config = RLConfig(design="top-down", observation="compact", steps=20_000)
     policy = load_policy(train(config, "runs/rl/ppo-top-down"))
     env = policy.make_env()
-    results = run_env_episodes(env, policy, episode_set("test", 84))   # agents.evaluation
+    results = run_episodes(env, policy, episode_set("test", 84))   # agents.evaluation
 
 `agents/__init__` does not import this package (``import agents`` stays free of torch and
 SB3): import it as ``agents.rl``. The modules: `algorithms` (the registry: each algorithm's
@@ -29,7 +30,7 @@ SB3 class and settings; `register_algorithm` adds one), `config` (`RLConfig`), `
 (`GraspFeatures`, for either observation), `buffers` (`OneStepReplayBuffer`), `models`
 (building a model, reading a zip's weights), `records` (``config.json``), `training` (envs,
 vec envs, `train`, resuming), `policy` (`RLPolicy`, `load_policy`), `episodes`
-(`run_env_episodes`, `RandomPolicy`).
+(`RandomPolicy`).
 
 Algorithms and settings: `RLConfig` holds the run (algorithm, reward, budget, seed, ...); the
 algorithm's settings are SB3 keyword arguments kept per algorithm in `agents.rl.algorithms`
@@ -72,7 +73,7 @@ from agents.rl.algorithms import (
 )
 from agents.rl.buffers import OneStepReplayBuffer
 from agents.rl.config import DESIGNS, OBSERVATIONS, REWARDS, SPLITS, VECS, RLConfig
-from agents.rl.episodes import RandomPolicy, run_env_episodes
+from agents.rl.episodes import RandomPolicy
 from agents.rl.features import DEPTH_CENTER_M, DEPTH_SCALE_M, GraspFeatures
 from agents.rl.policy import RLPolicy, load_policy
 from agents.rl.records import FORMAT
@@ -101,6 +102,5 @@ __all__ = [
     "make_env",
     "make_vec_env",
     "register_algorithm",
-    "run_env_episodes",
     "train",
 ]

@@ -32,7 +32,7 @@ class RLPolicy:
     design ``env.unwrapped.action_to_pose(action)`` turns the action into a world pose (the
     conversion needs the episode's placement point, which only the env knows), and
     `agents.evaluation.run_episodes` accepts the policy as a planner; a design's action means a
-    pose only to its own wrapper (`agents.rl.run_env_episodes` steps the env itself).
+    pose only to its own wrapper (`agents.evaluation.run_episodes` steps ``make_env()``'s env).
 
     Args:
         model: The SB3 model.

@@ -16,7 +16,6 @@ from agents.rl import (  # noqa: E402
     RLConfig,
     load_policy,
     make_env,
-    run_env_episodes,
     train,
 )
 from agents.rl.training import env_spaces  # noqa: E402
@@ -135,11 +134,11 @@ def test_same_config_same_run(top_down_run, tmp_path):
     assert all(torch.equal(a[k], b[k]) for k in a)
 
 
-def test_env_episodes_step_the_design_env_and_match_run_episodes_on_the_full_one():
+def test_episodes_step_the_design_env_and_record_the_pose_tried():
     episodes = episode_set("test", 4, seed=0)
     env = make_env(RLConfig(design="top-down"))
-    results = run_env_episodes(env, RandomPolicy(env.action_space), episodes, progress=False)
-    again = run_env_episodes(env, RandomPolicy(env.action_space), episodes, progress=False)
+    results = run_episodes(env, RandomPolicy(env.action_space), episodes, progress=False)
+    again = run_episodes(env, RandomPolicy(env.action_space), episodes, progress=False)
     env.close()
     assert [r.episode for r in results] == list(episodes)
     rows = [
@@ -151,16 +150,18 @@ def test_env_episodes_step_the_design_env_and_match_run_episodes_on_the_full_one
         assert r.pose[2] > 0.025  # top-down: the fingertips above the table
         assert abs(np.linalg.norm(r.pose[3:]) - 1) < 1e-6
     assert summarize(results)["episodes"] == 4
-    # On VRGrasp-v0 stepping the env directly and run_episodes see the same scenes.
+    # On VRGrasp-v0 an act policy's recorded pose is its action's pose.
     full = gym.make("VRGrasp-v0")
-    mine = run_env_episodes(full, RandomPolicy(full.action_space), episodes, progress=False)
-    theirs = run_episodes(full, RandomPolicy(full.action_space), episodes, progress=False)
+    policy = RandomPolicy(full.action_space)
+    results = run_episodes(full, policy, episodes[:2], progress=False)
+    policy.reseed(episodes[1].seed)
+    e = episodes[1]
+    full.reset(seed=e.seed, options={"object": e.object, "elevation": e.elevation_deg})
+    position, _ = full.unwrapped.action_to_pose(policy.act(None))
+    np.testing.assert_allclose(results[1].pose[:3], position, atol=1e-6)
     full.close()
-    assert [r.category for r in mine] == [r.category for r in theirs]
-    for a, b in zip(mine, theirs, strict=True):
-        np.testing.assert_allclose(a.pose[:3], b.pose[:3], atol=1e-6)
     with pytest.raises(TypeError, match="act"):
-        run_env_episodes(full, object(), episodes)
+        run_episodes(full, object(), episodes)
 
 
 def test_cli_trains_and_evaluates_a_design(tmp_path, capsys):
