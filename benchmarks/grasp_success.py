@@ -56,7 +56,9 @@ def run_method(method: str, episode_sets: dict, progress: bool) -> dict:
     from agents.evaluation import run_episodes, summarize
 
     planner = planners.build(method)
-    env = gym.make("VRGrasp-v0")
+    # An RL policy acts in its own env (its action design and observation); planners in VRGrasp-v0.
+    make_env = getattr(planner, "make_env", None)
+    env = make_env() if callable(make_env) else gym.make("VRGrasp-v0")
     out = {**planners.describe(method), "sets": {}}
     try:
         for name, episodes in episode_sets.items():
