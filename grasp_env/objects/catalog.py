@@ -347,6 +347,9 @@ def _known(name: str) -> bool:
 
 
 def _unknown(name: str) -> UnknownObjectError:
+    if name.startswith(diverse.KUKA_CATEGORY + "_") and name[-3:].isdigit():
+        if int(name[-3:]) in diverse.KUKA_BROKEN:
+            return UnknownObjectError(f"{name!r} is left out: pybullet_data's mesh of it is broken")
     known = builtin_names() + list(_REGISTRY) + diverse.diverse_names()
     close = difflib.get_close_matches(name, known, n=5, cutoff=0.5)
     hint = f"; did you mean {', '.join(close)}?" if close else ""

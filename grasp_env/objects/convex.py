@@ -125,7 +125,8 @@ def union(pieces: list[np.ndarray]) -> trimesh.Trimesh:
     # Pieces that share a face (sectors, segments, a letter's boxes) can leave zero-volume
     # sheets inside the union; they would stop rays cast through the solid.
     bodies = merged.split(only_watertight=False)
-    solid = [b for b in bodies if b.volume > 1e-6 * merged.volume]
+    with np.errstate(divide="ignore", invalid="ignore"):  # a sheet's centroid is 0 / 0
+        solid = [b for b in bodies if b.volume > 1e-6 * merged.volume]
     if len(solid) == len(bodies):
         return merged
     return trimesh.util.concatenate(solid)

@@ -6,7 +6,8 @@ This room is pure data and rules; it never touches pybullet or the file system.
   about 80/20 ``"diverse-train"`` / ``"diverse-test"`` by a seeded, size-stratified draw.
 - KukaDiverseObjectEnv's objects, pybullet_data's ``random_urdfs/NNN/NNN.urdf``:
   ``"kuka_000"`` ... ``"kuka_999"``, category ``"kuka"``. Kuka's own split: numbers not
-  ending in 0 are ``"diverse-train"``, numbers ending in 0 ``"diverse-test"``.
+  ending in 0 are ``"diverse-train"``, numbers ending in 0 ``"diverse-test"``. Number 168 is
+  left out (`KUKA_BROKEN`): every vertex of its OBJ is NaN.
 - Evaluation only, never in a training split: pybullet_data's duck, teddy and mug
   (`EVAL_ONLY_OBJECTS`, split ``"eval-only"``, category ``"pybullet-extra"``). Objects from
   any other package belong here too; user files stay ``"custom"`` (`register_object`).
@@ -29,6 +30,7 @@ __all__ = [
     "EVAL_ONLY_CATEGORY",
     "EVAL_ONLY_OBJECTS",
     "EVAL_ONLY_SOURCES",
+    "KUKA_BROKEN",
     "KUKA_CATEGORY",
     "KUKA_COUNT",
     "OBJECT_SPLITS",
@@ -43,6 +45,8 @@ __all__ = [
 
 KUKA_CATEGORY = "kuka"
 KUKA_COUNT = 1000
+KUKA_BROKEN: frozenset[int] = frozenset({168})
+"""random_urdfs numbers that cannot be simulated (pybullet 3.2.7's 168.obj: 35 NaN vertices)."""
 EVAL_ONLY_CATEGORY = "pybullet-extra"
 EVAL_ONLY_SOURCES: dict[str, str] = {
     "pybullet_duck": "duck_vhacd.urdf",
@@ -64,10 +68,12 @@ def kuka_number(name: str) -> int:
     """The random_urdfs number of a Kuka object name, ``"kuka_042"`` -> 42.
 
     Raises:
-        ValueError: if ``name`` is not ``kuka_000`` ... ``kuka_999``.
+        ValueError: if ``name`` is not ``kuka_000`` ... ``kuka_999``, or is a broken one.
     """
     prefix, _, number = name.rpartition("_")
     if prefix == KUKA_CATEGORY and number.isdigit() and len(number) == 3:
+        if int(number) in KUKA_BROKEN:
+            raise ValueError(f"{name!r} is left out: pybullet_data's mesh of it is broken")
         return int(number)
     raise ValueError(f"not a Kuka object name: {name!r} (expected 'kuka_000' .. 'kuka_999')")
 
@@ -143,7 +149,7 @@ def diverse_names(split: str | None = None, category: str | None = None) -> list
     if category in (None, *DIVERSE_FAMILIES):
         names += family_names(category)
     if category in (None, KUKA_CATEGORY):
-        names += [f"{KUKA_CATEGORY}_{i:03d}" for i in range(KUKA_COUNT)]
+        names += [f"{KUKA_CATEGORY}_{i:03d}" for i in range(KUKA_COUNT) if i not in KUKA_BROKEN]
     if category in (None, EVAL_ONLY_CATEGORY):
         names += list(EVAL_ONLY_OBJECTS)
     return [n for n in names if split is None or diverse_split(n) == split]

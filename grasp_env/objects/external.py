@@ -48,7 +48,7 @@ __all__ = [
 ]
 
 EXTERNAL_VERSION = "1"
-MIN_TILT_DEG = 5.0  # the file's own pose is kept when the object can tip this far in it
+MIN_TILT_DEG = 15.0  # the file's own pose is kept when the object can tip this far in it
 
 
 @dataclass(frozen=True)

@@ -118,11 +118,11 @@ def test_families_names_and_categories():
     assert grasp_env.DIVERSE_CATEGORIES == DIVERSE_CATEGORIES == (*DIVERSE_FAMILIES, "kuka")
     assert not set(DIVERSE_CATEGORIES) & set(CATEGORIES)
     assert list_objects(category="box") == [f"box_{i:03d}" for i in range(50)]
-    assert len(list_objects(category="kuka")) == 1000
+    assert len(list_objects(category="kuka")) == 999  # random_urdfs/168 is all NaN
     assert list_objects(category="pybullet-extra") == list(EVAL_ONLY_OBJECTS)
     assert list_objects("train", category="box") == []  # the tableware splits hold no boxes
     names = diverse_names()
-    assert len(names) == len(set(names)) == 410 + 1000 + 3
+    assert len(names) == len(set(names)) == 410 + 999 + 3
     pattern = re.compile("^(" + "|".join((*DIVERSE_FAMILIES, "kuka")) + r")_\d{3}$")
     assert all(pattern.match(n) for n in names if n not in EVAL_ONLY_OBJECTS)
     with pytest.raises(ValueError, match="diverse-train"):
@@ -134,7 +134,7 @@ def test_splits_are_disjoint_and_cover_every_object():
     assert {s: len(v) for s, v in splits.items()} == {
         "train": 80,
         "test": 21,
-        "diverse-train": 325 + 900,
+        "diverse-train": 325 + 899,
         "diverse-test": 85 + 100,
         "eval-only": 3,
     }
@@ -150,7 +150,9 @@ def test_kuka_split_is_kukas():
     test = list_objects("diverse-test", category="kuka")
     train = list_objects("diverse-train", category="kuka")
     assert test == [f"kuka_{i:03d}" for i in range(0, 1000, 10)]
-    assert train == [f"kuka_{i:03d}" for i in range(1000) if i % 10]
+    assert train == [f"kuka_{i:03d}" for i in range(1000) if i % 10 and i != 168]
+    with pytest.raises(ValueError, match="broken"):
+        get_object("kuka_168")
 
 
 def test_family_split_is_seeded_stratified_and_pinned():
@@ -264,9 +266,9 @@ def check_family_object(family, index):
     assert all(h.ndim == 2 and h.shape[1] == 3 and h.dtype == np.float64 for h in g.hulls)
     assert max(len(h) for h in g.hulls) <= 600
     # the hulls sit a margin above the table (a blob union may stand on piece corners, a
-    # hair higher), and a margin inside the visual surface
+    # little higher: it then rests up to 0.5 mm lower), and a margin inside the visual surface
     lowest = min(h[:, 2].min() for h in g.hulls)
-    assert COLLISION_MARGIN - 1e-9 <= lowest <= COLLISION_MARGIN + 2e-4
+    assert COLLISION_MARGIN - 1e-9 <= lowest <= COLLISION_MARGIN + 5e-4
     verts = np.vstack(g.hulls)
     assert np.all(_winding_number(m, verts) > 0.5)
     _, distance, _ = trimesh.proximity.closest_point(m, verts)
@@ -344,12 +346,13 @@ def world():
     w.close()
 
 
-def _settle(world, asset, place=(0.01, -0.01)):
+def _settle(world, asset, place=(0.01, -0.01), rocks=False):
+    """Place, settle, check it rests where put, upright (``rocks``: may teeter, not move)."""
     yaw = 0.7
     world.load_object(
         str(asset.urdf_path), (*place, 0.0005), (0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2))
     )
-    assert world.settle(), f"{asset.name} did not come to rest"
+    assert world.settle() or rocks, f"{asset.name} did not come to rest"
     state = world.object_state()
     assert abs(state.position[2]) < 2e-3, f"{asset.name} sank or floats: {state.position[2]}"
     assert np.linalg.norm(np.asarray(state.position[:2]) - place) < 5e-3, asset.name
@@ -427,10 +430,14 @@ def test_every_family_object_rests(world, family):
         _settle(world, get_object(name))
 
 
+# Teeters by +-0.2 degrees on a sliver of a support triangle next to a vertex 0.2 mm up.
+ROCKING = {"kuka_337"}
+
+
 @pytest.mark.slow
 def test_every_kuka_object(world):
     for name in list_objects(category="kuka"):
-        _settle(world, get_object(name))
+        _settle(world, get_object(name), rocks=name in ROCKING)
 
 
 def test_cli_builds_a_split(capsys):
