@@ -18,14 +18,19 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from grasp_env.objects import convex
-from grasp_env.objects.family_shapes import GRASPABLE_WIDTH, LARGE_WIDTH, MAX_EXTENT, Shape
+from grasp_env.objects.family_shapes import (
+    GRASPABLE_WIDTH,
+    LARGE_WIDTH,
+    MAX_ATTEMPTS,
+    MAX_EXTENT,
+    MAX_GAP,
+    Shape,
+)
 from grasp_env.objects.shapes import COLLISION_MARGIN
 
-__all__ = ["MAX_ATTEMPTS", "MAX_GAP", "MIN_TILT_DEG", "blob", "blobunion"]
+__all__ = ["MIN_TILT_DEG", "blob", "blobunion"]
 
 MIN_TILT_DEG = 8.0
-MAX_GAP = COLLISION_MARGIN + 1.0e-3
-MAX_ATTEMPTS = 100
 
 
 def _u(rng: np.random.Generator, lo: float, hi: float) -> float:

@@ -10,13 +10,14 @@ Every recipe takes a *size class* (`SIZE_CLASSES`):
 - ``"graspable"``: some horizontal width is at most ``GRASPABLE_WIDTH`` (8.5 cm, under the
   default gripper's widest grasp of 9.5 cm) and the object is at least 1 cm tall;
 - ``"large"``: wider than ``LARGE_WIDTH`` (10 cm) in every direction (for compounds and
-  rings, every bar and tube is), drawn up to 20 cm: past the widest grasp the demonstrators
-  aim for (9.5 cm), mostly past the open jaws (11 cm); a few just under 11 cm mark the edge;
+  rings: every bar, tube and wall is), mostly 10-20 cm: past the widest grasp the
+  demonstrators aim for (9.5 cm), mostly past the open jaws (11 cm); those just under 11 cm
+  mark the edge;
 - ``"flat"``: at most ``FLAT_HEIGHT`` (1.5 cm) tall: chips, coins, washers, slabs.
 
-Faces meet at angles no sharper than about 60 degrees, so that the collision cells (the
-pieces eroded by pybullet's margin, `grasp_env.objects.convex.erode`) stay within a
-millimetre of the visual surface at edges and corners.
+Faces meet at angles no sharper than 60 degrees (a triangular prism's), so that the collision
+cells (the pieces eroded by pybullet's margin, `grasp_env.objects.convex.erode`) plus the
+margin fall short of the visual surface by at most 1.25 mm, at corners; on faces they match.
 """
 
 from __future__ import annotations
@@ -33,7 +34,9 @@ __all__ = [
     "FLAT_HEIGHT",
     "GRASPABLE_WIDTH",
     "LARGE_WIDTH",
+    "MAX_ATTEMPTS",
     "MAX_EXTENT",
+    "MAX_GAP",
     "RECIPES",
     "SIZE_CLASSES",
     "Shape",
@@ -48,7 +51,7 @@ MAX_GAP = COLLISION_MARGIN + 1.0e-3  # how far a cell + margin may fall short of
 MAX_ATTEMPTS = 100  # draws a recipe tries before it gives up
 MIN_CHORD = 4.0e-3  # narrowest end of a ring's sector or segment, metres (margins erode 2 mm)
 CYLINDER_SIDES = 32
-ROUND_SIDES = 24  # around ellipsoids, superquadrics and tori
+ROUND_SIDES = 24  # points around each ring of an ellipsoid or superquadric
 
 
 @dataclass(frozen=True)
