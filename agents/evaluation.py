@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from grasp_env.camera import ELEVATIONS_DEG
-from grasp_env.objects import list_objects, resolve_object
+from grasp_env.objects import OBJECT_SPLITS, list_objects, resolve_object
 from grasp_env.outcomes import OUTCOMES
 from grasp_env.poses import validate_poses
 from grasp_env.validation import positive_int
@@ -101,9 +101,9 @@ class EpisodeResult:
 
 def _objects(split_or_objects: str | Sequence[str]) -> list[str]:
     if isinstance(split_or_objects, str):
-        if split_or_objects not in ("train", "test", "all"):
+        if split_or_objects not in (*OBJECT_SPLITS, "all"):
             raise ValueError(
-                f"split must be 'train', 'test' or 'all' (or a list of objects), "
+                f"split must be one of {[*OBJECT_SPLITS, 'all']} (or a list of objects), "
                 f"got {split_or_objects!r}"
             )
         return list_objects(None if split_or_objects == "all" else split_or_objects)

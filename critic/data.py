@@ -32,9 +32,11 @@ from grasp_env.dataset import load_shard
 from grasp_env.dataset.storage import dataset_digest, read_manifest
 from grasp_env.files import atomic_path, write_json_atomic
 from grasp_env.gripper import GripperConfig
-from grasp_env.objects import CATEGORIES
+from grasp_env.objects import CATEGORIES, DIVERSE_CATEGORIES
 
 __all__ = [
+    "ALL_CATEGORIES",
+    "category_index",
     "IMAGE_SIZE",
     "PIXEL_OFFSET",
     "PIXEL_STRIDE",
@@ -55,6 +57,16 @@ __all__ = [
 PACK_VERSION = 1
 SCENE_FOLDER_MANIFEST = "scenes.json"
 """The manifest of a scene folder (`add_scene_part`): its parts, their sha256, its metadata."""
+
+
+ALL_CATEGORIES: tuple[str, ...] = (*CATEGORIES, *DIVERSE_CATEGORIES, "custom")
+"""Every category a scene's object can have: the tableware's first (Tables I/II index them),
+the diverse families and Kuka's objects, and ``"custom"`` for anything else."""
+
+
+def category_index(category: str) -> int:
+    """The index of a category in `ALL_CATEGORIES` (an unknown one counts as ``"custom"``)."""
+    return ALL_CATEGORIES.index(category if category in ALL_CATEGORIES else "custom")
 
 
 @dataclass
@@ -113,8 +125,8 @@ class SceneSet:
         return len(self.scene_object)
 
     def scene_category(self) -> np.ndarray:
-        """(S,) int64 index into `grasp_env.CATEGORIES` of each scene's object."""
-        cat = np.array([CATEGORIES.index(c) for c in self.categories], np.int64)
+        """(S,) int64 index into `ALL_CATEGORIES` of each scene's object."""
+        cat = np.array([category_index(c) for c in self.categories], np.int64)
         return cat[self.scene_object.numpy()]
 
     def views_of(self, scene: int, elevations: tuple[float, ...] | None = None) -> np.ndarray:

@@ -22,7 +22,7 @@ from tqdm import tqdm
 
 from critic.api import GraspCritic
 from critic.batches import scene_views
-from critic.data import SceneSet
+from critic.data import ALL_CATEGORIES, SceneSet
 from critic.inputs import pose_rotations
 from critic.voxelize import TRUE_OCCUPIED, voxelize_object
 from grasp_env.camera import ELEVATIONS_DEG, NOVEL_ELEVATIONS_DEG, TRAIN_ELEVATIONS_DEG
@@ -64,7 +64,7 @@ def score_scenes(
 
     Returns:
         Flat arrays, one row per (view, grasp): "probability", "success", "elevation",
-        "category" (index into `grasp_env.CATEGORIES`), "scene", "grasp", "perturb_m",
+        "category" (index into `critic.data.ALL_CATEGORIES`), "scene", "grasp", "perturb_m",
         "perturb_deg".
     """
     ids = np.arange(scenes.n_scenes) if scene_ids is None else np.asarray(scene_ids)
@@ -123,15 +123,13 @@ def accuracy_table(scored: dict[str, np.ndarray]) -> dict:
         {"by_elevation": {e: {"all": acc, "auc": auc, "n": rows, category: acc, ...}},
         "by_group": {"seen"|"novel": {"all": acc, category: acc, ...}}}.
     """
-    from grasp_env import CATEGORIES
-
     correct = (scored["probability"] > 0.5) == (scored["success"] > 0.5)
     out: dict = {"by_elevation": {}, "by_group": {}}
 
     def summary(sel: np.ndarray) -> dict:
         row = {"all": 100.0 * float(correct[sel].mean()), "n": int(sel.sum())}
         row["auc"] = roc_auc(scored["probability"][sel], scored["success"][sel])
-        for c, name in enumerate(CATEGORIES):
+        for c, name in enumerate(ALL_CATEGORIES):
             cat = sel & (scored["category"] == c)
             if cat.any():
                 row[name] = 100.0 * float(correct[cat].mean())
@@ -203,8 +201,6 @@ def shape_iou(
         {"by_elevation": {e: mean IoU}, "by_category": {c: mean IoU}, "mean": IoU,
         "examples": [(scene, view, predicted (32,32,32), true (32,32,32))] for the figure}.
     """
-    from grasp_env import CATEGORIES
-
     category = scenes.scene_category()
     ious: dict[str, list] = {}
     cats: dict[str, list] = {}
@@ -229,7 +225,7 @@ def shape_iou(
             true = truth >= TRUE_OCCUPIED
             iou = float((pred & true).sum() / max((pred | true).sum(), 1))
             ious.setdefault(f"{e:g}", []).append(iou)
-            cats.setdefault(CATEGORIES[category[s]], []).append(iou)
+            cats.setdefault(ALL_CATEGORIES[category[s]], []).append(iou)
             if e == 30.0:  # one novel-elevation view per scene for the figure
                 examples.append((s, v, pred, true))
     every = [x for v in ious.values() for x in v]
@@ -328,8 +324,6 @@ FIGURE_CATEGORIES = ("mug", "teapot", "cup", "plate", "bowl", "sugarbowl", "bott
 def _shape_figure(examples: list, scenes: SceneSet, out: pathlib.Path, n: int = 4) -> None:
     import matplotlib
 
-    from grasp_env import CATEGORIES
-
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -337,7 +331,7 @@ def _shape_figure(examples: list, scenes: SceneSet, out: pathlib.Path, n: int = 
     chosen = []
     for wanted in FIGURE_CATEGORIES[:n]:  # one novel object of each, the shapes that differ
         for ex in examples:
-            if CATEGORIES[categories[ex[0]]] == wanted:
+            if ALL_CATEGORIES[categories[ex[0]]] == wanted:
                 chosen.append(ex)
                 break
     fig = plt.figure(figsize=(9, 2.6 * len(chosen)))

@@ -35,13 +35,13 @@ from grasp_env.envs.action import (
     validate_pose,
 )
 from grasp_env.gripper import GripperConfig
-from grasp_env.objects import ObjectAsset, list_objects, resolve_object
+from grasp_env.objects import OBJECT_SPLITS, ObjectAsset, list_objects, resolve_object
 from grasp_env.sim import FAST, TrialProtocol, World, get_protocol, require_display
 
 __all__ = ["VRGraspEnv"]
 
 RESET_OPTIONS = ("object", "split", "elevation", "azimuth", "camera")
-SPLITS = ("train", "test", "all")
+SPLITS = (*OBJECT_SPLITS, "all")
 VIEWER_CAMERA = CameraConfig(width=320, height=240, fov_deg=50.0, distance=0.65)
 
 
@@ -88,7 +88,8 @@ class VRGraspEnv(gym.Env, EzPickle):
     `reset(seed=..., options=...)` picks an object uniformly from the split, yaw uniform in
     [0, 360) degrees, position uniform within `placement_jitter` of the table centre, lets it
     settle, and renders. Options: `object` (a name like `"mug_03"`, a registered name, or a
-    path to a URDF or mesh file), `split` (`"train"`, `"test"` or `"all"`), `elevation` (degrees;
+    path to a URDF or mesh file), `split` (`"train"`, `"test"`, `"all"` or one of the diverse
+    splits, `grasp_env.OBJECT_SPLITS`), `elevation` (degrees;
     default: one of 15/30/45/60 at random, or drawn from `camera_ranges`), `azimuth` (degrees;
     default: uniform, or drawn from `camera_ranges`) and `camera` (a `CameraConfig` for this
     episode: its distance, field of view and aim height replace the env's or the drawn ones; its
@@ -112,7 +113,8 @@ class VRGraspEnv(gym.Env, EzPickle):
       server answering there) the constructor raises `grasp_env.sim.DisplayUnavailableError`
       within seconds, saying to use `"rgb_array"`, a display or a virtual one (`xvfb-run`),
       instead of letting pybullet's GUI connect hang.
-    - `split`: default object split, `"train"` (80 objects), `"test"` (21 novel) or `"all"`.
+    - `split`: default object split, `"train"` (80 objects), `"test"` (21 novel), `"all"` (the
+      101), or `"diverse-train"`, `"diverse-test"`, `"eval-only"` (objects beyond tableware).
     - `camera`: a `CameraConfig` (resolution, field of view, distance, renderer).
     - `camera_ranges`: a `grasp_env.camera.CameraRanges` (distance 0.3-1.0 m, fov 30-80
       degrees, elevation 10-80 degrees, full azimuth, aim height 5-15 cm by default) to draw a

@@ -260,3 +260,17 @@ def test_refining_starts_from_a_critic_and_draws_extra_scenes(
         )
     with pytest.raises(ValueError, match="extra_fraction"):
         T.OutcomeTrainConfig(extra_fraction=1.0)
+
+
+def test_scene_categories_beyond_tableware_have_their_own_index(train_scenes):
+    import dataclasses
+
+    from critic.data import ALL_CATEGORIES, category_index
+    from grasp_env import CATEGORIES
+
+    assert ALL_CATEGORIES[: len(CATEGORIES)] == CATEGORIES  # Tables I/II's indices unchanged
+    assert ALL_CATEGORIES[category_index("box")] == "box"
+    assert ALL_CATEGORIES[category_index("kuka")] == "kuka"
+    assert ALL_CATEGORIES[category_index("something else")] == "custom"
+    other = dataclasses.replace(train_scenes, categories=["box"] * len(train_scenes.categories))
+    assert set(other.scene_category()) == {category_index("box")}
