@@ -193,7 +193,12 @@ def _label_test(world, demo_pose, demo_result, rng, preset, scene) -> _Grasps | 
 
 
 def _render_views(world: World, placement: np.ndarray, rng, preset, camera: CameraConfig):
-    """Views at every elevation, `views_per_elevation` stratified random azimuths each."""
+    """Views at every elevation, `views_per_elevation` stratified random azimuths each.
+
+    With `DatasetPreset.camera_ranges` each view draws its own distance, field of view, aim
+    height and aim offset (after the azimuth offset of its elevation, so a preset without
+    ranges draws exactly what it drew before ranges existed).
+    """
     world.restore()  # the settled scene, gripper parked out of view
     vpe = preset.views_per_elevation
     rows = []
@@ -201,7 +206,11 @@ def _render_views(world: World, placement: np.ndarray, rng, preset, camera: Came
         offset = rng.uniform(0.0, 360.0 / vpe)
         for k in range(vpe):
             azimuth = (offset + k * 360.0 / vpe) % 360.0
-            viewpoint = make_viewpoint(placement, camera, elevation, azimuth)
+            aim = placement
+            if preset.camera_ranges is not None:
+                camera, _, _, shift = preset.camera_ranges.draw(rng, preset.camera)
+                aim = placement + np.array([shift[0], shift[1], 0.0])
+            viewpoint = make_viewpoint(aim, camera, elevation, azimuth)
             view, proj = camera_matrices(viewpoint, camera)
             render_proj = render_projection_matrix(
                 proj, camera.width, camera.height, camera.renderer

@@ -16,7 +16,7 @@ import pathlib
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields
 
-from grasp_env.camera import ELEVATIONS_DEG, CameraConfig
+from grasp_env.camera import ELEVATIONS_DEG, CameraConfig, CameraRanges
 from grasp_env.gripper import GripperConfig
 from grasp_env.trial import PROTOCOLS
 from grasp_env.validation import positive_int
@@ -66,6 +66,12 @@ class DatasetPreset:
         gripper: The gripper the trials simulate and the demonstrators aim for (their widest
             section is `GripperConfig.max_grasp_width`). Defaults to `GripperConfig()`, the
             gripper every preset used before presets carried one.
+        camera_ranges: Render every view with its own camera drawn from these ranges
+            (`grasp_env.camera.CameraRanges`: distance, field of view, aim height and aim
+            offset), for a critic trained under camera variation. The elevations and the
+            stratified azimuths stay the preset's, so the data stays organised by elevation;
+            the ranges' own elevation and azimuth are not used. None (the default): every view
+            is the preset's `camera`, as before presets carried ranges.
     """
 
     name: str = "custom"
@@ -89,6 +95,7 @@ class DatasetPreset:
     max_scenes_per_demo: int = 6
     master_seed: int = 0
     gripper: GripperConfig = field(default_factory=GripperConfig)
+    camera_ranges: CameraRanges | None = None
 
     def __post_init__(self) -> None:
         from grasp_env.dataset.demonstrator import STYLES  # the style table lives there
@@ -124,6 +131,18 @@ class DatasetPreset:
         for key in ("grasps_per_demo", "test_successes_per_demo", "master_seed"):
             value = positive_int(f"DatasetPreset.{key}", getattr(self, key), minimum=0)
             object.__setattr__(self, key, value)
+        if self.camera_ranges is not None:
+            if not isinstance(self.camera_ranges, CameraRanges):
+                raise ValueError(
+                    "DatasetPreset.camera_ranges must be a CameraRanges or None, got "
+                    f"{type(self.camera_ranges).__name__}"
+                )
+            low, high = self.camera_ranges.distance
+            if not self.camera.near < low <= high < self.camera.far:
+                raise ValueError(
+                    f"DatasetPreset.camera_ranges.distance {self.camera_ranges.distance} must lie "
+                    f"within the camera's (near, far) = ({self.camera.near}, {self.camera.far})"
+                )
         if not isinstance(self.gripper, GripperConfig):
             raise ValueError(
                 f"DatasetPreset.gripper must be a GripperConfig, got {type(self.gripper).__name__}"
@@ -188,6 +207,8 @@ class DatasetPreset:
             data["perturbation_scales"] = tuple(tuple(s) for s in data["perturbation_scales"])
         if isinstance(data.get("gripper"), Mapping):
             data["gripper"] = GripperConfig.from_dict(data["gripper"])
+        if isinstance(data.get("camera_ranges"), Mapping):
+            data["camera_ranges"] = CameraRanges.from_dict(data["camera_ranges"])
         try:
             return cls(**data)
         except TypeError as err:

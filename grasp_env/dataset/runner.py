@@ -64,13 +64,16 @@ _ENTRY_KEYS = (
 def preset_digest(preset: DatasetPreset) -> str:
     """sha256 of the preset's canonical JSON.
 
-    The default gripper is left out of it: presets did not carry a gripper before, and their
-    data was made with the default one, so their datasets keep their digest (and resume). Any
-    other gripper enters the digest: it makes another dataset.
+    The default gripper and absent camera ranges are left out of it: presets did not carry
+    them before, and their data was made with the default gripper and one camera, so their
+    datasets keep their digest (and resume). Any other gripper or any ranges enter the digest:
+    they make another dataset.
     """
     data = preset.to_dict()
     if preset.gripper == GripperConfig():
         del data["gripper"]
+    if preset.camera_ranges is None:  # as the gripper: presets had no ranges before
+        del data["camera_ranges"]
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
@@ -202,7 +205,7 @@ def _manifest(preset: DatasetPreset, units: list[WorkUnit], entries: dict[int, d
         key: sum(e[key] for e in entries.values())
         for key in ("n_grasps", "n_scenes", "n_views", "n_success")
     }
-    return {
+    manifest = {
         "format_version": FORMAT_VERSION,
         "generator_version": GENERATOR_VERSION,
         "preset": preset.to_dict(),
@@ -216,6 +219,9 @@ def _manifest(preset: DatasetPreset, units: list[WorkUnit], entries: dict[int, d
         "totals": totals,
         "digest": dataset_digest(entries),
     }
+    if preset.camera_ranges is not None:  # recorded only where there are any, as new data
+        manifest["camera_ranges"] = preset.camera_ranges.to_dict()
+    return manifest
 
 
 def generate_dataset(

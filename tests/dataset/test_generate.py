@@ -1,6 +1,7 @@
 import json
 
 import numpy as np
+import pytest
 
 from grasp_env.camera import CameraConfig
 from grasp_env.dataset.presets import DatasetPreset
@@ -116,3 +117,26 @@ def test_a_unit_with_a_6_cm_gripper(tiny_preset_dict):
     assert g["success"][g["is_demo"]].all()
     opened = g["preshape_opening_m"][g["outcome"] != OUTCOMES.index("collision")]
     assert opened.size and opened.max() <= 0.06 + 1e-6
+
+
+def test_a_unit_rendered_under_camera_ranges(tiny_preset_dict):
+    from grasp_env.camera import CameraRanges, intrinsic_cv
+    from grasp_env.dataset.generate import run_unit
+    from grasp_env.dataset.runner import preset_digest
+
+    ranges = CameraRanges(distance=(0.4, 0.8), fov_deg=(35.0, 70.0), aim_offset=0.02)
+    base = {**tiny_preset_dict, "demos_per_unit": 1, "grasps_per_demo": 2}
+    preset = DatasetPreset.from_dict({**base, "camera_ranges": ranges.to_dict()})
+    plain = DatasetPreset.from_dict(base)
+    assert preset.camera_ranges == ranges and plain.camera_ranges is None
+    assert preset_digest(preset) != preset_digest(plain)
+    unit = plan_units(preset)[0]
+    data = run_unit(preset, unit, preset.master_seed)
+    views = data.views
+    fy = np.array([intrinsic_cv(p, 128, 128)[1, 1] for p in views["projection_matrix"]])
+    fov = np.degrees(2 * np.arctan(64.0 / fy))
+    assert ((fov > 35.0 - 1e-3) & (fov < 70.0 + 1e-3)).all() and np.ptp(fov) > 1.0
+    assert all(m.sum() > 20 for m in views["mask"])  # every view still shows the object
+    np.testing.assert_allclose(sorted(set(views["elevation_deg"])), preset.elevations_deg)
+    with pytest.raises(ValueError, match="camera_ranges.distance"):
+        DatasetPreset(camera_ranges=CameraRanges(distance=(0.05, 0.8)))
