@@ -121,8 +121,9 @@ class GraspCritic:
         self.kind: str = meta["kind"]
         self._cache_key: bytes | None = None
         self._cache: tuple[dict, dict] | None = None
-        self.aim = "view"
-        """Where the critic's camera aims (`critic.views.AIMS`): ``"view"`` or ``"content"``."""
+        self.aim = str(meta.get("train_config", {}).get("aim", "view"))
+        """Where the critic's camera aims (`critic.views.AIMS`): as it was trained (``"view"``
+        for the shipped critics); ``"content"`` for cameras not aimed at the object."""
 
     def __repr__(self) -> str:
         return f"GraspCritic(kind={self.kind!r}, device={str(self.device)!r})"

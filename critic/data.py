@@ -27,6 +27,7 @@ from tqdm import tqdm
 
 from critic.checkpoint import config_to_dict, read_torch_dict, save_torch_atomic
 from critic.inputs import IMAGE_SIZE, PIXEL_OFFSET, PIXEL_STRIDE, prepare_views
+from critic.views import AIMS, to_critic_camera
 from grasp_env.camera import CameraConfig
 from grasp_env.dataset import load_shard
 from grasp_env.dataset.storage import dataset_digest, read_manifest
@@ -152,7 +153,7 @@ def _group_by(keys: np.ndarray, n: int) -> list[np.ndarray]:
     return [order[bounds[i] : bounds[i + 1]] for i in range(n)]
 
 
-def _cache_key(digest: str, split: str, elevations, objects) -> str:
+def _cache_key(digest: str, split: str, elevations, objects, resample: str | None) -> str:
     spec = {
         "digest": digest,
         "split": split,
@@ -161,6 +162,8 @@ def _cache_key(digest: str, split: str, elevations, objects) -> str:
         "version": PACK_VERSION,
         "image_size": IMAGE_SIZE,
     }
+    if resample is not None:  # only then: every pack made before resampling keeps its key
+        spec["resampled_aim"] = resample
     return hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -172,8 +175,14 @@ def pack_scenes(
     cache: bool = True,
     allow_incomplete: bool = False,
     progress: bool = True,
+    aim: str = "view",
 ) -> SceneSet:
     """Pack a dataset's scenes for the critic (cached beside the dataset).
+
+    Views rendered with other cameras than the dataset's own (a preset with `camera_ranges`),
+    or any view when ``aim="content"``, are first resampled into the dataset's camera the way
+    the critic resamples an observation (`critic.views.to_critic_camera`), so training sees
+    what scoring will see.
 
     Args:
         root: The dataset folder (as written by ``vrgrasp dataset generate``).
@@ -183,6 +192,7 @@ def pack_scenes(
         cache: Read and write ``root/critic_cache/``.
         allow_incomplete: Pack the finished units of an unfinished dataset.
         progress: Show a progress bar.
+        aim: Where the resampled views aim (`critic.views.AIMS`).
 
     Returns:
         The scenes.
@@ -208,7 +218,12 @@ def pack_scenes(
     if not entries:
         raise ValueError(f"{root} holds no {split!r} units for objects={objects}")
     digest = dataset_digest(entries)
-    path = root / "critic_cache" / f"{split}-{_cache_key(digest, split, elevations, objects)}.pt"
+    rig = dataset_rig(manifest)
+    resample = aim if aim != "view" or manifest.get("camera_ranges") else None
+    if aim not in AIMS:
+        raise ValueError(f"aim must be one of {AIMS}, got {aim!r}")
+    key = _cache_key(digest, split, elevations, objects, resample)
+    path = root / "critic_cache" / f"{split}-{key}.pt"
     scenes = None
     if cache and path.is_file():
         try:
@@ -216,11 +231,12 @@ def pack_scenes(
         except ValueError:  # an unreadable, stale or foreign cache is rebuilt from the shards
             path.unlink(missing_ok=True)
     if scenes is None:
-        scenes = _pack(root, entries, elevations, digest, progress)
+        camera = CameraConfig(**rig["camera"]) if resample else None
+        scenes = _pack(root, entries, elevations, digest, progress, camera, resample)
         scenes.meta = {"split": split, "elevations": elevations, "units": len(entries)}
         if cache:
             save_torch_atomic(_to_state(scenes), path)
-    scenes.meta.update(dataset_rig(manifest))
+    scenes.meta.update(rig, aim=aim)
     return scenes
 
 
@@ -243,7 +259,38 @@ def dataset_rig(manifest: dict) -> dict[str, dict]:
     }
 
 
-def _pack(root, entries, elevations, digest, progress) -> SceneSet:
+def _resampled(views: dict, keep: np.ndarray, camera: CameraConfig, aim: str) -> dict:
+    """The kept views, each resampled into `camera` (`critic.views.to_critic_camera`)."""
+    out: dict[str, list] = {k: [] for k in ("rgb", "depth", "mask", "view", "projection")}
+    for i in np.flatnonzero(keep):
+        view = to_critic_camera(
+            {
+                "rgb": views["rgb"][i],
+                "depth": views["depth"][i],
+                "mask": views["mask"][i],
+                "view_matrix": views["view_matrix"][i],
+                "projection_matrix": views["projection_matrix"][i],
+            },
+            camera,
+            aim,
+        )
+        out["rgb"].append(view["rgb"])
+        out["depth"].append(np.asarray(view["depth"]).reshape(camera.height, camera.width))
+        out["mask"].append(np.asarray(view["mask"]).reshape(camera.height, camera.width))
+        out["view"].append(view["view_matrix"])
+        out["projection"].append(view["projection_matrix"])
+    return {k: np.stack(v) for k, v in out.items()}
+
+
+def _pack(
+    root,
+    entries,
+    elevations,
+    digest,
+    progress,
+    camera: CameraConfig | None = None,
+    aim: str | None = None,
+) -> SceneSet:
     lists: dict[str, list] = {k: [] for k in _ARRAYS}
     objects: list[str] = []
     categories: list[str] = []
@@ -260,14 +307,22 @@ def _pack(root, entries, elevations, digest, progress) -> SceneSet:
         if elevations is not None:
             keep = np.isclose(views["elevation_deg"][:, None], np.asarray(elevations)[None]).any(1)
         height, width = views["depth"].shape[1:3]
-        rgb, depth, mask = prepare_views(
-            views["rgb"][keep], views["depth"][keep], views["mask"][keep]
-        )
+        kept = {
+            "rgb": views["rgb"][keep],
+            "depth": views["depth"][keep],
+            "mask": views["mask"][keep],
+            "view": views["view_matrix"][keep],
+            "projection": views["projection_matrix"][keep],
+        }
+        if camera is not None:
+            kept = _resampled(views, keep, camera, aim)
+            height, width = camera.height, camera.width
+        rgb, depth, mask = prepare_views(kept["rgb"], kept["depth"], kept["mask"])
         lists["rgb"].append(rgb)
         lists["depth"].append(depth)
         lists["mask"].append(mask)
-        lists["view_matrix"].append(views["view_matrix"][keep].astype(np.float32))
-        lists["projection_matrix"].append(views["projection_matrix"][keep].astype(np.float32))
+        lists["view_matrix"].append(kept["view"].astype(np.float32))
+        lists["projection_matrix"].append(kept["projection"].astype(np.float32))
         lists["view_elevation"].append(views["elevation_deg"][keep].astype(np.float32))
         lists["view_scene"].append(views["scene"][keep].astype(np.int64) + n_scenes)
         s = len(scenes_g["object_pose"])

@@ -91,6 +91,8 @@ class ShapeTrainConfig:
         checkpoint_every: Steps between checkpoints.
         log_every: Steps between logged metrics.
         allow_incomplete: Train on the finished units of an unfinished dataset.
+        aim: Where views from other cameras are resampled to (`critic.data.pack_scenes`,
+            `critic.views.AIMS`); the trained critic scores with the same aim.
         model: The shape network.
     """
 
@@ -109,6 +111,7 @@ class ShapeTrainConfig:
     checkpoint_every: int = 100
     log_every: int = 10
     allow_incomplete: bool = False
+    aim: str = "view"
     model: ShapeConfig = field(default_factory=ShapeConfig)
 
 
@@ -143,6 +146,8 @@ class OutcomeTrainConfig:
         extra_data: Scene folders (`critic.data.add_scene_part`, e.g. grasps a planner chose
             and the simulator labelled: ``vrgrasp agents mine``) trained on beside `data`.
         extra_fraction: Share of each batch's scenes drawn from `extra_data`, in (0, 1).
+        aim: Where views from other cameras are resampled to (`critic.data.pack_scenes`,
+            `critic.views.AIMS`); the trained critic scores with the same aim.
         model: The outcome network.
     """
 
@@ -167,6 +172,7 @@ class OutcomeTrainConfig:
     init: str | None = None
     extra_data: tuple[str, ...] = ()
     extra_fraction: float = 0.5
+    aim: str = "view"
     model: OutcomeConfig = field(default_factory=OutcomeConfig)
 
     def __post_init__(self) -> None:
@@ -405,7 +411,7 @@ def _resume(run: _Run, path: pathlib.Path, world: int) -> _State:
     if not path.is_file():
         return _State()
     ckpt = load_checkpoint(path)
-    if not _same_run(ckpt["train_config"], config_to_dict(run.config)) or (
+    if not _same_run(ckpt["train_config"], config_to_dict(run.config), run.config) or (
         ckpt["world_size"] != world
     ):
         raise ValueError(
@@ -432,15 +438,20 @@ def _resume(run: _Run, path: pathlib.Path, world: int) -> _State:
     )
 
 
-def _same_run(recorded: dict, wanted: dict) -> bool:
+def _same_run(recorded: dict, wanted: dict, config: object) -> bool:
     """Whether a checkpoint continues into this run: everything but `steps` must match.
 
     The learning rate is constant and every batch depends only on (seed, step, rank), so a run
-    extended from N to M steps ends where an unbroken M-step run would.
+    extended from N to M steps ends where an unbroken M-step run would. A field the checkpoint
+    predates counts as matching where this run leaves it at its default.
     """
-    return {k: v for k, v in recorded.items() if k != "steps"} == {
-        k: v for k, v in wanted.items() if k != "steps"
+    defaults = config_to_dict(type(config)())
+    wanted = {
+        k: v
+        for k, v in wanted.items()
+        if k != "steps" and not (k not in recorded and v == defaults.get(k))
     }
+    return {k: v for k, v in recorded.items() if k != "steps"} == wanted
 
 
 class _Logger:
@@ -589,6 +600,7 @@ def _load_scenes(config: ShapeTrainConfig | OutcomeTrainConfig, progress: bool) 
         config.elevations,
         allow_incomplete=config.allow_incomplete,
         progress=progress and rank == 0,
+        aim=config.aim,
     )
     if dist.is_initialized() and rank == 0:
         dist.barrier()

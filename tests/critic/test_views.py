@@ -82,3 +82,37 @@ def test_bad_input_is_refused(reference):
 
         view = look_at_view_matrix(eye_at_target, eye_at_target + [0.1, 0, -0.1])
         virtual_camera(view, np.zeros(3), TRAINED)
+
+
+def test_a_dataset_under_camera_ranges_packs_into_the_critics_camera(tmp_path):
+    import json
+
+    from critic.data import pack_scenes
+    from grasp_env.camera import CameraRanges
+    from grasp_env.dataset.runner import generate_dataset
+
+    preset = {
+        "name": "ranges-tiny",
+        "objects": ["bottle_00", "mug_00"],
+        "styles": ["top_down"],
+        "demos_per_unit": 1,
+        "grasps_per_demo": 4,
+        "views_per_elevation": 1,
+        "candidate_samples": 800,
+        "camera_ranges": CameraRanges(
+            distance=(0.4, 0.8), fov_deg=(35.0, 70.0), target_height=(0.05, 0.13)
+        ).to_dict(),
+    }
+    (tmp_path / "p.json").write_text(json.dumps(preset))
+    generate_dataset(tmp_path / "p.json", tmp_path / "ds", workers=1, progress=False)
+    scenes = pack_scenes(tmp_path / "ds", "train", progress=False, aim="content")
+    assert scenes.rgb.shape[1:] == (3, 64, 64) and scenes.meta["aim"] == "content"
+    assert (scenes.width, scenes.height) == (128, 128)
+    fovs = []
+    for proj in scenes.projection_matrix.numpy():
+        fovs.append(np.degrees(2 * np.arctan(1.0 / proj[5])))
+    # every view is the trained 45-degree camera zoomed to the trained distance
+    assert all(20.0 < f < 60.0 for f in fovs) and np.ptp(fovs) > 1.0
+    assert (scenes.mask.flatten(1).sum(1) > 10).all()  # every view still shows the object
+    with pytest.raises(ValueError, match="aim must be one of"):
+        pack_scenes(tmp_path / "ds", "train", progress=False, aim="centre")
