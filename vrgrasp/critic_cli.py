@@ -24,6 +24,12 @@ def _common(p: argparse.ArgumentParser, out_default: str) -> None:
     p.add_argument(
         "--allow-incomplete", action="store_true", help="use an unfinished dataset's units"
     )
+    p.add_argument(
+        "--aim",
+        choices=["view", "content"],
+        default=None,
+        help="where views of other cameras are resampled to (default: view)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -36,7 +42,7 @@ def _overrides(args: argparse.Namespace, names: tuple[str, ...]) -> dict:
     return out
 
 
-_TRAIN_KEYS = ("steps", "batch_scenes", "lr", "seed", "checkpoint_every")
+_TRAIN_KEYS = ("steps", "batch_scenes", "lr", "seed", "checkpoint_every", "aim")
 
 
 def _train_shape(args: argparse.Namespace) -> int:
