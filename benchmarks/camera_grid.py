@@ -11,6 +11,9 @@ not depend on what else runs on the machine (every plan is seeded).
     python benchmarks/camera_grid.py --out docs/benchmarks/camera_grid.json   # ~10 minutes
     python benchmarks/camera_grid.py --episodes 21 --cameras default fov-60   # a quick look
 
+With ``aim="content"`` each row also reports how far the content aim's placement point (the
+visible points' bounding-box centre) and, for comparison, their centroid lie from the true one.
+
 Prints the JSON and a one-line summary.
 """
 
@@ -20,6 +23,7 @@ import argparse
 import sys
 import time
 
+import numpy as np
 from _report import emit  # benchmarks/ is the script's folder, first on sys.path
 
 CAMERAS: dict[str, dict] = {
@@ -44,20 +48,36 @@ def run_camera(name: str, planner_name: str, aim: str, episodes: int, progress: 
     import grasp_env  # noqa: F401 - registers VRGrasp-v0
     from agents import planners
     from agents.evaluation import episode_set, run_episodes, summarize
-    from grasp_env.camera import CameraConfig
+    from critic.views import content_placement
+    from grasp_env.camera import CameraConfig, backproject_depth
 
     planner = planners.build(planner_name, seed=0)
     planner.scorer.aim = aim
     env = gym.make("VRGrasp-v0", camera=CameraConfig(**CAMERAS[name]))
+    errors: dict[str, list[float]] = {"box_centre": [], "centroid": []}
+
+    def placement_errors(_, obs) -> None:  # how far the content aim's estimates are off
+        truth = np.asarray(env.unwrapped.placement_point)[:2]
+        points = backproject_depth(
+            obs["depth"], obs["view_matrix"], obs["projection_matrix"], obs["mask"]
+        )
+        errors["box_centre"].append(np.linalg.norm(content_placement(obs)[:2] - truth))
+        errors["centroid"].append(np.linalg.norm(points[:, :2].mean(axis=0) - truth))
+
     start = time.perf_counter()
     try:
         results = run_episodes(
-            env, planner, episode_set("test", episodes, seed=0), progress, desc=f"{name} {aim}"
+            env,
+            planner,
+            episode_set("test", episodes, seed=0),
+            progress,
+            desc=f"{name} {aim}",
+            after_step=placement_errors if aim == "content" else None,
         )
     finally:
         env.close()
     summary = summarize(results)
-    return {
+    row = {
         "camera": CAMERAS[name],
         "aim": aim,
         "episodes": summary["episodes"],
@@ -67,6 +87,12 @@ def run_camera(name: str, planner_name: str, aim: str, episodes: int, progress: 
         "by_category": {k: v["success"] for k, v in summary["by_category"].items()},
         "wall_s": round(time.perf_counter() - start, 1),
     }
+    if aim == "content":
+        row["placement_error_mm"] = {
+            k: {"median": 1000 * float(np.median(v)), "p90": 1000 * float(np.percentile(v, 90))}
+            for k, v in errors.items()
+        }
+    return row
 
 
 def main(argv: list[str] | None = None) -> int:

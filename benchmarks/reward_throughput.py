@@ -23,7 +23,7 @@ import numpy as np
 from _report import emit  # benchmarks/ is the script's folder, first on sys.path
 
 
-def _time(env, episodes: int, seed: int) -> float:
+def seconds_per_random_episode(env, episodes: int, seed: int) -> float:
     """Seconds per episode (median over the round's episodes) of random actions."""
     env.action_space.seed(seed)
     times = []
@@ -55,11 +55,11 @@ def main(argv: list[str] | None = None) -> int:
         "critic baseline": gym.make("VRGraspCritic-v0", critic="baseline"),
     }
     for env in envs.values():  # warm-up: object meshes cached, torch initialized
-        _time(env, 5, 10_000)
+        seconds_per_random_episode(env, 5, 10_000)
     rounds: dict[str, list[float]] = {name: [] for name in envs}
     for r in range(args.rounds):
         for name, env in envs.items():
-            rounds[name].append(_time(env, args.episodes, 1000 * r))
+            rounds[name].append(seconds_per_random_episode(env, args.episodes, 1000 * r))
     for env in envs.values():
         env.close()
     rows = {

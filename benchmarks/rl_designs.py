@@ -23,11 +23,11 @@ import json
 import os
 import pathlib
 import sys
-import time
 
 import numpy as np
 from _machine import machine_info, recorded_command, stdout_to_stderr
 from _report import emit  # benchmarks/ is the script's folder, first on sys.path
+from reward_throughput import seconds_per_random_episode
 
 
 def _random_success(design: str, episodes, progress: bool) -> dict:
@@ -45,18 +45,6 @@ def _random_success(design: str, episodes, progress: bool) -> dict:
     return {k: summary[k] for k in ("episodes", "success", "ci95", "outcomes", "by_category")}
 
 
-def _seconds_per_episode(env, episodes: int, seed: int) -> float:
-    """Median seconds of a reset and one random-action step."""
-    env.action_space.seed(seed)
-    times = []
-    for k in range(episodes):
-        start = time.perf_counter()
-        env.reset(seed=seed + k)
-        env.step(env.action_space.sample())
-        times.append(time.perf_counter() - start)
-    return float(np.median(times))
-
-
 def _throughput(designs, episodes: int, rounds: int) -> dict:
     from agents.rl import RLConfig, make_env
 
@@ -67,11 +55,11 @@ def _throughput(designs, episodes: int, rounds: int) -> dict:
     }
     try:
         for env in envs.values():  # warm-up: meshes cached
-            _seconds_per_episode(env, 3, 10_000)
+            seconds_per_random_episode(env, 3, 10_000)
         times: dict = {key: [] for key in envs}
         for r in range(rounds):  # alternating rows, so they share the machine's state
             for key, env in envs.items():
-                times[key].append(_seconds_per_episode(env, episodes, 1000 * r))
+                times[key].append(seconds_per_random_episode(env, episodes, 1000 * r))
     finally:
         for env in envs.values():
             env.close()

@@ -218,10 +218,10 @@ def pack_scenes(
     if not entries:
         raise ValueError(f"{root} holds no {split!r} units for objects={objects}")
     digest = dataset_digest(entries)
-    rig = dataset_rig(manifest)
-    resample = aim if aim != "view" or manifest.get("camera_ranges") else None
     if aim not in AIMS:
         raise ValueError(f"aim must be one of {AIMS}, got {aim!r}")
+    rig = dataset_rig(manifest)
+    resample = aim if aim != "view" or manifest.get("camera_ranges") else None
     key = _cache_key(digest, split, elevations, objects, resample)
     path = root / "critic_cache" / f"{split}-{key}.pt"
     scenes = None
@@ -307,14 +307,15 @@ def _pack(
         if elevations is not None:
             keep = np.isclose(views["elevation_deg"][:, None], np.asarray(elevations)[None]).any(1)
         height, width = views["depth"].shape[1:3]
-        kept = {
-            "rgb": views["rgb"][keep],
-            "depth": views["depth"][keep],
-            "mask": views["mask"][keep],
-            "view": views["view_matrix"][keep],
-            "projection": views["projection_matrix"][keep],
-        }
-        if camera is not None:
+        if camera is None:
+            kept = {
+                "rgb": views["rgb"][keep],
+                "depth": views["depth"][keep],
+                "mask": views["mask"][keep],
+                "view": views["view_matrix"][keep],
+                "projection": views["projection_matrix"][keep],
+            }
+        else:
             kept = _resampled(views, keep, camera, aim)
             height, width = camera.height, camera.width
         rgb, depth, mask = prepare_views(kept["rgb"], kept["depth"], kept["mask"])

@@ -49,7 +49,7 @@ from grasp_env.camera import (
 )
 from grasp_env.observation import check_observation
 
-__all__ = ["AIMS", "virtual_camera", "to_critic_camera"]
+__all__ = ["AIMS", "content_placement", "to_critic_camera", "virtual_camera"]
 
 AIMS: tuple[str, ...] = ("view", "content")
 """Where the virtual camera aims (see the module doc)."""
@@ -60,6 +60,23 @@ _MATRIX_TOLERANCE = 1e-6  # matrices this close count as the trained camera's
 def _placement(obs: dict[str, np.ndarray], camera: CameraConfig, aim: str) -> np.ndarray:
     if aim == "view":
         return placement_from_view(obs["view_matrix"], camera.target_height)
+    return content_placement(obs)
+
+
+def content_placement(observation: Mapping) -> np.ndarray:
+    """The placement point ``aim="content"`` finds: the visible points' bounding-box centre.
+
+    Args:
+        observation: An observation dict (any camera).
+
+    Returns:
+        (3,) float64: the centre of the horizontal bounding box of the object's back-projected
+        points, on the table (z = 0), world, metres.
+
+    Raises:
+        ValueError: for a malformed observation or one that shows no object.
+    """
+    obs = check_observation(observation)
     points = backproject_depth(
         obs["depth"], obs["view_matrix"], obs["projection_matrix"], obs["mask"]
     )

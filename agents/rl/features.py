@@ -70,6 +70,21 @@ def _layout(key: str, space: spaces.Space, channels: int) -> str:
     )
 
 
+def _image_cnn(channels: int) -> nn.Sequential:
+    """Four stride-2 convolutions (16, 32, 64, 64 channels), flattened: both layouts' CNN."""
+    return nn.Sequential(
+        nn.Conv2d(channels, 16, 5, stride=2, padding=2),
+        nn.ReLU(),
+        nn.Conv2d(16, 32, 3, stride=2, padding=1),
+        nn.ReLU(),
+        nn.Conv2d(32, 64, 3, stride=2, padding=1),
+        nn.ReLU(),
+        nn.Conv2d(64, 64, 3, stride=2, padding=1),
+        nn.ReLU(),
+        nn.Flatten(),
+    )
+
+
 class GraspFeatures(BaseFeaturesExtractor):
     """A small CNN over the observation's image, concatenated with an MLP over its vectors.
 
@@ -127,17 +142,7 @@ class GraspFeatures(BaseFeaturesExtractor):
             if observation_space[key].shape != (16,):
                 raise ValueError(f"{key!r} must be (16,), got {observation_space[key].shape}")
         self.image_size = int(image_size)
-        self.cnn = nn.Sequential(
-            nn.Conv2d(5, 16, 5, stride=2, padding=2),
-            nn.ReLU(),
-            nn.Conv2d(16, 32, 3, stride=2, padding=1),
-            nn.ReLU(),
-            nn.Conv2d(32, 64, 3, stride=2, padding=1),
-            nn.ReLU(),
-            nn.Conv2d(64, 64, 3, stride=2, padding=1),
-            nn.ReLU(),
-            nn.Flatten(),
-        )
+        self.cnn = _image_cnn(5)
         with torch.no_grad():
             n_cnn = self.cnn(torch.zeros(1, 5, self.image_size, self.image_size)).shape[1]
         self.matrices = nn.Sequential(nn.Linear(32, 64), nn.ReLU(), nn.Linear(64, 64), nn.ReLU())
@@ -154,17 +159,7 @@ class GraspFeatures(BaseFeaturesExtractor):
                     f"{key!r} must be ({len(scale)},), got {observation_space[key].shape}"
                 )
         self.image_size = int(image_size)
-        self.cnn = nn.Sequential(
-            nn.Conv2d(len(channels), 16, 5, stride=2, padding=2),
-            nn.ReLU(),
-            nn.Conv2d(16, 32, 3, stride=2, padding=1),
-            nn.ReLU(),
-            nn.Conv2d(32, 64, 3, stride=2, padding=1),
-            nn.ReLU(),
-            nn.Conv2d(64, 64, 3, stride=2, padding=1),
-            nn.ReLU(),
-            nn.Flatten(),
-        )
+        self.cnn = _image_cnn(len(channels))
         with torch.no_grad():
             size = (1, len(channels), self.image_size, self.image_size)
             n_cnn = self.cnn(torch.zeros(size)).shape[1]
