@@ -82,24 +82,30 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _eval(args: argparse.Namespace) -> int:
+def _episodes_of(policy: Any, split: str, episodes: int, seed: int, quiet: bool) -> dict:
+    """`agents.evaluation.summarize` of a policy on a seeded episode set, in its own env."""
     import gymnasium as gym
 
     import grasp_env  # noqa: F401 - registers VRGrasp-v0
     from agents.evaluation import episode_set, run_episodes, summarize
-    from agents.rl import load_policy
 
-    # Before any episode: a bad path fails at once.
-    policy = load_policy(args.model_dir, algo=args.algo)
-    episodes = episode_set(args.split, args.episodes, seed=args.seed)
+    episodes_set = episode_set(split, episodes, seed=seed)
     # A design's action and a compact observation only make sense in the policy's own env.
     full = (policy.config.design, policy.config.observation) == ("full", "full")
     env = gym.make("VRGrasp-v0") if full else policy.make_env()
     try:
-        results = run_episodes(env, policy, episodes, progress=not args.quiet, desc="rl eval")
+        results = run_episodes(env, policy, episodes_set, progress=not quiet, desc="rl eval")
     finally:
         env.close()
-    summary = summarize(results)
+    return summarize(results)
+
+
+def _eval(args: argparse.Namespace) -> int:
+    from agents.rl import load_policy
+
+    # Before any episode: a bad path fails at once.
+    policy = load_policy(args.model_dir, algo=args.algo)
+    summary = _episodes_of(policy, args.split, args.episodes, args.seed, args.quiet)
     report = {
         "model": str(args.model_dir),
         "algo": policy.algo,
@@ -125,13 +131,31 @@ def _eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _ship(args: argparse.Namespace) -> int:
+    from agents.rl import load_policy, ship
+    from agents.rl.shipped import POLICIES_DIR
+
+    policy = load_policy(args.run)
+    # The card's episodes: the novel objects, seed 1 (runs are compared on seed 0's).
+    summary = _episodes_of(policy, "test", 252, 1, args.quiet)
+    folder = ship(args.run, args.name, summary, args.notes, args.out_dir or POLICIES_DIR)
+    low, high = summary["ci95"]
+    print(
+        f"shipped {args.name} in {folder}: {100 * summary['success']:.1f} % "
+        f"(95 % CI {100 * low:.1f}-{100 * high:.1f}) over {summary['episodes']} novel episodes"
+    )
+    return 0
+
+
 def add_rl(sub) -> None:
     """Add the ``rl`` subcommands to the `vrgrasp` parser."""
     rl = sub.add_parser("rl", help="stable-baselines3 baselines (PPO, SAC)").add_subparsers(
         dest="rl_command", required=True
     )
     train = rl.add_parser("train", help="train PPO, SAC, ... (resumable with --resume)")
-    train.add_argument("--algo", default="ppo", help="a registered algorithm: ppo (default), sac")
+    train.add_argument(
+        "--algo", default="ppo", help="a registered algorithm: ppo (default), sac, qtopt"
+    )
     train.add_argument("--reward", choices=["sim", "critic"], default="sim")
     train.add_argument("--steps", type=int, required=True, help="env steps (= episodes)")
     train.add_argument(
@@ -159,9 +183,10 @@ def add_rl(sub) -> None:
     )
     train.add_argument(
         "--observation",
-        choices=["full", "compact"],
+        choices=["full", "compact", "heightmap"],
         default=None,
-        help="full (VRGrasp-v0's images, default) or compact (64x64 depth crop + camera)",
+        help="full (VRGrasp-v0's images, default), compact (64x64 depth crop + camera) or "
+        "heightmap (64x64 top-down height map in the object frame; qtopt reads it)",
     )
     train.add_argument("--checkpoint-every", type=int, default=None, help="env steps")
     train.add_argument(
@@ -185,3 +210,14 @@ def add_rl(sub) -> None:
     evaluate.add_argument("--seed", type=int, default=0, help="which episode set")
     evaluate.add_argument("--quiet", action="store_true", help="no progress bar")
     evaluate.set_defaults(func=_eval)
+
+    ship = rl.add_parser(
+        "ship",
+        help="make a finished run a shipped policy (agents/rl/policies/NAME) with its card",
+    )
+    ship.add_argument("run", help="run folder (model.zip and config.json)")
+    ship.add_argument("--name", required=True, help="shipped name, e.g. qtopt-top-down")
+    ship.add_argument("--notes", default="", help="a line for the card: how the run was chosen")
+    ship.add_argument("--out-dir", default=None, help="default: the package's agents/rl/policies")
+    ship.add_argument("--quiet", action="store_true", help="no progress bar")
+    ship.set_defaults(func=_ship)

@@ -77,6 +77,7 @@ from agents.rl.episodes import RandomPolicy
 from agents.rl.features import DEPTH_CENTER_M, DEPTH_SCALE_M, GraspFeatures
 from agents.rl.policy import RLPolicy, load_policy
 from agents.rl.records import FORMAT
+from agents.rl.shipped import SHIPPED, ship, shipped_card
 from agents.rl.training import START_METHOD, make_env, make_vec_env, train
 
 __all__ = [
@@ -94,6 +95,7 @@ __all__ = [
     "GraspFeatures",
     "OneStepReplayBuffer",
     "RLConfig",
+    "SHIPPED",
     "RandomPolicy",
     "RLPolicy",
     "algorithm_names",
@@ -102,5 +104,7 @@ __all__ = [
     "make_env",
     "make_vec_env",
     "register_algorithm",
+    "ship",
+    "shipped_card",
     "train",
 ]

@@ -30,6 +30,7 @@ from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from agents.rl.buffers import OneStepReplayBuffer
+from agents.rl.qtopt import ACTION_SIZES, QTOpt
 from grasp_env.validation import positive_int
 
 __all__ = [
@@ -119,12 +120,20 @@ class Algorithm:
             ``cls``'s parameters except `RESERVED_KWARGS`. Defaults to none.
         check (Check | None): Extra checks of the effective settings and ``n_envs`` (raising
             ValueError). Defaults to None.
+        features (bool): Whether the policy reads observations through a features extractor
+            (SB3's ``features_extractor_class``): a run then gives it `GraspFeatures`. False for
+            a policy with its own network (`QTOpt`). Defaults to True.
+        designs (tuple[str, ...] | None): The action designs it acts in; None: any.
+        observations (tuple[str, ...] | None): The observations it reads; None: any.
     """
 
     name: str
     cls: type[BaseAlgorithm]
     kwargs: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     check: Check | None = None
+    features: bool = True
+    designs: tuple[str, ...] | None = None
+    observations: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not re.fullmatch(r"[a-z][a-z0-9_-]*", self.name):
@@ -189,6 +198,14 @@ def _check_ppo(settings: Mapping[str, Any], n_envs: int) -> None:
         raise ValueError(f"ppo needs n_steps * n_envs > 1, got {n_steps} * {n_envs}")
 
 
+def _check_qtopt(settings: Mapping[str, Any], n_envs: int) -> None:
+    if settings.get("gamma", 0.0) != 0.0:
+        raise ValueError(
+            "qtopt setting gamma must be 0: it learns one-step episodes (the target is the "
+            f"reward), got {settings['gamma']!r}"
+        )
+
+
 _REGISTRY: dict[str, Algorithm] = {}
 
 
@@ -199,6 +216,9 @@ def register_algorithm(
     check: Check | None = None,
     *,
     replace: bool = False,
+    features: bool = True,
+    designs: tuple[str, ...] | None = None,
+    observations: tuple[str, ...] | None = None,
 ) -> Algorithm:
     """Make an SB3 algorithm available to `RLConfig`, `train` and `load_policy` by name.
 
@@ -208,6 +228,10 @@ def register_algorithm(
         kwargs: Its settings on top of `COMMON_KWARGS`. Defaults to SB3's own defaults.
         check: Extra checks of the effective settings (`Algorithm.check`). Defaults to None.
         replace: Replace an entry of the same name. Defaults to False.
+        features: Whether its policy takes a features extractor (`Algorithm.features`).
+            Defaults to True.
+        designs: The action designs it acts in (`Algorithm.designs`). Defaults to any.
+        observations: The observations it reads (`Algorithm.observations`). Defaults to any.
 
     Returns:
         The registered entry.
@@ -216,7 +240,7 @@ def register_algorithm(
         ValueError: If ``name`` is taken (and ``replace`` is false), or the settings are bad.
         TypeError: If ``cls`` is not an SB3 algorithm class.
     """
-    algorithm = Algorithm(name, cls, kwargs or {}, check)
+    algorithm = Algorithm(name, cls, kwargs or {}, check, features, designs, observations)
     if name in _REGISTRY and not replace:
         raise ValueError(f"algorithm {name!r} is registered already; pass replace=True")
     algorithm.settings()  # its own defaults must pass the checks
@@ -256,3 +280,21 @@ register_algorithm(
         "replay_buffer_class": OneStepReplayBuffer,
     },
 )
+register_algorithm(
+    "qtopt",
+    QTOpt,
+    {
+        "learning_rate": 1e-3,
+        "buffer_size": 30_000,  # about 50 kB per transition (the heightmap observation)
+        "learning_starts": 1_000,
+        "batch_size": 64,
+        "train_freq": 1,
+        "gradient_steps": 1,
+        "replay_buffer_class": OneStepReplayBuffer,
+    },
+    _check_qtopt,
+    features=False,
+    designs=tuple(ACTION_SIZES),
+    observations=("heightmap",),
+)
+"""QT-Opt for one-step episodes (`agents.rl.qtopt`): a Q-network over the height map, CEM."""

@@ -58,9 +58,12 @@ class RLConfig:
             the allowed ones. Defaults to none.
         design (str): The action design (`grasp_env.envs.designs`): ``"full"`` (VRGrasp-v0's
             6-DoF box), ``"object-centric"`` or ``"top-down"``. Defaults to ``"full"``.
-        observation (str): ``"full"`` (VRGrasp-v0's images and matrices) or ``"compact"`` (a
-            64 x 64 depth crop around the visible object and the camera). Defaults to
-            ``"full"``. Config files written before these two fields read as the defaults.
+        observation (str): ``"full"`` (VRGrasp-v0's images and matrices), ``"compact"`` (a
+            64 x 64 depth crop around the visible object and the camera) or ``"heightmap"`` (a
+            64 x 64 top-down height map in the object frame and the action's scale; the
+            object-centric designs only). Defaults to ``"full"``. Config files written before
+            these two fields read as the defaults. An algorithm may take only some designs and
+            observations (`Algorithm.designs`, `Algorithm.observations`: ``"qtopt"``).
     """
 
     algo: str = "ppo"
@@ -92,6 +95,18 @@ class RLConfig:
                 raise ValueError(
                     f"RLConfig.{name} must be one of {allowed}, got {getattr(self, name)!r}"
                 )
+        algorithm = self.algorithm
+        limits = (("design", algorithm.designs), ("observation", algorithm.observations))
+        for name, allowed in limits:
+            if allowed is not None and getattr(self, name) not in allowed:
+                raise ValueError(
+                    f"RLConfig.{name}: {self.algo} takes {name} {allowed}, "
+                    f"got {getattr(self, name)!r}"
+                )
+        if self.observation == "heightmap" and self.design == "full":
+            raise ValueError(
+                "RLConfig.observation 'heightmap' needs design 'top-down' or 'object-centric'"
+            )
         if not isinstance(self.critic, str) or not self.critic:
             raise ValueError(f"RLConfig.critic must be a critic name or path, got {self.critic!r}")
         for name in ("steps", "n_envs", "features_dim", "checkpoint_every", "torch_threads"):

@@ -1,9 +1,10 @@
 """RL features room: `GraspFeatures`, the network that reads a VRGrasp-v0 observation (torch).
 
 SB3 builds it inside every policy (``policy_kwargs["features_extractor_class"]``); it touches
-neither the env nor SB3's algorithms. It reads either observation of `grasp_env.envs.designs`:
-VRGrasp-v0's full one (rgb, depth, mask, matrices) or the compact one (a 64 x 64 depth crop,
-optionally its mask, and the camera and object vectors), told apart by the space's keys.
+neither the env nor SB3's algorithms. It reads any observation of `grasp_env.envs.designs`:
+VRGrasp-v0's full one (rgb, depth, mask, matrices), the compact one (a 64 x 64 depth crop,
+optionally its mask, and the camera and object vectors) or the height map (a 64 x 64 x 3 map
+in the object frame, the action's scale and the camera), told apart by the space's keys.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ from grasp_env.envs.designs import DEPTH_RANGE_M
 __all__ = [
     "COMPACT_KEYS",
     "COMPACT_VECTOR_SCALE",
+    "HEIGHTMAP_KEYS",
+    "HEIGHTMAP_VECTOR_SCALE",
     "DEPTH_CENTER_M",
     "DEPTH_SCALE_M",
     "IMAGE_CHANNELS",
@@ -29,6 +32,7 @@ __all__ = [
     "OBSERVATION_KEYS",
     "GraspFeatures",
     "is_compact",
+    "is_heightmap",
 ]
 
 DEPTH_CENTER_M = 0.5
@@ -50,10 +54,25 @@ COMPACT_VECTOR_SCALE: Mapping[str, tuple[float, ...]] = MappingProxyType(
 is about 0.5 m from the object, the object's box about 0.1 m."""
 
 
+HEIGHTMAP_KEYS: tuple[str, ...] = ("heightmap", "scale", "camera")
+"""The keys a policy of the height-map observation reads."""
+HEIGHTMAP_VECTOR_SCALE: Mapping[str, tuple[float, ...]] = MappingProxyType(
+    {"scale": (0.1,) * 5, "camera": COMPACT_VECTOR_SCALE["camera"]}
+)
+"""The height map's vectors are divided by these (metres; the axis is unit)."""
+HEIGHT_SCALE_M = 0.1
+"""The height channel is divided by 0.1 m (heights up to 0.32 m)."""
+
+
+def is_heightmap(observation_space: spaces.Space) -> bool:
+    """Whether a Dict space is the height-map observation's (a ``heightmap`` key)."""
+    return "heightmap" in getattr(observation_space, "spaces", {})
+
+
 def is_compact(observation_space: spaces.Space) -> bool:
     """Whether a Dict space is the compact observation's (``camera`` and no ``rgb``)."""
     keys = getattr(observation_space, "spaces", {})
-    return "camera" in keys and "rgb" not in keys
+    return "camera" in keys and "rgb" not in keys and "heightmap" not in keys
 
 
 def _layout(key: str, space: spaces.Space, channels: int) -> str:
@@ -98,11 +117,16 @@ class GraspFeatures(BaseFeaturesExtractor):
     the mask crop, through the same four convolutions; the MLP reads ``camera`` (6) and
     ``object`` (7) divided by `COMPACT_VECTOR_SCALE`.
 
+    The height map (`grasp_env.envs.designs.HeightmapObservation`): the image is its three
+    channels, the height divided by 0.1 m, the object and seen flags, through the same four
+    convolutions; the MLP reads ``scale`` (5) and ``camera`` (6) divided by
+    `HEIGHTMAP_VECTOR_SCALE`.
+
     Each image key may be channel-first or channel-last (SB3 transposes only ``rgb``, see
     `agents.rl`); the layout is read from the space.
 
     Args:
-        observation_space: Either observation's Dict space, possibly with transposed image keys.
+        observation_space: An observation's Dict space, possibly with transposed image keys.
         features_dim: Size of the output vector. Defaults to 256.
         image_size: Side the image is pooled to, pixels. Defaults to 64.
 
@@ -115,8 +139,8 @@ class GraspFeatures(BaseFeaturesExtractor):
     ) -> None:
         if not isinstance(observation_space, spaces.Dict):
             raise ValueError(f"GraspFeatures needs a Dict space, got {observation_space}")
-        compact = is_compact(observation_space)
-        keys = COMPACT_KEYS if compact else OBSERVATION_KEYS
+        compact, heightmap = is_compact(observation_space), is_heightmap(observation_space)
+        keys = COMPACT_KEYS if compact else HEIGHTMAP_KEYS if heightmap else OBSERVATION_KEYS
         missing = [k for k in keys if k not in observation_space.spaces]
         if missing:
             raise ValueError(f"observation space lacks {missing}; expected VRGrasp-v0's")
@@ -126,8 +150,13 @@ class GraspFeatures(BaseFeaturesExtractor):
             )
         super().__init__(observation_space, features_dim)
         self.compact = compact
+        self.heightmap = heightmap
         if compact:
-            self._build_compact(observation_space, features_dim, image_size)
+            channels = {k: 1 for k in ("depth", "mask") if k in observation_space.spaces}
+            self._build_crop(observation_space, features_dim, image_size, channels)
+            return
+        if heightmap:
+            self._build_crop(observation_space, features_dim, image_size, {"heightmap": 3})
             return
         self.layouts = {k: _layout(k, observation_space[k], c) for k, c in IMAGE_CHANNELS.items()}
         sizes = {
@@ -148,22 +177,33 @@ class GraspFeatures(BaseFeaturesExtractor):
         self.matrices = nn.Sequential(nn.Linear(32, 64), nn.ReLU(), nn.Linear(64, 64), nn.ReLU())
         self.head = nn.Sequential(nn.Linear(n_cnn + 64, features_dim), nn.ReLU())
 
-    def _build_compact(
-        self, observation_space: spaces.Dict, features_dim: int, image_size: int
+    @property
+    def vector_scales(self) -> Mapping[str, tuple[float, ...]]:
+        """The vectors the MLP reads and what each is divided by (compact and height map)."""
+        return HEIGHTMAP_VECTOR_SCALE if self.heightmap else COMPACT_VECTOR_SCALE
+
+    def _build_crop(
+        self,
+        observation_space: spaces.Dict,
+        features_dim: int,
+        image_size: int,
+        channels: Mapping[str, int],
     ) -> None:
-        channels = {k: 1 for k in ("depth", "mask") if k in observation_space.spaces}
-        self.layouts = {k: _layout(k, observation_space[k], 1) for k in channels}
-        for key, scale in COMPACT_VECTOR_SCALE.items():
+        """The compact or height-map network: the image keys' CNN, the vectors' MLP."""
+        self.layouts = {k: _layout(k, observation_space[k], c) for k, c in channels.items()}
+        for key, scale in self.vector_scales.items():
             if observation_space[key].shape != (len(scale),):
                 raise ValueError(
                     f"{key!r} must be ({len(scale)},), got {observation_space[key].shape}"
                 )
         self.image_size = int(image_size)
-        self.cnn = _image_cnn(len(channels))
+        n_channels = sum(channels.values())
+        self.cnn = _image_cnn(n_channels)
         with torch.no_grad():
-            size = (1, len(channels), self.image_size, self.image_size)
+            size = (1, n_channels, self.image_size, self.image_size)
             n_cnn = self.cnn(torch.zeros(size)).shape[1]
-        scale = torch.tensor([v for k in COMPACT_VECTOR_SCALE for v in COMPACT_VECTOR_SCALE[k]])
+        scales = self.vector_scales
+        scale = torch.tensor([v for k in scales for v in scales[k]])
         self.register_buffer("vector_scale", scale, persistent=False)
         self.vectors = nn.Sequential(
             nn.Linear(len(scale), 64), nn.ReLU(), nn.Linear(64, 64), nn.ReLU()
@@ -194,8 +234,12 @@ class GraspFeatures(BaseFeaturesExtractor):
         Returns:
             (B, 5, image_size, image_size) float32: rgb in [0, 1], depth in [-2, 2], mask
             in [0, 1] (the fraction of each pooled cell on the object); for the compact
-            observation (B, 2 or 1, image_size, image_size): depth in [-1, 1], the mask.
+            observation (B, 2 or 1, image_size, image_size): depth in [-1, 1], the mask; for
+            the height map (B, 3, image_size, image_size): height / 0.1 m, object, seen.
         """
+        if self.heightmap:
+            maps = self._pool(self._channels_first(observations, "heightmap"))
+            return torch.cat([maps[:, :1] / HEIGHT_SCALE_M, maps[:, 1:]], dim=1)
         if self.compact:
             depth = self._pool(self._channels_first(observations, "depth")) / DEPTH_RANGE_M
             crops = [depth.clamp(-1.0, 1.0)]
@@ -211,8 +255,8 @@ class GraspFeatures(BaseFeaturesExtractor):
 
     def forward(self, observations: Mapping[str, torch.Tensor]) -> torch.Tensor:
         """(B, features_dim) features of a batch of observations."""
-        if self.compact:
-            vectors = torch.cat([observations[k].float() for k in COMPACT_VECTOR_SCALE], dim=1)
+        if self.compact or self.heightmap:
+            vectors = torch.cat([observations[k].float() for k in self.vector_scales], dim=1)
             vectors = self.vectors(vectors / self.vector_scale)
             return self.head(torch.cat([self.cnn(self.image(observations)), vectors], 1))
         matrices = torch.cat([observations[k].float() for k in MATRIX_KEYS], dim=1)

@@ -42,8 +42,14 @@ COUNTERS: tuple[str, ...] = ("num_timesteps", "_n_updates", "_episode_num")
 
 
 def model_settings(config: RLConfig) -> dict[str, Any]:
-    """The keyword arguments the algorithm class gets: its settings plus `GraspFeatures`."""
+    """The keyword arguments the algorithm class gets: its settings plus `GraspFeatures`.
+
+    An algorithm whose policy has its own network (`Algorithm.features` false) gets its
+    settings alone.
+    """
     settings = config.settings()
+    if not config.algorithm.features:
+        return settings
     settings["policy_kwargs"] = {
         **settings.get("policy_kwargs", {}),
         "features_extractor_class": GraspFeatures,

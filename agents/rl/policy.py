@@ -18,6 +18,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from agents.rl.config import RLConfig
 from agents.rl.models import build_model, load_weights, model_settings
 from agents.rl.records import check_recorded_settings, read_record, space_from_json
+from agents.rl.shipped import SHIPPED, shipped_path
 from agents.rl.training import env_spaces, make_env
 
 __all__ = ["RLPolicy", "load_policy"]
@@ -76,7 +77,8 @@ class RLPolicy:
 
         Args:
             observation: The env's observation dict, unbatched (VRGrasp-v0's ``rgb`` (H, W, 3)
-                uint8, or the compact one's ``depth`` (64, 64, 1)).
+                uint8, the compact one's ``depth`` (64, 64, 1) or the height map's
+                ``heightmap`` (64, 64, 3)).
 
         Returns:
             (6,) float32 action in [-1, 1] (the design's action size: 4 for top-down).
@@ -94,7 +96,7 @@ class RLPolicy:
                 f"observation lacks {missing}; pass the observation dict of the policy's env "
                 f"(design {self.config.design!r}, observation {self.config.observation!r})"
             )
-        image = "rgb" if "rgb" in keys else "depth"
+        image = next(k for k in ("rgb", "depth", "heightmap") if k in keys)
         if np.ndim(observation[image]) != 3:
             raise ValueError(
                 f"act takes one observation ({image} (H, W, C)), got {image} "
@@ -132,8 +134,9 @@ def load_policy(
     unpickles) is not called.
 
     Args:
-        path: A run folder (with ``model.zip`` and ``config.json``), its ``model.zip`` or a file
-            in its ``checkpoints/``, or a bare SB3 model ``.zip`` (no ``config.json`` beside it).
+        path: A shipped policy's name (`agents.rl.SHIPPED`: ``"qtopt-top-down"``), a run
+            folder (with ``model.zip`` and ``config.json``), its ``model.zip`` or a file in its
+            ``checkpoints/``, or a bare SB3 model ``.zip`` (no ``config.json`` beside it).
         algo: For a bare model file: its algorithm (built with the registered settings and
             ``RLConfig``'s defaults). For a run, checked against its ``config.json`` if given.
         config: For a bare model file trained with other settings: the `RLConfig` it was
@@ -147,6 +150,8 @@ def load_policy(
         ValueError: If the algorithm is not known (a bare file without ``algo`` or ``config``),
             disagrees with ``config.json``, or the file's weights do not fit it.
     """
+    if isinstance(path, str) and path in SHIPPED and not pathlib.Path(path).exists():
+        path = shipped_path(path)
     run_dir, model_path = _locate(pathlib.Path(path))
     run = None
     if (run_dir / "config.json").is_file():

@@ -78,6 +78,22 @@ The crop is a square window of `WINDOW_M` = 0.32 m side (the critic's grid: the 
 is 28.8 cm, the widest 25.7 cm), centred on the centroid's projection and perpendicular to the
 optical axis at the centroid's depth, sampled at the nearest pixel: one crop pixel is 5 mm
 whatever the camera's distance. Rows run down and columns right, as in the image.
+
+## The height-map observation
+
+`HeightmapObservation` (``gym.make(id, observation="heightmap")``, the object-centric designs
+only) gives what the camera saw as a top-down height map in the object frame, and what the
+design's action means in metres:
+
+| key | shape | dtype | unit / meaning |
+|---|---|---|---|
+| ``heightmap`` | (64, 64, 3) | float32 | height above the table (m), object 0/1, seen 0/1 (d) |
+| ``scale`` | (5,) | float32 | reach r, lowest and highest height, max opening, finger length (m) |
+| ``camera`` | (6,) | float32 | as in the compact observation |
+
+(d) `grasp_env.envs.heightmap`: 5 mm cells over 0.32 m centred on the visible centroid, rows
+along the object frame's +x, columns along +y, so a top-down action's x and y are a point of
+the grid. With ``scale`` an action's world meaning follows from the observation alone.
 """
 
 from __future__ import annotations
@@ -94,6 +110,7 @@ from gymnasium.utils import EzPickle
 from scipy.spatial.transform import Rotation
 
 from grasp_env.camera import backproject_depth, cam2world_cv, intrinsic_cv, near_far
+from grasp_env.envs.heightmap import HEIGHT_MAX_M, HEIGHTMAP_SIZE, height_map
 from grasp_env.observation import GEOMETRY_KEYS, check_observation, observation_key
 
 __all__ = [
@@ -108,6 +125,7 @@ __all__ = [
     "WINDOW_M",
     "CompactObservation",
     "DesignAction",
+    "HeightmapObservation",
     "ObjectCentricAction",
     "TopDownAction",
     "VisibleObject",
@@ -147,8 +165,9 @@ ACTION_BOXES: Mapping[str, tuple[str, ...]] = {
     ),
 }
 """Each design's action box in words (metres, radians), entry by entry; r is the reach."""
-OBSERVATIONS: tuple[str, ...] = ("full", "compact")
-"""``"full"``: VRGrasp-v0's images and matrices; ``"compact"``: `CompactObservation`."""
+OBSERVATIONS: tuple[str, ...] = ("full", "compact", "heightmap")
+"""``"full"``: VRGrasp-v0's images and matrices; ``"compact"``: `CompactObservation`;
+``"heightmap"``: `HeightmapObservation` (the object-centric designs only)."""
 
 TABLE_Z = 0.0
 """The table top is the world plane z = 0, metres."""
@@ -307,6 +326,11 @@ class DesignAction(gym.ActionWrapper, EzPickle):
         return self.env.spec
 
     @property
+    def gripper(self) -> Any:
+        """The wrapped VRGrasp-v0's `grasp_env.gripper.GripperConfig`."""
+        return self._base.gripper
+
+    @property
     def visible(self) -> VisibleObject:
         """The episode's visible object (after `reset`)."""
         if self._visible is None:
@@ -360,7 +384,7 @@ class TopDownAction(DesignAction):
 
     def height_range(self) -> tuple[float, float]:
         """(lowest, highest) gripper origin height above the table this episode, metres."""
-        low = TABLE_Z + self._base.gripper.finger_length / 2.0 + FINGERTIP_CLEARANCE
+        low = TABLE_Z + self.gripper.finger_length / 2.0 + FINGERTIP_CLEARANCE
         return low, max(self.visible.top, low)
 
     def pose(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -479,6 +503,74 @@ class CompactObservation(gym.ObservationWrapper, EzPickle):
         return out
 
 
+class HeightmapObservation(gym.ObservationWrapper, EzPickle):
+    """A top-down height map in the object frame, the action's scale and the camera.
+
+    The module docstring's table gives the keys, shapes and units.
+
+    Args:
+        env: An object-centric design (`TopDownAction` or `ObjectCentricAction`) around
+            VRGrasp-v0.
+
+    Raises:
+        TypeError: If ``env`` is not an object-centric design's.
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        EzPickle.__init__(self, env)
+        gym.ObservationWrapper.__init__(self, env)
+        if not isinstance(env, DesignAction):
+            raise TypeError(
+                "the heightmap observation needs an object-centric design (top-down or "
+                f"object-centric) around VRGrasp-v0, got {type(env).__name__}"
+            )
+        far = float(env.observation_space["depth"].high.max())
+        size = (HEIGHTMAP_SIZE, HEIGHTMAP_SIZE, 3)
+        high = np.ones(size, dtype=np.float32)
+        high[:, :, 0] = HEIGHT_MAX_M
+        self.observation_space = spaces.Dict(
+            {
+                "heightmap": spaces.Box(np.zeros(size, np.float32), high, dtype=np.float32),
+                "scale": spaces.Box(0.0, _OBJECT_BOUND, shape=(5,), dtype=np.float32),
+                "camera": spaces.Box(
+                    np.array([-2.0 * far] * 3 + [-1.0] * 3, dtype=np.float32),
+                    np.array([2.0 * far] * 3 + [1.0] * 3, dtype=np.float32),
+                    dtype=np.float32,
+                ),
+            }
+        )
+        self._last: tuple[bytes, dict[str, np.ndarray]] | None = None
+
+    @property
+    def spec(self) -> Any:
+        """The wrapped env's spec (`wrap`'s note on specs)."""
+        return self.env.spec
+
+    def observation(self, observation: Mapping) -> dict[str, np.ndarray]:
+        """The height-map observation of one VRGrasp-v0 observation (after the design's reset)."""
+        obs = check_observation(observation, GEOMETRY_KEYS)
+        key = observation_key(obs, GEOMETRY_KEYS)
+        if self._last is not None and self._last[0] == key:
+            return {k: v.copy() for k, v in self._last[1].items()}
+        design: DesignAction = self.env  # type: ignore[assignment]
+        visible = design.visible
+        low, high = design.height_range()
+        gripper = design.gripper
+        local_eye = visible.frame.T @ (visible.eye - visible.centroid)
+        camera = np.concatenate([local_eye, visible.frame.T @ visible.axis])
+        space = self.observation_space
+        out = {
+            "heightmap": height_map(obs, visible.centroid, visible.frame, TABLE_Z),
+            "scale": np.array(
+                [visible.reach, low, high, gripper.max_opening, gripper.finger_length],
+                dtype=np.float32,
+            ),
+            "camera": np.clip(camera, space["camera"].low, space["camera"].high).astype(np.float32),
+        }
+        self._last = (key, {k: v.copy() for k, v in out.items()})
+        return out
+
+
 def crop(
     observation: Mapping[str, np.ndarray], visible: VisibleObject
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -519,6 +611,11 @@ def check_choices(design: str, observation: str) -> None:
         raise ValueError(f"design must be one of {DESIGNS}, got {design!r}")
     if observation not in OBSERVATIONS:
         raise ValueError(f"observation must be one of {OBSERVATIONS}, got {observation!r}")
+    if observation == "heightmap" and design == "full":
+        raise ValueError(
+            "the heightmap observation is in the object frame: it needs design 'top-down' or "
+            "'object-centric', got design 'full'"
+        )
 
 
 def wrap(env: gym.Env, design: str = "full", observation: str = "full") -> gym.Env:
@@ -546,6 +643,8 @@ def wrap(env: gym.Env, design: str = "full", observation: str = "full") -> gym.E
         env = action(env)
     if observation == "compact":
         env = CompactObservation(env)
+    elif observation == "heightmap":
+        env = HeightmapObservation(env)
     return env
 
 

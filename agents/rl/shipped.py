@@ -1,0 +1,126 @@
+"""RL shipped room: the trained policies that come with the package, and how one is made.
+
+Each shipped policy is a folder ``agents/rl/policies/<name>/`` holding the run's ``model.zip``
+and ``config.json`` (as `agents.rl.train` wrote them: `load_policy` rebuilds the model from the
+record and reads only tensors from the zip) and a ``card.json``: what it is, its training budget
+and its success with a 95 % interval on episodes it was not chosen on. `load_policy` takes a
+shipped name wherever it takes a run folder::
+
+    from agents.rl import SHIPPED, load_policy, shipped_card
+    policy = load_policy("qtopt-top-down")
+    env = policy.make_env(split="test")        # the env it acts in: design, observation
+    obs, _ = env.reset(seed=0)
+    obs, reward, *_ = env.step(policy.act(obs))
+
+`ship` makes one from a finished run (``vrgrasp rl ship RUN --name NAME``). No torch here: the
+evaluation it runs is `agents.evaluation`'s, through the policy.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import re
+import shutil
+from collections.abc import Mapping
+from typing import Any
+
+from grasp_env.files import write_json_atomic
+
+__all__ = [
+    "CARD_EPISODES",
+    "CARD_FORMAT",
+    "MAX_BYTES",
+    "POLICIES_DIR",
+    "SHIPPED",
+    "ship",
+    "shipped_card",
+    "shipped_path",
+]
+
+POLICIES_DIR = pathlib.Path(__file__).resolve().parent / "policies"
+"""Where the shipped policies live (package data)."""
+SHIPPED: tuple[str, ...] = ()
+"""The shipped policies' names: one per action design that has a policy worth shipping."""
+CARD_FORMAT = "vrgrasp-rl-card"
+MAX_BYTES = 5_000_000
+"""A shipped policy's files may take at most 5 MB in all."""
+CARD_EPISODES = 'episode_set("test", 252, seed=1)'
+"""The card's success is measured on these: the 21 novel objects, a seed no run was chosen on."""
+
+
+def shipped_path(name: str) -> pathlib.Path:
+    """The folder of shipped policy ``name``.
+
+    Raises:
+        ValueError: If ``name`` is not shipped, listing the names.
+    """
+    if name not in SHIPPED:
+        raise ValueError(f"no shipped policy {name!r}; shipped: {', '.join(SHIPPED)}")
+    return POLICIES_DIR / name
+
+
+def shipped_card(name: str) -> dict[str, Any]:
+    """The card of shipped policy ``name`` (``card.json`` as a dict)."""
+    card = json.loads((shipped_path(name) / "card.json").read_text())
+    if card.get("format") != CARD_FORMAT:
+        raise ValueError(f"{name}'s card.json is not a {CARD_FORMAT} file")
+    return card
+
+
+def ship(
+    run: str | os.PathLike,
+    name: str,
+    evaluation: Mapping[str, Any],
+    notes: str = "",
+    out_dir: str | os.PathLike = POLICIES_DIR,
+) -> pathlib.Path:
+    """Copy a finished run's model and record into a shipped-policy folder with its card.
+
+    Args:
+        run: The run folder (``model.zip`` and ``config.json``).
+        name: The shipped name: lower case letters, digits and ``-``.
+        evaluation: `agents.evaluation.summarize` of the policy on `CARD_EPISODES`.
+        notes: A line for the card (how the run was chosen, what ran alongside).
+        out_dir: Where the folder goes. Defaults to the package's `POLICIES_DIR`.
+
+    Returns:
+        The new folder.
+
+    Raises:
+        ValueError: If the name is malformed, the run is unfinished or the files exceed
+            `MAX_BYTES`.
+    """
+    if not re.fullmatch(r"[a-z][a-z0-9-]*", name):
+        raise ValueError(f"a shipped name is lower case [a-z0-9-], got {name!r}")
+    run = pathlib.Path(run)
+    files = [run / "model.zip", run / "config.json"]
+    missing = [str(f) for f in files if not f.is_file()]
+    if missing:
+        raise ValueError(f"{run} is not a finished run: it lacks {missing}")
+    size = sum(f.stat().st_size for f in files)
+    if size > MAX_BYTES:
+        raise ValueError(f"{run}'s model and record take {size} bytes, over {MAX_BYTES}")
+    record = json.loads((run / "config.json").read_text())
+    folder = pathlib.Path(out_dir) / name
+    folder.mkdir(parents=True, exist_ok=True)
+    for f in files:
+        shutil.copyfile(f, folder / f.name)
+    keys = ("episodes", "success", "ci95", "outcomes", "by_category")
+    card = {
+        "format": CARD_FORMAT,
+        "name": name,
+        "config": record.get("config"),
+        "algorithm": record.get("algorithm"),
+        "budget": {
+            "episodes": record.get("timesteps"),
+            "train_wall_s": record.get("wall_s"),
+            "episodes_per_s": record.get("episodes_per_s"),
+        },
+        "versions": record.get("versions"),
+        "evaluation": {"episodes_set": CARD_EPISODES, **{k: evaluation[k] for k in keys}},
+        "notes": notes,
+    }
+    write_json_atomic(folder / "card.json", card)
+    return folder
