@@ -20,7 +20,12 @@ from grasp_env.camera import (
     near_far,
     project_points,
 )
-from grasp_env.observation import GEOMETRY_KEYS, check_observation, observation_key
+from grasp_env.observation import (
+    GEOMETRY_KEYS,
+    check_observation,
+    observation_key,
+    require_object,
+)
 
 __all__ = ["TABLE_HEIGHT", "CloudCache", "ObjectCloud", "clears_table"]
 
@@ -133,6 +138,7 @@ class ObjectCloud:
         _, far = near_far(proj)
         valid = mask & np.isfinite(depth) & (depth > 0.0) & (depth < far * (1.0 - 1e-4))
         if not valid.any():
+            require_object(observation)  # says why: no depth, an empty mask, nothing under it
             raise ValueError("the observation's mask shows no object: there is nothing to grasp")
         pose = cam2world_cv(view)
         grid = depth_to_points_cam(depth, intrinsic_cv(proj, width, height))

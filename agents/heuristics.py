@@ -160,7 +160,9 @@ class AntipodalScorer:
             (N,) float64 scores in [0, 1].
 
         Raises:
-            ValueError: For malformed poses or observation, or an empty mask.
+            ValueError: For malformed poses or observation, one that shows no object (an empty
+                mask, depth all background: `grasp_env.observation.require_object` says
+                which) or a projection matrix with singular intrinsics.
         """
         arr = check_poses(poses)
         cloud = self._clouds.get(observation)

@@ -42,7 +42,7 @@ from grasp_env import __version__
 from grasp_env.camera import CameraConfig
 from grasp_env.files import write_json_atomic
 from grasp_env.gripper import GripperConfig
-from grasp_env.observation import check_observation, observation_key
+from grasp_env.observation import check_observation, observation_key, require_object
 from grasp_env.poses import validate_poses
 from grasp_env.validation import positive_int
 
@@ -237,12 +237,26 @@ class GraspCritic:
 
         The observation is first resampled into the critic's own camera
         (`critic.views.to_critic_camera`, aiming as `aim` says); at that camera it passes
-        through unchanged.
+        through unchanged. An observation that shows no object, or whose object the critic's
+        camera does not see, is refused (there is nothing to score grasps on).
         """
         raw = check_observation(observation)
         key = observation_key(raw) + self.aim.encode()
         if key != self._cache_key or self._cache is None:
+            require_object(raw)
             obs = _critic_arrays(to_critic_camera(raw, self.camera or CameraConfig(), self.aim))
+            if not obs["mask"].any():
+                raise ValueError(
+                    f"the object is outside the critic's view: with aim={self.aim!r} the "
+                    "critic's camera looks "
+                    + (
+                        "where the camera's optical axis meets the plane of its aim height, "
+                        "and the object is not there; for a camera not aimed at the object set "
+                        "critic.aim = 'content'"
+                        if self.aim == "view"
+                        else "at the object's visible points and sees none of them"
+                    )
+                )
             rgb, depth, mask = prepare_views(
                 obs["rgb"][None], obs["depth"][None], obs["mask"][None]
             )
@@ -276,7 +290,9 @@ class GraspCritic:
 
         Raises:
             ValueError: for a malformed observation or poses (shape, dtype, non-finite values,
-                non-unit quaternions).
+                non-unit quaternions), an observation that shows no object (its mask empty or
+                its depth all background: `grasp_env.observation.require_object`) or whose
+                object the critic's camera does not see, or singular camera intrinsics.
             TypeError: for inputs of the wrong type.
         """
         arr = validate_poses(poses, unit_tolerance=UNIT_TOLERANCE)

@@ -47,7 +47,7 @@ from grasp_env.camera import (
     near_far,
     perspective_projection_matrix,
 )
-from grasp_env.observation import check_observation
+from grasp_env.observation import check_observation, require_object
 
 __all__ = ["AIMS", "content_placement", "to_critic_camera", "virtual_camera"]
 
@@ -81,6 +81,7 @@ def content_placement(observation: Mapping) -> np.ndarray:
         obs["depth"], obs["view_matrix"], obs["projection_matrix"], obs["mask"]
     )
     if not len(points):
+        require_object(obs)  # says why: no depth reading, an empty mask, nothing under it
         raise ValueError(
             "the observation shows no object (its mask holds no pixel in front of the far "
             "plane), so there is nothing to aim the critic's camera at"
@@ -150,7 +151,10 @@ def to_critic_camera(
 
     Raises:
         ValueError: for a malformed observation, an unknown `aim`, an observation that shows
-            no object (with ``aim="content"``) or a camera looking straight down.
+            no object (with ``aim="content"``; `grasp_env.observation.require_object` says
+            why), a projection matrix with singular intrinsics, or a camera looking straight
+            down. (With ``aim="view"`` an observation without an object passes through as it
+            is; `critic.GraspCritic` refuses it before scoring.)
     """
     if aim not in AIMS:
         raise ValueError(f"aim must be one of {AIMS}, got {aim!r}")

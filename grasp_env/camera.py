@@ -505,12 +505,22 @@ def intrinsic_cv(
     Returns:
         (3, 3) float64: ``[[fx, s, cx], [0, fy, cy], [0, 0, 1]]``, pixels; maps OpenCV camera
         coordinates to ``(u, v) * z``.
+
+    Raises:
+        ValueError: If the matrix is not a pinhole perspective projection, or has a zero focal
+            length (singular intrinsics).
     """
     positive_int("width", width)
     positive_int("height", height)
     proj = projection_matrix_4x4(projection_matrix)
     if not np.isclose(proj[3, 2], -1.0) or np.any(proj[3, [0, 1, 3]] != 0.0) or proj[1, 0] != 0:
         raise ValueError(f"projection_matrix is not an OpenGL pinhole perspective matrix: {proj}")
+    if abs(proj[0, 0]) < 1e-12 or abs(proj[1, 1]) < 1e-12:
+        raise ValueError(
+            "projection_matrix has a zero focal length (P[0][0] = "
+            f"{proj[0, 0]:g}, P[1][1] = {proj[1, 1]:g}), so its intrinsics K are singular: "
+            "expected a pinhole projection with fx, fy > 0"
+        )
     # x_ndc = P00 x/z + P01 y_gl/z - P02 with z = -z_gl; u = W/2 (1 + x_ndc), v = H/2 (1 - y_ndc).
     half_w, half_h = width / 2.0, height / 2.0
     return np.array(

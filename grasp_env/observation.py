@@ -3,7 +3,9 @@
 VRGrasp-v0's observation (and any dict built the same way) is read by the critic, the planners
 and the heuristics. They all check it here, so a malformed observation gets the same clear
 error wherever it is passed, and they cache per observation by the same digest
-(`observation_key`): a planner asks its scorer about one observation many times.
+(`observation_key`): a planner asks its scorer about one observation many times. Whatever
+reads the object from an observation asks `require_object` why it sees none, so a camera that
+shows no object (turned away, or all background) is named the same way everywhere.
 """
 
 from __future__ import annotations
@@ -13,7 +15,15 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-__all__ = ["GEOMETRY_KEYS", "OBSERVATION_KEYS", "check_observation", "observation_key"]
+from grasp_env.camera import intrinsic_cv, near_far
+
+__all__ = [
+    "GEOMETRY_KEYS",
+    "OBSERVATION_KEYS",
+    "check_observation",
+    "observation_key",
+    "require_object",
+]
 
 GEOMETRY_KEYS: tuple[str, ...] = ("depth", "mask", "view_matrix", "projection_matrix")
 """What the observed geometry depends on (the back-projected points)."""
@@ -107,3 +117,46 @@ def observation_key(observation: Mapping, keys: Iterable[str] = OBSERVATION_KEYS
     for key in keys:
         h.update(np.ascontiguousarray(np.asarray(observation[key])).tobytes())
     return h.digest()
+
+
+# Relative margin below `far` under which a depth counts as a reading (as grasp_env.camera).
+_FAR_MARGIN = 1e-4
+
+
+def require_object(observation: Mapping) -> None:
+    """Raise a ValueError that says why an observation shows no object, if it shows none.
+
+    An object is shown when some pixel under the mask has a depth reading in front of the far
+    plane (what every reader of the object's points keeps).
+
+    Args:
+        observation: VRGrasp-v0's observation dict (depth, mask, projection_matrix read).
+
+    Raises:
+        ValueError: If the depth has no reading at all ("the observation shows no object: its
+            depth has no reading ..."), the mask is empty ("the observation's mask shows no
+            object: it is empty, the object is out of view ..."), or no pixel under the mask
+            has a reading; or for a malformed observation (`check_observation`) or a
+            projection matrix that is no pinhole camera or has singular intrinsics.
+    """
+    obs = check_observation(observation, ("depth", "mask", "projection_matrix"))
+    height, width = obs["depth"].shape
+    intrinsic_cv(obs["projection_matrix"], width, height)  # a pinhole camera, K not singular
+    _, far = near_far(obs["projection_matrix"])
+    reading = (obs["depth"] > 0.0) & (obs["depth"] < far * (1.0 - _FAR_MARGIN))
+    if not reading.any():
+        raise ValueError(
+            "the observation shows no object: its depth has no reading, every pixel reads the "
+            f"far plane ({far:g} m) or 0 (expected the table and the object in front of it: "
+            "is the camera pointed at the scene, and is the depth in metres?)"
+        )
+    if not obs["mask"].any():
+        raise ValueError(
+            "the observation's mask shows no object: it is empty, so the object is out of view "
+            "(expected the object inside the image: aim the camera at it or widen the view)"
+        )
+    if not (reading & obs["mask"]).any():
+        raise ValueError(
+            "the observation shows no object: no pixel under its mask has a depth reading in "
+            f"front of the far plane ({far:g} m) (expected the object's depth under its mask)"
+        )

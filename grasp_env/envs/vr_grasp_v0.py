@@ -27,6 +27,7 @@ from grasp_env.camera import (
     render_projection_matrix,
     segmentation_mask,
 )
+from grasp_env.depth_noise import DepthNoise, noisy_observation
 from grasp_env.envs.action import (
     Workspace,
     action_to_pose,
@@ -40,7 +41,7 @@ from grasp_env.sim import FAST, TrialProtocol, World, get_protocol, require_disp
 
 __all__ = ["VRGraspEnv"]
 
-RESET_OPTIONS = ("object", "split", "elevation", "azimuth", "camera")
+RESET_OPTIONS = ("object", "split", "elevation", "azimuth", "camera", "depth_noise")
 SPLITS = (*OBJECT_SPLITS, "all")
 VIEWER_CAMERA = CameraConfig(width=320, height=240, fov_deg=50.0, distance=0.65)
 
@@ -94,7 +95,8 @@ class VRGraspEnv(gym.Env, EzPickle):
     default: uniform, or drawn from `camera_ranges`) and `camera` (a `CameraConfig` for this
     episode: its distance, field of view and aim height replace the env's or the drawn ones; its
     resolution, clipping planes and renderer must be the env's, and without `camera_ranges` its
-    distance, fov and aim height too, since the observation space bounds them).
+    distance, fov and aim height too, since the observation space bounds them) and
+    `depth_noise` (a `DepthNoise` for this episode in place of the env's, or `None` for none).
 
     With `camera_ranges`, every reset draws a camera (`CameraRanges.draw`: distance, fov,
     elevation, azimuth, aim height, aim offset) after all the draws above, so the object and its
@@ -121,6 +123,12 @@ class VRGraspEnv(gym.Env, EzPickle):
       camera from at every reset, or `None` (default) for `camera` at `elevations_deg`. The
       resolution, clipping planes and renderer stay `camera`'s; the observation space's view
       and projection bounds widen to cover the ranges.
+    - `depth_noise`: a `grasp_env.depth_noise.DepthNoise` (a RealSense-like sensor: axial noise
+      growing with distance, holes at grazing angles and depth edges) applied to every
+      observation's depth, or `None` (default) for the renderer's exact depth. The noise is
+      drawn from the episode's generator after every other draw, so a seed gives the same
+      noisy observation and the same scene as without noise; holes read `far`, the mask stays
+      the renderer's silhouette. Without it, nothing more is drawn.
     - `protocol`: `"fast"` (default) or `"reference"` or a `TrialProtocol`.
     - `elevations_deg`: elevations drawn from when `elevation` is not given.
     - `placement_jitter`: half side of the square of placement positions, metres.
@@ -156,6 +164,7 @@ class VRGraspEnv(gym.Env, EzPickle):
         workspace: Workspace | None = None,
         gripper: GripperConfig | None = None,
         camera_ranges: CameraRanges | None = None,
+        depth_noise: DepthNoise | None = None,
     ) -> None:
         EzPickle.__init__(
             self,
@@ -168,6 +177,7 @@ class VRGraspEnv(gym.Env, EzPickle):
             workspace,
             gripper,
             camera_ranges,
+            depth_noise,
         )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -198,6 +208,11 @@ class VRGraspEnv(gym.Env, EzPickle):
                 f"(near, far) = ({self.camera.near}, {self.camera.far}) metres"
             )
         self.camera_ranges = camera_ranges
+        if depth_noise is not None and not isinstance(depth_noise, DepthNoise):
+            raise TypeError(
+                f"depth_noise must be a DepthNoise or None, got {type(depth_noise).__name__}"
+            )
+        self.depth_noise = depth_noise
         self._viewer_camera = dataclasses.replace(VIEWER_CAMERA, renderer=self.camera.renderer)
         self.protocol = get_protocol(protocol)
         self.elevations_deg = tuple(float(e) for e in elevations_deg)
@@ -337,6 +352,14 @@ class VRGraspEnv(gym.Env, EzPickle):
         split = options.get("split", self.split)
         _check_split(split)
         camera_option = self._camera_option(options.get("camera"))
+        depth_noise = self.depth_noise
+        if "depth_noise" in options:
+            depth_noise = options["depth_noise"]
+            if depth_noise is not None and not isinstance(depth_noise, DepthNoise):
+                raise ValueError(
+                    "option 'depth_noise' must be a DepthNoise or None, got "
+                    f"{type(depth_noise).__name__}"
+                )
         if options.get("object") is not None:
             asset = resolve_object(str(options["object"]))
         else:
@@ -364,6 +387,8 @@ class VRGraspEnv(gym.Env, EzPickle):
         self._viewpoint = make_viewpoint(aim_base, camera, elevation, azimuth)
         self._episode_camera = camera
         self._observation = self._render_observation(self._viewpoint, camera)
+        if depth_noise is not None:  # the last draws of the episode, after the camera's
+            self._observation = noisy_observation(self._observation, depth_noise, rng)
         self._episode_info = {
             "object": asset.name,
             "category": asset.category,
