@@ -31,9 +31,10 @@ from critic.views import AIMS, to_critic_camera
 from grasp_env.camera import CameraConfig
 from grasp_env.dataset import load_shard
 from grasp_env.dataset.storage import dataset_digest, read_manifest
+from grasp_env.dataset.units import split_selection
 from grasp_env.files import atomic_path, write_json_atomic
 from grasp_env.gripper import GripperConfig
-from grasp_env.objects import CATEGORIES, DIVERSE_CATEGORIES
+from grasp_env.objects import ALL_CATEGORIES, category_index
 
 __all__ = [
     "ALL_CATEGORIES",
@@ -60,14 +61,8 @@ SCENE_FOLDER_MANIFEST = "scenes.json"
 """The manifest of a scene folder (`add_scene_part`): its parts, their sha256, its metadata."""
 
 
-ALL_CATEGORIES: tuple[str, ...] = (*CATEGORIES, *DIVERSE_CATEGORIES, "custom")
-"""Every category a scene's object can have: the tableware's first (Tables I/II index them),
-the diverse families and Kuka's objects, and ``"custom"`` for anything else."""
-
-
-def category_index(category: str) -> int:
-    """The index of a category in `ALL_CATEGORIES` (an unknown one counts as ``"custom"``)."""
-    return ALL_CATEGORIES.index(category if category in ALL_CATEGORIES else "custom")
+# ALL_CATEGORIES and category_index (the tableware's categories first, then the diverse ones,
+# then "custom") are grasp_env.objects', so the dataset reader and the critic count alike.
 
 
 @dataclass
@@ -186,7 +181,9 @@ def pack_scenes(
 
     Args:
         root: The dataset folder (as written by ``vrgrasp dataset generate``).
-        split: ``"train"`` or ``"test"`` (the novel objects).
+        split: ``"train"`` (every training unit: the tableware's training objects and the
+            diverse ones, `grasp_env.dataset.units.split_selection`), ``"test"`` (the novel
+            tableware objects) or another object split (``"diverse-test"``, ...).
         elevations: Keep only views at these elevations (degrees); None keeps all.
         objects: Keep only these objects; None keeps all of the split.
         cache: Read and write ``root/critic_cache/``.
@@ -201,8 +198,7 @@ def pack_scenes(
         ValueError: for a bad split, an incomplete dataset (unless allowed), or no scenes.
         grasp_env.dataset.CorruptShardError: naming a shard that fails its checks.
     """
-    if split not in ("train", "test"):
-        raise ValueError(f"split must be 'train' or 'test', got {split!r}")
+    wanted = split_selection(split)
     root = pathlib.Path(root)
     manifest = read_manifest(root)
     if not manifest.get("complete") and not allow_incomplete:
@@ -213,7 +209,7 @@ def pack_scenes(
     entries = {
         int(k): e
         for k, e in manifest["units"].items()
-        if e["split"] == split and (objects is None or e["object"] in objects)
+        if e["split"] in wanted and (objects is None or e["object"] in objects)
     }
     if not entries:
         raise ValueError(f"{root} holds no {split!r} units for objects={objects}")

@@ -23,9 +23,11 @@ from grasp_env.validation import positive_int
 __all__ = [
     "AntipodalPair",
     "GraspSet",
+    "JawContacts",
     "antipodal_pairs",
     "gripper_rotation",
     "grasps_from_pairs",
+    "jaw_contacts",
     "transform_grasps",
 ]
 
@@ -152,6 +154,87 @@ def antipodal_pairs(
         & (np.einsum("ij,ij->i", n2, axis) >= cos_cone)
     )
     return AntipodalPair(p1[keep], hits[keep], n1[keep], n2[keep])
+
+
+@dataclass(frozen=True)
+class JawContacts:
+    """Where closing jaws first touch a mesh along each grasp's closing line.
+
+    Attributes:
+        hit: (N,) bool, both jaws touch the mesh before reaching the grasp centre.
+        p_minus: (N, 3) contact of the jaw coming from -y, metres (NaN where not hit).
+        p_plus: (N, 3) contact of the jaw coming from +y, metres (NaN where not hit).
+        cos_minus: (N,) cosine between the outward normal at `p_minus` and -y (1: the surface
+            faces the jaw square on; NaN where not hit).
+        cos_plus: (N,) cosine between the outward normal at `p_plus` and +y.
+    """
+
+    hit: np.ndarray
+    p_minus: np.ndarray
+    p_plus: np.ndarray
+    cos_minus: np.ndarray
+    cos_plus: np.ndarray
+
+    @property
+    def widths(self) -> np.ndarray:
+        """(N,) distance between the two contacts, metres (NaN where not hit)."""
+        return np.linalg.norm(self.p_plus - self.p_minus, axis=1)
+
+    def antipodal(self, friction: float, max_width: float) -> np.ndarray:
+        """(N,) bool: both contacts inside the friction cone and the width within `max_width`.
+
+        Args:
+            friction: Friction coefficient; the cone's half-angle is atan(friction).
+            max_width: Widest section the gripper closes on, metres.
+        """
+        cos_cone = math.cos(math.atan(friction))
+        with np.errstate(invalid="ignore"):
+            return (
+                self.hit
+                & (self.cos_minus >= cos_cone)
+                & (self.cos_plus >= cos_cone)
+                & (self.widths <= max_width)
+            )
+
+
+def jaw_contacts(mesh: trimesh.Trimesh, grasps: GraspSet, reach: float) -> JawContacts:
+    """Cast each jaw's path onto a mesh: from `reach` out along +-y towards the grasp centre.
+
+    A jaw closing on the object touches the outermost surface on its side of the closing
+    line (a mug's handle before its body), so each ray starts outside, at the open jaw, and
+    the first face it meets is the contact; a ray that meets nothing before the centre means
+    the jaws close on air there.
+
+    Args:
+        mesh: The object's mesh, in the grasps' frame, metres (outward face normals).
+        grasps: The grasps (their positions are the centres between the pads).
+        reach: Distance of each open jaw from the centre, metres (half the full opening).
+
+    Returns:
+        The contacts and their normals' alignment with the closing axis.
+    """
+    n = len(grasps)
+    axes = grasps.closing_axes
+    centres = np.asarray(grasps.positions, dtype=np.float64)
+    nan3 = np.full((n, 3), np.nan)
+    points = {-1: nan3.copy(), 1: nan3.copy()}
+    cosines = {-1: np.full(n, np.nan), 1: np.full(n, np.nan)}
+    for side in (-1, 1):
+        if n == 0:
+            break
+        origins = centres + side * reach * axes
+        with np.errstate(divide="ignore", invalid="ignore"):
+            hits, ray, tri = mesh.ray.intersects_location(
+                origins, -side * axes, multiple_hits=False
+            )
+        if len(hits) == 0:
+            continue
+        before_centre = np.einsum("ij,ij->i", hits - origins[ray], -side * axes[ray]) <= reach
+        ray, hits, tri = ray[before_centre], hits[before_centre], tri[before_centre]
+        points[side][ray] = hits
+        cosines[side][ray] = np.einsum("ij,ij->i", mesh.face_normals[tri], side * axes[ray])
+    hit = ~np.isnan(cosines[-1]) & ~np.isnan(cosines[1])
+    return JawContacts(hit, points[-1], points[1], cosines[-1], cosines[1])
 
 
 def gripper_rotation(closing_axis: np.ndarray, approach: np.ndarray) -> Rotation:

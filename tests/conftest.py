@@ -43,3 +43,13 @@ def critic_dataset(tmp_path_factory):
     out = root / "ds"
     generate_dataset(preset, out, workers=1, progress=False)
     return out
+
+
+@pytest.fixture(scope="session")
+def diverse_small_dataset(tmp_path_factory):
+    """The shipped ``diverse-small`` preset (three diverse-train objects), generated once."""
+    from grasp_env.dataset.runner import generate_dataset
+
+    out = tmp_path_factory.mktemp("diverse_small") / "ds"
+    generate_dataset("diverse-small", out, workers=1, progress=False)
+    return out

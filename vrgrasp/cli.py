@@ -110,7 +110,12 @@ def _add_dataset(sub) -> None:
         dest="dataset_command", required=True
     )
     gen = dataset.add_parser("generate", help="generate (or resume) a dataset")
-    gen.add_argument("--preset", default="small", help="small, full, or a preset JSON path")
+    gen.add_argument(
+        "--preset",
+        default="small",
+        help="small, full (the 101 tableware objects), diverse, diverse-small (the diverse "
+        "training objects), or a preset JSON path",
+    )
     gen.add_argument("--out", required=True, help="output folder (resumed if it exists)")
     gen.add_argument("--workers", type=int, default=1, help="parallel processes / Ray CPUs")
     gen.add_argument("--backend", choices=["local", "ray"], default="local")

@@ -23,6 +23,12 @@ The styles (object frame: z up, base on z = 0; tilt = angle of the approach from
   sections in the upper third.
 - ``oblique``: approach tilted 30-65 degrees; prefers grasp points near the centre of mass in
   plan view.
+- ``antipodal``: no person's prior, only the true mesh (the diverse objects' demonstrator,
+  beside the five): the candidates where both jaws, closing from the open gripper along the
+  closing line, first touch the mesh inside the friction cone (`ANTIPODAL_FRICTION`) and
+  no more than `GripperConfig.max_grasp_width` apart (`grasp_env.grasps.jaw_contacts`: a
+  mug's handle in the way is what the jaw touches); any approach from above; prefers
+  contacts that face the jaws square on.
 
 A filter that keeps fewer than `MIN_FILTERED` candidates falls back to the score over all
 candidates. The generator also relaxes a style on a scene where none of its filtered
@@ -39,14 +45,28 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
-from grasp_env.grasps import GraspSet, antipodal_pairs, grasps_from_pairs
+from grasp_env.grasps import GraspSet, antipodal_pairs, grasps_from_pairs, jaw_contacts
 from grasp_env.gripper import GripperConfig
 
-__all__ = ["STYLES", "MIN_FILTERED", "CandidateFeatures", "StyleCandidates", "style_candidates"]
+__all__ = [
+    "ANTIPODAL_FRICTION",
+    "MIN_FILTERED",
+    "STYLES",
+    "CandidateFeatures",
+    "NoCandidatesError",
+    "StyleCandidates",
+    "style_candidates",
+]
 
-STYLES: tuple[str, ...] = ("top_down", "side", "rim", "handle_or_neck", "oblique")
+STYLES: tuple[str, ...] = ("top_down", "side", "rim", "handle_or_neck", "oblique", "antipodal")
+ANTIPODAL_FRICTION = 0.5  # the friction cone of the candidates (`antipodal_pairs`' default)
+ANTIPODAL_SCORE_SCALE = 20.0  # score per unit of the worse contact's cosine (0.89..1 in the cone)
 MIN_FILTERED = 24
 GUMBEL_TEMPERATURE = 0.35  # noise scale relative to the scores' unit; higher = more varied
+
+
+class NoCandidatesError(ValueError):
+    """An object with no antipodal grasp the gripper can close on (too wide everywhere)."""
 
 
 @dataclass(frozen=True)
@@ -142,6 +162,23 @@ def _style_filter_and_score(style: str, f: CandidateFeatures) -> tuple[np.ndarra
     raise ValueError(f"unknown style {style!r}; expected one of {STYLES}")
 
 
+def _antipodal_filter_and_score(
+    mesh: trimesh.Trimesh, grasps: GraspSet, max_width: float, reach: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The ``antipodal`` style: (N,) bool jaws-on-the-mesh check and (N,) float score.
+
+    Args:
+        mesh: The object's mesh, object frame, metres.
+        grasps: Candidates, object frame.
+        max_width: Widest section to grasp, metres.
+        reach: Distance of each open jaw from the grasp centre, metres.
+    """
+    contacts = jaw_contacts(mesh, grasps, reach)
+    keep = contacts.antipodal(ANTIPODAL_FRICTION, max_width)
+    worse = np.fmin(contacts.cos_minus, contacts.cos_plus)
+    return keep, ANTIPODAL_SCORE_SCALE * np.nan_to_num(worse, nan=0.0)
+
+
 @dataclass(frozen=True)
 class StyleCandidates:
     """A style's candidates on one object, object frame, with their scores.
@@ -220,7 +257,8 @@ def style_candidates(
         The style's candidates (object frame).
 
     Raises:
-        ValueError: for an unknown style or an object with no antipodal grasps.
+        ValueError: for an unknown style.
+        NoCandidatesError: (a ValueError) for an object with no antipodal grasps.
     """
     if style not in STYLES:
         raise ValueError(f"unknown style {style!r}; expected one of {STYLES}")
@@ -229,9 +267,15 @@ def style_candidates(
     pairs = antipodal_pairs(mesh, rng, n_samples=n_samples, max_width=max_width)
     grasps = grasps_from_pairs(pairs, rng, approaches_per_pair, max_tilt_deg=90.0)
     if len(grasps) == 0:
-        raise ValueError("no antipodal grasps found on the mesh")
-    features = candidate_features(grasps, mesh, seed=int(rng.integers(0, 2**31 - 1)))
-    keep, score = _style_filter_and_score(style, features)
+        raise NoCandidatesError(
+            f"no antipodal grasps found on the mesh (none within max_width {max_width} m)"
+        )
+    if style == "antipodal":
+        reach = (GripperConfig() if gripper is None else gripper).stroke
+        keep, score = _antipodal_filter_and_score(mesh, grasps, max_width, reach)
+    else:
+        features = candidate_features(grasps, mesh, seed=int(rng.integers(0, 2**31 - 1)))
+        keep, score = _style_filter_and_score(style, features)
     fallback = int(np.count_nonzero(keep)) < MIN_FILTERED
     if fallback:
         keep = np.ones(len(grasps), dtype=bool)

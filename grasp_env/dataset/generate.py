@@ -12,7 +12,9 @@ placement exactly like VRGrasp-v0 (yaw uniform in [0, 2 pi), jitter uniform in
 +-`placement_jitter` on x and y), load + settle (a scene whose object does not come to rest is
 skipped), the style's candidates drawn in score order and simulated until one succeeds (the
 demonstration; none within `max_demo_attempts`: the scene is skipped), the perturbed grasps
-labelled by trials, then the views.
+labelled by trials, then the views. An object the style finds no antipodal candidate on (wider
+than the gripper everywhere: some of the diverse families' large objects) gives an empty unit
+whose info says ``"no_candidates"``.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from grasp_env.camera import (
     segmentation_mask,
 )
 from grasp_env.dataset.augment import perturb_demo
-from grasp_env.dataset.demonstrator import StyleCandidates, style_candidates
+from grasp_env.dataset.demonstrator import NoCandidatesError, StyleCandidates, style_candidates
 from grasp_env.dataset.presets import DatasetPreset
 from grasp_env.dataset.units import WorkUnit, scene_rng, unit_rng
 from grasp_env.grasps import transform_grasps
@@ -237,14 +239,18 @@ def run_unit(preset: DatasetPreset, unit: WorkUnit, master_seed: int) -> UnitDat
     """
     camera = preset.camera
     asset = get_object(unit.object)
-    cands = style_candidates(
-        load_mesh(unit.object),
-        unit.style,
-        unit_rng(master_seed, unit.unit_id),
-        n_samples=preset.candidate_samples,
-        gripper=preset.gripper,
-    )
     target = preset.test_demos_per_unit if unit.is_test else preset.demos_per_unit
+    try:
+        cands = style_candidates(
+            load_mesh(unit.object),
+            unit.style,
+            unit_rng(master_seed, unit.unit_id),
+            n_samples=preset.candidate_samples,
+            gripper=preset.gripper,
+        )
+    except NoCandidatesError:  # wider than the gripper everywhere: an empty unit, said so
+        info = {"scene_attempts": 0, "skipped": {"no_candidates": target}, "style_fallback": False}
+        return UnitData(_view_arrays([], camera), _scene_arrays([]), _Grasps().arrays(), info)
     grasps, views, scenes = _Grasps(), [], []
     skipped = {"not_settled": 0, "no_demo": 0, "unbalanced": 0}
     world = World(preset.protocol, preset.gripper)

@@ -1,11 +1,11 @@
 """Dataset presets: how much data, of what kind, as data (JSON), never as code paths.
 
 This room only parses and validates; it imports nothing from the simulator. The shipped presets
-live next to it in ``presets/{small,full}.json``; a user passes a name or a path to their own JSON
-(any field left out takes the default below). A preset carries the gripper its grasps are
-simulated with (``"gripper": {...}``, the fields of `grasp_env.gripper.GripperConfig`; left out
-or partly given, the rest is the default gripper's) and, through its image size, the camera
-(`DatasetPreset.camera`).
+live next to it in ``presets/<name>.json`` (`PRESET_NAMES`); a user passes a name or a path to
+their own JSON (any field left out takes the default below). A preset carries the gripper its
+grasps are simulated with (``"gripper": {...}``, the fields of `grasp_env.gripper.GripperConfig`;
+left out or partly given, the rest is the default gripper's) and, through its image size, the
+camera (`DatasetPreset.camera`).
 """
 
 from __future__ import annotations
@@ -24,7 +24,25 @@ from grasp_env.validation import positive_int
 __all__ = ["DatasetPreset", "load_preset", "PRESET_NAMES", "PRESET_DIR"]
 
 PRESET_DIR = pathlib.Path(__file__).with_name("presets")
-PRESET_NAMES: tuple[str, ...] = ("small", "full")
+PRESET_NAMES: tuple[str, ...] = ("small", "full", "diverse", "diverse-small")
+"""The shipped presets.
+
+- ``small``, ``full``: the 101 tableware objects (VR-Grasping-101; ``full`` takes 42-45 min on
+  2 workers).
+- ``diverse``: every ``"diverse-train"`` object (1224: the procedural families' 325 and
+  Kuka's 899 random_urdfs not ending in 0; no diverse-test or eval-only object), the five
+  styles plus ``antipodal``, one demonstration of 1 + 29 grasps per (object, style), 8 views
+  per scene: 7344 units, at most 220K grasps. Sized so that it and ``full`` regenerate within
+  about 90 minutes on 2 cores. Measured (December 2026, this 2-core machine): 75 sampled
+  objects (5 per family, one per size class, 20 of Kuka's) took 3.1 s per object (6 units)
+  on one worker, Kuka's 3.8 s, the families' 2.9 s (a large object with no grasp the gripper
+  can close on: 0.2 s, an empty unit); every 20th object (62) on 2 workers took 201 CPU-s
+  including their build, with about 10.6K grasps and 350 scenes. So ``diverse`` needs about
+  4000-4400 CPU-s: 33-37 min on 2 workers, about 210K grasps, 7K scenes, 56K views, 0.8 GB,
+  and ``full`` + ``diverse`` about 75-82 min.
+- ``diverse-small``: three diverse-train objects (a box, a cylinder, a Kuka object), three
+  styles, seconds to generate (the tests').
+"""
 DEFAULT_SCALES: tuple[tuple[float, float], ...] = (
     (0.002, 2.0),
     (0.005, 5.0),
@@ -39,8 +57,10 @@ class DatasetPreset:
 
     Attributes:
         name: A label stored in every shard and the manifest.
-        objects: Object names to use; empty means all 101 built-in objects. Each object's split
-            (train or test) decides how its demonstrations are augmented.
+        objects: Object names to use (tableware, diverse family or Kuka objects); empty means
+            all 101 tableware objects. Each object's split decides how its demonstrations are
+            augmented: objects of an evaluation split (``"test"``, ``"diverse-test"``,
+            ``"eval-only"``) get the balanced evaluation sets, the others training labels.
         styles: Demonstrator styles (`grasp_env.dataset.demonstrator.STYLES`); one work unit is
             one (object, style) pair.
         demos_per_unit: Demonstrations (= scenes) per training unit.
@@ -216,7 +236,7 @@ class DatasetPreset:
 
 
 def load_preset(preset: str | pathlib.Path | DatasetPreset, **overrides) -> DatasetPreset:
-    """A preset by name (``"small"``, ``"full"``), by JSON path, or passed through.
+    """A preset by name (`PRESET_NAMES`: ``"small"``, ``"diverse"``, ...), by path, or as is.
 
     Args:
         preset: The name, a path to a JSON file, or a `DatasetPreset`.

@@ -21,6 +21,7 @@ import h5py
 import numpy as np
 
 from grasp_env.dataset.storage import CorruptShardError, load_shard, read_manifest, shard_attrs
+from grasp_env.dataset.units import split_selection
 from grasp_env.validation import positive_int
 
 # GraspDataset is created on first access (module __getattr__), so torch loads only then.
@@ -66,8 +67,10 @@ def build_index(
 
     Args:
         root: The dataset folder.
-        split: None, ``"train"``, ``"test"`` or a collection of them.
-        category: None, a category or a collection of them.
+        split: None, an object split (``"train"``, ``"test"``, ``"diverse-train"``, ...) or a
+            collection of them; ``"train"`` selects every training unit, the diverse
+            training objects' too (`grasp_env.dataset.units.split_selection`).
+        category: None, a category (tableware, diverse family, ``"kuka"``) or a collection.
         elevations: None or the elevations (degrees) whose views to use.
         allow_incomplete: Read a dataset whose generation has not finished (the finished
             units only); otherwise that raises ValueError.
@@ -87,6 +90,8 @@ def build_index(
             f"{manifest['n_units']} units); finish it or pass allow_incomplete"
         )
     splits, categories = _as_set(split, "split"), _as_set(category, "category")
+    if splits:
+        splits = set().union(*(split_selection(s) for s in splits))
     elev = _as_set(elevations, "elevations")
     elev = None if elev is None else np.asarray(sorted(float(e) for e in elev))
     files, shard_ix, rows, views, cats = [], [], [], [], []
@@ -135,14 +140,15 @@ def _make_class():
     import torch
     from torch.utils.data import Dataset
 
-    from grasp_env.objects.recipes import CATEGORIES
+    from grasp_env.objects.diverse import category_index
 
     class GraspDataset(Dataset):
         """One grasp per item, with `views_per_sample` views of its scene, as tensors.
 
         Args:
             root: The dataset folder.
-            split: None, ``"train"``, ``"test"`` (or a collection).
+            split: None, an object split (or a collection); ``"train"`` selects every
+                training unit, the diverse training objects' too.
             category: None, a category (or a collection).
             elevations: None (all) or the elevations (degrees) to draw views from, e.g.
                 ``(15, 45)`` for training and ``(30, 60)`` for novel views.
@@ -155,7 +161,8 @@ def _make_class():
         ``projection_matrix`` (V, 16) float32 (pybullet/OpenGL, column-major, nominal);
         ``elevation_deg`` (V,) float32; ``pose`` (7,) float32 world xyz metres + quaternion
         xyzw; ``success`` () float32 in {0, 1}; ``outcome`` () int64 (index into
-        `grasp_env.outcomes.OUTCOMES`); ``category`` () int64 (index into `CATEGORIES`);
+        `grasp_env.outcomes.OUTCOMES`); ``category`` () int64 (index into
+        `grasp_env.objects.ALL_CATEGORIES`: the tableware's first, then the diverse ones);
         ``perturb_scale`` () int64 (255: the demonstration itself).
         Shards are opened lazily, once per process (DataLoader workers included).
         """
@@ -233,11 +240,7 @@ def _make_class():
                 "pose": torch.from_numpy(g["pose"][r].astype(np.float32)),
                 "success": torch.tensor(float(g["success"][r]), dtype=torch.float32),
                 "outcome": torch.tensor(int(g["outcome"][r]), dtype=torch.int64),
-                "category": torch.tensor(
-                    CATEGORIES.index(self.index.categories[s])
-                    if self.index.categories[s] in CATEGORIES
-                    else -1
-                ),
+                "category": torch.tensor(category_index(self.index.categories[s])),
                 "perturb_scale": torch.tensor(int(g["perturb_scale"][r]), dtype=torch.int64),
             }
 

@@ -2,7 +2,10 @@
 
 The driver owns the output folder: it cleans leftover temporary files, accepts every shard that
 is complete and valid (also one finished after the last manifest write), runs the remaining
-units and rewrites ``manifest.json`` atomically after each. Local workers (multiprocessing,
+units and rewrites ``manifest.json`` atomically after each, unless that would spend more than
+`MANIFEST_DUTY` of the driver's time on it (``diverse``'s 7344 units make a 3 MB manifest that
+takes 0.13 s to write; a shard finished after the last write is accepted on resume anyway),
+and once more at the end. Local workers (multiprocessing,
 spawn context) write their shards themselves; Ray workers, which may not share the driver's
 file system, send the shard's bytes back and the driver writes them. Both produce the same
 bytes: `run_unit` depends only on (preset, unit, seed).
@@ -44,10 +47,12 @@ from grasp_env.files import write_bytes_atomic
 from grasp_env.gripper import GripperConfig
 from grasp_env.validation import positive_int
 
-__all__ = ["generate_dataset", "preset_digest", "BACKENDS"]
+__all__ = ["generate_dataset", "preset_digest", "BACKENDS", "MANIFEST_DUTY"]
 
 logger = logging.getLogger(__name__)
 BACKENDS: tuple[str, ...] = ("local", "ray")
+MANIFEST_DUTY = 0.05
+"""Most share of the time between units the driver spends rewriting the manifest."""
 _ENTRY_KEYS = (
     "n_grasps",
     "n_scenes",
@@ -237,7 +242,8 @@ def generate_dataset(
     """Generate (or resume) a dataset.
 
     Args:
-        preset: A preset name (``"small"``, ``"full"``), a JSON path or a `DatasetPreset`.
+        preset: A preset name (`grasp_env.dataset.presets.PRESET_NAMES`), a JSON path or a
+            `DatasetPreset`.
         out: Output folder (created); an existing dataset there is resumed.
         workers: Local processes, or Ray CPUs for a local Ray instance.
         backend: ``"local"`` or ``"ray"``.
@@ -303,15 +309,22 @@ def generate_dataset(
             stream = _run_local(preset, todo, shards, workers)
         else:
             stream = _run_ray(preset, todo, shards, workers, address)
+        written, cost = time.perf_counter(), 0.0  # when the last write ended, what it took
         for unit_id, took in stream:
             path = shards / shard_name(by_id[unit_id])
             entries[unit_id] = _entry(root, path, shard_attrs(path))
             seconds[unit_id] = took
-            write_json_atomic(root / MANIFEST, _manifest(preset, units, entries))
+            start = time.perf_counter()
+            if start - written >= cost / MANIFEST_DUTY:
+                write_json_atomic(root / MANIFEST, _manifest(preset, units, entries))
+                written = time.perf_counter()
+                cost = written - start
             bar.update(expected_grasps(preset, by_id[unit_id]))
             bar.set_postfix(units=f"{len(entries)}/{len(units)}")
     finally:
         bar.close()
     result = _manifest(preset, units, entries)
+    if seconds:
+        write_json_atomic(root / MANIFEST, result)
     result.update(generated=len(seconds), unit_seconds=seconds)
     return result

@@ -1,7 +1,10 @@
 """Work units: the dataset cut into independent, individually reproducible pieces (pure Python).
 
 One unit is one (object, style) pair; unit ids number the pairs in canonical order (objects
-sorted by name, then the preset's styles in order). A unit's randomness comes only from the
+sorted by name, then the preset's styles in order). Its object is a tableware object (split
+``"train"`` or ``"test"``) or a diverse one (``"diverse-train"``, ``"diverse-test"`` or
+``"eval-only"``, `grasp_env.objects.OBJECT_SPLITS`); units of the `EVALUATION_SPLITS` get the
+balanced evaluation labels, the others the training labels. A unit's randomness comes only from the
 master seed and its id (`unit_rng`), and each scene it tries from (master seed, unit id, scene
 attempt) (`scene_rng`), so any unit, or any scene of it, can be regenerated alone, on any
 machine, in any order, and a resumed run equals an uninterrupted one.
@@ -15,7 +18,21 @@ import numpy as np
 
 from grasp_env.dataset.presets import DatasetPreset
 
-__all__ = ["WorkUnit", "plan_units", "unit_rng", "scene_rng", "shard_name", "expected_grasps"]
+__all__ = [
+    "EVALUATION_SPLITS",
+    "WorkUnit",
+    "expected_grasps",
+    "object_info",
+    "plan_units",
+    "scene_rng",
+    "shard_name",
+    "split_selection",
+    "unit_rng",
+]
+
+EVALUATION_SPLITS: tuple[str, ...] = ("test", "diverse-test", "eval-only")
+"""Object splits whose units hold evaluation data (the balanced 100-grasp sets), never training
+data: the tableware's novel objects, the diverse test objects, the evaluation-only objects."""
 
 
 @dataclass(frozen=True)
@@ -24,9 +41,10 @@ class WorkUnit:
 
     Attributes:
         unit_id: Index in canonical order.
-        object: Object name, e.g. ``"mug_03"``.
-        category: Its category.
-        split: ``"train"`` or ``"test"`` (test units get the balanced 100-grasp evaluation set).
+        object: Object name, e.g. ``"mug_03"``, ``"box_007"``, ``"kuka_001"``.
+        category: Its category (a tableware one, a diverse family or ``"kuka"``).
+        split: The object's split (`grasp_env.objects.split_of`); units of the
+            `EVALUATION_SPLITS` get the balanced 100-grasp evaluation set.
         style: Demonstrator style.
     """
 
@@ -38,28 +56,55 @@ class WorkUnit:
 
     @property
     def is_test(self) -> bool:
-        """Whether this is a novel-object (evaluation) unit."""
-        return self.split == "test"
+        """Whether this is an evaluation unit (its object's split is an `EVALUATION_SPLITS`)."""
+        return self.split in EVALUATION_SPLITS
 
 
-def _object_info(name: str) -> tuple[str, str]:
+def object_info(name: str) -> tuple[str, str]:
+    """(category, split) of a tableware or diverse object name.
+
+    Raises:
+        ValueError: if the name is neither (registered objects have no split).
+    """
+    from grasp_env.objects.diverse import diverse_category, diverse_split, is_diverse
     from grasp_env.objects.recipes import parse_name
     from grasp_env.objects.split import split_of
 
+    if is_diverse(name):
+        return diverse_category(name), diverse_split(name)
     try:
         category = parse_name(name)[0]
     except ValueError:
         raise ValueError(
-            f"dataset objects must be built-in objects like 'mug_03', got {name!r}"
+            "dataset objects must be built-in objects like 'mug_03', 'box_007' or 'kuka_001', "
+            f"got {name!r}"
         ) from None
     return category, split_of(name)
+
+
+def split_selection(split: str) -> frozenset[str]:
+    """The unit splits a reader's split filter selects.
+
+    ``"train"`` selects every training unit (`grasp_env.objects.TRAINING_SPLITS`: the
+    tableware's training objects and ``"diverse-train"``), so the critic trains on a diverse
+    dataset as it does on the tableware's; any other split selects itself only (``"test"``
+    stays the 21 novel tableware objects of Tables I/II).
+
+    Raises:
+        ValueError: for a name that is not an object split.
+    """
+    from grasp_env.objects.diverse import OBJECT_SPLITS, TRAINING_SPLITS
+
+    if split not in OBJECT_SPLITS:
+        raise ValueError(f"split must be one of {OBJECT_SPLITS}, got {split!r}")
+    return frozenset(TRAINING_SPLITS) if split == "train" else frozenset({split})
 
 
 def plan_units(preset: DatasetPreset) -> list[WorkUnit]:
     """All work units of a preset, in canonical order (objects sorted by name x styles).
 
     Raises:
-        ValueError: if an object is not a built-in one.
+        ValueError: if an object is not a tableware or diverse one.
     """
     if preset.objects:
         names = sorted(preset.objects)
@@ -69,7 +114,7 @@ def plan_units(preset: DatasetPreset) -> list[WorkUnit]:
         names = sorted(builtin_names())
     units = []
     for name in names:
-        category, split = _object_info(name)
+        category, split = object_info(name)
         for style in preset.styles:
             units.append(WorkUnit(len(units), name, category, split, style))
     return units

@@ -21,10 +21,12 @@ from grasp_env.objects.catalog import (
     resolve_object,
 )
 from grasp_env.objects.diverse import (
+    ALL_CATEGORIES,
     DIVERSE_CATEGORIES,
     EVAL_ONLY_OBJECTS,
     OBJECT_SPLITS,
     TRAINING_SPLITS,
+    category_index,
 )
 from grasp_env.objects.families import DIVERSE_FAMILIES, FAMILY_COUNTS, build_family_geometry
 from grasp_env.objects.recipes import (
@@ -38,6 +40,7 @@ from grasp_env.objects.recipes import (
 from grasp_env.objects.split import TEST_OBJECTS, VALIDATION_OBJECTS, split_of
 
 __all__ = [
+    "ALL_CATEGORIES",
     "CATEGORIES",
     "COLLISION_MARGIN",
     "DIVERSE_CATEGORIES",
@@ -57,6 +60,7 @@ __all__ = [
     "build_geometry",
     "build_object",
     "cache_dir",
+    "category_index",
     "get_object",
     "list_objects",
     "load_mesh",

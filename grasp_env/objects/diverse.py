@@ -23,8 +23,10 @@ from grasp_env.objects.families import (
     family_split,
     parse_family_name,
 )
+from grasp_env.objects.recipes import CATEGORIES
 
 __all__ = [
+    "ALL_CATEGORIES",
     "DIVERSE_CATEGORIES",
     "DIVERSE_SPLITS",
     "EVAL_ONLY_CATEGORY",
@@ -35,6 +37,7 @@ __all__ = [
     "KUKA_COUNT",
     "OBJECT_SPLITS",
     "TRAINING_SPLITS",
+    "category_index",
     "diverse_category",
     "diverse_names",
     "diverse_split",
@@ -57,11 +60,20 @@ EVAL_ONLY_SOURCES: dict[str, str] = {
 EVAL_ONLY_OBJECTS: tuple[str, ...] = tuple(EVAL_ONLY_SOURCES)
 DIVERSE_CATEGORIES: tuple[str, ...] = (*DIVERSE_FAMILIES, KUKA_CATEGORY)
 """Categories of the diverse training and test objects (beside the tableware's `CATEGORIES`)."""
+ALL_CATEGORIES: tuple[str, ...] = (*CATEGORIES, *DIVERSE_CATEGORIES, "custom")
+"""Every category a dataset's or a scene's object can have: the tableware's first (Tables I/II
+index them), the diverse families and Kuka's objects, and ``"custom"`` for anything else
+(registered objects, the evaluation-only ones)."""
 DIVERSE_SPLITS: tuple[str, ...] = ("diverse-train", "diverse-test", "eval-only")
 OBJECT_SPLITS: tuple[str, ...] = ("train", "test", *DIVERSE_SPLITS)
 """Every split `list_objects` accepts (None lists the 101 and registered objects)."""
 TRAINING_SPLITS: tuple[str, ...] = ("train", "diverse-train")
 """The splits whose objects may be trained or mined on; no other split's objects may."""
+
+
+def category_index(category: str) -> int:
+    """The index of a category in `ALL_CATEGORIES` (an unknown one counts as ``"custom"``)."""
+    return ALL_CATEGORIES.index(category if category in ALL_CATEGORIES else "custom")
 
 
 def kuka_number(name: str) -> int:

@@ -1,0 +1,28 @@
+"""The shipped tableware presets still make the data they made: pinned digests."""
+
+import pytest
+
+from grasp_env.dataset.runner import generate_dataset
+from grasp_env.dataset.storage import read_manifest
+
+SMALL_DIGEST = "32a89874c461c75ff30dc39ce453ea034ac368cd2d27d828a9fb4fbddec987b7"
+# unit 3 of `small`: bowl_01 / top_down, a training unit (5 scenes, 155 grasps, 111 successes).
+SMALL_UNIT_3 = {
+    "content_digest": "b07c9fd8944d9394a49b64b3e55342d4bdb0a4421f8bd7db893cd74c98f77096",
+    "sha256": "5351d43e11d93a52bb0f114624aa65952d9f553538e8e73adbfbc85278f15670",
+    "n_grasps": 155,
+    "n_success": 111,
+}
+
+
+def test_a_unit_of_the_small_preset_is_byte_identical(tmp_path):
+    result = generate_dataset("small", tmp_path / "small", unit_ids=[3], progress=False)
+    entry = result["units"]["3"]
+    assert {k: entry[k] for k in SMALL_UNIT_3} == SMALL_UNIT_3
+
+
+@pytest.mark.slow
+def test_the_small_preset_keeps_its_digest(tmp_path):
+    result = generate_dataset("small", tmp_path / "small", workers=2, progress=False)
+    assert result["complete"] and result["digest"] == SMALL_DIGEST
+    assert read_manifest(tmp_path / "small")["digest"] == SMALL_DIGEST
