@@ -209,16 +209,28 @@ def describe(name: str) -> dict[str, Any]:
     raise _unknown(name)
 
 
+_ALGO_LABELS = {"ppo": "PPO", "sac": "SAC", "qtopt": "QT-Opt"}
+
+
 def _describe_run(folder: pathlib.Path) -> dict[str, Any]:
-    """An RL run's label and budget from its ``config.json``."""
+    """An RL run's label and budget from its ``config.json`` (a shipped policy's name too)."""
+    if not folder.exists():
+        from agents.rl.shipped import SHIPPED, shipped_path
+
+        if str(folder) in SHIPPED:
+            folder = shipped_path(str(folder))
     run = json.loads((folder / "config.json").read_text())
     config = run.get("config", {})
-    algo, reward = str(config.get("algo", "?")).upper(), config.get("reward", "?")
+    algo = _ALGO_LABELS.get(str(config.get("algo")), str(config.get("algo", "?")).upper())
+    reward = config.get("reward", "?")
+    design = config.get("design", "full")
+    where = "" if design == "full" else f", {design} {config.get('observation', 'full')}"
     return {
-        "label": f"{algo}, {reward} reward",
+        "label": f"{algo}, {reward} reward{where}",
         "short": f"{algo} {reward}",
         "budget": {
             "steps": config.get("steps"),
+            "seed": config.get("seed"),
             "train_minutes": round(run.get("wall_s", float("nan")) / 60.0, 1),
             "episodes_per_s": run.get("episodes_per_s"),
         },

@@ -88,7 +88,9 @@ def write_markdown(report: dict, path: pathlib.Path) -> None:
     lines = [
         "# Grasp success in simulation",
         "",
-        f"Written by `{report['command']}` on {report['machine']}. Every episode is one "
+        "Written by "
+        + "; then ".join(f"`{c}`" for c in report.get("commands", [report["command"]]))
+        + f" on {report['machine']}. Every episode is one "
         "VRGrasp-v0 trial (the fast protocol); the same seeded episodes for every method "
         "(`agents.evaluation.episode_set`, seed 0). Success in % with its 95 % Wilson "
         "interval; planning time is the median wall time of one `plan` call.",
@@ -209,6 +211,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--from-json", default=None, help="re-render --out's table and plot from a report"
     )
+    parser.add_argument(
+        "--update",
+        action="store_true",
+        help="add or replace only these methods' rows in --out's report (same seed and sets)",
+    )
     args = parser.parse_args(argv)
     if args.from_json:
         if not args.out:
@@ -246,10 +253,24 @@ def main(argv: list[str] | None = None) -> int:
         "custom_objects": CUSTOM_OBJECTS,
         "methods": {},
     }
+    if args.update:
+        if not args.out:
+            parser.error("--update needs --out")
+        old = json.loads((pathlib.Path(args.out) / "benchmarks" / "grasp_success.json").read_text())
+        if (old["seed"], old["sets"]) != (report["seed"], report["sets"]):
+            parser.error(
+                f"--update: the report has seed {old['seed']} and sets {old['sets']}, this run "
+                f"{report['seed']} and {report['sets']}"
+            )
+        old_methods = {m: row for m, row in old["methods"].items() if m not in methods}
+        report = {**old, "methods": old_methods}
+        report["commands"] = [*old.get("commands", [old["command"]]), command.strip()]
     start = time.perf_counter()
     for method in methods:
         report["methods"][method] = run_method(method, episode_sets, not args.quiet)
-    report["wall_s"] = round(time.perf_counter() - start, 1)
+    report["wall_s"] = round(
+        report.get("wall_s", 0.0) * args.update + time.perf_counter() - start, 1
+    )
     if args.out:
         out = pathlib.Path(args.out)
         (out / "benchmarks").mkdir(parents=True, exist_ok=True)
