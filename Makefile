@@ -5,7 +5,7 @@ PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
 .PHONY: install demo test test-all bench lint assets clean critic-weights critic-eval \
-	critic-frozen grasp-prior critic-refined rl-baselines grasp-benchmark
+	critic-frozen grasp-prior critic-refined critic-generalist rl-baselines grasp-benchmark
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -81,6 +81,37 @@ critic-refined: install
 	$(VRG) critic evaluate --critics geometry-aware-refined --data data/full --record \
 		--out docs/refined
 	$(VRG) critic check --critics geometry-aware-refined --record
+
+# The generalist critic (critic/weights/generalist.pt; issue 13): the tableware data and the
+# diverse data (data/full + data/diverse, about 75-82 min to generate on 2 cores), both training
+# stages on their union (validation: the 7 tableware and 67 diverse-train validation objects,
+# reported apart), one mining round with the planner as shipped (CEM with the grasp prior) on the
+# tableware and diverse training objects (never the novel ones, Kuka's numbers ending in 0, the
+# validation objects, or pybullet_data's duck, teddy and mug), a refinement on the mined scenes
+# beside the data, and export under the name `generalist`. Every step resumes. Estimated on 2
+# cores: 80 min data, 25 min shape, 35 min stage 2, 35 min mining, 10 min refinement and
+# evaluation. Once measured, add "generalist" to critic.api.SHIPPED (and RECOMMENDED if it wins).
+GEN_DATA = data/full data/diverse
+GEN_SHAPE_STEPS ?= 3000
+GEN_GA_STEPS ?= 8000
+GEN_MINE_SCENES ?= 2400
+critic-generalist: install
+	$(VRG) dataset generate --preset full --workers 2 --out data/full
+	$(VRG) dataset generate --preset diverse --workers 2 --out data/diverse
+	$(VRG) critic train-shape --data $(GEN_DATA) --out runs/shape-generalist \
+		--steps $(GEN_SHAPE_STEPS)
+	$(VRG) critic train-outcome --model geometry-aware --shape runs/shape-generalist/checkpoint.pt \
+		--fine-tune --data $(GEN_DATA) --out runs/generalist-stage2 --steps $(GEN_GA_STEPS)
+	$(VRG) agents mine --critic runs/generalist-stage2/best.pt --splits train diverse-train \
+		--seed 3 --scenes $(GEN_MINE_SCENES) --workers 2 --out data/mined/generalist
+	$(VRG) critic train-outcome --model geometry-aware --init runs/generalist-stage2/best.pt \
+		--fine-tune --extra-data data/mined/generalist --data $(GEN_DATA) \
+		--out runs/generalist --steps 800 --lr 3e-4 --val-every 400 --checkpoint-every 100
+	$(VRG) critic export runs/generalist/best.pt --out critic/weights/generalist.pt \
+		--recipe '{"make": "make critic-generalist"}'
+	$(VRG) critic evaluate --critics critic/weights/generalist.pt --data data/full \
+		--out docs/generalist
+	$(VRG) critic check --critics critic/weights/generalist.pt
 
 # The planners' grasp prior (agents/data/grasp_prior.npz) from data/full's training objects.
 grasp-prior: install

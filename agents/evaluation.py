@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from grasp_env.camera import ELEVATIONS_DEG
-from grasp_env.objects import OBJECT_SPLITS, list_objects, resolve_object
+from grasp_env.objects import OBJECT_SPLITS, list_objects, resolve_object, split_of
 from grasp_env.outcomes import OUTCOMES
 from grasp_env.poses import validate_poses
 from grasp_env.validation import positive_int
@@ -111,7 +111,10 @@ def _objects(split_or_objects: str | Sequence[str]) -> list[str]:
     if not objects:
         raise ValueError("the object list is empty")
     for name in objects:
-        resolve_object(name)  # an unknown name or a missing file fails here, before any episode
+        try:
+            split_of(name)  # a catalogued name (tableware, diverse): known without building it
+        except ValueError:
+            resolve_object(name)  # an unknown name or a missing file fails here, before any episode
     return objects
 
 

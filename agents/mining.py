@@ -14,7 +14,11 @@ closes the loop as Dex-Net and 6-DOF GraspNet refine their evaluators::
         --extra-data data/mined/geometry-aware --out runs/geometry-aware-refined
 
 Each mined scene is one VRGrasp-v0 episode on a training object (never a novel one, and
-never one of the critic's validation objects) seen from a training elevation: its
+never one of the critic's validation objects) seen from a training elevation; the training
+objects are the tableware's (``splits=("train",)``, the default) and, for the generalist
+critic, the diverse ones too (``splits=("train", "diverse-train")``, ``vrgrasp agents mine
+--splits train diverse-train``; `grasp_env.objects.TRAINING_SPLITS`, never diverse-test or
+the evaluation-only objects). Its
 observation at the critic's 64 x 64 (`critic.inputs.prepare_views`) and the
 ``grasps_per_scene`` best poses of the CEM search (the robust selection's candidates, the
 chosen pose among them), each labelled by its own simulated trial from the settled scene.
@@ -37,7 +41,7 @@ import numpy as np
 
 from agents.cem import CEMConfig, CEMPlanner
 from agents.evaluation import Episode, episode_set
-from grasp_env.objects import VALIDATION_OBJECTS
+from grasp_env.objects import DIVERSE_VALIDATION_OBJECTS, TRAINING_SPLITS, VALIDATION_OBJECTS
 from grasp_env.validation import positive_int
 
 __all__ = ["MiningConfig", "mine", "mine_scene", "summarize_mining"]
@@ -56,6 +60,11 @@ class MiningConfig:
             critic's training elevations (15, 45), so the novel elevations stay novel.
         exclude_objects: Training objects not mined. Defaults to the critic's validation
             objects (`grasp_env.objects.VALIDATION_OBJECTS`), which stay held out.
+        splits: The object splits mined, each one of `grasp_env.objects.TRAINING_SPLITS`
+            (``"train"``: the 80 tableware training objects; ``"diverse-train"``: the 1,224
+            diverse ones). Defaults to ``("train",)``.
+        exclude_diverse_objects: Diverse-train objects not mined. Defaults to the critic's
+            diverse validation objects (`grasp_env.objects.DIVERSE_VALIDATION_OBJECTS`).
         seed: Which episodes (`agents.evaluation.episode_set` seed; the benchmark uses 0).
             Defaults to 1.
         cem: The planner's knobs.
@@ -68,6 +77,8 @@ class MiningConfig:
     exclude_objects: tuple[str, ...] = VALIDATION_OBJECTS
     seed: int = 1
     cem: CEMConfig = field(default_factory=CEMConfig)
+    splits: tuple[str, ...] = ("train",)
+    exclude_diverse_objects: tuple[str, ...] = DIVERSE_VALIDATION_OBJECTS
 
     def __post_init__(self) -> None:
         for name in ("scenes", "grasps_per_scene", "part_scenes"):
@@ -77,12 +88,21 @@ class MiningConfig:
                 f"grasps_per_scene ({self.grasps_per_scene}) exceeds the planner's "
                 f"robust_candidates ({self.cem.robust_candidates})"
             )
+        bad = [split for split in self.splits if split not in TRAINING_SPLITS]
+        if bad or not self.splits or len(set(self.splits)) != len(self.splits):
+            raise ValueError(
+                f"MiningConfig.splits must be distinct splits of {TRAINING_SPLITS} (only "
+                f"training objects are mined), got {self.splits!r}"
+            )
 
     def episodes(self) -> tuple[Episode, ...]:
         """The mined episodes, in order."""
         from grasp_env.objects import list_objects
 
-        objects = [name for name in list_objects("train") if name not in self.exclude_objects]
+        excluded = {*self.exclude_objects, *self.exclude_diverse_objects}
+        objects = [
+            name for split in self.splits for name in list_objects(split) if name not in excluded
+        ]
         return episode_set(objects, self.scenes, seed=self.seed, elevations_deg=self.elevations_deg)
 
 
@@ -233,7 +253,9 @@ def mine(
     done = scene_folder_parts(out)
     if done:
         recorded = _read_meta(out)
-        if recorded.get("critic") != meta["critic"] or recorded.get("config") != meta["config"]:
+        if recorded.get("critic") != meta["critic"] or not _same_config(
+            recorded.get("config", {}), meta["config"]
+        ):
             raise ValueError(
                 f"{out} was mined with another critic or configuration; resume with the same "
                 "command, or choose another --out"
@@ -271,6 +293,17 @@ def mine(
             pool.terminate()
         bar.close()
     return summarize_mining(out)
+
+
+def _same_config(recorded: dict, wanted: dict) -> bool:
+    """Whether a folder's recorded mining config is this one.
+
+    A field the record predates counts as matching where this config leaves it at its default
+    (folders mined before `splits` existed resume as they were).
+    """
+    defaults = json_ready(asdict(MiningConfig()))
+    wanted = {k: v for k, v in wanted.items() if k in recorded or v != defaults[k]}
+    return recorded == wanted
 
 
 def json_ready(value: Any) -> Any:

@@ -19,6 +19,7 @@ import hashlib
 import json
 import os
 import pathlib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -49,6 +50,7 @@ __all__ = [
     "load_scene_folder",
     "load_scenes",
     "merge_scenes",
+    "pack_datasets",
     "pack_scenes",
     "prepare_views",
     "read_torch_dict",
@@ -234,6 +236,73 @@ def pack_scenes(
             save_torch_atomic(_to_state(scenes), path)
     scenes.meta.update(rig, aim=aim)
     return scenes
+
+
+def pack_datasets(
+    roots: str | os.PathLike | Sequence[str | os.PathLike],
+    split: str,
+    elevations: tuple[float, ...] | None = None,
+    cache: bool = True,
+    allow_incomplete: bool = False,
+    progress: bool = True,
+    aim: str = "view",
+) -> SceneSet:
+    """Pack one dataset, or several into their union (e.g. ``data/full`` and ``data/diverse``).
+
+    Each folder is packed (and cached) on its own by `pack_scenes`; several are then merged
+    (`merge_scenes`) in the order given: the first folder's scenes come first, so the same
+    folders in the same order make the same set. One folder gives exactly `pack_scenes`' set.
+
+    Args:
+        roots: A dataset folder, or a sequence of them (no folder twice).
+        split: As `pack_scenes` (``"train"``: every training unit of each folder).
+        elevations: As `pack_scenes`.
+        cache: As `pack_scenes`.
+        allow_incomplete: As `pack_scenes`, for every folder.
+        progress: Show a progress bar.
+        aim: As `pack_scenes`.
+
+    Returns:
+        The scenes; for several folders their digest is `merge_scenes`' (over the folders'
+        digests, in order), ``meta["folders"]`` lists the folders, ``meta["parts"]`` their
+        scene ranges, and the gripper and camera (which every folder must share) are kept.
+
+    Raises:
+        ValueError: for no folder, a folder named twice, folders made with different
+            grippers or cameras, or any of `pack_scenes`' reasons.
+    """
+    folders = [roots] if isinstance(roots, (str, os.PathLike)) else list(roots)
+    if not folders:
+        raise ValueError("pack_datasets needs at least one dataset folder, got none")
+    names = [str(pathlib.Path(f)) for f in folders]
+    if len(set(names)) != len(names):
+        raise ValueError(f"a dataset folder is named twice: {names}")
+    sets = [
+        pack_scenes(
+            f,
+            split,
+            elevations,
+            cache=cache,
+            allow_incomplete=allow_incomplete,
+            progress=progress,
+            aim=aim,
+        )
+        for f in folders
+    ]
+    if len(sets) == 1:
+        return sets[0]
+    for key in ("gripper", "camera"):
+        differ = [n for n, s in zip(names, sets, strict=True) if s.meta[key] != sets[0].meta[key]]
+        if differ:
+            raise ValueError(
+                f"datasets made with another {key} than {names[0]}'s cannot be trained on "
+                f"together: {differ} (a critic scores for one {key}; see `dataset_rig`)"
+            )
+    merged = merge_scenes(*sets)
+    merged.meta.update(
+        folders=names, gripper=sets[0].meta["gripper"], camera=sets[0].meta["camera"], aim=aim
+    )
+    return merged
 
 
 def dataset_rig(manifest: dict) -> dict[str, dict]:

@@ -6,14 +6,20 @@ depth the projection layer renders from the predicted occupancy; loss
 ``lambda_M * L2(silhouette) + lambda_D * L1(foreground depth, metres)`` with the paper's
 lambda_M = 10 and lambda_D = 0.5, Adam. Stage 2 (`train_outcome`) learns an outcome network
 (baseline or geometry-aware) with binary cross-entropy, Adam, the shape network frozen
-(default) or fine-tuned; seven training objects (`grasp_env.objects.VALIDATION_OBJECTS`) are
-held out to pick its best step.
+(default) or fine-tuned; seven tableware training objects (`grasp_env.objects.
+VALIDATION_OBJECTS`) and 67 diverse-train ones (`grasp_env.objects.DIVERSE_VALIDATION_OBJECTS`)
+are held out to pick its best step, their accuracies reported apart.
+
+Both stages train on one dataset folder or on the union of several (``--data data/full
+data/diverse``: each packed and cached on its own, then merged in the order given,
+`critic.data.pack_datasets`); one folder trains exactly as before several were possible.
 
 One process::
 
     vrgrasp critic train-shape --data data/full --out runs/shape
     vrgrasp critic train-outcome --model geometry-aware --shape runs/shape/checkpoint.pt \\
         --data data/full --out runs/geometry-aware
+    vrgrasp critic train-shape --data data/full data/diverse --out runs/shape-generalist
 
 Several processes (DistributedDataParallel; gloo on CPU, nccl on CUDA), unchanged::
 
@@ -44,13 +50,13 @@ from tqdm import tqdm
 
 from critic.batches import draw_outcome_batch, outcome_batch, shape_batch, usable_scenes
 from critic.checkpoint import config_to_dict, read_torch_dict, save_torch_atomic
-from critic.data import SceneSet, load_scene_folder, merge_scenes, pack_scenes
+from critic.data import SceneSet, load_scene_folder, merge_scenes, pack_datasets
 from critic.inputs import PIXEL_OFFSET, PIXEL_STRIDE
 from critic.models import OutcomeConfig, OutcomeNet, ShapeConfig, ShapeNet, build_outcome
 from critic.projection import project
 from grasp_env import __version__
 from grasp_env.camera import TRAIN_ELEVATIONS_DEG
-from grasp_env.objects import VALIDATION_OBJECTS
+from grasp_env.objects import DIVERSE_VALIDATION_OBJECTS, VALIDATION_OBJECTS
 
 __all__ = [
     "BEST_NAME",
@@ -62,6 +68,7 @@ __all__ = [
     "outcome_loss",
     "shape_loss",
     "train_outcome",
+    "data_folders",
     "train_shape",
     "validation_accuracy",
 ]
@@ -71,12 +78,38 @@ BEST_NAME = "best.pt"
 TRAIN_ELEVATIONS = TRAIN_ELEVATIONS_DEG
 
 
+def _normalized_data(config: object) -> None:
+    """Check a config's `data` and write one folder as a string (what runs recorded before).
+
+    ``("data/full",)`` and ``"data/full"`` are the same run: both record ``"data/full"``, so a
+    checkpoint written before several folders were possible resumes under either.
+    """
+    data = config.data
+    if isinstance(data, (list, tuple)):
+        folders = tuple(str(f) for f in data)
+        if not folders:
+            raise ValueError("data must name at least one dataset folder, got none")
+        if len(set(folders)) != len(folders):
+            raise ValueError(f"data names a folder twice: {list(folders)}")
+        object.__setattr__(config, "data", folders[0] if len(folders) == 1 else folders)
+    elif isinstance(data, (str, os.PathLike)):
+        object.__setattr__(config, "data", str(data))
+    else:
+        raise TypeError(f"data must be a folder or a tuple of folders, got {type(data).__name__}")
+
+
+def data_folders(config: ShapeTrainConfig | OutcomeTrainConfig) -> tuple[str, ...]:
+    """The dataset folders a training config reads, in order."""
+    return (config.data,) if isinstance(config.data, str) else tuple(config.data)
+
+
 @dataclass(frozen=True)
 class ShapeTrainConfig:
     """Stage 1: the shape network from silhouettes and depth.
 
     Attributes:
-        data: The dataset folder.
+        data: The dataset folder, or several (a tuple) trained on as their union
+            (`critic.data.pack_datasets`; one folder is stored as a string).
         out: Run folder (checkpoint, TensorBoard logs, metrics).
         steps: Optimizer steps.
         batch_scenes: Scenes per step (per process).
@@ -96,7 +129,7 @@ class ShapeTrainConfig:
         model: The shape network.
     """
 
-    data: str = "data/full"
+    data: str | tuple[str, ...] = "data/full"
     out: str = "runs/shape"
     steps: int = 1500
     batch_scenes: int = 16
@@ -114,13 +147,17 @@ class ShapeTrainConfig:
     aim: str = "view"
     model: ShapeConfig = field(default_factory=ShapeConfig)
 
+    def __post_init__(self) -> None:
+        _normalized_data(self)
+
 
 @dataclass(frozen=True)
 class OutcomeTrainConfig:
     """Stage 2: an outcome network from labelled grasps.
 
     Attributes:
-        data: The dataset folder.
+        data: The dataset folder, or several (a tuple) trained on as their union
+            (`critic.data.pack_datasets`; one folder is stored as a string).
         out: Run folder.
         shape_checkpoint: Stage 1's checkpoint (geometry-aware only).
         fine_tune: Train the shape network too (at `shape_lr_scale` of the learning rate).
@@ -136,8 +173,14 @@ class OutcomeTrainConfig:
         checkpoint_every: Steps between checkpoints.
         log_every: Steps between logged metrics.
         allow_incomplete: Train on the finished units of an unfinished dataset.
-        validation_objects: Training objects held out to pick the best step (balanced accuracy
-            on one view of each of their scenes); () trains on all and keeps the last step.
+        validation_objects: Tableware training objects held out to pick the best step
+            (balanced accuracy on one view of each of their scenes); () holds none out.
+        diverse_validation_objects: Diverse-train objects held out beside them
+            (`grasp_env.objects.DIVERSE_VALIDATION_OBJECTS`). Where the data holds some of
+            them, validation reports each group apart (``tableware_balanced_accuracy``,
+            ``diverse_balanced_accuracy``) and picks the best step by their mean
+            (``balanced_accuracy``); a tableware-only run validates exactly as before. With
+            neither group in the data, training keeps the last step.
         val_every: Steps between validations (a multiple of `checkpoint_every` keeps resumed
             runs identical).
         init: Start from this outcome critic instead of from scratch: a shipped name
@@ -151,7 +194,7 @@ class OutcomeTrainConfig:
         model: The outcome network.
     """
 
-    data: str = "data/full"
+    data: str | tuple[str, ...] = "data/full"
     out: str = "runs/geometry-aware"
     shape_checkpoint: str | None = None
     fine_tune: bool = False
@@ -168,6 +211,7 @@ class OutcomeTrainConfig:
     log_every: int = 10
     allow_incomplete: bool = False
     validation_objects: tuple[str, ...] = VALIDATION_OBJECTS
+    diverse_validation_objects: tuple[str, ...] = DIVERSE_VALIDATION_OBJECTS
     val_every: int = 500
     init: str | None = None
     extra_data: tuple[str, ...] = ()
@@ -176,6 +220,7 @@ class OutcomeTrainConfig:
     model: OutcomeConfig = field(default_factory=OutcomeConfig)
 
     def __post_init__(self) -> None:
+        _normalized_data(self)
         if not 0.0 < self.extra_fraction < 1.0:
             raise ValueError(f"extra_fraction must be in (0, 1), got {self.extra_fraction!r}")
         if self.shape_checkpoint is not None and not self.model.reads_shape:
@@ -297,12 +342,12 @@ class _OutcomeStage:
     scenes: SceneSet
     pool: np.ndarray
     extra_pool: np.ndarray
-    val_scenes: np.ndarray
+    val_groups: dict[str, np.ndarray]
     weights: tuple[float, float] | None
 
     @property
     def validates(self) -> bool:
-        return len(self.val_scenes) > 0
+        return any(len(ids) for ids in self.val_groups.values())
 
     def loss(self, net: torch.nn.Module, rng: np.random.Generator):
         c = self.config
@@ -319,7 +364,24 @@ class _OutcomeStage:
         return outcome_loss(net, batch, self.weights)
 
     def validate(self, net: torch.nn.Module) -> dict[str, float]:
-        return validation_accuracy(net, self.scenes, self.val_scenes, self.config.elevations)
+        """Balanced accuracy per held-out group, and the mean that picks the best step.
+
+        Without diverse validation scenes this is `validation_accuracy` on the tableware's
+        (as before groups existed); with them, each group's figures are reported too.
+        """
+        elevations = self.config.elevations
+        groups = {g: ids for g, ids in self.val_groups.items() if len(ids)}
+        if "diverse" not in groups:
+            return validation_accuracy(net, self.scenes, groups["tableware"], elevations)
+        out: dict[str, float] = {}
+        for group, ids in groups.items():
+            val = validation_accuracy(net, self.scenes, ids, elevations)
+            out[f"{group}_balanced_accuracy"] = val["balanced_accuracy"]
+            out[f"{group}_n"] = val["n"]
+        accuracies = [out[f"{g}_balanced_accuracy"] for g in groups]
+        out["balanced_accuracy"] = float(np.mean(accuracies))
+        out["n"] = int(sum(out[f"{g}_n"] for g in groups))
+        return out
 
 
 @dataclass
@@ -588,14 +650,17 @@ def load_checkpoint(path: str | os.PathLike) -> dict:
 
 
 def _load_scenes(config: ShapeTrainConfig | OutcomeTrainConfig, progress: bool) -> SceneSet:
-    """The training split, packed once: under torchrun rank 0 writes the cache, then the rest."""
+    """The training split of each data folder, packed once and merged (their union).
+
+    Under torchrun rank 0 writes the caches, then the rest read them.
+    """
     rank = int(os.environ.get("RANK", "0"))
     if int(os.environ.get("WORLD_SIZE", "1")) > 1:
         _distributed()
         if rank != 0:
             dist.barrier()
-    scenes = pack_scenes(
-        config.data,
+    scenes = pack_datasets(
+        data_folders(config),
         "train",
         config.elevations,
         allow_incomplete=config.allow_incomplete,
@@ -635,11 +700,13 @@ def train_outcome(config: OutcomeTrainConfig, progress: bool = True) -> dict:
     groups = model.parameter_groups(config.lr, config.fine_tune, config.shape_lr_scale)
     optimizer = torch.optim.Adam(groups, lr=config.lr, weight_decay=config.weight_decay)
     dataset = _load_scenes(config, progress)
-    pool, val_scenes = _split_validation(
-        dataset, usable_scenes(dataset, config.elevations), config.validation_objects
+    pool, val_groups = _split_validation(
+        dataset,
+        usable_scenes(dataset, config.elevations),
+        {"tableware": config.validation_objects, "diverse": config.diverse_validation_objects},
     )
     if not len(pool):
-        raise ValueError("no training scenes are left after holding out validation_objects")
+        raise ValueError("no training scenes are left after holding out the validation objects")
     weights = _balance_weights(dataset, pool) if config.balance else None
     scenes, extra_pool = _load_extra(config, dataset)
     if config.extra_data:
@@ -648,7 +715,7 @@ def train_outcome(config: OutcomeTrainConfig, progress: bool = True) -> dict:
             "scenes": len(extra_pool),
             "grasps": int(sum(len(scenes.grasps_of(int(s))) for s in extra_pool)),
         }
-    task = _OutcomeStage(config, scenes, pool, extra_pool, val_scenes, weights)
+    task = _OutcomeStage(config, scenes, pool, extra_pool, val_groups, weights)
     run = _Run("outcome", config.model.kind, config, config.model, model, optimizer, task, record)
     return _fit(run, progress)
 
@@ -679,12 +746,18 @@ def _load_shape(model: OutcomeNet, path: str, shape_config: ShapeConfig) -> dict
 
 
 def _split_validation(
-    scenes: SceneSet, pool: np.ndarray, objects: tuple[str, ...]
-) -> tuple[np.ndarray, np.ndarray]:
-    """The pool without the validation objects' scenes, and those scenes."""
-    held = [i for i, name in enumerate(scenes.objects) if name in objects]
-    is_held = np.isin(scenes.scene_object.numpy()[pool], held)
-    return pool[~is_held], pool[is_held]
+    scenes: SceneSet, pool: np.ndarray, groups: dict[str, tuple[str, ...]]
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The pool without the validation objects' scenes, and those scenes per group (pool order)."""
+    scene_object = scenes.scene_object.numpy()[pool]
+    is_held = np.zeros(len(pool), bool)
+    held_groups = {}
+    for group, objects in groups.items():
+        held = [i for i, name in enumerate(scenes.objects) if name in objects]
+        in_group = np.isin(scene_object, held) & ~is_held
+        held_groups[group] = pool[in_group]
+        is_held |= in_group
+    return pool[~is_held], held_groups
 
 
 def _balance_weights(scenes: SceneSet, pool: np.ndarray) -> tuple[float, float]:

@@ -21,6 +21,7 @@ def _mine(args: argparse.Namespace) -> int:
         grasps_per_scene=args.grasps_per_scene,
         part_scenes=args.part_scenes,
         seed=args.seed,
+        splits=tuple(args.splits),
     )
     summary = mine(args.critic, args.out, config, workers=args.workers, progress=not args.quiet)
     print(json.dumps(summary, indent=1))
@@ -121,6 +122,12 @@ def add_agents(sub) -> None:
     mine.add_argument("--grasps-per-scene", type=int, default=16)
     mine.add_argument("--part-scenes", type=int, default=50, help="scenes per part file")
     mine.add_argument("--seed", type=int, default=1, help="which episodes (benchmark: 0)")
+    mine.add_argument(
+        "--splits",
+        nargs="+",
+        default=["train"],
+        help="object splits mined: train (tableware, default) and/or diverse-train",
+    )
     mine.add_argument(
         "--prior-fraction",
         type=float,

@@ -14,7 +14,12 @@ __all__ = ["add_critic"]
 
 
 def _common(p: argparse.ArgumentParser, out_default: str) -> None:
-    p.add_argument("--data", default="data/full", help="dataset folder (default: data/full)")
+    p.add_argument(
+        "--data",
+        nargs="+",
+        default=["data/full"],
+        help="dataset folder(s), trained on as their union (default: data/full)",
+    )
     p.add_argument("--out", default=out_default, help=f"run folder (default: {out_default})")
     p.add_argument("--steps", type=int, default=None, help="optimizer steps")
     p.add_argument("--batch-scenes", type=int, default=None, help="scenes per step")
@@ -34,7 +39,8 @@ def _common(p: argparse.ArgumentParser, out_default: str) -> None:
 
 
 def _overrides(args: argparse.Namespace, names: tuple[str, ...]) -> dict:
-    out = {"data": args.data, "out": args.out, "allow_incomplete": args.allow_incomplete}
+    data = args.data if isinstance(args.data, str) else tuple(args.data)
+    out = {"data": data, "out": args.out, "allow_incomplete": args.allow_incomplete}
     for name in names:
         value = getattr(args, name, None)
         if value is not None:

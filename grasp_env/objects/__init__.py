@@ -37,7 +37,12 @@ from grasp_env.objects.recipes import (
     build_geometry,
     recipe_hash,
 )
-from grasp_env.objects.split import TEST_OBJECTS, VALIDATION_OBJECTS, split_of
+from grasp_env.objects.split import (
+    DIVERSE_VALIDATION_OBJECTS,
+    TEST_OBJECTS,
+    VALIDATION_OBJECTS,
+    split_of,
+)
 
 __all__ = [
     "ALL_CATEGORIES",
@@ -45,6 +50,7 @@ __all__ = [
     "COLLISION_MARGIN",
     "DIVERSE_CATEGORIES",
     "DIVERSE_FAMILIES",
+    "DIVERSE_VALIDATION_OBJECTS",
     "EVAL_ONLY_OBJECTS",
     "FAMILY_COUNTS",
     "OBJECT_COUNTS",

@@ -8,7 +8,8 @@ This room is pure data. The 21 test objects (3 per category) were drawn once wit
 :data:`~grasp_env.objects.recipes.CATEGORIES` order, the first three indices of
 ``rng.permutation(count)``, sorted. They are written out so the split never
 changes silently. The seven validation objects are training objects the critic's
-training holds out to choose its checkpoint (`VALIDATION_OBJECTS`).
+training holds out to choose its checkpoint (`VALIDATION_OBJECTS`), and beside them 67
+diverse-train objects (`DIVERSE_VALIDATION_OBJECTS`).
 """
 
 from __future__ import annotations
@@ -39,6 +40,26 @@ VALIDATION_OBJECTS: tuple[str, ...] = (
 )
 """Training objects the critic's stage 2 holds out to choose its checkpoint (the first training
 object of each category); the novel objects are never looked at during training."""
+
+DIVERSE_VALIDATION_OBJECTS: tuple[str, ...] = (
+    "box_000", "box_026", "cylinder_000", "cylinder_030", "ellipsoid_000", "ellipsoid_024",
+    "superquadric_000", "superquadric_026", "prism_000", "prism_029", "lshape_001", "lshape_024",
+    "tshape_000", "tshape_024", "ushape_002", "ushape_023", "ring_000", "ring_025",
+    "blob_000", "blob_022", "blobunion_000", "blobunion_029",
+    "kuka_001", "kuka_023", "kuka_045", "kuka_067", "kuka_089", "kuka_112", "kuka_134",
+    "kuka_156", "kuka_179", "kuka_202", "kuka_224", "kuka_246", "kuka_268", "kuka_291",
+    "kuka_313", "kuka_335", "kuka_357", "kuka_379", "kuka_402", "kuka_424", "kuka_446",
+    "kuka_468", "kuka_491", "kuka_513", "kuka_535", "kuka_557", "kuka_579", "kuka_602",
+    "kuka_624", "kuka_646", "kuka_668", "kuka_691", "kuka_713", "kuka_735", "kuka_757",
+    "kuka_779", "kuka_802", "kuka_824", "kuka_846", "kuka_868", "kuka_891", "kuka_913",
+    "kuka_935", "kuka_957", "kuka_979",
+)  # fmt: skip
+"""Diverse-train objects the critic's stage 2 holds out beside `VALIDATION_OBJECTS` (67 of the
+1,224, 5.5 %): of each diverse category (`grasp_env.objects.DIVERSE_CATEGORIES`), its
+diverse-train objects in name order (`grasp_env.objects.diverse.diverse_names`), every 20th
+from the first, ``names[::20]``. Only diverse-train objects: never diverse-test (Kuka's numbers
+ending in 0, the families' test draw) nor the evaluation-only ones. Written out so the rule's
+result never changes silently; mining leaves them out too (`agents.mining.MiningConfig`)."""
 
 
 def split_of(name: str) -> str:

@@ -189,7 +189,8 @@ def test_validation_picks_the_best_step_on_held_out_training_objects(trained_run
 
 def test_validation_objects_never_train(train_scenes):
     pool = B.usable_scenes(train_scenes, T.TRAIN_ELEVATIONS)
-    train_ids, val_ids = T._split_validation(train_scenes, pool, ("mug_00",))
+    train_ids, groups = T._split_validation(train_scenes, pool, {"tableware": ("mug_00",)})
+    val_ids = groups["tableware"]
     names = [train_scenes.objects[int(train_scenes.scene_object[s])] for s in train_ids]
     assert "mug_00" not in names and len(val_ids) > 0
     assert len(train_ids) + len(val_ids) == len(pool)
