@@ -28,6 +28,7 @@ import platformdirs
 import trimesh
 from tqdm import tqdm
 
+from grasp_env.files import write_text_atomic
 from grasp_env.objects import custom, diverse, external, families
 from grasp_env.objects.recipes import (
     CATEGORIES,
@@ -47,6 +48,7 @@ FILES: tuple[str, ...] = ("visual.obj", "collision.obj", "object.urdf")
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 _REGISTRY: dict[str, ObjectAsset] = {}
 _URDF_MESH_SCALE: dict[str, np.ndarray] = {}
+_URDF_SOURCE: dict[str, pathlib.Path] = {}  # a registered URDF's own file, when a copy is loaded
 
 
 @dataclass(frozen=True)
@@ -508,17 +510,56 @@ def _urdf_asset(name: str, path: pathlib.Path, category: str) -> ObjectAsset:
     xyz = origin.get("xyz", "0 0 0") if origin is not None else "0 0 0"
     com = [float(c) for c in xyz.split()]
     _URDF_MESH_SCALE[name] = scale
+    _URDF_SOURCE[name] = path
     return ObjectAsset(
         name=name,
         category=category,
         split="custom",
-        urdf_path=path,
+        urdf_path=_with_sensible_inertia(name, path),
         visual_mesh_path=mesh_path,
         mass=float(mass_node.get("value", 0.0)) if mass_node is not None else 0.0,
         com=(com[0], com[1], com[2]),
         height=float(mesh.bounds[1, 2] - mesh.bounds[0, 2]),
         radius=float(np.linalg.norm(mesh.vertices[:, :2], axis=1).max()),
     )
+
+
+def _with_sensible_inertia(name: str, path: pathlib.Path) -> pathlib.Path:
+    """The URDF to load for a registered one: itself, or a copy with a sensible inertia.
+
+    pybullet_data's object files carry inertias no body of their size can have
+    (`external.sensible_inertia`); for such a file a copy is written to the cache with the
+    inertia of its collision hulls (the file's ``inertia_scaling`` applied and dropped, its
+    meshes referenced by absolute path), everything else as it was. A URDF the reader does
+    not support (several links, offset geometry) is loaded as it is.
+    """
+    try:
+        inertia, source = external.sensible_inertia(path)
+    except (ValueError, OSError, KeyError):
+        return path
+    if source == "file":
+        return path
+    tree = ET.parse(path)
+    link = tree.getroot().find("link")
+    element = link.find("inertial/inertia")
+    for key, value in zip(("ixx", "iyy", "izz"), inertia, strict=True):
+        element.set(key, f"{float(value):.9g}")
+    for key in ("ixy", "ixz", "iyz"):
+        element.set(key, "0")
+    contact = link.find("contact")
+    for scaling in [] if contact is None else contact.findall("inertia_scaling"):
+        contact.remove(scaling)
+    for mesh in link.iter("mesh"):
+        file = mesh.get("filename", "").removeprefix("file://")
+        mesh.set("filename", str((path.parent / file).resolve()))
+    text = ET.tostring(tree.getroot(), encoding="unicode")
+    digest = hashlib.sha256(path.read_bytes() + text.encode()).hexdigest()[:16]
+    out = cache_dir() / "urdf" / f"{name}-{digest}.urdf"
+    if not out.is_file():
+        out.parent.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(out, text + "\n")
+    logger.info("%s: inertia %s kg m^2 from its collision hulls (%s)", path, inertia, out)
+    return out
 
 
 def resolve_object(name_or_path: str | os.PathLike) -> ObjectAsset:
@@ -542,7 +583,8 @@ def resolve_object(name_or_path: str | os.PathLike) -> ObjectAsset:
         raise _unknown(text)
     stem = path.stem
     known = _REGISTRY.get(stem)
-    if known is not None and path.resolve() in (known.urdf_path, _source_of(stem)):
+    sources = (known.urdf_path, _source_of(stem), _URDF_SOURCE.get(stem)) if known else ()
+    if known is not None and path.resolve() in sources:
         return known
     return register_object(stem, path)
 

@@ -22,6 +22,11 @@ What changes is the frame and the inertia:
 
 The visual mesh is the union of the hulls when the URDF draws its collision file (random_urdfs,
 the teddy), else the URDF's visual mesh (the duck, the mug), in the same frame.
+
+A one-link URDF loaded by path (`grasp_env.objects.register_object`; the benchmark's "custom"
+objects are pybullet_data files) keeps its frame and its files, but not an inertia like those
+(`sensible_inertia`): one that no body of its mass and size can have is replaced by the hulls'
+at uniform density, as above.
 """
 
 from __future__ import annotations
@@ -43,12 +48,17 @@ __all__ = [
     "EXTERNAL_VERSION",
     "ExternalGeometry",
     "external_geometry",
+    "hull_inertia",
+    "plausible_inertia",
+    "sensible_inertia",
     "source_hash",
     "source_urdf",
 ]
 
 EXTERNAL_VERSION = "1"
 MIN_TILT_DEG = 15.0  # the file's own pose is kept when the object can tip this far in it
+INERTIA_FACTOR = 10.0
+"""A file's inertia is kept when its trace is within this factor of the uniform solid's."""
 
 
 @dataclass(frozen=True)
@@ -267,3 +277,84 @@ def external_geometry(name: str) -> ExternalGeometry:
         friction=urdf.friction,
         params=params,
     )
+
+
+def _file_inertia(path: pathlib.Path) -> np.ndarray:
+    """(3,) the diagonal ``<inertia>`` of a one-link URDF (NaN where missing; products dropped)."""
+    element = ET.parse(path).getroot().find("link/inertial/inertia")
+    if element is None:
+        return np.full(3, np.nan)
+    return np.array([float(element.get(k, "nan")) for k in ("ixx", "iyy", "izz")])
+
+
+def hull_inertia(path: str | pathlib.Path) -> np.ndarray:
+    """Inertia of a one-link URDF's collision hulls at uniform density and the file's mass.
+
+    The hulls are those pybullet makes of the collision OBJ (one per ``o``/``g`` group), at the
+    file's scale and in its frame; the inertia is about their centroid, along the link axes
+    (products of inertia dropped, as for every VRGrasp object), times the file's
+    ``inertia_scaling`` (as pybullet applies it).
+
+    Args:
+        path: The URDF.
+
+    Returns:
+        (3,) float64 ixx, iyy, izz, kg m^2.
+
+    Raises:
+        ValueError: for a URDF this reader does not support or a collision mesh without faces.
+    """
+    urdf = _read_urdf(pathlib.Path(path))
+    hulls = [g * urdf.scale for g in _obj_groups(urdf.collision)]
+    if not hulls:
+        raise ValueError(f"{urdf.collision} has no faces")
+    solid = convex.union(hulls)
+    inertia = solid.moment_inertia * (urdf.mass / solid.mass) * urdf.inertia_scaling
+    return np.diag(inertia).astype(float)
+
+
+def plausible_inertia(diagonal, reference) -> bool:
+    """Whether principal moments could belong to a body of this mass and size.
+
+    They must be positive and finite, obey the triangle rule (each at most the sum of the other
+    two), and sum to within `INERTIA_FACTOR` of a reference's (the same mass spread uniformly
+    over the same hulls, `hull_inertia`): a hollow or weighted body stays well inside that.
+
+    Args:
+        diagonal: (3,) the moments to judge, kg m^2.
+        reference: (3,) the uniform solid's, kg m^2.
+    """
+    d = np.asarray(diagonal, dtype=float)
+    if d.shape != (3,) or not np.all(np.isfinite(d)) or np.any(d <= 0):
+        return False
+    if np.any(d > (d.sum() - d) * (1 + 1e-6)):
+        return False
+    ratio = d.sum() / float(np.sum(reference))
+    return 1.0 / INERTIA_FACTOR <= ratio <= INERTIA_FACTOR
+
+
+def sensible_inertia(path: str | pathlib.Path) -> tuple[np.ndarray, str]:
+    """The inertia to simulate a one-link URDF with: its own if plausible, else its hulls'.
+
+    pybullet_data's object files say ``ixx=1 iyy=1 izz=0`` (random_urdfs) or 1, 1, 1 (the duck,
+    the teddy, the mug) kg m^2: thousands of times what a 0.1-1 kg object of 5-12 cm can have
+    (about 1e-4), and a zero moment is an infinite one to Bullet, so such a body hardly turns.
+    `loadURDF` ignores file inertias by default; a body built from the file
+    (`grasp_env.sim.bodies`) would not.
+
+    Args:
+        path: The URDF.
+
+    Returns:
+        (3,) ixx, iyy, izz in kg m^2, and where they came from: ``"file"`` or ``"hulls"``
+        (`hull_inertia`).
+
+    Raises:
+        ValueError: for a URDF `hull_inertia` cannot read.
+    """
+    path = pathlib.Path(path)
+    reference = hull_inertia(path)
+    own = _file_inertia(path)
+    if plausible_inertia(own, reference):
+        return own, "file"
+    return reference, "hulls"
