@@ -3,12 +3,13 @@ r"""RL learning curves: success on the novel objects against episodes and wall-c
 Every checkpoint of every run given (``vrgrasp rl train`` folders:
 ``checkpoints/model_N_steps.zip`` and the final ``model.zip``) is evaluated in its own design's
 env on the novel objects' episodes (``agents.evaluation.episode_set("test", EPISODES,
-seed=0)``, success with its 95 % Wilson interval); each final model also on the grasp-success
-benchmark's novel set (``episode_set("test", 252, seed=0)``), so its figure stands beside the
-planners' rows. A checkpoint's wall-clock time is when the run's Monitor logs
-(``monitor/*.monitor.csv``) reached its episode count. Runs that differ only in their seed form
-one agent: its final success is given as the mean, the standard deviation and the range over
-the seeds.
+seed=0)``, success with its 95 % Wilson interval). Each run's headline model (its last, or with
+``--budget N`` its checkpoint at N episodes, so that seeds compare at one budget and a run
+stopped after it still counts) is also evaluated on the grasp-success benchmark's novel set
+(``episode_set("test", 252, seed=0)``), so its figure stands beside the planners' rows. A
+checkpoint's wall-clock time is when the run's Monitor logs (``monitor/*.monitor.csv``)
+reached its episode count. Runs that differ only in their seed form one agent: its headline
+success is given per seed, as the mean, the standard deviation and the range.
 
 The plot (``--plot``) draws each agent against episodes and against minutes, with the
 planners' success on the same 252 episodes from the grasp-success benchmark's JSON
@@ -50,7 +51,7 @@ def _checkpoints(run: pathlib.Path) -> list[tuple[int, pathlib.Path]]:
         if match:
             found.append((int(match.group(1)), path))
     record = json.loads((run / "config.json").read_text())
-    if (run / "model.zip").is_file():
+    if (run / "model.zip").is_file():  # a finished run's last model
         found.append((int(record.get("timesteps", 0)), run / "model.zip"))
     return sorted(set(found))
 
@@ -88,7 +89,20 @@ def _agent(record: dict) -> str:
     return f"{config['algo']}-{config['reward']}-{config['design']}-{config['observation']}"
 
 
-def _curve(run: pathlib.Path, episodes, final_episodes, progress: bool) -> dict:
+def _model_at(run: pathlib.Path, budget: int | None) -> tuple[int, pathlib.Path]:
+    """(steps, file) of the model the headline evaluates: at ``budget`` steps, else the last."""
+    found = _checkpoints(run)
+    if not found:
+        raise ValueError(f"{run} has no model.zip and no checkpoint")
+    if budget is None:
+        return found[-1]
+    at = [item for item in found if item[0] == budget]
+    if not at:
+        raise ValueError(f"{run} has no model at {budget} steps: {[n for n, _ in found]}")
+    return at[-1]
+
+
+def _curve(run: pathlib.Path, episodes, final_episodes, budget, progress: bool) -> dict:
     record = json.loads((run / "config.json").read_text())
     clock = _episode_clock(run)
     points = []
@@ -98,15 +112,20 @@ def _curve(run: pathlib.Path, episodes, final_episodes, progress: bool) -> dict:
         points.append(
             {**row, "train_episodes": steps, "wall_s": round(float(ended), 1), "file": path.name}
         )
-    final = _evaluate(run / "model.zip", final_episodes, progress)
+    steps, path = _model_at(run, budget)
     return {
         "agent": _agent(record),
         "seed": record["config"]["seed"],
         "config": record["config"],
         "train_wall_s": record.get("wall_s"),
         "timesteps": record.get("timesteps"),
+        "finished": (run / "model.zip").is_file(),
         "curve": points,
-        "final_252": final,
+        "headline": {
+            "train_episodes": steps,
+            "file": path.name,
+            **_evaluate(path, final_episodes, progress),
+        },
     }
 
 
@@ -116,11 +135,12 @@ def _agents(curves: dict) -> dict:
         grouped[row["agent"]].append((run, row))
     out = {}
     for agent, rows in grouped.items():
-        finals = np.array([r["final_252"]["success"] for _, r in rows])
+        finals = np.array([r["headline"]["success"] for _, r in rows])
         out[agent] = {
             "runs": [run for run, _ in rows],
             "seeds": [r["seed"] for _, r in rows],
-            "episodes": rows[0][1]["timesteps"],
+            "episodes": sorted({r["headline"]["train_episodes"] for _, r in rows}),
+            "success_by_seed": [float(v) for v in finals],
             "success_mean": float(finals.mean()),
             "success_std": float(finals.std(ddof=1)) if len(finals) > 1 else 0.0,
             "success_min": float(finals.min()),
@@ -184,7 +204,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", nargs="+", required=True, help="run folders")
     parser.add_argument("--episodes", type=int, default=84, help="novel episodes per checkpoint")
-    parser.add_argument("--final-episodes", type=int, default=252, help="for each final model")
+    parser.add_argument(
+        "--final-episodes", type=int, default=252, help="for each run's headline model"
+    )
+    parser.add_argument(
+        "--budget",
+        type=int,
+        default=None,
+        help="the headline model: each run's checkpoint at this many episodes (default: last)",
+    )
     parser.add_argument(
         "--reference",
         default="docs/benchmarks/grasp_success.json",
@@ -205,7 +233,7 @@ def main(argv: list[str] | None = None) -> int:
     final_episodes = episode_set("test", args.final_episodes, seed=0)
     with stdout_to_stderr():  # pybullet prints on stdout
         curves = {
-            run: _curve(pathlib.Path(run), episodes, final_episodes, not args.quiet)
+            run: _curve(pathlib.Path(run), episodes, final_episodes, args.budget, not args.quiet)
             for run in args.runs
         }
     references = _references(pathlib.Path(args.reference))
@@ -224,7 +252,7 @@ def main(argv: list[str] | None = None) -> int:
     emit(report, args.out)
     parts = [
         f"{agent} {100 * row['success_mean']:.1f} % (sd {100 * row['success_std']:.1f}, "
-        f"{len(row['seeds'])} seed(s), {row['episodes']} episodes)"
+        f"{len(row['seeds'])} seed(s), {'/'.join(map(str, row['episodes']))} episodes)"
         for agent, row in report["agents"].items()
     ]
     print("rl_learning_curves (252 novel episodes): " + "; ".join(parts))

@@ -135,10 +135,12 @@ def _ship(args: argparse.Namespace) -> int:
     from agents.rl import load_policy, ship
     from agents.rl.shipped import POLICIES_DIR
 
-    policy = load_policy(args.run)
+    policy = load_policy(args.model or args.run)
     # The card's episodes: the novel objects, seed 1 (runs are compared on seed 0's).
     summary = _episodes_of(policy, "test", 252, 1, args.quiet)
-    folder = ship(args.run, args.name, summary, args.notes, args.out_dir or POLICIES_DIR)
+    folder = ship(
+        args.run, args.name, summary, args.notes, args.out_dir or POLICIES_DIR, args.model
+    )
     low, high = summary["ci95"]
     print(
         f"shipped {args.name} in {folder}: {100 * summary['success']:.1f} % "
@@ -218,6 +220,9 @@ def add_rl(sub) -> None:
     ship.add_argument("run", help="run folder (model.zip and config.json)")
     ship.add_argument("--name", required=True, help="shipped name, e.g. qtopt-top-down")
     ship.add_argument("--notes", default="", help="a line for the card: how the run was chosen")
+    ship.add_argument(
+        "--model", default=None, help="one of the run's checkpoints instead of its model.zip"
+    )
     ship.add_argument("--out-dir", default=None, help="default: the package's agents/rl/policies")
     ship.add_argument("--quiet", action="store_true", help="no progress bar")
     ship.set_defaults(func=_ship)

@@ -18,11 +18,13 @@ evaluation it runs is `agents.evaluation`'s, through the policy.
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import pathlib
 import re
 import shutil
+import zipfile
 from collections.abc import Mapping
 from typing import Any
 
@@ -69,21 +71,44 @@ def shipped_card(name: str) -> dict[str, Any]:
     return card
 
 
+def _timesteps(model: pathlib.Path) -> int | None:
+    """The ``num_timesteps`` counter of an SB3 model zip (its ``data`` member, plain JSON)."""
+    with zipfile.ZipFile(model) as archive:
+        data = json.loads(archive.read("data"))
+    value = data.get("num_timesteps") if isinstance(data, dict) else None
+    return value if isinstance(value, int) else None
+
+
+def _monitor_seconds(run: pathlib.Path, episodes: int) -> float | None:
+    """Seconds into the run at which its Monitor logs reached ``episodes`` episodes."""
+    times = []
+    for path in sorted((run / "monitor").glob("*.monitor.csv")):
+        with path.open() as handle:
+            next(handle)  # Monitor's JSON header
+            times += [float(row["t"]) for row in csv.DictReader(handle)]
+    times.sort()
+    return round(times[min(episodes, len(times)) - 1], 1) if times and episodes > 0 else None
+
+
 def ship(
     run: str | os.PathLike,
     name: str,
     evaluation: Mapping[str, Any],
     notes: str = "",
     out_dir: str | os.PathLike = POLICIES_DIR,
+    model: str | os.PathLike | None = None,
 ) -> pathlib.Path:
-    """Copy a finished run's model and record into a shipped-policy folder with its card.
+    """Copy a run's model and record into a shipped-policy folder with its card.
 
     Args:
-        run: The run folder (``model.zip`` and ``config.json``).
+        run: The run folder (``config.json``, and ``model.zip`` unless ``model`` is given).
         name: The shipped name: lower case letters, digits and ``-``.
         evaluation: `agents.evaluation.summarize` of the policy on `CARD_EPISODES`.
         notes: A line for the card (how the run was chosen, what ran alongside).
         out_dir: Where the folder goes. Defaults to the package's `POLICIES_DIR`.
+        model: One of the run's checkpoints to ship instead of its final ``model.zip`` (a
+            run stopped after it, or a budget chosen in advance); it is copied as
+            ``model.zip`` and the card's budget is its step count. Defaults to the final model.
 
     Returns:
         The new folder.
@@ -95,18 +120,21 @@ def ship(
     if not re.fullmatch(r"[a-z][a-z0-9-]*", name):
         raise ValueError(f"a shipped name is lower case [a-z0-9-], got {name!r}")
     run = pathlib.Path(run)
-    files = [run / "model.zip", run / "config.json"]
-    missing = [str(f) for f in files if not f.is_file()]
+    source = run / "model.zip" if model is None else pathlib.Path(model)
+    files = {"model.zip": source, "config.json": run / "config.json"}
+    missing = [str(f) for f in files.values() if not f.is_file()]
     if missing:
         raise ValueError(f"{run} is not a finished run: it lacks {missing}")
-    size = sum(f.stat().st_size for f in files)
+    size = sum(f.stat().st_size for f in files.values())
     if size > MAX_BYTES:
         raise ValueError(f"{run}'s model and record take {size} bytes, over {MAX_BYTES}")
     record = json.loads((run / "config.json").read_text())
+    steps = _timesteps(source)
+    finished = model is None
     folder = pathlib.Path(out_dir) / name
     folder.mkdir(parents=True, exist_ok=True)
-    for f in files:
-        shutil.copyfile(f, folder / f.name)
+    for target, f in files.items():
+        shutil.copyfile(f, folder / target)
     keys = ("episodes", "success", "ci95", "outcomes", "by_category")
     card = {
         "format": CARD_FORMAT,
@@ -114,9 +142,9 @@ def ship(
         "config": record.get("config"),
         "algorithm": record.get("algorithm"),
         "budget": {
-            "episodes": record.get("timesteps"),
-            "train_wall_s": record.get("wall_s"),
-            "episodes_per_s": record.get("episodes_per_s"),
+            "episodes": steps,
+            "model": "the run's final model" if finished else f"checkpoint {source.name}",
+            "train_wall_s": record.get("wall_s") if finished else _monitor_seconds(run, steps),
         },
         "versions": record.get("versions"),
         "evaluation": {"episodes_set": CARD_EPISODES, **{k: evaluation[k] for k in keys}},

@@ -111,7 +111,7 @@ def test_network_scores_every_candidate_of_every_observation():
     batch = {k: torch.as_tensor(np.stack([o[k] for o in observations])) for k in observations[0]}
     net = GraspQNetwork("top-down", hidden=16)
     encoding = net.encode(batch)
-    assert encoding.features.shape == (2, 32, 32, 32)
+    assert encoding.features.shape == (2, 32, 16, 16)
     logits = net.score(encoding, torch.rand(2, 5, 4) * 2 - 1)
     assert logits.shape == (2, 5) and torch.isfinite(logits).all()
     one = net(batch, torch.zeros(2, 4))
@@ -179,7 +179,7 @@ def test_ship_copies_a_run_with_its_card_and_refuses_an_unfinished_one(tmp_path)
     from agents.rl.shipped import CARD_FORMAT, MAX_BYTES
 
     run = tmp_path / "run"
-    train(RLConfig(**TINY, steps=32), run, progress=False)
+    train(RLConfig(**{**TINY, "checkpoint_every": 16}, steps=32), run, progress=False)
     summary = {
         "episodes": 4,
         "success": 0.5,
@@ -194,6 +194,18 @@ def test_ship_copies_a_run_with_its_card_and_refuses_an_unfinished_one(tmp_path)
     assert sum(f.stat().st_size for f in folder.iterdir()) < MAX_BYTES
     policy = load_policy(folder)
     assert policy.config.design == "top-down"
+    early = ship(
+        run,
+        "tiny-early",
+        summary,
+        out_dir=tmp_path / "policies",
+        model=run / "checkpoints" / "model_16_steps.zip",
+    )
+    card = __import__("json").loads((early / "card.json").read_text())
+    assert card["budget"]["episodes"] == 16
+    assert card["budget"]["model"] == "checkpoint model_16_steps.zip"
+    assert card["budget"]["train_wall_s"] > 0
+    assert load_policy(early).model.num_timesteps == 16
     with pytest.raises(ValueError, match="lower case"):
         ship(run, "Tiny", summary, out_dir=tmp_path / "policies")
     with pytest.raises(ValueError, match="not a finished run"):
