@@ -1,7 +1,9 @@
 """The geometry-aware grasp critic (PyTorch): shape network, projection layer, outcome networks.
 
     import critic
-    c = critic.load("geometry-aware")           # or "baseline", or a checkpoint path
+    c = critic.load()                           # the recommended critic, critic.RECOMMENDED
+    c = critic.load("geometry-aware")           # a shipped name (critic.SHIPPED) or a path
+    critic.SHIPPED["geometry-aware"]            # its card: recipe, gripper, camera, metrics
     p = c.score(obs, poses)                     # (N, 7) world poses -> (N,) probabilities
     occupancy, lower = c.predict_shape(obs)     # (32, 32, 32) in the world-aligned grid
     c.check_env(env)                            # warns if env's gripper or camera differ
@@ -13,6 +15,7 @@ cameras through `grasp_env.camera`.
 from grasp_env import __version__
 
 __all__ = [
+    "RECOMMENDED",
     "SHIPPED",
     "CriticMismatchWarning",
     "GraspCritic",
@@ -23,7 +26,11 @@ __all__ = [
 
 
 def __getattr__(name: str):
-    if name in ("SHIPPED", "CriticMismatchWarning", "GraspCritic", "load"):
+    if name in ("RECOMMENDED", "SHIPPED"):  # names and cards only: no torch
+        from critic import shipped
+
+        return getattr(shipped, name)
+    if name in ("CriticMismatchWarning", "GraspCritic", "load"):
         from critic import api
 
         return getattr(api, name)

@@ -1,7 +1,8 @@
 """The public critic room: `load` a trained critic and `score` grasp poses on an observation.
 
     import critic
-    c = critic.load("geometry-aware")            # shipped weights, or "baseline", or a path
+    c = critic.load()                            # the recommended critic (critic.RECOMMENDED)
+    c = critic.load("geometry-aware")            # a shipped name (critic.SHIPPED), or a path
     p = c.score(obs, poses)                      # obs from VRGrasp-v0; poses (N, 7) -> (N,)
     occupancy, lower = c.predict_shape(obs)      # (32, 32, 32) and the grid's lower corner
     c.check_env(env)                             # warns if env's gripper or camera differ
@@ -17,7 +18,8 @@ A critic knows the gripper it scores grasps of (its model config) and the camera
 rendered with (recorded at training); `check_env` / `check_compatible` say when an env differs,
 as a `CriticMismatchWarning` or, with ``strict=True``, a ValueError. Shipped weights live in
 ``critic/weights/`` beside a JSON card of the recipe, the gripper, the camera and the metrics
-they reached. Every file is read without running code (`critic.checkpoint`).
+they reached (`critic.SHIPPED`; which to use when: `critic.shipped`). Every file is read
+without running code (`critic.checkpoint`).
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ import torch
 from critic.checkpoint import config_from_dict, config_to_dict, read_torch_dict, save_torch_atomic
 from critic.inputs import IMAGE_SIZE, pose_rotations, prepare_views, view_batch
 from critic.models import OutcomeConfig, OutcomeNet, build_outcome
+from critic.shipped import RECOMMENDED, SHIPPED, weights_dir
 from critic.views import to_critic_camera
 from grasp_env import __version__
 from grasp_env.camera import CameraConfig
@@ -47,6 +50,7 @@ from grasp_env.poses import validate_poses
 from grasp_env.validation import positive_int
 
 __all__ = [
+    "RECOMMENDED",
     "SHIPPED",
     "CriticMismatchWarning",
     "GraspCritic",
@@ -59,8 +63,6 @@ __all__ = [
     "weights_dir",
 ]
 
-SHIPPED: tuple[str, ...] = ("geometry-aware", "baseline", "geometry-aware-refined")
-"""Names of the critics shipped with the package."""
 WEIGHTS_FORMAT = "vrgrasp-critic-weights"
 UNIT_TOLERANCE = 1e-3
 _CAMERA_IGNORED = ("renderer",)  # how an image is rendered, not what it shows
@@ -68,11 +70,6 @@ _CAMERA_IGNORED = ("renderer",)  # how an image is rendered, not what it shows
 
 class CriticMismatchWarning(UserWarning):
     """A critic is used with another gripper or camera than it was trained for."""
-
-
-def weights_dir() -> pathlib.Path:
-    """The folder of the shipped weights (``critic/weights``)."""
-    return pathlib.Path(__file__).resolve().parent / "weights"
 
 
 def outcome_config(data: Mapping) -> OutcomeConfig:
@@ -367,12 +364,18 @@ def resolve_weights(name_or_path: str | os.PathLike) -> tuple[pathlib.Path, dict
     return path, _read_weights(path)
 
 
-def load(name_or_path: str | os.PathLike = "geometry-aware", device: str = "cpu") -> GraspCritic:
+def load(name_or_path: str | os.PathLike = RECOMMENDED, device: str = "cpu") -> GraspCritic:
     """Load a shipped critic by name or a checkpoint / weights file by path.
 
+    With no name it loads the recommended critic (`RECOMMENDED`, ``"geometry-aware-refined"``:
+    the one to plan grasps with). Name ``"geometry-aware"`` for dataset accuracy, shape
+    prediction and the critic reward, whose recorded figures it made; ``"baseline"`` for the
+    fastest scoring (`critic.shipped` says which to use when).
+
     Args:
-        name_or_path: ``"geometry-aware"``, ``"baseline"``, or a path to a file written by
-            `critic.train` or `export_weights`.
+        name_or_path: A shipped name (`SHIPPED`: ``"geometry-aware-refined"``,
+            ``"geometry-aware"``, ``"baseline"``), or a path to a file written by
+            `critic.train` or `export_weights`. Defaults to `RECOMMENDED`.
         device: ``"cpu"`` (default) or e.g. ``"cuda"``.
 
     Returns:

@@ -22,7 +22,7 @@ OBJECTS = ("mug_01", "bottle_06", "bowl_03", "cup_02", "teapot_00")
 def scored():
     """Per object: (clean, noisy) scores of 256 proposals, for the content and the view aim."""
     env = gym.make("VRGrasp-v0")
-    shipped = load()
+    shipped = load("geometry-aware")  # the figures below were measured with it
     out = {}
     for name in OBJECTS:
         obs, _ = env.reset(seed=3, options={"object": name, "elevation": 30})
@@ -45,7 +45,7 @@ def test_the_critic_scores_noisy_observations(scored):
 
 
 def test_noise_moves_the_scores_only_moderately(scored):
-    # Measured with critic.load() ("geometry-aware"), per object and aim: mean |difference|
+    # Measured with critic.load("geometry-aware"), per object and aim: mean |difference|
     # 0.003-0.049, correlation 0.885-0.995, 18-20 of the clean top 20 in the noisy top 40.
     for (name, aim), (clean, noisy) in scored.items():
         correlation = np.corrcoef(clean, noisy)[0, 1]

@@ -22,7 +22,11 @@ def test_shipped_weights_are_small_and_carry_their_recipe():
         card = read_card(path)
         total += path.stat().st_size
         assert name.startswith(card["kind"])  # geometry-aware-refined is a geometry-aware critic
-        assert card["recipe"]["make"] in ("make critic-weights", "make critic-refined")
+        assert card["recipe"]["make"] in (
+            "make critic-weights",
+            "make critic-refined",
+            "make critic-generalist",
+        )
         assert len(card["data_digest"]) == 64
         groups = card["metrics"]["novel_objects_accuracy_by_group"]
         assert set(groups) == {"seen", "novel"}

@@ -78,7 +78,7 @@ def test_content_placement_finds_the_object(scenes):
 
 def test_the_critic_scores_the_same_poses_alike(scenes):
     out, _ = scenes
-    critic = load()
+    critic = load("geometry-aware")  # its figures were measured with it
     critic.aim = "content"
     for name, (obs, moved, *_) in out.items():
         poses = sample_proposals(
