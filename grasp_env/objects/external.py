@@ -47,6 +47,7 @@ from grasp_env.objects.diverse import EVAL_ONLY_SOURCES, diverse_category, kuka_
 __all__ = [
     "EXTERNAL_VERSION",
     "ExternalGeometry",
+    "collision_report",
     "external_geometry",
     "hull_inertia",
     "plausible_inertia",
@@ -358,3 +359,54 @@ def sensible_inertia(path: str | pathlib.Path) -> tuple[np.ndarray, str]:
     if plausible_inertia(own, reference):
         return own, "file"
     return reference, "hulls"
+
+
+def collision_report(path: str | pathlib.Path, samples: int = 2000) -> dict:
+    """How far a one-link URDF's collision hulls stray from its visual mesh.
+
+    The camera renders the visual mesh; the simulator collides with the hulls (one per
+    ``o``/``g`` group of the collision OBJ). Where they differ, a planner sees one object and
+    grasps another: pybullet_data's ``objects/mug.urdf`` collides as a solid cylinder whose
+    top closes the cup, so every rim pinch (one finger inside the cup) ends in ``collision``
+    (docs/own_objects.md). Distances are measured from points sampled on each hull's surface
+    to the nearest point of the visual surface; a hull that closes an opening or bridges a gap
+    shows a large ``max_mm``.
+
+    Args:
+        path: The URDF (visual and collision meshes, no offset origins).
+        samples: Surface points sampled per hull (seeded: the report is deterministic).
+
+    Returns:
+        ``{"hulls": [{"volume_cm3", "median_mm", "p95_mm", "max_mm"}, ...], "hull_volume_cm3"
+        (their union's), "visual_volume_cm3" (the visual mesh's if it is a closed volume, else
+        None), "max_mm"}``.
+
+    Raises:
+        ValueError: for a URDF this reader does not support.
+    """
+    urdf = _read_urdf(pathlib.Path(path))
+    visual = trimesh.load(str(urdf.visual), force="mesh")
+    visual = trimesh.Trimesh(np.asarray(visual.vertices) * urdf.scale, visual.faces)
+    hulls = [g * urdf.scale for g in _obj_groups(urdf.collision)]
+    if not hulls:
+        raise ValueError(f"{urdf.collision} has no faces")
+    rows = []
+    for i, points in enumerate(hulls):
+        hull = convex.hull_mesh(points)
+        surface, _ = trimesh.sample.sample_surface(hull, samples, seed=i)
+        _, distance, _ = trimesh.proximity.closest_point(visual, surface)
+        median, p95, top = np.percentile(distance, [50, 95, 100]) * 1000.0
+        rows.append(
+            {
+                "volume_cm3": round(float(hull.volume) * 1e6, 2),
+                "median_mm": round(float(median), 2),
+                "p95_mm": round(float(p95), 2),
+                "max_mm": round(float(top), 2),
+            }
+        )
+    return {
+        "hulls": rows,
+        "hull_volume_cm3": round(float(convex.union(hulls).volume) * 1e6, 2),
+        "visual_volume_cm3": round(float(visual.volume) * 1e6, 2) if visual.is_volume else None,
+        "max_mm": max(r["max_mm"] for r in rows),
+    }
