@@ -53,7 +53,7 @@ __all__ = [
 ACTION_SIZES: Mapping[str, int] = {"top-down": 4, "object-centric": 6}
 """The designs the agent acts in and their action sizes."""
 FEATURE_CHANNELS = 32
-"""Channels of the feature map the gripper points read (at 1 cm cells)."""
+"""Channels of the feature map the gripper points read (at 2 cm cells)."""
 
 
 def _rotation_z(angle: torch.Tensor) -> torch.Tensor:
@@ -134,7 +134,7 @@ def gripper_points(design: str, action: torch.Tensor, scale: torch.Tensor) -> to
 class Encoding(NamedTuple):
     """`GraspQNetwork.encode`'s output for B observations."""
 
-    features: torch.Tensor  # (B, C, 32, 32) the feature map
+    features: torch.Tensor  # (B, C, 16, 16) the feature map
     heightmap: torch.Tensor  # (B, 3, 64, 64) heights (metres), object, seen
     context: torch.Tensor  # (B, K) pooled features, scale and camera
     scale: torch.Tensor  # (B, 5) metres
@@ -154,12 +154,15 @@ class GraspQNetwork(nn.Module):
             raise ValueError(f"design must be one of {tuple(ACTION_SIZES)}, got {design!r}")
         self.design = design
         c = FEATURE_CHANNELS
+        # 4 x 4 patches, then two 3 x 3 convolutions: 16 x 16 cells of 2 cm that see 10 cm
+        # around them. The 5 mm map itself is read at every gripper point (its clearance).
+        # A 1 cm map (stride 2) cost 4.8 times the time per gradient step on one core.
         self.trunk = nn.Sequential(
-            nn.Conv2d(3, 16, 5, stride=2, padding=2),  # 64 -> 32 cells of 1 cm
+            nn.Conv2d(3, 16, 4, stride=4),
             nn.ReLU(),
             nn.Conv2d(16, c, 3, padding=1),
             nn.ReLU(),
-            nn.Conv2d(c, c, 3, padding=2, dilation=2),
+            nn.Conv2d(c, c, 3, padding=1),
             nn.ReLU(),
         )
         n_points = 15
