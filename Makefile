@@ -5,7 +5,7 @@ PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
 .PHONY: install demo test test-all bench lint assets clean critic-weights critic-eval \
-	critic-frozen grasp-prior critic-refined critic-generalist rl-baselines grasp-benchmark
+	critic-frozen grasp-prior critic-refined critic-generalist rl-baselines grasp-benchmark rl-throughput
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -130,6 +130,11 @@ grasp-benchmark: rl-baselines
 	$(PY) benchmarks/grasp_success.py --out docs \
 		--rl runs/rl/ppo-sim runs/rl/ppo-critic runs/rl/sac-sim runs/rl/sac-critic
 	$(PY) benchmarks/reward_throughput.py --out docs/benchmarks/reward_throughput.json
+
+# Episodes per second of RL's vector envs: each design, both rewards (the critic per env and
+# batched), SB3's and Gymnasium's async vector envs, 1 and 2 workers (about 10 minutes).
+rl-throughput: install
+	$(PY) benchmarks/rl_throughput.py --out docs/benchmarks/rl_throughput.json
 
 assets: install
 	$(PY) -m vrgrasp.cli assets build

@@ -11,6 +11,11 @@ module is imported (``import agents`` imports it)::
     env = gym.make("VRGraspCritic-v0", critic="geometry-aware")       # a name or a path
     env = gym.make("VRGraspCritic-v0", critic=my_critic, mode="both")  # or any scorer object
 
+`DeferredCriticReward` is the same episode with the scoring left to whoever holds the critic:
+the env ends each episode without physics and hands out the observation (at `reset`) and the
+pose (at `step`), so a vector env can score all its envs in one batched critic call
+(`agents.rl.BatchedCriticReward`, what `agents.rl.make_vec_env` uses for ``reward="critic"``).
+
 `grasp_env` never imports torch: a critic is loaded (`critic.load`) only when a name or path
 is given.
 """
@@ -27,13 +32,27 @@ from gymnasium.envs.registration import register, registry
 
 from agents.scoring import Scorer, score_poses
 
-__all__ = ["ENV_IDS", "MODES", "CriticReward", "check_rig", "make_critic_env"]
+__all__ = [
+    "DEFERRED_OBSERVATION",
+    "DEFERRED_POSE",
+    "ENV_IDS",
+    "MODES",
+    "CriticReward",
+    "DeferredCriticReward",
+    "check_rig",
+    "make_critic_env",
+]
 
 ENV_IDS: tuple[str, ...] = ("VRGraspCritic-v0",)
 """The env ids this module registers."""
 
 MODES: tuple[str, ...] = ("critic", "both")
 """``"critic"``: the critic's probability and no physics; ``"both"``: the trial runs too."""
+
+DEFERRED_OBSERVATION = "critic_observation"
+"""`DeferredCriticReward`'s `reset` info key: the episode's VRGrasp-v0 observation, to score on."""
+DEFERRED_POSE = "critic_pose"
+"""`DeferredCriticReward`'s `step` info key: (7,) float64 the world pose to score."""
 
 
 def check_rig(scorer: object, env: gym.Env) -> None:
@@ -133,6 +152,61 @@ class CriticReward(gym.Wrapper):
             info.update(position=position, quaternion=quaternion)
         info["critic_probability"] = probability
         return obs, probability, terminated, truncated, info
+
+
+class DeferredCriticReward(gym.Wrapper):
+    """`CriticReward` in ``mode="critic"`` with the scoring left to the caller.
+
+    Where `CriticReward` would score, this wrapper hands out what the score needs and leaves
+    the reward NaN: `reset` puts a copy of the episode's VRGrasp-v0 observation into its info
+    (`DEFERRED_OBSERVATION`), `step` ends the episode without physics and puts the action's
+    world pose into its info (`DEFERRED_POSE`, (7,) xyz metres + quaternion xyzw, as
+    `CriticReward` scores it; also ``position`` and ``quaternion``). The critic's probability of
+    that pose on that observation is the episode's reward: `agents.rl.BatchedCriticReward`
+    fills it in for every env of a vector env with one critic call, equal to what
+    ``VRGraspCritic-v0`` gives on the same seeds and actions. The env needs no torch.
+
+    Args:
+        env: A VRGrasp-v0 env (``gym.make("VRGrasp-v0")`` or `VRGraspEnv`); an action design
+            (`grasp_env.envs.designs.wrap`) goes around this wrapper, as around
+            ``VRGraspCritic-v0``.
+
+    Raises:
+        TypeError: If ``env`` is not VRGrasp-v0's.
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        base = env.unwrapped
+        for method in ("action_to_pose", "end_episode"):
+            if not callable(getattr(base, method, None)):
+                raise TypeError(
+                    f"DeferredCriticReward wraps VRGrasp-v0; {type(base).__name__} has no "
+                    f"{method}()"
+                )
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Reset the wrapped env; its info carries a copy of the observation to score on."""
+        obs, info = self.env.reset(seed=seed, options=options)
+        info[DEFERRED_OBSERVATION] = {key: np.array(value, copy=True) for key, value in obs.items()}
+        return obs, info
+
+    def step(
+        self, action: np.ndarray
+    ) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
+        """End the episode without physics; the reward is NaN, the pose to score is in info.
+
+        Raises:
+            RuntimeError: If no episode is running (as VRGrasp-v0's `step`).
+            ValueError: For an invalid action; the episode then goes on.
+        """
+        position, quaternion = self.env.unwrapped.action_to_pose(action)  # may refuse it
+        obs, info = self.env.unwrapped.end_episode()
+        info.update(position=position, quaternion=quaternion)
+        info[DEFERRED_POSE] = np.concatenate([position, quaternion])
+        return obs, float("nan"), True, False, info
 
 
 def make_critic_env(

@@ -6,6 +6,8 @@
     p = c.score(obs, poses)                      # obs from VRGrasp-v0; poses (N, 7) -> (N,)
     occupancy, lower = c.predict_shape(obs)      # (32, 32, 32) and the grid's lower corner
     c.check_env(env)                             # warns if env's gripper or camera differ
+    e = c.encode_many([obs_a, obs_b])            # B observations in one network call
+    p = c.score_encoded(e, poses)                # poses (B, N, 7) -> (B, N), N per observation
 
 An observation's way through `score` is one line: checked (`grasp_env.observation`), reduced
 to the networks' 64 x 64 and turned into per-view inputs once (`critic.inputs.view_batch`),
@@ -30,7 +32,7 @@ import json
 import os
 import pathlib
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -229,47 +231,59 @@ class GraspCritic:
         return [*found, note]
 
     # -- per observation --------------------------------------------------------------------
-    def _encode(self, observation: Mapping) -> tuple[dict, dict]:
-        """The observation's per-view inputs and their encoding, computed once per observation.
+    def _critic_view(self, raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """A checked observation (`check_observation`) in the critic's camera, as its inputs read.
 
-        The observation is first resampled into the critic's own camera
-        (`critic.views.to_critic_camera`, aiming as `aim` says); at that camera it passes
-        through unchanged. An observation that shows no object, or whose object the critic's
-        camera does not see, is refused (there is nothing to score grasps on).
+        The observation is resampled into the critic's own camera (`critic.views.to_critic_camera`,
+        aiming as `aim` says); at that camera it passes through unchanged. An observation that
+        shows no object, or whose object the critic's camera does not see, is refused (there is
+        nothing to score grasps on).
         """
+        require_object(raw)
+        obs = _critic_arrays(to_critic_camera(raw, self.camera or CameraConfig(), self.aim))
+        if not obs["mask"].any():
+            raise ValueError(
+                f"the object is outside the critic's view: with aim={self.aim!r} the "
+                "critic's camera looks "
+                + (
+                    "where the camera's optical axis meets the plane of its aim height, "
+                    "and the object is not there; for a camera not aimed at the object set "
+                    "critic.aim = 'content'"
+                    if self.aim == "view"
+                    else "at the object's visible points and sees none of them"
+                )
+            )
+        return obs
+
+    def _encode_views(
+        self, views: list[dict[str, np.ndarray]]
+    ) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]:
+        """B `_critic_view` outputs -> their view batch and its encoding, in one network call."""
+        rgb, depth, mask = prepare_views(
+            np.stack([v["rgb"] for v in views]),
+            np.stack([v["depth"] for v in views]),
+            np.stack([v["mask"] for v in views]),
+        )
+        side = 2 * IMAGE_SIZE
+        batch = view_batch(
+            torch.from_numpy(rgb),
+            torch.from_numpy(depth.astype(np.float32)),
+            torch.from_numpy(mask),
+            torch.from_numpy(np.stack([v["view_matrix"] for v in views])),
+            torch.from_numpy(np.stack([v["projection_matrix"] for v in views])),
+            side,
+            side,
+        )
+        with torch.inference_mode():
+            encoded = self.model.encode({k: v.to(self.device) for k, v in batch.items()})
+        return batch, encoded
+
+    def _encode(self, observation: Mapping) -> tuple[dict, dict]:
+        """The observation's per-view inputs and their encoding, computed once per observation."""
         raw = check_observation(observation)
         key = observation_key(raw) + self.aim.encode()
         if key != self._cache_key or self._cache is None:
-            require_object(raw)
-            obs = _critic_arrays(to_critic_camera(raw, self.camera or CameraConfig(), self.aim))
-            if not obs["mask"].any():
-                raise ValueError(
-                    f"the object is outside the critic's view: with aim={self.aim!r} the "
-                    "critic's camera looks "
-                    + (
-                        "where the camera's optical axis meets the plane of its aim height, "
-                        "and the object is not there; for a camera not aimed at the object set "
-                        "critic.aim = 'content'"
-                        if self.aim == "view"
-                        else "at the object's visible points and sees none of them"
-                    )
-                )
-            rgb, depth, mask = prepare_views(
-                obs["rgb"][None], obs["depth"][None], obs["mask"][None]
-            )
-            side = 2 * IMAGE_SIZE
-            views = view_batch(
-                torch.from_numpy(rgb),
-                torch.from_numpy(depth.astype(np.float32)),
-                torch.from_numpy(mask),
-                torch.from_numpy(obs["view_matrix"][None]),
-                torch.from_numpy(obs["projection_matrix"][None]),
-                side,
-                side,
-            )
-            with torch.inference_mode():
-                encoded = self.model.encode({k: v.to(self.device) for k, v in views.items()})
-            self._cache_key, self._cache = key, (views, encoded)
+            self._cache_key, self._cache = key, self._encode_views([self._critic_view(raw)])
         return self._cache
 
     def score(self, observation: Mapping, poses, batch_size: int = 8192) -> np.ndarray:
@@ -307,6 +321,71 @@ class GraspCritic:
                 )
                 out[chunk] = torch.sigmoid(logits[0].double()).cpu().numpy()
         return out
+
+    # -- many observations at once ----------------------------------------------------------
+    def encode_many(self, observations: Sequence[Mapping]) -> dict[str, torch.Tensor]:
+        """Encode B observations in one network call (a vector env's episodes, one per env).
+
+        A batch runs the networks' convolutions far faster per observation than one at a
+        time (on the CPU, torch takes its oneDNN convolutions only for batches of two or more;
+        docs/benchmarks/rl_throughput.json). The single-observation cache of `score` is left
+        alone.
+
+        Args:
+            observations: B VRGrasp-v0 observation dicts (as `score` takes).
+
+        Returns:
+            The encoding: a dict of (B, ...) tensors, row ``b`` the ``b``-th observation's;
+            rows may be sliced (``{k: v[i:j]}``) and concatenated along dim 0 before
+            `score_encoded`.
+
+        Raises:
+            ValueError: as `score` for a bad observation (naming its index), or for none.
+            TypeError: for inputs of the wrong type.
+        """
+        if len(observations) == 0:
+            raise ValueError("encode_many needs at least one observation, got none")
+        views = []
+        for index, observation in enumerate(observations):
+            try:
+                views.append(self._critic_view(check_observation(observation)))
+            except ValueError as err:
+                raise ValueError(f"observation {index}: {err}") from err
+        return self._encode_views(views)[1]
+
+    def score_encoded(self, encoding: Mapping[str, torch.Tensor], poses) -> np.ndarray:
+        """Success probabilities of N poses on each of B encoded observations, in one call.
+
+        Row ``b`` equals ``score(observations[b], poses[b])`` up to float rounding (a batch
+        takes other convolution kernels than one observation: within 1e-5).
+
+        Args:
+            encoding: `encode_many`'s output for B observations (or rows of it).
+            poses: (B, N, 7) world-frame gripper poses, xyz metres + quaternion xyzw, N per
+                observation.
+
+        Returns:
+            (B, N) float64 probabilities in [0, 1].
+
+        Raises:
+            ValueError: for malformed poses (as `score`) or B different from the encoding's.
+            TypeError: for inputs of the wrong type.
+        """
+        arr = np.asarray(poses, dtype=np.float64) if not isinstance(poses, np.ndarray) else poses
+        rows = len(next(iter(encoding.values())))
+        if arr.ndim != 3 or arr.shape[0] != rows or arr.shape[2] != 7:
+            raise ValueError(
+                f"poses must be (B, N, 7) with B = {rows} encoded observations, got {arr.shape}"
+            )
+        b, n = arr.shape[:2]
+        flat = validate_poses(arr.reshape(b * n, 7), unit_tolerance=UNIT_TOLERANCE)
+        position = torch.from_numpy(flat[:, :3].astype(np.float32)).reshape(b, n, 3)
+        rotation = torch.from_numpy(pose_rotations(flat[:, 3:])).reshape(b, n, 3, 3)
+        with torch.inference_mode():
+            logits = self.model.score(
+                dict(encoding), position.to(self.device), rotation.to(self.device)
+            )
+            return torch.sigmoid(logits.double()).cpu().numpy()
 
     def predict_shape(self, observation: Mapping) -> tuple[np.ndarray, np.ndarray]:
         """The predicted occupancy of the object in the observation.

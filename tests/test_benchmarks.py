@@ -5,6 +5,8 @@ import json
 import pathlib
 import sys
 
+import pytest
+
 BENCHMARKS = pathlib.Path(__file__).resolve().parents[1] / "benchmarks"
 
 
@@ -49,3 +51,32 @@ def test_reward_throughput_reports_every_reward(tmp_path, capsys):
     assert set(rows) == {"sim", "critic geometry-aware", "critic baseline"}
     assert rows["sim"]["vs_sim"] == 1.0 and all(r["episodes_per_s"] > 0 for r in rows.values())
     assert capsys.readouterr().out.strip().splitlines()[-1].startswith("reward_throughput: ")
+
+
+def test_rl_throughput_times_every_row_of_a_design(tmp_path, capsys):
+    out = tmp_path / "rl.json"
+    argv = ["--quick", "--designs", "top-down/heightmap", "--workers", "1", "--no-progress"]
+    assert _script("rl_throughput").main([*argv, "--out", str(out)]) == 0
+    report = json.loads(out.read_text())
+    (group,) = report["groups"]
+    assert (group["design"], group["observation"], group["workers"]) == ("top-down", "heightmap", 1)
+    assert set(group["rows"]) == {
+        "sim sb3",
+        "sim gym-async",
+        "critic sb3 per-env",
+        "critic sb3 batched",
+        "critic gym-async",
+        "sim 1-process",
+        "critic 1-process",
+    }
+    for row in group["rows"].values():  # 4 episodes in the one round, each counted once
+        assert row["episodes"] == 4 and row["episodes_per_s"] > 0
+        assert len(row["rounds_episodes_per_s"]) == 1
+    per_env = group["rows"]["critic sb3 per-env"]["episodes_per_s"]
+    batched = group["rows"]["critic sb3 batched"]["episodes_per_s"]
+    assert group["batched_over_per_env"] == pytest.approx(batched / per_env, abs=0.01)
+    assert len(report["load_average"]["start"]) == 3 and report["config"]["quick"] is True
+    encoding = report["critic_encoding"]["batch"]
+    assert list(encoding) == ["1", "2", "4", "8"]
+    assert all(row["ms_per_observation"] > 0 for row in encoding.values())
+    assert capsys.readouterr().out.strip().splitlines()[-1].startswith("rl_throughput: 1 worker")

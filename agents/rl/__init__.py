@@ -29,8 +29,9 @@ SB3): import it as ``agents.rl``. The modules: `algorithms` (the registry: each 
 SB3 class and settings; `register_algorithm` adds one), `config` (`RLConfig`), `features`
 (`GraspFeatures`, for either observation), `buffers` (`OneStepReplayBuffer`), `models`
 (building a model, reading a zip's weights), `records` (``config.json``), `training` (envs,
-vec envs, `train`, resuming), `policy` (`RLPolicy`, `load_policy`), `episodes`
-(`RandomPolicy`).
+vec envs, `train`, resuming), `vec_envs` (`BatchedCriticReward`: the critic reward scored in
+one batched call per step for all envs; `EnvMonitors`), `policy` (`RLPolicy`, `load_policy`),
+`episodes` (`RandomPolicy`).
 
 Algorithms and settings: `RLConfig` holds the run (algorithm, reward, budget, seed, ...); the
 algorithm's settings are SB3 keyword arguments kept per algorithm in `agents.rl.algorithms`
@@ -79,6 +80,7 @@ from agents.rl.policy import RLPolicy, load_policy
 from agents.rl.records import FORMAT
 from agents.rl.shipped import SHIPPED, ship, shipped_card
 from agents.rl.training import START_METHOD, make_env, make_vec_env, train
+from agents.rl.vec_envs import BatchedCriticReward, EnvMonitors
 
 __all__ = [
     "COMMON_KWARGS",
@@ -92,6 +94,8 @@ __all__ = [
     "START_METHOD",
     "VECS",
     "Algorithm",
+    "BatchedCriticReward",
+    "EnvMonitors",
     "GraspFeatures",
     "OneStepReplayBuffer",
     "RLConfig",

@@ -38,7 +38,8 @@ class RLConfig:
         reward (str): ``"sim"`` (the simulated trial, ``VRGrasp-v0``) or ``"critic"`` (the
             critic's probability, ``VRGraspCritic-v0``, no physics). Defaults to ``"sim"``.
         critic (str): The critic for ``reward="critic"``: ``"geometry-aware"``, ``"baseline"``
-            or a checkpoint path; each env process loads its own. Defaults to
+            or a checkpoint path; the training process loads it once and scores all envs'
+            episodes in one batched call per step (`agents.rl.make_vec_env`). Defaults to
             ``"geometry-aware"``.
         steps (int): Environment steps (= episodes) to train; on-policy algorithms round up to
             whole rollouts of ``n_steps * n_envs``. Defaults to 50 000.

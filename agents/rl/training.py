@@ -34,6 +34,7 @@ from agents.rl.records import (
     versions,
     write_record,
 )
+from agents.rl.vec_envs import BatchedCriticReward, EnvMonitors
 from grasp_env.envs.designs import wrap
 from grasp_env.files import write_bytes_atomic
 
@@ -82,17 +83,41 @@ def _build_env(rank: int, config: RLConfig, monitor_dir: str | None) -> gym.Env:
     return Monitor(make_env(config), filename=filename)
 
 
-def make_vec_env(config: RLConfig, monitor_dir: str | os.PathLike | None = None) -> VecEnv:
-    """``config.n_envs`` Monitor-wrapped envs (`make_env`) in a `SubprocVecEnv` or a `DummyVecEnv`.
+def _build_deferred_env(config: RLConfig) -> gym.Env:
+    """One env of a batched critic reward's vector env: no critic, no physics, no Monitor.
 
-    Env ``k`` resets first with ``config.seed + k``. For ``reward="critic"`` each env (each
-    process with ``vec="subproc"``) loads ``config.critic`` itself; torch runs on
-    ``config.torch_threads`` threads there.
+    VRGrasp-v0 in `agents.wrappers.DeferredCriticReward`, wrapped in the design and the
+    observation as `make_env` wraps ``VRGraspCritic-v0``; `BatchedCriticReward` scores it.
+    """
+    import grasp_env  # noqa: F401 - registers VRGrasp-v0
+    from agents.wrappers import DeferredCriticReward
+
+    torch.set_num_threads(config.torch_threads)
+    env = DeferredCriticReward(gym.make("VRGrasp-v0", split=config.split))
+    return wrap(env, config.design, config.observation)
+
+
+def make_vec_env(
+    config: RLConfig, monitor_dir: str | os.PathLike | None = None, batch_critic: bool = True
+) -> VecEnv:
+    """``config.n_envs`` envs (`make_env`) in a `SubprocVecEnv` or a `DummyVecEnv`, monitored.
+
+    Env ``k`` resets first with ``config.seed + k``; every env's episodes are logged as SB3's
+    `Monitor` logs them. For ``reward="critic"`` with ``batch_critic`` (the default) the envs
+    run no critic and no physics (`agents.wrappers.DeferredCriticReward` in the design and
+    observation) and this process loads ``config.critic`` once and scores all envs' episodes
+    with one batched critic call per step (`agents.rl.vec_envs.BatchedCriticReward`): the
+    rewards equal ``VRGraspCritic-v0``'s within 1e-5, at a fraction of the cost
+    (docs/benchmarks/rl_throughput.json). With ``batch_critic=False`` each env (each process
+    with ``vec="subproc"``) is ``VRGraspCritic-v0`` and loads the critic itself. Torch runs on
+    ``config.torch_threads`` threads in the env processes.
 
     Args:
         config: The run's config.
         monitor_dir: Folder for the Monitor CSVs (``{rank}.monitor.csv``: reward, length,
             time of every episode); None writes none.
+        batch_critic: For ``reward="critic"``: score in this process, batched over the envs.
+            Ignored for ``reward="sim"``. Defaults to True.
 
     Returns:
         The vector env; close it when done.
@@ -100,12 +125,25 @@ def make_vec_env(config: RLConfig, monitor_dir: str | os.PathLike | None = None)
     if monitor_dir is not None:
         os.makedirs(monitor_dir, exist_ok=True)
     folder = None if monitor_dir is None else os.fspath(monitor_dir)
-    fns = [functools.partial(_build_env, k, config, folder) for k in range(config.n_envs)]
-    venv = (
+    batched = config.reward == "critic" and batch_critic
+    if batched:
+        fns = [functools.partial(_build_deferred_env, config)] * config.n_envs
+    else:
+        fns = [functools.partial(_build_env, k, config, folder) for k in range(config.n_envs)]
+    venv: VecEnv = (
         SubprocVecEnv(fns, start_method=START_METHOD)
         if config.vec == "subproc"
         else DummyVecEnv(fns)
     )
+    if batched:
+        import critic  # torch is imported already; the critic package only here
+
+        try:
+            scorer = critic.load(config.critic)
+            venv = EnvMonitors(BatchedCriticReward(venv, scorer), folder, config.env_id)
+        except BaseException:
+            venv.close()
+            raise
     venv.seed(config.seed)
     return venv
 

@@ -83,3 +83,40 @@ def test_bad_arguments_are_refused(fresh_critic, env):
     with pytest.raises(RuntimeError, match="reset"):
         wrapped.step(np.zeros(6, dtype=np.float32))
     wrapped.close()
+
+
+def test_deferred_critic_reward_hands_out_the_observation_and_pose_and_runs_no_physics(
+    fresh_critic, monkeypatch
+):
+    from agents.wrappers import DEFERRED_OBSERVATION, DEFERRED_POSE, DeferredCriticReward
+
+    deferred = DeferredCriticReward(gym.make("VRGrasp-v0"))
+    scored = CriticReward(gym.make("VRGrasp-v0"), fresh_critic)
+
+    def no_trial(*args, **kwargs):
+        raise AssertionError("a deferred critic reward must not run the grasp trial")
+
+    monkeypatch.setattr(deferred.unwrapped.world, "run_trial", no_trial)
+    obs, info = deferred.reset(seed=4, options={"object": "mug_00"})
+    handed = info[DEFERRED_OBSERVATION]
+    assert set(handed) == set(obs) and handed["rgb"] is not obs["rgb"]  # a copy
+    for key, value in obs.items():
+        np.testing.assert_array_equal(handed[key], value)
+    scored.reset(seed=4, options={"object": "mug_00"})
+    with pytest.raises(ValueError, match="finite"):
+        deferred.step(np.full(6, np.nan, dtype=np.float32))  # refused: the episode goes on
+    action = np.random.default_rng(0).uniform(-1, 1, 6).astype(np.float32)
+    _, reward, terminated, truncated, info = deferred.step(action)
+    assert np.isnan(reward) and terminated and not truncated
+    pose = info[DEFERRED_POSE]
+    assert pose.shape == (7,) and np.array_equal(pose, _pose(deferred, action)[0])
+    np.testing.assert_array_equal(pose[:3], info["position"])
+    # The probability of that pose on that observation is what VRGraspCritic-v0 rewards.
+    _, expected, *_ = scored.step(action)
+    assert fresh_critic.score(handed, pose[None])[0] == pytest.approx(expected, abs=1e-12)
+    with pytest.raises(RuntimeError, match="reset"):
+        deferred.step(action)
+    with pytest.raises(TypeError, match="VRGrasp-v0"):
+        DeferredCriticReward(gym.make("CartPole-v1"))
+    deferred.close()
+    scored.close()

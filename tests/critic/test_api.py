@@ -275,3 +275,37 @@ def test_an_env_with_random_cameras_is_named(trained_runs):
     with pytest.raises(ValueError, match="draws each episode's camera"):
         c.check_env(env, strict=True)
     env.close()
+
+
+def test_encode_many_then_score_encoded_equals_score_one_by_one(loaded):
+    import gymnasium as gym
+
+    env = gym.make("VRGrasp-v0")
+    observations = [env.reset(seed=seed)[0] for seed in range(3)]
+    env.close()
+    poses = np.stack([_poses(5, seed) for seed in range(3)])  # (B=3, N=5, 7)
+    one_by_one = np.stack([loaded.score(o, p) for o, p in zip(observations, poses, strict=True)])
+    encoding = loaded.encode_many(observations)
+    assert all(len(v) == 3 for v in encoding.values())
+    batched = loaded.score_encoded(encoding, poses)
+    assert batched.shape == (3, 5) and batched.dtype == np.float64
+    np.testing.assert_allclose(batched, one_by_one, rtol=0, atol=1e-5)
+    # Rows sliced out and put back together score as in the whole batch (float rounding aside).
+    rows = {k: torch.cat([v[2:3], v[0:1]]) for k, v in encoding.items()}
+    again = loaded.score_encoded(rows, poses[[2, 0]])
+    np.testing.assert_allclose(again, batched[[2, 0]], rtol=0, atol=1e-7)
+
+
+def test_encode_many_and_score_encoded_refuse_bad_input(loaded, observation):
+    with pytest.raises(ValueError, match="at least one"):
+        loaded.encode_many([])
+    blank = {**observation, "mask": np.zeros_like(observation["mask"])}
+    with pytest.raises(ValueError, match="observation 1: "):
+        loaded.encode_many([observation, blank])
+    encoding = loaded.encode_many([observation])
+    with pytest.raises(ValueError, match=r"\(B, N, 7\) with B = 1"):
+        loaded.score_encoded(encoding, _poses(2))  # (N, 7): no batch axis
+    bad = _poses(2)[None].copy()
+    bad[0, 1, 3:] *= 2.0  # not a unit quaternion
+    with pytest.raises(ValueError, match="unit"):
+        loaded.score_encoded(encoding, bad)
