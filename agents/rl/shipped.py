@@ -7,7 +7,7 @@ and its success with a 95 % interval on episodes it was not chosen on. `load_pol
 shipped name wherever it takes a run folder::
 
     from agents.rl import SHIPPED, load_policy, shipped_card
-    policy = load_policy("qtopt-top-down")
+    policy = load_policy("qtopt-object-centric")
     env = policy.make_env(split="test")        # the env it acts in: design, observation
     obs, _ = env.reset(seed=0)
     obs, reward, *_ = env.step(policy.act(obs))
@@ -43,7 +43,7 @@ __all__ = [
 
 POLICIES_DIR = pathlib.Path(__file__).resolve().parent / "policies"
 """Where the shipped policies live (package data)."""
-SHIPPED: tuple[str, ...] = ()
+SHIPPED: tuple[str, ...] = ("qtopt-object-centric", "qtopt-top-down")
 """The shipped policies' names: one per action design that has a policy worth shipping."""
 CARD_FORMAT = "vrgrasp-rl-card"
 MAX_BYTES = 5_000_000
