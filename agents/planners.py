@@ -225,13 +225,18 @@ def _describe_run(folder: pathlib.Path) -> dict[str, Any]:
     reward = config.get("reward", "?")
     design = config.get("design", "full")
     where = "" if design == "full" else f", {design} {config.get('observation', 'full')}"
+    steps, wall_s = config.get("steps"), run.get("wall_s")
+    card = folder / "card.json"
+    if card.is_file():  # a shipped policy: its card says which model and budget it is
+        budget = json.loads(card.read_text()).get("budget", {})
+        steps, wall_s = budget.get("episodes", steps), budget.get("train_wall_s", wall_s)
     return {
         "label": f"{algo}, {reward} reward{where}",
         "short": f"{algo} {reward}",
         "budget": {
-            "steps": config.get("steps"),
+            "steps": steps,
             "seed": config.get("seed"),
-            "train_minutes": round(run.get("wall_s", float("nan")) / 60.0, 1),
+            "train_minutes": round((wall_s or float("nan")) / 60.0, 1),
             "episodes_per_s": run.get("episodes_per_s"),
         },
     }

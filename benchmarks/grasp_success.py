@@ -78,7 +78,9 @@ def run_method(method: str, episode_sets: dict, progress: bool) -> dict:
     return out
 
 
-def _pct(summary: dict) -> str:
+def _pct(summary: dict | None) -> str:
+    if summary is None:
+        return "-"
     low, high = summary["ci95"]
     return f"{100 * summary['success']:.1f} [{100 * low:.1f}, {100 * high:.1f}]"
 
@@ -104,7 +106,7 @@ def write_markdown(report: dict, path: pathlib.Path) -> None:
         outcomes = novel["outcomes"]
         lines.append(
             f"| {row['label']} | "
-            + " | ".join(_pct(row["sets"][s]) for s in sets)
+            + " | ".join(_pct(row["sets"].get(s)) for s in sets)
             + f" | {novel['plan_ms']['median']:.0f} | "
             f"{outcomes['collision']} / {outcomes['empty']} / {outcomes['dropped']} |"
         )
@@ -148,7 +150,9 @@ def plot(report: dict, path: pathlib.Path) -> None:
     width = 0.8 / len(sets)
     x = np.arange(len(methods))
     for k, name in enumerate(sets):
-        rows = [report["methods"][m]["sets"][name] for m in methods]
+        # A row run on fewer sets (--update with a set's size 0) draws no bar there.
+        missing = {"success": np.nan, "ci95": [np.nan, np.nan]}
+        rows = [report["methods"][m]["sets"].get(name, missing) for m in methods]
         rate = np.array([100 * r["success"] for r in rows])
         err = np.array(
             [
@@ -257,13 +261,14 @@ def main(argv: list[str] | None = None) -> int:
         if not args.out:
             parser.error("--update needs --out")
         old = json.loads((pathlib.Path(args.out) / "benchmarks" / "grasp_success.json").read_text())
-        if (old["seed"], old["sets"]) != (report["seed"], report["sets"]):
+        same = all(old["sets"].get(name) == n for name, n in report["sets"].items())
+        if old["seed"] != report["seed"] or not same:
             parser.error(
                 f"--update: the report has seed {old['seed']} and sets {old['sets']}, this run "
-                f"{report['seed']} and {report['sets']}"
+                f"{report['seed']} and {report['sets']} (a set may be left out with size 0)"
             )
         old_methods = {m: row for m, row in old["methods"].items() if m not in methods}
-        report = {**old, "methods": old_methods}
+        report = {**old, "methods": old_methods, "sets": old["sets"]}
         report["commands"] = [*old.get("commands", [old["command"]]), command.strip()]
     start = time.perf_counter()
     for method in methods:
