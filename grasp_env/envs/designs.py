@@ -438,7 +438,51 @@ _ACTIONS: Mapping[str, type[DesignAction] | None] = {
 }
 
 
-class CompactObservation(gym.ObservationWrapper, EzPickle):
+def _camera_space(far: float) -> spaces.Box:
+    """The ``camera`` entry's space: eye offset within twice the far plane, a unit axis."""
+    return spaces.Box(
+        np.array([-2.0 * far] * 3 + [-1.0] * 3, dtype=np.float32),
+        np.array([2.0 * far] * 3 + [1.0] * 3, dtype=np.float32),
+        dtype=np.float32,
+    )
+
+
+def _camera_entry(visible: VisibleObject, space: spaces.Box) -> np.ndarray:
+    """(6,) float32: the eye minus the centroid and the optical axis, in the object frame."""
+    local_eye = visible.frame.T @ (visible.eye - visible.centroid)
+    camera = np.concatenate([local_eye, visible.frame.T @ visible.axis])
+    return np.clip(camera, space.low, space.high).astype(np.float32)
+
+
+class _PerEpisodeObservation(gym.ObservationWrapper):
+    """An observation wrapper that computes its observation once per episode.
+
+    VRGrasp-v0's step returns the observation its reset returned, so the result for the same
+    observation (by `observation_key`) is kept and copied. Subclasses give `_compute`.
+    """
+
+    _last: tuple[bytes, dict[str, np.ndarray]] | None = None
+
+    @property
+    def spec(self) -> Any:
+        """The wrapped env's spec (`wrap`'s note on specs)."""
+        return self.env.spec
+
+    def _compute(self, obs: Mapping, observation: Mapping) -> dict[str, np.ndarray]:
+        raise NotImplementedError
+
+    def observation(self, observation: Mapping) -> dict[str, np.ndarray]:
+        """This wrapper's observation of one VRGrasp-v0 observation."""
+        obs = check_observation(observation, GEOMETRY_KEYS)
+        key = observation_key(obs, GEOMETRY_KEYS)
+        if self._last is not None and self._last[0] == key:
+            return {k: v.copy() for k, v in self._last[1].items()}
+        out = self._compute(obs, observation)
+        self._last = (key, {k: v.copy() for k, v in out.items()})
+        return out
+
+
+class CompactObservation(_PerEpisodeObservation, EzPickle):
     """A depth crop around the visible object, its mask, and the camera and object as numbers.
 
     The module docstring's table gives the keys, shapes and units.
@@ -462,48 +506,29 @@ class CompactObservation(gym.ObservationWrapper, EzPickle):
         size = (CROP_SIZE, CROP_SIZE, 1)
         keys: dict[str, spaces.Space] = {
             "depth": spaces.Box(-DEPTH_RANGE_M, DEPTH_RANGE_M, shape=size, dtype=np.float32),
-            "camera": spaces.Box(
-                np.array([-2.0 * far] * 3 + [-1.0] * 3, dtype=np.float32),
-                np.array([2.0 * far] * 3 + [1.0] * 3, dtype=np.float32),
-                dtype=np.float32,
-            ),
+            "camera": _camera_space(far),
             "object": spaces.Box(-_OBJECT_BOUND, _OBJECT_BOUND, shape=(7,), dtype=np.float32),
         }
         if self.with_mask:
             keys["mask"] = spaces.Box(0, 1, shape=size, dtype=np.uint8)
         self.observation_space = spaces.Dict(keys)
-        # VRGrasp-v0's step returns the observation reset returned: computed once per episode.
-        self._last: tuple[bytes, dict[str, np.ndarray]] | None = None
 
-    @property
-    def spec(self) -> Any:
-        """The wrapped env's spec (`wrap`'s note on specs)."""
-        return self.env.spec
-
-    def observation(self, observation: Mapping) -> dict[str, np.ndarray]:
-        """The compact observation of one VRGrasp-v0 observation."""
-        obs = check_observation(observation, GEOMETRY_KEYS)
-        key = observation_key(obs, GEOMETRY_KEYS)
-        if self._last is not None and self._last[0] == key:
-            return {k: v.copy() for k, v in self._last[1].items()}
+    def _compute(self, obs: Mapping, observation: Mapping) -> dict[str, np.ndarray]:
+        """The compact observation of one checked VRGrasp-v0 observation."""
         visible = visible_object(observation)
         depth, mask = crop(obs, visible)
-        space = self.observation_space
-        local_eye = visible.frame.T @ (visible.eye - visible.centroid)
-        camera = np.concatenate([local_eye, visible.frame.T @ visible.axis])
         shape = np.concatenate([[visible.centroid[2] - TABLE_Z], visible.lower, visible.upper])
         out = {
             "depth": depth[:, :, None].astype(np.float32),
-            "camera": np.clip(camera, space["camera"].low, space["camera"].high).astype(np.float32),
+            "camera": _camera_entry(visible, self.observation_space["camera"]),
             "object": np.clip(shape, -_OBJECT_BOUND, _OBJECT_BOUND).astype(np.float32),
         }
         if self.with_mask:
             out["mask"] = mask[:, :, None].astype(np.uint8)
-        self._last = (key, {k: v.copy() for k, v in out.items()})
         return out
 
 
-class HeightmapObservation(gym.ObservationWrapper, EzPickle):
+class HeightmapObservation(_PerEpisodeObservation, EzPickle):
     """A top-down height map in the object frame, the action's scale and the camera.
 
     The module docstring's table gives the keys, shapes and units.
@@ -532,43 +557,24 @@ class HeightmapObservation(gym.ObservationWrapper, EzPickle):
             {
                 "heightmap": spaces.Box(np.zeros(size, np.float32), high, dtype=np.float32),
                 "scale": spaces.Box(0.0, _OBJECT_BOUND, shape=(5,), dtype=np.float32),
-                "camera": spaces.Box(
-                    np.array([-2.0 * far] * 3 + [-1.0] * 3, dtype=np.float32),
-                    np.array([2.0 * far] * 3 + [1.0] * 3, dtype=np.float32),
-                    dtype=np.float32,
-                ),
+                "camera": _camera_space(far),
             }
         )
-        self._last: tuple[bytes, dict[str, np.ndarray]] | None = None
 
-    @property
-    def spec(self) -> Any:
-        """The wrapped env's spec (`wrap`'s note on specs)."""
-        return self.env.spec
-
-    def observation(self, observation: Mapping) -> dict[str, np.ndarray]:
-        """The height-map observation of one VRGrasp-v0 observation (after the design's reset)."""
-        obs = check_observation(observation, GEOMETRY_KEYS)
-        key = observation_key(obs, GEOMETRY_KEYS)
-        if self._last is not None and self._last[0] == key:
-            return {k: v.copy() for k, v in self._last[1].items()}
+    def _compute(self, obs: Mapping, observation: Mapping) -> dict[str, np.ndarray]:
+        """The height-map observation of one checked observation (after the design's reset)."""
         design: DesignAction = self.env  # type: ignore[assignment]
         visible = design.visible
         low, high = design.height_range()
         gripper = design.gripper
-        local_eye = visible.frame.T @ (visible.eye - visible.centroid)
-        camera = np.concatenate([local_eye, visible.frame.T @ visible.axis])
-        space = self.observation_space
-        out = {
+        return {
             "heightmap": height_map(obs, visible.centroid, visible.frame, TABLE_Z),
             "scale": np.array(
                 [visible.reach, low, high, gripper.max_opening, gripper.finger_length],
                 dtype=np.float32,
             ),
-            "camera": np.clip(camera, space["camera"].low, space["camera"].high).astype(np.float32),
+            "camera": _camera_entry(visible, self.observation_space["camera"]),
         }
-        self._last = (key, {k: v.copy() for k, v in out.items()})
-        return out
 
 
 def crop(
