@@ -5,7 +5,8 @@ PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
 .PHONY: install demo test test-all bench lint assets clean critic-weights critic-eval \
-	critic-frozen grasp-prior critic-refined critic-generalist rl-baselines grasp-benchmark rl-throughput
+	critic-frozen grasp-prior critic-refined critic-generalist rl-baselines grasp-benchmark rl-throughput \
+	rl-policies
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -130,6 +131,34 @@ grasp-benchmark: rl-baselines
 	$(PY) benchmarks/grasp_success.py --out docs \
 		--rl runs/rl/ppo-sim runs/rl/ppo-critic runs/rl/sac-sim runs/rl/sac-critic
 	$(PY) benchmarks/reward_throughput.py --out docs/benchmarks/reward_throughput.json
+
+# The shipped RL policies and docs/rl.md's learning curves: QT-Opt in the object-centric design
+# (3 seeds; seed 0 to 20,000 episodes for its curve), in the top-down design and on the
+# critic's reward, PPO with the height map to 100,000 episodes; then the curves, shipping (the
+# best object-centric seed at 10,000 episodes on the curves' seed-0 episodes: seed 2 here) and
+# the benchmark's rows (about 3 hours on 2 cores one after another). The session that made them
+# ran seeds 1 and 2 and the top-down run with --steps 20000 and stopped each after its
+# 10,000-episode checkpoint and shipped that checkpoint (vrgrasp rl ship --model); nothing in
+# QT-Opt depends on the total, so --steps 10000 should give the same weights (not checked).
+QT = $(VRG) rl train --algo qtopt --observation heightmap --checkpoint-every 2000 --quiet
+OC = runs/rl/qtopt-object-centric
+rl-policies: install
+	$(QT) --design object-centric --steps 20000 --seed 0 --out $(OC)-s0
+	$(QT) --design object-centric --steps 10000 --seed 1 --out $(OC)-s1
+	$(QT) --design object-centric --steps 10000 --seed 2 --out $(OC)-s2
+	$(QT) --design top-down --steps 10000 --seed 0 --out runs/rl/qtopt-top-down-s0
+	$(QT) --design object-centric --steps 10000 --reward critic --critic geometry-aware-refined \
+		--out runs/rl/qtopt-critic-object-centric-s0
+	$(VRG) rl train --algo ppo --design object-centric --observation heightmap --steps 100000 \
+		--checkpoint-every 10000 --quiet --out runs/rl/ppo-object-centric-heightmap-s0
+	$(PY) benchmarks/rl_learning_curves.py --runs $(OC)-s0 $(OC)-s1 $(OC)-s2 \
+		runs/rl/qtopt-top-down-s0 runs/rl/qtopt-critic-object-centric-s0 \
+		runs/rl/ppo-object-centric-heightmap-s0 --budget qtopt=10000 \
+		--out docs/benchmarks/rl_learning_curves.json --plot docs/images/rl_learning_curves.png
+	$(VRG) rl ship $(OC)-s2 --name qtopt-object-centric
+	$(VRG) rl ship runs/rl/qtopt-top-down-s0 --name qtopt-top-down
+	$(PY) benchmarks/grasp_success.py --methods --rl qtopt-object-centric qtopt-top-down \
+		--custom 0 --update --out docs
 
 # Episodes per second of RL's vector envs: each design, both rewards (the critic per env and
 # batched), SB3's and Gymnasium's async vector envs, 1 and 2 workers (about 10 minutes).
