@@ -46,6 +46,7 @@ __all__ = [
     "GraspQNetwork",
     "QTOpt",
     "QTOptPolicy",
+    "cem_actions",
     "gripper_points",
     "local_pose",
 ]
