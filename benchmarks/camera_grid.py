@@ -14,6 +14,14 @@ not depend on what else runs on the machine (every plan is seeded).
 With ``aim="content"`` each row also reports how far the content aim's placement point (the
 visible points' bounding-box centre) and, for comparison, their centroid lie from the true one.
 
+``--real-frames`` hands the planner each frame as a real camera would: converted to OpenCV
+conventions with depth in uint16 millimetres (`grasp_env.to_opencv`) and rebuilt by
+`critic.observation_from_rgbd` without its mask (the object segmented above the fitted table
+plane), so a row measures the whole real-camera path against the renderer's own frames.
+
+    python benchmarks/camera_grid.py --cameras default --real-frames --out \
+        docs/benchmarks/camera_grid_real_frames.json
+
 Prints the JSON and a one-line summary.
 """
 
@@ -41,8 +49,34 @@ CAMERAS: dict[str, dict] = {
 """The issue's grid: one change from the default camera each."""
 
 
-def run_camera(name: str, planner_name: str, aim: str, episodes: int, progress: bool) -> dict:
-    """Success of one planner through one camera of the grid."""
+class RealFrames:
+    """A planner that sees each frame as a RealSense driver hands it over, and no mask.
+
+    Args:
+        planner: Any planner with ``plan(observation)`` (and optionally ``reseed``, ``scorer``).
+    """
+
+    def __init__(self, planner) -> None:
+        self.planner = planner
+        self.scorer = getattr(planner, "scorer", None)
+
+    def reseed(self, seed: int) -> None:  # noqa: D102
+        if callable(getattr(self.planner, "reseed", None)):
+            self.planner.reseed(seed)
+
+    def plan(self, observation) -> np.ndarray:
+        """The wrapped planner's pose on the frame rebuilt from OpenCV data without a mask."""
+        import grasp_env
+        from critic import observation_from_rgbd
+
+        rgb, depth_mm, intrinsic, cam_to_world = grasp_env.to_opencv(observation)
+        return self.planner.plan(observation_from_rgbd(rgb, depth_mm, intrinsic, cam_to_world))
+
+
+def run_camera(
+    name: str, planner_name: str, aim: str, episodes: int, progress: bool, real: bool = False
+) -> dict:
+    """Success of one planner through one camera of the grid (``real``: via `RealFrames`)."""
     import gymnasium as gym
 
     import grasp_env  # noqa: F401 - registers VRGrasp-v0
@@ -53,6 +87,8 @@ def run_camera(name: str, planner_name: str, aim: str, episodes: int, progress: 
 
     planner = planners.build(planner_name, seed=0)
     planner.scorer.aim = aim
+    if real:
+        planner = RealFrames(planner)
     env = gym.make("VRGrasp-v0", camera=CameraConfig(**CAMERAS[name]))
     errors: dict[str, list[float]] = {"box_centre": [], "centroid": []}
 
@@ -80,6 +116,7 @@ def run_camera(name: str, planner_name: str, aim: str, episodes: int, progress: 
     row = {
         "camera": CAMERAS[name],
         "aim": aim,
+        "real_frames": real,
         "episodes": summary["episodes"],
         "success": summary["success"],
         "ci95": summary["ci95"],
@@ -103,6 +140,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--aims", nargs="+", default=["view", "content"])
     parser.add_argument("--out", default=None, help="JSON path")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    parser.add_argument(
+        "--real-frames",
+        action="store_true",
+        help="each camera twice: its frames as they are and as a real camera's (OpenCV, "
+        "uint16 mm, no mask, via critic.observation_from_rgbd)",
+    )
     args = parser.parse_args(argv)
 
     import torch
@@ -111,13 +154,15 @@ def main(argv: list[str] | None = None) -> int:
     rows = {}
     for aim in args.aims:
         for name in args.cameras:
-            row = run_camera(name, args.planner, aim, args.episodes, not args.quiet)
-            rows[f"{name}/{aim}"] = row
-            low, high = row["ci95"]
-            print(
-                f"  {name:14s} {aim:8s} {row['success']:6.1%} [{low:.1%}, {high:.1%}]",
-                file=sys.stderr,
-            )
+            for real in (False, True) if args.real_frames else (False,):
+                row = run_camera(name, args.planner, aim, args.episodes, not args.quiet, real)
+                key = f"{name}/{aim}" + ("/real-frames" if real else "")
+                rows[key] = row
+                low, high = row["ci95"]
+                print(
+                    f"  {key:30s} {row['success']:6.1%} [{low:.1%}, {high:.1%}]",
+                    file=sys.stderr,
+                )
     report = {
         "command": "python benchmarks/camera_grid.py " + " ".join(argv or sys.argv[1:]),
         "planner": args.planner,
