@@ -4,7 +4,7 @@ Every checkpoint of every run given (``vrgrasp rl train`` folders:
 ``checkpoints/model_N_steps.zip`` and the final ``model.zip``) is evaluated in its own design's
 env on the novel objects' episodes (``agents.evaluation.episode_set("test", EPISODES,
 seed=0)``, success with its 95 % Wilson interval). Each run's headline model (its last, or with
-``--budget N`` its checkpoint at N episodes, so that seeds compare at one budget and a run
+``--budget ALGO=N`` its checkpoint at N episodes, so that seeds compare at one budget and a run
 stopped after it still counts) is also evaluated on the grasp-success benchmark's novel set
 (``episode_set("test", 252, seed=0)``), so its figure stands beside the planners' rows. A
 checkpoint's wall-clock time is when the run's Monitor logs (``monitor/*.monitor.csv``)
@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import json
 import pathlib
 import re
@@ -35,6 +36,8 @@ from collections import defaultdict
 import numpy as np
 from _machine import machine_info, recorded_command, stdout_to_stderr
 from _report import emit  # benchmarks/ is the script's folder, first on sys.path
+
+from grasp_env.files import write_json_atomic
 
 REFERENCE_METHODS = {
     "cem-geometry-aware-refined": "CEM + geometry-aware-refined critic",
@@ -66,7 +69,23 @@ def _episode_clock(run: pathlib.Path) -> np.ndarray:
     return np.sort(np.asarray(times))
 
 
-def _evaluate(path: pathlib.Path, episodes, progress: bool) -> dict:
+def _evaluate(path: pathlib.Path, episodes, progress: bool, cache: pathlib.Path | None) -> dict:
+    """A model's success on ``episodes``, from ``cache`` when this file met these episodes.
+
+    The cache (``--cache``) names an evaluation by the model file's bytes and the episodes
+    (sha256), so a retrained or changed file is evaluated afresh.
+    """
+    key = hashlib.sha256(path.read_bytes() + repr(tuple(episodes)).encode()).hexdigest()
+    cached = None if cache is None else cache / f"{key}.json"
+    if cached is not None and cached.is_file():
+        return json.loads(cached.read_text())
+    row = _run_model(path, episodes, progress)
+    if cached is not None:
+        write_json_atomic(cached, row)
+    return row
+
+
+def _run_model(path: pathlib.Path, episodes, progress: bool) -> dict:
     from agents.evaluation import run_episodes, summarize
     from agents.rl import load_policy
 
@@ -102,12 +121,20 @@ def _model_at(run: pathlib.Path, budget: int | None) -> tuple[int, pathlib.Path]
     return at[-1]
 
 
-def _curve(run: pathlib.Path, episodes, final_episodes, budget, progress: bool) -> dict:
+def _curve(
+    run: pathlib.Path,
+    episodes,
+    final_episodes,
+    budgets: dict,
+    progress: bool,
+    cache: pathlib.Path | None,
+) -> dict:
     record = json.loads((run / "config.json").read_text())
+    budget = budgets.get(record["config"]["algo"])
     clock = _episode_clock(run)
     points = []
     for steps, path in _checkpoints(run):
-        row = _evaluate(path, episodes, progress)
+        row = _evaluate(path, episodes, progress, cache)
         ended = clock[min(steps, len(clock)) - 1] if steps > 0 and len(clock) else 0.0
         points.append(
             {**row, "train_episodes": steps, "wall_s": round(float(ended), 1), "file": path.name}
@@ -124,7 +151,7 @@ def _curve(run: pathlib.Path, episodes, final_episodes, budget, progress: bool) 
         "headline": {
             "train_episodes": steps,
             "file": path.name,
-            **_evaluate(path, final_episodes, progress),
+            **_evaluate(path, final_episodes, progress, cache),
         },
     }
 
@@ -209,9 +236,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--budget",
-        type=int,
-        default=None,
-        help="the headline model: each run's checkpoint at this many episodes (default: last)",
+        nargs="*",
+        default=[],
+        metavar="ALGO=N",
+        help="the headline model of an algorithm's runs: their checkpoint at N episodes "
+        "(default: each run's last), e.g. --budget qtopt=10000",
     )
     parser.add_argument(
         "--reference",
@@ -220,6 +249,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--out", default=None, help="JSON path")
     parser.add_argument("--plot", default=None, help="PNG path")
+    parser.add_argument(
+        "--cache",
+        default="runs/rl/eval_cache",
+        help="folder of finished evaluations, reused when the same file meets the same episodes "
+        "(default runs/rl/eval_cache; '' for none)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
     argv = sys.argv[1:] if argv is None else argv
@@ -229,11 +264,18 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     from agents.evaluation import episode_set
 
+    cache = pathlib.Path(args.cache) if args.cache else None
+    budgets = {}
+    for item in args.budget:
+        algo, sep, steps = item.partition("=")
+        if not sep or not steps.isdigit():
+            parser.error(f"--budget takes ALGO=N, got {item!r}")
+        budgets[algo] = int(steps)
     episodes = episode_set("test", args.episodes, seed=0)
     final_episodes = episode_set("test", args.final_episodes, seed=0)
     with stdout_to_stderr():  # pybullet prints on stdout
         curves = {
-            run: _curve(pathlib.Path(run), episodes, final_episodes, args.budget, not args.quiet)
+            run: _curve(pathlib.Path(run), episodes, final_episodes, budgets, not args.quiet, cache)
             for run in args.runs
         }
     references = _references(pathlib.Path(args.reference))
@@ -255,7 +297,7 @@ def main(argv: list[str] | None = None) -> int:
         f"{len(row['seeds'])} seed(s), {'/'.join(map(str, row['episodes']))} episodes)"
         for agent, row in report["agents"].items()
     ]
-    print("rl_learning_curves (252 novel episodes): " + "; ".join(parts))
+    print(f"rl_learning_curves ({args.final_episodes} novel episodes): " + "; ".join(parts))
     return 0
 
 
