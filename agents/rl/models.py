@@ -204,6 +204,8 @@ def read_model(path: str | os.PathLike) -> SavedModel:
 def load_weights(model: BaseAlgorithm, path: str | os.PathLike) -> None:
     """Fill ``model`` (from `build_model`) with the weights, optimizer states and counters.
 
+    A zip without the optimizer states (a shipped policy's) fills the weights and counters.
+
     Nothing in ``path`` is unpickled but tensors (`read_model`).
 
     Raises:
@@ -211,13 +213,17 @@ def load_weights(model: BaseAlgorithm, path: str | os.PathLike) -> None:
     """
     saved = read_model(path)
     expected = set(model._get_torch_save_params()[0])  # SB3's list of state dicts it saves
-    if set(saved.state_dicts) != expected:
+    # A shipped policy's zip leaves the optimizers out (agents.rl.shipped): they keep their
+    # fresh state, which only training would read.
+    optimizers = {name for name in expected if "optimizer" in name}
+    found = set(saved.state_dicts)
+    if found != expected and found != expected - optimizers:
         raise ValueError(
             f"{path} holds state dicts {sorted(saved.state_dicts)}, a "
             f"{type(model).__name__} has {sorted(expected)}"
         )
     try:
-        model.set_parameters(dict(saved.state_dicts), exact_match=True, device="cpu")
+        model.set_parameters(dict(saved.state_dicts), exact_match=found == expected, device="cpu")
     except (RuntimeError, ValueError, KeyError) as err:
         raise ValueError(
             f"the weights in {path} do not fit a {type(model).__name__} built from its config: "

@@ -1,13 +1,14 @@
 """RL shipped room: the trained policies that come with the package, and how one is made.
 
 Each shipped policy is a folder ``agents/rl/policies/<name>/`` holding the run's ``model.zip``
-and ``config.json`` (as `agents.rl.train` wrote them: `load_policy` rebuilds the model from the
-record and reads only tensors from the zip) and a ``card.json``: what it is, its training budget
-and its success with a 95 % interval on episodes it was not chosen on. `load_policy` takes a
-shipped name wherever it takes a run folder::
+(its optimizers' states may be left out: a shipped policy acts) and ``config.json``, as
+`agents.rl.train` wrote them (`load_policy` rebuilds the model from the record and reads only
+tensors from the zip), and a ``card.json``: what it is, its training budget and its success
+with a 95 % interval on episodes it was not chosen on. `load_policy` takes a shipped name
+wherever it takes a run folder::
 
     from agents.rl import SHIPPED, load_policy, shipped_card
-    policy = load_policy("qtopt-object-centric")
+    policy = load_policy("ppo-object-centric")
     env = policy.make_env(split="test")        # the env it acts in: design, observation
     obs, _ = env.reset(seed=0)
     obs, reward, *_ = env.step(policy.act(obs))
@@ -43,7 +44,7 @@ __all__ = [
 
 POLICIES_DIR = pathlib.Path(__file__).resolve().parent / "policies"
 """Where the shipped policies live (package data)."""
-SHIPPED: tuple[str, ...] = ("qtopt-object-centric", "qtopt-top-down")
+SHIPPED: tuple[str, ...] = ("ppo-object-centric", "qtopt-object-centric", "qtopt-top-down")
 """The shipped policies' names: one per action design that has a policy worth shipping."""
 CARD_FORMAT = "vrgrasp-rl-card"
 MAX_BYTES = 5_000_000
@@ -98,7 +99,7 @@ def ship(
     out_dir: str | os.PathLike = POLICIES_DIR,
     model: str | os.PathLike | None = None,
 ) -> pathlib.Path:
-    """Copy a run's model and record into a shipped-policy folder with its card.
+    """Copy a run's model (without its optimizer states) and record into a folder with its card.
 
     Args:
         run: The run folder (``config.json``, and ``model.zip`` unless ``model`` is given).
@@ -125,16 +126,13 @@ def ship(
     missing = [str(f) for f in files.values() if not f.is_file()]
     if missing:
         raise ValueError(f"{run} is not a finished run: it lacks {missing}")
-    size = sum(f.stat().st_size for f in files.values())
-    if size > MAX_BYTES:
-        raise ValueError(f"{run}'s model and record take {size} bytes, over {MAX_BYTES}")
     record = json.loads((run / "config.json").read_text())
     steps = _timesteps(source)
     finished = model is None
     folder = pathlib.Path(out_dir) / name
     folder.mkdir(parents=True, exist_ok=True)
-    for target, f in files.items():
-        shutil.copyfile(f, folder / target)
+    shutil.copyfile(files["config.json"], folder / "config.json")
+    _copy_without_optimizers(source, folder / "model.zip")
     keys = ("episodes", "success", "ci95", "outcomes", "by_category")
     card = {
         "format": CARD_FORMAT,
@@ -151,4 +149,20 @@ def ship(
         "notes": notes,
     }
     write_json_atomic(folder / "card.json", card)
+    size = sum(f.stat().st_size for f in folder.iterdir())
+    if size > MAX_BYTES:
+        shutil.rmtree(folder)
+        raise ValueError(f"{run}'s shipped files would take {size} bytes, over {MAX_BYTES}")
     return folder
+
+
+def _copy_without_optimizers(source: pathlib.Path, target: pathlib.Path) -> None:
+    """Copy an SB3 model zip leaving out its optimizers' states (``*optimizer*.pth``).
+
+    A shipped policy acts; it is not trained on, so Adam's moments (twice the weights) would
+    only take space. `agents.rl.models.load_weights` accepts a zip without them.
+    """
+    with zipfile.ZipFile(source) as inp, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as out:
+        for info in inp.infolist():
+            if not (info.filename.endswith(".pth") and "optimizer" in info.filename):
+                out.writestr(info, inp.read(info.filename))
