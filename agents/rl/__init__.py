@@ -1,4 +1,4 @@
-"""RL baselines: stable-baselines3 PPO and SAC (or any registered algorithm) on VRGrasp-v0.
+"""RL on VRGrasp-v0: stable-baselines3 PPO, SAC and QT-Opt (or any registered algorithm).
 
 Imports torch and SB3; no pybullet of its own (the envs it trains on use it). A policy maps one
 observation to one grasp action (``Box(-1, 1, (6,))`` in the full design; an episode is one
@@ -13,21 +13,23 @@ physics)::
     action = policy.act(obs)                                   # obs straight from env.reset()
     position, quaternion = env.unwrapped.action_to_pose(action)
 
-Action designs and observations (`grasp_env.envs.designs`): ``RLConfig(design="top-down",
-observation="compact")`` trains on ``VRGraspTopDown-v0`` with the 64 x 64 depth crop
-(`make_env` builds a config's env, on either reward); the policy's actions are that design's,
-so it is evaluated by stepping its own env (``policy.make_env()``,
-`agents.evaluation.run_episodes`)::
+Action designs and observations (`grasp_env.envs.designs`): ``RLConfig(design="object-centric",
+observation="heightmap")`` trains on ``VRGraspObjectCentric-v0`` with the 64 x 64 height map
+(`make_env` builds a config's env, on either reward; ``docs/rl.md`` says what each learns);
+the policy's actions are that design's, so it is evaluated by stepping its own env
+(``policy.make_env()``, `agents.evaluation.run_episodes`)::
 
-    config = RLConfig(design="top-down", observation="compact", steps=20_000)
-    policy = load_policy(train(config, "runs/rl/ppo-top-down"))
+    config = RLConfig(design="object-centric", observation="heightmap", steps=100_000)
+    policy = load_policy(train(config, "runs/rl/ppo-object-centric"))   # 94 % of novel grasps
     env = policy.make_env()
     results = run_episodes(env, policy, episode_set("test", 84))   # agents.evaluation
 
 `agents/__init__` does not import this package (``import agents`` stays free of torch and
 SB3): import it as ``agents.rl``. The modules: `algorithms` (the registry: each algorithm's
 SB3 class and settings; `register_algorithm` adds one), `config` (`RLConfig`), `features`
-(`GraspFeatures`, for either observation), `buffers` (`OneStepReplayBuffer`), `models`
+(`GraspFeatures`, for any observation), `qtopt` (`QTOpt`: a grasp Q-function over the height
+map, acted on by CEM), `shipped` (`SHIPPED`, `ship`: the policies that come with the
+package), `buffers` (`OneStepReplayBuffer`), `models`
 (building a model, reading a zip's weights), `records` (``config.json``), `training` (envs,
 vec envs, `train`, resuming), `vec_envs` (`BatchedCriticReward`: the critic reward scored in
 one batched call per step for all envs; `EnvMonitors`), `policy` (`RLPolicy`, `load_policy`),
