@@ -25,7 +25,6 @@ depend on what else ran on the cores (the runs' own records say).
 from __future__ import annotations
 
 import argparse
-import csv
 import hashlib
 import json
 import pathlib
@@ -57,16 +56,6 @@ def _checkpoints(run: pathlib.Path) -> list[tuple[int, pathlib.Path]]:
     if (run / "model.zip").is_file():  # a finished run's last model
         found.append((int(record.get("timesteps", 0)), run / "model.zip"))
     return sorted(set(found))
-
-
-def _episode_clock(run: pathlib.Path) -> np.ndarray:
-    """Seconds since the run started at which its 1st, 2nd, ... episode ended (all envs)."""
-    times = []
-    for path in sorted((run / "monitor").glob("*.monitor.csv")):
-        with path.open() as handle:
-            next(handle)  # Monitor's JSON header line
-            times += [float(row["t"]) for row in csv.DictReader(handle)]
-    return np.sort(np.asarray(times))
 
 
 def _evaluate(path: pathlib.Path, episodes, progress: bool, cache: pathlib.Path | None) -> dict:
@@ -131,7 +120,9 @@ def _curve(
 ) -> dict:
     record = json.loads((run / "config.json").read_text())
     budget = budgets.get(record["config"]["algo"])
-    clock = _episode_clock(run)
+    from agents.rl.records import episode_clock
+
+    clock = episode_clock(run)
     points = []
     for steps, path in _checkpoints(run):
         row = _evaluate(path, episodes, progress, cache)

@@ -80,3 +80,71 @@ def test_rl_throughput_times_every_row_of_a_design(tmp_path, capsys):
     assert list(encoding) == ["1", "2", "4", "8"]
     assert all(row["ms_per_observation"] > 0 for row in encoding.values())
     assert capsys.readouterr().out.strip().splitlines()[-1].startswith("rl_throughput: 1 worker")
+
+
+def test_grasp_success_update_adds_rows_and_keeps_the_others(tmp_path):
+    bench = _script("grasp_success")
+    sizes = ["--novel", "2", "--train", "1", "--custom", "1", "--quiet", "--out", str(tmp_path)]
+    assert bench.main(["--methods", "random", *sizes]) == 0
+    path = tmp_path / "benchmarks" / "grasp_success.json"
+    before = json.loads(path.read_text())
+    update = ["--methods", "antipodal", "--novel", "2", "--train", "1", "--custom", "0"]
+    assert bench.main([*update, "--update", "--quiet", "--out", str(tmp_path)]) == 0
+    after = json.loads(path.read_text())
+    assert after["methods"]["random"] == before["methods"]["random"]
+    assert set(after["methods"]["antipodal"]["sets"]) == {"novel", "train"}  # custom left out
+    assert after["sets"] == before["sets"] and len(after["commands"]) == 2
+    assert "| - |" in (tmp_path / "grasp_success.md").read_text()
+    with pytest.raises(SystemExit):  # another episode set than the report's
+        bench.main(["--methods", "antipodal", "--novel", "3", "--update", "--out", str(tmp_path)])
+
+
+def test_design_ceiling_bounds_the_random_policy(tmp_path, capsys):
+    bench = _script("design_ceiling")
+    out = tmp_path / "ceiling.json"
+    argv = ["--tries", "3", "--episodes", "2", "--quiet", "--out", str(out)]
+    assert bench.main(argv) == 0
+    rows = json.loads(out.read_text())["categories"]
+    assert rows["all"]["episodes"] == 2
+    for row in rows.values():
+        assert 0.0 <= row["per_try"] <= row["held_by_any_try"] <= 1.0
+    assert capsys.readouterr().out.strip().splitlines()[-1].startswith("design_ceiling (")
+
+
+def test_rl_learning_curves_evaluate_every_checkpoint_once(tmp_path, capsys):
+    pytest.importorskip("stable_baselines3")
+    from agents.rl import RLConfig, train
+
+    run = tmp_path / "run"
+    config = RLConfig(
+        algo="qtopt",
+        design="top-down",
+        observation="heightmap",
+        n_envs=1,
+        vec="dummy",
+        steps=32,
+        checkpoint_every=16,
+        algo_kwargs={
+            "learning_starts": 16,
+            "batch_size": 8,
+            "policy_kwargs": {"hidden": 16, "cem_samples": 8, "cem_iterations": 2, "cem_elites": 2},
+        },
+    )
+    train(config, run, progress=False)
+    bench = _script("rl_learning_curves")
+    cache, out = tmp_path / "cache", tmp_path / "curves.json"
+    argv = ["--runs", str(run), "--episodes", "2", "--final-episodes", "3", "--quiet"]
+    argv += ["--budget", "qtopt=16", "--cache", str(cache), "--out", str(out)]
+    assert bench.main(argv) == 0
+    report = json.loads(out.read_text())
+    row = report["runs"][str(run)]
+    assert [p["train_episodes"] for p in row["curve"]] == [16, 32]  # a checkpoint, the final
+    assert row["headline"]["train_episodes"] == 16 and row["headline"]["episodes"] == 3
+    assert report["agents"]["qtopt-sim-top-down-heightmap"]["seeds"] == [0]
+    evaluated = sorted(cache.iterdir())
+    assert len(evaluated) == 3  # two curve points, the headline on its own episodes
+    assert bench.main(argv) == 0  # again: every evaluation read back from the cache
+    assert sorted(cache.iterdir()) == evaluated
+    again = json.loads(out.read_text())
+    assert again["runs"] == report["runs"]
+    assert capsys.readouterr().out.strip().splitlines()[-1].startswith("rl_learning_curves (3 ")

@@ -157,7 +157,7 @@ class GraspQNetwork(nn.Module):
         c = FEATURE_CHANNELS
         # 4 x 4 patches, then two 3 x 3 convolutions: 16 x 16 cells of 2 cm that see 10 cm
         # around them. The 5 mm map itself is read at every gripper point (its clearance).
-        # A 1 cm map (stride 2) cost 4.8 times the time per gradient step on one core.
+        # A 1 cm map (stride 2) was tried first: several times slower per gradient step.
         self.trunk = nn.Sequential(
             nn.Conv2d(3, 16, 4, stride=4),
             nn.ReLU(),

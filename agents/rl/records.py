@@ -2,11 +2,12 @@
 
 The record names the run's algorithm, its full effective SB3 settings and the spaces its policy
 was built on, so a policy can be rebuilt from it without unpickling anything (`agents.rl`).
-Touches only ``config.json``; no torch, no env.
+`episode_clock` reads the run's Monitor logs. Writes only ``config.json``; no torch, no env.
 """
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import os
@@ -24,6 +25,7 @@ from grasp_env.files import write_json_atomic
 __all__ = [
     "FORMAT",
     "check_recorded_settings",
+    "episode_clock",
     "jsonable",
     "new_record",
     "read_record",
@@ -197,3 +199,20 @@ def check_recorded_settings(
             f"{where} was trained with other {config.algo} settings than its config gives today "
             f"(they differ in {changed}); rebuild it with the recorded ones as algo_kwargs"
         )
+
+
+def episode_clock(run: str | os.PathLike) -> np.ndarray:
+    """When a run's episodes ended: seconds since it started, all envs' Monitor logs merged.
+
+    Args:
+        run: The run folder (its ``monitor/*.monitor.csv``).
+
+    Returns:
+        (N,) float64, sorted: entry ``k`` is when the run had finished ``k + 1`` episodes.
+    """
+    times: list[float] = []
+    for path in sorted((pathlib.Path(run) / "monitor").glob("*.monitor.csv")):
+        with path.open() as handle:
+            next(handle)  # Monitor's JSON header line
+            times += [float(row["t"]) for row in csv.DictReader(handle)]
+    return np.sort(np.asarray(times, dtype=np.float64))

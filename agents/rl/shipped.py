@@ -13,13 +13,12 @@ wherever it takes a run folder::
     obs, _ = env.reset(seed=0)
     obs, reward, *_ = env.step(policy.act(obs))
 
-`ship` makes one from a finished run (``vrgrasp rl ship RUN --name NAME``). No torch here: the
-evaluation it runs is `agents.evaluation`'s, through the policy.
+`ship` makes one from a finished run (``vrgrasp rl ship RUN --name NAME``); the evaluation
+behind its card is `agents.evaluation`'s, run by the caller.
 """
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import pathlib
@@ -29,6 +28,7 @@ import zipfile
 from collections.abc import Mapping
 from typing import Any
 
+from agents.rl.records import episode_clock
 from grasp_env.files import write_json_atomic
 
 __all__ = [
@@ -80,15 +80,12 @@ def _timesteps(model: pathlib.Path) -> int | None:
     return value if isinstance(value, int) else None
 
 
-def _monitor_seconds(run: pathlib.Path, episodes: int) -> float | None:
-    """Seconds into the run at which its Monitor logs reached ``episodes`` episodes."""
-    times = []
-    for path in sorted((run / "monitor").glob("*.monitor.csv")):
-        with path.open() as handle:
-            next(handle)  # Monitor's JSON header
-            times += [float(row["t"]) for row in csv.DictReader(handle)]
-    times.sort()
-    return round(times[min(episodes, len(times)) - 1], 1) if times and episodes > 0 else None
+def _seconds_at(run: pathlib.Path, episodes: int | None) -> float | None:
+    """Seconds into the run at which it had finished ``episodes`` episodes (Monitor logs)."""
+    clock = episode_clock(run)
+    if not episodes or not len(clock):
+        return None
+    return round(float(clock[min(episodes, len(clock)) - 1]), 1)
 
 
 def ship(
@@ -142,7 +139,7 @@ def ship(
         "budget": {
             "episodes": steps,
             "model": "the run's final model" if finished else f"checkpoint {source.name}",
-            "train_wall_s": record.get("wall_s") if finished else _monitor_seconds(run, steps),
+            "train_wall_s": record.get("wall_s") if finished else _seconds_at(run, steps),
         },
         "versions": record.get("versions"),
         "evaluation": {"episodes_set": CARD_EPISODES, **{k: evaluation[k] for k in keys}},

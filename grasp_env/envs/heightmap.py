@@ -70,18 +70,22 @@ def height_map(
     """
     depth, mask = observation["depth"], observation["mask"]
     view, projection = observation["view_matrix"], observation["projection_matrix"]
-    points = backproject_depth(depth, view, projection)
-    on_object = backproject_depth(np.where(mask, depth, np.inf), view, projection)
     out = np.zeros((HEIGHTMAP_SIZE, HEIGHTMAP_SIZE, 3), dtype=np.float32)
-    for channel, pts in ((2, points), (1, on_object)):
-        local = (pts - centroid) @ frame
-        cells = np.floor(cell_of(local[:, :2])).astype(np.int64)
-        inside = np.all((cells >= 0) & (cells < HEIGHTMAP_SIZE), axis=1)
-        cells, heights = cells[inside], local[inside, 2] + centroid[2] - table_z
-        out[cells[:, 0], cells[:, 1], channel] = 1.0
-        if channel == 2:
-            top = np.full((HEIGHTMAP_SIZE, HEIGHTMAP_SIZE), -np.inf)
-            np.maximum.at(top, (cells[:, 0], cells[:, 1]), heights)
-            seen = np.isfinite(top)
-            out[:, :, 0] = np.where(seen, np.clip(top, 0.0, HEIGHT_MAX_M), 0.0)
+    rows, cols, heights = _cells(backproject_depth(depth, view, projection), centroid, frame)
+    out[rows, cols, 2] = 1.0
+    top = np.full((HEIGHTMAP_SIZE, HEIGHTMAP_SIZE), -np.inf)
+    np.maximum.at(top, (rows, cols), heights - table_z)
+    out[:, :, 0] = np.where(np.isfinite(top), np.clip(top, 0.0, HEIGHT_MAX_M), 0.0)
+    rows, cols, _ = _cells(backproject_depth(depth, view, projection, mask), centroid, frame)
+    out[rows, cols, 1] = 1.0
     return out
+
+
+def _cells(
+    points: np.ndarray, centroid: np.ndarray, frame: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The grid cells (rows, columns) of the world points inside the window, and their heights."""
+    local = (points - centroid) @ frame
+    cells = np.floor(cell_of(local[:, :2])).astype(np.int64)
+    inside = np.all((cells >= 0) & (cells < HEIGHTMAP_SIZE), axis=1)
+    return cells[inside, 0], cells[inside, 1], local[inside, 2] + centroid[2]

@@ -287,15 +287,12 @@ def build_object(name: str, force: bool = False) -> ObjectAsset:
     category, index = parse_name(name)
     folder = _entry_dir(name)
     digest = recipe_hash(category)
-    if not force:
-        meta, reason = _read_valid(folder, "recipe_hash", digest)
-        if meta is not None:
-            return _asset_from_meta(folder, meta)
-        if folder.exists():
-            logger.warning("rebuilding object %s: %s", name, reason)
+    cached = None if force else _cached_asset(name, folder, digest)
+    if cached is not None:
+        return cached
     geo = build_geometry(category, index)
     mesh = geo.mesh
-    inertia = np.asarray(mesh.moment_inertia) * (geo.mass / float(mesh.mass))
+    inertia = _scaled_inertia(mesh, geo.mass)
     meta = {
         "category": category,
         "split": split_of(name),
@@ -304,6 +301,21 @@ def build_object(name: str, force: bool = False) -> ObjectAsset:
         "color": list(geo.color),
     }
     return _write_entry(name, mesh, geo.hulls, geo.mass, mesh.center_mass, inertia, meta)
+
+
+def _cached_asset(name: str, folder: pathlib.Path, digest: str) -> ObjectAsset | None:
+    """The cached entry if its recipe hash is ``digest``; None (and why, logged) otherwise."""
+    meta, reason = _read_valid(folder, "recipe_hash", digest)
+    if meta is not None:
+        return _asset_from_meta(folder, meta)
+    if folder.exists():
+        logger.warning("rebuilding object %s: %s", name, reason)
+    return None
+
+
+def _scaled_inertia(mesh, mass: float) -> np.ndarray:
+    """(3, 3) the mesh's inertia tensor at uniform density, scaled to ``mass`` kg."""
+    return np.asarray(mesh.moment_inertia) * (mass / float(mesh.mass))
 
 
 def _build_diverse(name: str, force: bool) -> ObjectAsset:
@@ -316,17 +328,14 @@ def _build_diverse(name: str, force: bool) -> ObjectAsset:
         digest = families.family_hash(family)
     else:
         digest = external.source_hash(name)
-    if not force:
-        meta, reason = _read_valid(folder, "recipe_hash", digest)
-        if meta is not None:
-            return _asset_from_meta(folder, meta)
-        if folder.exists():
-            logger.warning("rebuilding object %s: %s", name, reason)
+    cached = None if force else _cached_asset(name, folder, digest)
+    if cached is not None:
+        return cached
     meta = {"split": split, "recipe_hash": digest}
     if is_family:
         geo = families.build_family_geometry(family, index)
         mesh = geo.mesh
-        inertia = np.asarray(mesh.moment_inertia) * (geo.mass / float(mesh.mass))
+        inertia = _scaled_inertia(mesh, geo.mass)
         meta.update(category=geo.category, params=geo.params, color=list(geo.color))
         friction = geo.params["friction"]
         return _write_entry(
