@@ -2,17 +2,20 @@
 
 The record names the run's algorithm, its full effective SB3 settings and the spaces its policy
 was built on, so a policy can be rebuilt from it without unpickling anything (`agents.rl`).
-`episode_clock` reads the run's Monitor logs. Writes only ``config.json``; no torch, no env.
+`episode_clock` reads the run's Monitor logs and `trim_monitor_logs` cuts them back to a
+checkpoint before a resume. Writes only ``config.json`` and the Monitor logs; no torch, no env.
 """
 
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
 import pathlib
 import platform
+import re
 from collections.abc import Mapping
 from typing import Any
 
@@ -20,17 +23,19 @@ import numpy as np
 from gymnasium import spaces
 
 from agents.rl.config import RLConfig
-from grasp_env.files import write_json_atomic
+from grasp_env.files import write_bytes_atomic, write_json_atomic
 
 __all__ = [
     "FORMAT",
     "check_recorded_settings",
     "episode_clock",
     "jsonable",
+    "monitor_stem",
     "new_record",
     "read_record",
     "space_from_json",
     "space_to_json",
+    "trim_monitor_logs",
     "versions",
     "write_record",
 ]
@@ -201,8 +206,83 @@ def check_recorded_settings(
         )
 
 
+_MONITOR_LOG = re.compile(r"^(\d+)(?:\.from(\d+))?\.monitor\.csv$")
+
+
+def monitor_stem(rank: int, resumed_from: int = 0) -> str:
+    """The Monitor log name of env ``rank`` (without SB3's ``.monitor.csv``).
+
+    A run logs each of its segments to its own files: the first (``resumed_from=0``) to
+    ``{rank}.monitor.csv``, one resumed from a checkpoint at ``resumed_from`` timesteps to
+    ``{rank}.from{resumed_from}.monitor.csv``.
+    """
+    return str(rank) if resumed_from == 0 else f"{rank}.from{resumed_from}"
+
+
+def _monitor_logs(folder: pathlib.Path) -> dict[int, list[pathlib.Path]]:
+    """A run's Monitor logs by the timestep their segment started at, ranks in order."""
+    segments: dict[int, list[pathlib.Path]] = {}
+    for path in sorted(folder.glob("*.monitor.csv")):
+        match = _MONITOR_LOG.match(path.name)
+        if match:
+            segments.setdefault(int(match.group(2) or 0), []).append(path)
+    return dict(sorted(segments.items()))
+
+
+def _read_monitor_log(path: pathlib.Path) -> tuple[str, list[dict[str, str]]]:
+    """A Monitor log's JSON header line and its rows."""
+    with path.open(newline="") as handle:
+        header = handle.readline()
+        return header, list(csv.DictReader(handle))
+
+
+def trim_monitor_logs(folder: str | os.PathLike, n_envs: int, timesteps: int) -> None:
+    """Make a run's Monitor logs end where the checkpoint it resumes from was taken.
+
+    A vector env steps its ``n_envs`` envs together, so at ``timesteps`` each env had taken
+    ``timesteps // n_envs`` steps. Episodes each env finished after that (logged before the run
+    stopped, and about to be played again) are dropped, and the logs of segments that started
+    at or after ``timesteps`` are deleted. Files are rewritten atomically.
+
+    Args:
+        folder: The run's ``monitor/`` folder (missing: nothing to do).
+        n_envs: Envs in the run's vector env.
+        timesteps: The checkpoint's timestep count.
+    """
+    root = pathlib.Path(folder)
+    if not root.is_dir():
+        return
+    budget: dict[str, int] = {}  # steps each rank may still have logged, over its segments
+    for start, paths in _monitor_logs(root).items():
+        for path in paths:
+            if start >= timesteps:
+                path.unlink()
+                continue
+            rank = path.name.split(".", 1)[0]
+            left = budget.setdefault(rank, timesteps // n_envs)
+            header, rows = _read_monitor_log(path)
+            kept = []
+            for row in rows:
+                left -= int(row["l"])
+                if left < 0:
+                    break
+                kept.append(row)
+            budget[rank] = max(left, 0)
+            if len(kept) < len(rows):
+                text = io.StringIO()
+                text.write(header)
+                writer = csv.DictWriter(text, fieldnames=list(rows[0]), lineterminator="\n")
+                writer.writeheader()
+                writer.writerows(kept)
+                write_bytes_atomic(path, text.getvalue().encode())
+
+
 def episode_clock(run: str | os.PathLike) -> np.ndarray:
-    """When a run's episodes ended: seconds since it started, all envs' Monitor logs merged.
+    """When a run's episodes ended: seconds of training, all envs' Monitor logs merged.
+
+    A resumed run's segments (`monitor_stem`) follow one another: each starts when the one
+    before it had logged its last kept episode (`trim_monitor_logs`), so the time between a
+    stop and its resume is not counted.
 
     Args:
         run: The run folder (its ``monitor/*.monitor.csv``).
@@ -210,9 +290,13 @@ def episode_clock(run: str | os.PathLike) -> np.ndarray:
     Returns:
         (N,) float64, sorted: entry ``k`` is when the run had finished ``k + 1`` episodes.
     """
-    times: list[float] = []
-    for path in sorted((pathlib.Path(run) / "monitor").glob("*.monitor.csv")):
-        with path.open() as handle:
-            next(handle)  # Monitor's JSON header line
-            times += [float(row["t"]) for row in csv.DictReader(handle)]
-    return np.sort(np.asarray(times, dtype=np.float64))
+    times: list[np.ndarray] = []
+    offset = 0.0
+    for paths in _monitor_logs(pathlib.Path(run) / "monitor").values():
+        segment = np.asarray(
+            [float(row["t"]) for path in paths for row in _read_monitor_log(path)[1]],
+            dtype=np.float64,
+        )
+        times.append(segment + offset)
+        offset += float(segment.max(initial=0.0))
+    return np.sort(np.concatenate(times)) if times else np.zeros(0, dtype=np.float64)

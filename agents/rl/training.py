@@ -29,8 +29,10 @@ from agents.rl.models import build_model, load_weights, model_settings, sb3_spac
 from agents.rl.records import (
     check_recorded_settings,
     jsonable,
+    monitor_stem,
     new_record,
     read_record,
+    trim_monitor_logs,
     versions,
     write_record,
 )
@@ -76,10 +78,11 @@ def make_env(config: RLConfig, **env_kwargs: Any) -> gym.Env:
     return gym.make(config.env_id, observation=config.observation, **env_kwargs)
 
 
-def _build_env(rank: int, config: RLConfig, monitor_dir: str | None) -> gym.Env:
+def _build_env(rank: int, config: RLConfig, monitor_dir: str | None, resumed_from: int) -> gym.Env:
     """One env of a vector env (module level, so SubprocVecEnv can pickle it)."""
     torch.set_num_threads(config.torch_threads)
-    filename = None if monitor_dir is None else os.path.join(monitor_dir, str(rank))
+    stem = monitor_stem(rank, resumed_from)
+    filename = None if monitor_dir is None else os.path.join(monitor_dir, stem)
     return Monitor(make_env(config), filename=filename)
 
 
@@ -98,7 +101,10 @@ def _build_deferred_env(config: RLConfig) -> gym.Env:
 
 
 def make_vec_env(
-    config: RLConfig, monitor_dir: str | os.PathLike | None = None, batch_critic: bool = True
+    config: RLConfig,
+    monitor_dir: str | os.PathLike | None = None,
+    batch_critic: bool = True,
+    resumed_from: int = 0,
 ) -> VecEnv:
     """``config.n_envs`` envs (`make_env`) in a `SubprocVecEnv` or a `DummyVecEnv`, monitored.
 
@@ -118,6 +124,9 @@ def make_vec_env(
             time of every episode); None writes none.
         batch_critic: For ``reward="critic"``: score in this process, batched over the envs.
             Ignored for ``reward="sim"``. Defaults to True.
+        resumed_from: For a run resumed from a checkpoint at this many timesteps: its Monitor
+            CSVs are ``{rank}.from{resumed_from}.monitor.csv``
+            (`agents.rl.records.monitor_stem`). Defaults to 0, a new run.
 
     Returns:
         The vector env; close it when done.
@@ -129,7 +138,10 @@ def make_vec_env(
     if batched:
         fns = [functools.partial(_build_deferred_env, config)] * config.n_envs
     else:
-        fns = [functools.partial(_build_env, k, config, folder) for k in range(config.n_envs)]
+        fns = [
+            functools.partial(_build_env, k, config, folder, resumed_from)
+            for k in range(config.n_envs)
+        ]
     venv: VecEnv = (
         SubprocVecEnv(fns, start_method=START_METHOD)
         if config.vec == "subproc"
@@ -140,7 +152,9 @@ def make_vec_env(
 
         try:
             scorer = critic.load(config.critic)
-            venv = EnvMonitors(BatchedCriticReward(venv, scorer), folder, config.env_id)
+            venv = EnvMonitors(
+                BatchedCriticReward(venv, scorer), folder, config.env_id, resumed_from
+            )
         except BaseException:
             venv.close()
             raise
@@ -314,7 +328,9 @@ def train(
             equal ``config`` except ``steps``, which may grow). The model is rebuilt from the
             config and its weights, optimizer states and step counts are read from the
             checkpoint (no unpickling); resumed runs do not repeat an uninterrupted run bit for
-            bit, and SAC restarts with an empty replay buffer.
+            bit, and SAC restarts with an empty replay buffer. The Monitor logs are cut back to
+            the checkpoint and the resumed episodes go to files of their own
+            (`agents.rl.records.trim_monitor_logs`, `agents.rl.records.episode_clock`).
 
     Returns:
         The path of ``model.zip``.
@@ -332,7 +348,9 @@ def train(
     threads = torch.get_num_threads()
     torch.set_num_threads(config.torch_threads)
     set_random_seed(config.seed)
-    venv = make_vec_env(config, monitor_dir=out / "monitor")
+    if start_from is not None:
+        trim_monitor_logs(out / "monitor", config.n_envs, done)
+    venv = make_vec_env(config, monitor_dir=out / "monitor", resumed_from=done)
     try:
         model = build_model(config, env=venv, tensorboard_log=str(out / "tb"))
         if start_from is not None:

@@ -27,6 +27,7 @@ from stable_baselines3.common.monitor import ResultsWriter
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
+from agents.rl.records import monitor_stem
 from agents.scoring import Scorer, check_scores, score_poses
 from agents.wrappers import DEFERRED_OBSERVATION, DEFERRED_POSE, check_rig
 
@@ -172,9 +173,17 @@ class EnvMonitors(VecEnvWrapper):
         venv: The vector env.
         folder: Where the CSVs go (created); None writes none.
         env_id: The env id the header records (``Monitor`` records ``env.spec.id``).
+        resumed_from: For a resumed run: the checkpoint's timesteps, which name the CSVs
+            (`agents.rl.records.monitor_stem`). Defaults to 0, a new run.
     """
 
-    def __init__(self, venv: VecEnv, folder: str | os.PathLike | None, env_id: str | None) -> None:
+    def __init__(
+        self,
+        venv: VecEnv,
+        folder: str | os.PathLike | None,
+        env_id: str | None,
+        resumed_from: int = 0,
+    ) -> None:
         super().__init__(venv)
         self.t_start = time.time()
         self._writers = []
@@ -182,7 +191,9 @@ class EnvMonitors(VecEnvWrapper):
             os.makedirs(folder, exist_ok=True)
             header = {"t_start": self.t_start, "env_id": str(env_id)}
             self._writers = [
-                ResultsWriter(os.path.join(os.fspath(folder), str(k)), header=header)
+                ResultsWriter(
+                    os.path.join(os.fspath(folder), monitor_stem(k, resumed_from)), header=header
+                )
                 for k in range(self.num_envs)
             ]
         self._returns = np.zeros(self.num_envs, dtype=np.float64)

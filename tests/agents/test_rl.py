@@ -19,7 +19,7 @@ from agents.rl import (  # noqa: E402
     make_vec_env,
     train,
 )
-from agents.rl.records import space_from_json  # noqa: E402
+from agents.rl.records import episode_clock, space_from_json  # noqa: E402
 from agents.rl.training import env_spaces  # noqa: E402
 from vrgrasp.cli import main  # noqa: E402
 
@@ -256,7 +256,13 @@ def test_train_refuses_a_used_folder_and_resumes_it(ppo_run, tmp_path):
     # It went on from the checkpoint's weights: its first rollout's update is in them.
     at_128 = _weights(load_policy(killed / "checkpoints" / "model_128_steps.zip"))
     assert any(not torch.equal(at_128[k], checkpoint[k]) for k in checkpoint)
-    assert len(_monitor_rewards(killed)["0.monitor.csv"]) == 128  # this call's episodes
+    # The first segment's log is cut back to the checkpoint; the resumed episodes have their own.
+    logs = _monitor_rewards(killed)
+    counts = {name: len(rewards) for name, rewards in logs.items()}
+    assert counts == {"0.monitor.csv": 64, "0.from64.monitor.csv": 128}
+    assert logs["0.monitor.csv"] == _monitor_rewards(ppo_run)["0.monitor.csv"][:64]
+    clock = episode_clock(killed)
+    assert clock.shape == (192,) and np.all(np.diff(clock) >= 0)
 
 
 def test_resume_refuses_a_run_trained_with_other_recorded_settings(ppo_run, tmp_path):

@@ -13,7 +13,7 @@ pytest.importorskip("stable_baselines3")
 from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: E402
 
 from agents.rl import RLConfig, make_env, make_vec_env  # noqa: E402
-from agents.rl.vec_envs import BatchedCriticReward  # noqa: E402
+from agents.rl.vec_envs import BatchedCriticReward, EnvMonitors  # noqa: E402
 from agents.scoring import score_poses  # noqa: E402
 from agents.wrappers import DeferredCriticReward  # noqa: E402
 
@@ -175,3 +175,14 @@ def test_refusals_name_what_is_wrong(fresh_critic, monkeypatch):
     with pytest.raises(ValueError, match="vector env: observation 0: .*no object"):
         venv.step_wait()
     venv.close()
+
+
+def test_env_monitors_of_a_resumed_run_log_to_the_segment_s_files(tmp_path):
+    venv = EnvMonitors(DummyVecEnv([lambda: gym.make("CartPole-v1")] * 2), tmp_path, "X", 640)
+    try:
+        assert sorted(p.name for p in tmp_path.iterdir()) == [
+            "0.from640.monitor.csv",
+            "1.from640.monitor.csv",
+        ]
+    finally:
+        venv.close()
