@@ -54,17 +54,42 @@ def jsonable(value: Any) -> Any:
     return value
 
 
+def _json_floats(values: Any) -> Any:
+    """Nested lists of floats, infinities as "inf" / "-inf" (JSON has no infinity)."""
+    if isinstance(values, list):
+        return [_json_floats(v) for v in values]
+    return float(values) if math.isfinite(values) else str(float(values))
+
+
 def _bound(values: np.ndarray) -> Any:
-    """One number for a uniform bound, else a flat list; infinities as "inf" / "-inf"."""
-    flat = [float(v) if math.isfinite(v) else str(float(v)) for v in values.ravel()]
-    return flat[0] if len(set(flat)) == 1 else flat
+    """A Box bound in as few numbers as it takes: one for a uniform bound, else nested lists.
+
+    Axes along which the bound does not change are kept with length 1 (a height map's
+    per-channel bounds, (64, 64, 3), are recorded as (1, 1, 3)); `_unbound` broadcasts back.
+    """
+    reduced = np.asarray(values, dtype=np.float64)
+    for axis in range(reduced.ndim):
+        first = np.take(reduced, [0], axis=axis)
+        if np.array_equal(reduced, np.broadcast_to(first, reduced.shape)):
+            reduced = first
+    if reduced.size == 1:
+        return _json_floats(reduced.item())
+    return _json_floats(reduced.tolist())
 
 
 def _unbound(value: Any, shape: tuple[int, ...], dtype: np.dtype) -> np.ndarray:
-    """`_bound`'s output as an array of ``shape`` and ``dtype``."""
-    listed = isinstance(value, list)
-    values = np.asarray([float(v) for v in value] if listed else float(value), np.float64)
-    return np.broadcast_to(values.reshape(shape) if listed else values, shape).astype(dtype)
+    """`_bound`'s output as an array of ``shape`` and ``dtype``.
+
+    Also reads the flat lists of every value that records written before December 2026 hold.
+    """
+
+    def floats(v: Any) -> Any:
+        return [floats(x) for x in v] if isinstance(v, list) else float(v)
+
+    values = np.asarray(floats(value), dtype=np.float64)
+    if values.ndim == 1 and values.size == math.prod(shape):
+        values = values.reshape(shape)
+    return np.broadcast_to(values, shape).astype(dtype)
 
 
 def space_to_json(space: spaces.Space) -> dict[str, Any]:

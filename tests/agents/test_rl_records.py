@@ -1,11 +1,19 @@
-"""RL records: Monitor log segments of resumed runs, trimming them back, the episode clock."""
+"""RL records: recorded spaces, Monitor log segments of resumed runs, the episode clock."""
 
 import csv
+import json
 
 import numpy as np
 import pytest
+from gymnasium import spaces
 
-from agents.rl.records import episode_clock, monitor_stem, trim_monitor_logs
+from agents.rl.records import (
+    episode_clock,
+    monitor_stem,
+    space_from_json,
+    space_to_json,
+    trim_monitor_logs,
+)
 
 
 def _write_log(folder, stem, episodes):
@@ -71,3 +79,42 @@ def test_episode_clock_runs_segments_one_after_another(monitor):
 def test_episode_clock_of_a_run_without_logs_is_empty(tmp_path):
     clock = episode_clock(tmp_path)
     assert clock.shape == (0,) and clock.dtype == np.float64
+
+
+def _assert_same_box(a, b):
+    assert a.shape == b.shape and a.dtype == b.dtype
+    np.testing.assert_array_equal(a.low, b.low)
+    np.testing.assert_array_equal(a.high, b.high)
+
+
+def test_a_per_channel_bound_is_recorded_once_per_channel():
+    high = np.broadcast_to(np.array([0.32, 1.0, 1.0], np.float32), (64, 64, 3))
+    heightmap = spaces.Box(np.zeros((64, 64, 3), np.float32), high, dtype=np.float32)
+    recorded = space_to_json(heightmap)
+    assert recorded["low"] == 0.0
+    assert np.asarray(recorded["high"]).shape == (1, 1, 3)
+    assert len(json.dumps(recorded)) < 200  # not 12,288 numbers
+    _assert_same_box(space_from_json(recorded), heightmap)
+
+
+@pytest.mark.parametrize(
+    "box",
+    [
+        spaces.Box(-np.inf, np.inf, (3, 4), np.float32),
+        spaces.Box(np.array([[0, 1], [0, 1], [0, 2]], np.float32), 5.0, dtype=np.float32),
+        spaces.Box(np.array([-1.0, -2.0, 0.0]), np.array([1.0, np.inf, 3.0]), dtype=np.float64),
+        spaces.Box(0, 255, (8, 8, 3), np.uint8),
+    ],
+)
+def test_recorded_boxes_come_back_as_they_were(box):
+    recorded = json.loads(json.dumps(space_to_json(box)))  # through JSON text
+    _assert_same_box(space_from_json(recorded), box)
+
+
+def test_records_with_flat_bounds_are_still_read():
+    # As records written before bounds were reduced hold them: every value, flat.
+    box = spaces.Box(0.0, np.arange(12, dtype=np.float32).reshape(2, 2, 3) + 1, dtype=np.float32)
+    flat = {**space_to_json(box), "high": [float(v) for v in box.high.ravel()]}
+    _assert_same_box(space_from_json(flat), box)
+    with pytest.raises(ValueError, match="not a recorded space"):
+        space_from_json({**flat, "high": [1.0, 2.0]})
