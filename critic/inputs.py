@@ -44,6 +44,7 @@ __all__ = [
     "camera_input",
     "crop_coords",
     "crop_points",
+    "encoder_input",
     "image_input",
     "lift_depth",
     "pose_input",
@@ -180,6 +181,50 @@ def image_input(
     m = mask.to(torch.float32)
     rel = (depth.to(torch.float32) - centre_depth[:, None, None]) / 0.1
     return torch.cat([rgb.to(torch.float32) / 255.0 - 0.5, (rel * m)[:, None], m[:, None]], dim=1)
+
+
+def encoder_input(
+    rgb: torch.Tensor, depth: torch.Tensor, mask: torch.Tensor, view_matrix: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The image encoders' two inputs from a batch of camera frames, all in torch.
+
+    What `prepare_views` then `view_batch` give as ``"image"`` and ``"camera"``, without the
+    lifted depth (the shape network's input, the costly part), for a batch already in torch
+    (an RL policy's features: `agents.rl.CriticEncoderFeatures`). Equal to theirs: rgb is
+    averaged over 2 x 2 blocks and rounded, depth and mask keep pixel ``(2 i + 1, 2 j + 1)``,
+    depth goes through float16 as the dataset stores it.
+
+    Args:
+        rgb: (B, 3, 2 * IMAGE_SIZE, 2 * IMAGE_SIZE) values in [0, 255] (uint8 or float).
+        depth: (B, 2 * IMAGE_SIZE, 2 * IMAGE_SIZE) metres.
+        mask: (B, 2 * IMAGE_SIZE, 2 * IMAGE_SIZE), nonzero on the object.
+        view_matrix: (B, 16), the camera's OpenGL view matrix, column-major.
+
+    Returns:
+        image (B, 5, IMAGE_SIZE, IMAGE_SIZE) and camera (B, 12), float32 (`image_input`,
+        `camera_input`), on the inputs' device.
+
+    Raises:
+        ValueError: For images of another size, or a camera whose optical axis is (nearly)
+            parallel to the table.
+    """
+    side = 2 * IMAGE_SIZE
+    if rgb.ndim != 4 or tuple(rgb.shape[1:]) != (3, side, side):
+        raise ValueError(f"rgb must be (B, 3, {side}, {side}), got {tuple(rgb.shape)}")
+    for name, image in (("depth", depth), ("mask", mask)):
+        if tuple(image.shape) != (rgb.shape[0], side, side):
+            raise ValueError(f"{name} must be ({rgb.shape[0]}, {side}, {side}), got {image.shape}")
+    small = torch.round(F.avg_pool2d(rgb.to(torch.float32), PIXEL_STRIDE))
+    pixels = (slice(None), slice(PIXEL_OFFSET, None, PIXEL_STRIDE))
+    depth_small = depth[pixels + pixels[1:]].to(torch.float16).to(torch.float32)
+    mask_small = (mask[pixels + pixels[1:]] > 0).to(torch.float32)
+    view = view_matrix.to(torch.float32)
+    placement_np = placement_from_view(view.detach().cpu().numpy().astype(np.float64))
+    placement = torch.from_numpy(placement_np.reshape(-1, 3).astype(np.float32)).to(view.device)
+    return (
+        image_input(small, depth_small, mask_small, view, placement),
+        camera_input(view, placement),
+    )
 
 
 def _voxel_grid_points(lower: torch.Tensor) -> torch.Tensor:

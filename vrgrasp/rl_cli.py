@@ -40,10 +40,12 @@ def parse_settings(items: list[str] | None) -> dict[str, Any]:
 
 
 def _run_name(config: Any) -> str:
-    """``ALGO-REWARD``, then ``-DESIGN-OBSERVATION`` unless both are ``full``."""
+    """``ALGO-REWARD``, ``-DESIGN-OBSERVATION`` unless both are full, ``-FEATURES`` unless grasp."""
     name = f"{config.algo}-{config.reward}"
     if (config.design, config.observation) != ("full", "full"):
         name += f"-{config.design}-{config.observation}"
+    if config.features != "grasp":
+        name += f"-{config.features}"
     return name
 
 
@@ -62,6 +64,7 @@ def _train(args: argparse.Namespace) -> int:
         "algo_kwargs": parse_settings(args.set),
         "design": args.design,
         "observation": args.observation,
+        "features": args.features,
     }
     config = RLConfig(**{k: v for k, v in fields.items() if v is not None})
     out = args.out or f"runs/rl/{_run_name(config)}"
@@ -190,11 +193,20 @@ def add_rl(sub) -> None:
         help="full (VRGrasp-v0's images, default), compact (64x64 depth crop + camera) or "
         "heightmap (64x64 top-down height map in the object frame; qtopt reads it)",
     )
+    train.add_argument(
+        "--features",
+        choices=["grasp", "critic-encoder"],
+        default=None,
+        help="what the policy reads the observation through: grasp (a small CNN trained from "
+        "scratch, default) or critic-encoder (--critic's pretrained image encoder, frozen; "
+        "the full observation only)",
+    )
     train.add_argument("--checkpoint-every", type=int, default=None, help="env steps")
     train.add_argument(
         "--out",
         default=None,
-        help="run folder (default runs/rl/ALGO-REWARD, then -DESIGN-OBSERVATION unless full)",
+        help="run folder (default runs/rl/ALGO-REWARD, then -DESIGN-OBSERVATION unless full, "
+        "then -critic-encoder for those features)",
     )
     train.add_argument("--resume", action="store_true", help="continue the run in --out")
     train.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -27,7 +27,8 @@ the policy's actions are that design's, so it is evaluated by stepping its own e
 `agents/__init__` does not import this package (``import agents`` stays free of torch and
 SB3): import it as ``agents.rl``. The modules: `algorithms` (the registry: each algorithm's
 SB3 class and settings; `register_algorithm` adds one), `config` (`RLConfig`), `features`
-(`GraspFeatures`, for any observation), `qtopt` (`QTOpt`: a grasp Q-function over the height
+(`GraspFeatures`, for any observation; `CriticEncoderFeatures`, the critic's pretrained image
+encoder, frozen, for the full one), `qtopt` (`QTOpt`: a grasp Q-function over the height
 map, acted on by CEM), `shipped` (`SHIPPED`, `ship`: the policies that come with the
 package), `buffers` (`OneStepReplayBuffer`), `models`
 (building a model, reading a zip's weights), `records` (``config.json``), `training` (envs,
@@ -75,9 +76,14 @@ from agents.rl.algorithms import (
     register_algorithm,
 )
 from agents.rl.buffers import OneStepReplayBuffer
-from agents.rl.config import DESIGNS, OBSERVATIONS, REWARDS, SPLITS, VECS, RLConfig
+from agents.rl.config import DESIGNS, FEATURES, OBSERVATIONS, REWARDS, SPLITS, VECS, RLConfig
 from agents.rl.episodes import RandomPolicy
-from agents.rl.features import DEPTH_CENTER_M, DEPTH_SCALE_M, GraspFeatures
+from agents.rl.features import (
+    DEPTH_CENTER_M,
+    DEPTH_SCALE_M,
+    CriticEncoderFeatures,
+    GraspFeatures,
+)
 from agents.rl.policy import RLPolicy, load_policy
 from agents.rl.records import FORMAT
 from agents.rl.shipped import SHIPPED, ship, shipped_card
@@ -89,6 +95,7 @@ __all__ = [
     "DEPTH_CENTER_M",
     "DEPTH_SCALE_M",
     "DESIGNS",
+    "FEATURES",
     "FORMAT",
     "OBSERVATIONS",
     "REWARDS",
@@ -97,6 +104,7 @@ __all__ = [
     "VECS",
     "Algorithm",
     "BatchedCriticReward",
+    "CriticEncoderFeatures",
     "EnvMonitors",
     "GraspFeatures",
     "OneStepReplayBuffer",

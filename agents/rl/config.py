@@ -16,11 +16,13 @@ from agents.rl.algorithms import Algorithm, get_algorithm
 from grasp_env.envs.designs import DESIGN_IDS, DESIGNS, OBSERVATIONS
 from grasp_env.validation import positive_int
 
-__all__ = ["DESIGNS", "OBSERVATIONS", "REWARDS", "SPLITS", "VECS", "RLConfig"]
+__all__ = ["DESIGNS", "FEATURES", "OBSERVATIONS", "REWARDS", "SPLITS", "VECS", "RLConfig"]
 
 REWARDS: tuple[str, ...] = ("sim", "critic")
 VECS: tuple[str, ...] = ("subproc", "dummy")
 SPLITS: tuple[str, ...] = ("train", "test", "all")
+FEATURES: tuple[str, ...] = ("grasp", "critic-encoder")
+"""The features extractors a policy can read its observation through (`RLConfig.features`)."""
 _LEGACY_PREFIXES = ("ppo_", "sac_")
 
 
@@ -37,9 +39,10 @@ class RLConfig:
             ...). Defaults to ``"ppo"``.
         reward (str): ``"sim"`` (the simulated trial, ``VRGrasp-v0``) or ``"critic"`` (the
             critic's probability, ``VRGraspCritic-v0``, no physics). Defaults to ``"sim"``.
-        critic (str): The critic for ``reward="critic"``: ``"geometry-aware"``, ``"baseline"``
-            or a checkpoint path; the training process loads it once and scores all envs'
-            episodes in one batched call per step (`agents.rl.make_vec_env`). Defaults to
+        critic (str): The critic for ``reward="critic"`` and ``features="critic-encoder"``:
+            ``"geometry-aware"``, ``"baseline"``, another shipped name or a checkpoint path;
+            for the reward the training process loads it once and scores all envs' episodes
+            in one batched call per step (`agents.rl.make_vec_env`). Defaults to
             ``"geometry-aware"``.
         steps (int): Environment steps (= episodes) to train; on-policy algorithms round up to
             whole rollouts of ``n_steps * n_envs``. Defaults to 50 000.
@@ -49,7 +52,13 @@ class RLConfig:
         seed (int): Seeds everything (see `agents.rl`). Defaults to 0.
         split (str): Objects trained on: ``"train"``, ``"test"`` or ``"all"``. Defaults to
             ``"train"``.
-        features_dim (int): `GraspFeatures` output size. Defaults to 256.
+        features (str): What the policy reads its observation through (`FEATURES`):
+            ``"grasp"``, `agents.rl.GraspFeatures`, a small CNN trained from scratch, or
+            ``"critic-encoder"``, `agents.rl.CriticEncoderFeatures`, the critic's pretrained
+            image encoder, frozen, under one trained layer (``observation="full"`` only).
+            Ignored by algorithms with their own network (``"qtopt"``). Defaults to
+            ``"grasp"``; config files written before this field read as it.
+        features_dim (int): The features extractor's output size. Defaults to 256.
         checkpoint_every (int): Env steps between checkpoints. Defaults to 5 000.
         torch_threads (int): Torch threads in this process and in every env process.
             Defaults to 1.
@@ -81,6 +90,7 @@ class RLConfig:
     algo_kwargs: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     design: str = "full"
     observation: str = "full"
+    features: str = "grasp"
 
     def __post_init__(self) -> None:
         get_algorithm(self.algo)  # ValueError naming RLConfig.algo and the registered ones
@@ -90,6 +100,7 @@ class RLConfig:
             ("split", SPLITS),
             ("design", DESIGNS),
             ("observation", OBSERVATIONS),
+            ("features", FEATURES),
         )
         for name, allowed in choices:
             if getattr(self, name) not in allowed:
@@ -107,6 +118,11 @@ class RLConfig:
         if self.observation == "heightmap" and self.design == "full":
             raise ValueError(
                 "RLConfig.observation 'heightmap' needs design 'top-down' or 'object-centric'"
+            )
+        if self.features == "critic-encoder" and self.observation != "full":
+            raise ValueError(
+                "RLConfig.features 'critic-encoder' reads the full observation (the critic's "
+                f"images), got observation {self.observation!r}"
             )
         if not isinstance(self.critic, str) or not self.critic:
             raise ValueError(f"RLConfig.critic must be a critic name or path, got {self.critic!r}")

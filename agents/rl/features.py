@@ -1,7 +1,9 @@
-"""RL features room: `GraspFeatures`, the network that reads a VRGrasp-v0 observation (torch).
+"""RL features room: the networks that read a VRGrasp-v0 observation for a policy (torch).
 
-SB3 builds it inside every policy (``policy_kwargs["features_extractor_class"]``); it touches
-neither the env nor SB3's algorithms. It reads any observation of `grasp_env.envs.designs`:
+SB3 builds one inside every policy (``policy_kwargs["features_extractor_class"]``): `GraspFeatures`
+(trained from scratch) or `CriticEncoderFeatures` (the critic's pretrained image encoder,
+frozen; it loads the critic's weights through `critic.load`). They touch neither the env nor
+SB3's algorithms. `GraspFeatures` reads any observation of `grasp_env.envs.designs`:
 VRGrasp-v0's full one (rgb, depth, mask, matrices), the compact one (a 64 x 64 depth crop,
 optionally its mask, and the camera and object vectors) or the height map (a 64 x 64 x 3 map
 in the object frame, the action's scale and the camera), told apart by the space's keys.
@@ -9,6 +11,7 @@ in the object frame, the action's scale and the camera), told apart by the space
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping
 from types import MappingProxyType
 
@@ -30,7 +33,9 @@ __all__ = [
     "IMAGE_CHANNELS",
     "MATRIX_KEYS",
     "OBSERVATION_KEYS",
+    "CriticEncoderFeatures",
     "GraspFeatures",
+    "features_class",
     "is_compact",
     "is_heightmap",
 ]
@@ -87,6 +92,16 @@ def _layout(key: str, space: spaces.Space, channels: int) -> str:
     raise ValueError(
         f"observation space {key!r} must have {channels} channel(s) first or last, got {shape}"
     )
+
+
+def _channels_first(x: torch.Tensor, layout: str) -> torch.Tensor:
+    """A batch of one image key as (B, C, H, W) float32, from `_layout`'s layout."""
+    x = x.float()
+    if layout == "first":
+        return x
+    if x.shape[-1] == 1:  # (B, H, W, 1) -> (B, 1, H, W) is the same memory: no copy
+        return x.reshape(x.shape[0], 1, *x.shape[1:3])
+    return x.permute(0, 3, 1, 2)
 
 
 def _image_cnn(channels: int) -> nn.Sequential:
@@ -211,12 +226,7 @@ class GraspFeatures(BaseFeaturesExtractor):
         self.head = nn.Sequential(nn.Linear(n_cnn + 64, features_dim), nn.ReLU())
 
     def _channels_first(self, observations: Mapping[str, torch.Tensor], key: str) -> torch.Tensor:
-        x = observations[key].float()
-        if self.layouts[key] == "first":
-            return x
-        if x.shape[-1] == 1:  # (B, H, W, 1) -> (B, 1, H, W) is the same memory: no copy
-            return x.reshape(x.shape[0], 1, *x.shape[1:3])
-        return x.permute(0, 3, 1, 2)
+        return _channels_first(observations[key], self.layouts[key])
 
     def _pool(self, x: torch.Tensor) -> torch.Tensor:
         h, w = x.shape[-2:]
@@ -263,3 +273,96 @@ class GraspFeatures(BaseFeaturesExtractor):
         return self.head(
             torch.cat([self.cnn(self.image(observations)), self.matrices(matrices)], 1)
         )
+
+
+class CriticEncoderFeatures(BaseFeaturesExtractor):
+    """The critic's pretrained image encoder, frozen, under one trainable layer.
+
+    Reads VRGrasp-v0's full observation at the critic's own camera (128 x 128 images and
+    the camera matrices): the critic's 5-channel image and camera vector
+    (`critic.inputs.encoder_input`, equal to what the critic itself reads), through the
+    critic's 2D image encoder (`critic.models.ImageEncoder`, trained to predict grasp
+    outcomes) to its code, then a linear layer and a ReLU, the only part that learns. The
+    shape network is not run (its 3D convolutions would cost more than the policy).
+
+    The encoder's weights are copied from ``critic`` when the policy is built and saved in the
+    policy's state like any weight (a loaded policy gets the weights it was trained with);
+    they never get gradients and the encoder stays in eval mode.
+
+    Args:
+        observation_space: The full observation's Dict space (``rgb``, ``depth``, ``mask``,
+            ``view_matrix``, ``projection_matrix``; image keys channel-first or -last).
+        features_dim: Size of the output vector. Defaults to 256.
+        critic: The critic whose encoder is read (`critic.load`'s name or path). Defaults
+            to ``"geometry-aware"``.
+
+    Raises:
+        ValueError: If a key is missing, the images are not 128 x 128, or ``critic`` is not a
+            critic.
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        features_dim: int = 256,
+        critic: str = "geometry-aware",
+    ) -> None:
+        from critic import load as load_critic
+        from critic.inputs import IMAGE_SIZE
+
+        keys = getattr(observation_space, "spaces", {})
+        missing = [k for k in OBSERVATION_KEYS if k not in keys]
+        if not isinstance(observation_space, spaces.Dict) or missing:
+            raise ValueError(
+                "CriticEncoderFeatures reads VRGrasp-v0's full observation (observation='full'); "
+                f"the space lacks {missing}: {observation_space}"
+            )
+        if features_dim < 1:
+            raise ValueError(f"features_dim must be >= 1, got {features_dim}")
+        layouts = {k: _layout(k, observation_space[k], c) for k, c in IMAGE_CHANNELS.items()}
+        side = 2 * IMAGE_SIZE
+        for key, layout in layouts.items():
+            shape = observation_space[key].shape
+            if (shape[1:] if layout == "first" else shape[:2]) != (side, side):
+                raise ValueError(
+                    f"CriticEncoderFeatures reads the critic's camera's {side} x {side} images; "
+                    f"{key!r} is {shape}"
+                )
+        encoder = load_critic(critic).model.encoder
+        super().__init__(observation_space, features_dim)
+        self.layouts = layouts
+        self.encoder = copy.deepcopy(encoder).requires_grad_(False).eval()
+        self.head = nn.Sequential(nn.Linear(encoder.fc[-1].out_features, features_dim), nn.ReLU())
+
+    def train(self, mode: bool = True) -> CriticEncoderFeatures:
+        """Set the head's mode; the frozen encoder stays in eval mode."""
+        super().train(mode)
+        self.encoder.eval()
+        return self
+
+    def code(self, observations: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        """(B, code_dim) the frozen encoder's codes of a batch of observations (no gradient)."""
+        from critic.inputs import encoder_input
+
+        rgb, depth, mask = (
+            _channels_first(observations[k], self.layouts[k]) for k in IMAGE_CHANNELS
+        )
+        with torch.no_grad():
+            image, camera = encoder_input(rgb, depth[:, 0], mask[:, 0], observations["view_matrix"])
+            return self.encoder(image, camera)
+
+    def forward(self, observations: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        """(B, features_dim) features of a batch of observations."""
+        return self.head(self.code(observations))
+
+
+def features_class(name: str) -> type[BaseFeaturesExtractor]:
+    """The extractor a run's ``features`` names (`agents.rl.config.FEATURES`).
+
+    Raises:
+        ValueError: For another name.
+    """
+    classes = {"grasp": GraspFeatures, "critic-encoder": CriticEncoderFeatures}
+    if name not in classes:
+        raise ValueError(f"features must be one of {tuple(classes)}, got {name!r}")
+    return classes[name]

@@ -24,7 +24,7 @@ from stable_baselines3.common.preprocessing import is_image_space, is_image_spac
 from stable_baselines3.common.vec_env import VecEnv, VecTransposeImage
 
 from agents.rl.config import RLConfig
-from agents.rl.features import GraspFeatures
+from agents.rl.features import features_class
 
 __all__ = [
     "COUNTERS",
@@ -42,19 +42,23 @@ COUNTERS: tuple[str, ...] = ("num_timesteps", "_n_updates", "_episode_num")
 
 
 def model_settings(config: RLConfig) -> dict[str, Any]:
-    """The keyword arguments the algorithm class gets: its settings plus `GraspFeatures`.
+    """The keyword arguments the algorithm class gets: its settings plus the features extractor.
 
-    An algorithm whose policy has its own network (`Algorithm.features` false) gets its
-    settings alone.
+    The extractor is ``config.features``'s (`GraspFeatures`, or `CriticEncoderFeatures` reading
+    ``config.critic``'s encoder). An algorithm whose policy has its own network
+    (`Algorithm.features` false) gets its settings alone.
     """
     settings = config.settings()
     if not config.algorithm.features:
         return settings
+    extractor: dict[str, Any] = {"features_dim": config.features_dim}
+    if config.features == "critic-encoder":
+        extractor["critic"] = config.critic
     settings["policy_kwargs"] = {
         **settings.get("policy_kwargs", {}),
-        "features_extractor_class": GraspFeatures,
-        "features_extractor_kwargs": {"features_dim": config.features_dim},
-        "normalize_images": False,  # GraspFeatures scales every channel itself
+        "features_extractor_class": features_class(config.features),
+        "features_extractor_kwargs": extractor,
+        "normalize_images": False,  # the extractors scale every channel themselves
     }
     return settings
 

@@ -84,6 +84,11 @@ def test_an_unknown_setting_is_named_with_the_allowed_ones():
         ({"n_envs": 0}, "RLConfig.n_envs"),
         ({"seed": -1}, "RLConfig.seed must be an int >= 0"),
         ({"features_dim": 2.5}, "RLConfig.features_dim"),
+        ({"features": "resnet"}, "RLConfig.features must be one of \\('grasp', 'critic-encoder'"),
+        (
+            {"features": "critic-encoder", "design": "top-down", "observation": "heightmap"},
+            "'critic-encoder' reads the full observation",
+        ),
         ({"algo_kwargs": {"learning_rate": 0.0}}, "learning_rate must be a number in \\(0.0, 1.0]"),
         ({"algo_kwargs": {"learning_rate": float("nan")}}, "JSON values"),
         ({"algo_kwargs": {"gamma": 1.5}}, "gamma"),

@@ -1,4 +1,4 @@
-"""GraspFeatures (each key's layout read from its space) and OneStepReplayBuffer."""
+"""GraspFeatures (layouts read from the space), CriticEncoderFeatures, OneStepReplayBuffer."""
 
 import numpy as np
 import pytest
@@ -9,7 +9,9 @@ pytest.importorskip("stable_baselines3")
 from gymnasium import spaces  # noqa: E402
 from stable_baselines3.common.vec_env import VecTransposeImage  # noqa: E402
 
-from agents.rl import GraspFeatures, OneStepReplayBuffer  # noqa: E402
+import critic  # noqa: E402
+from agents.rl import CriticEncoderFeatures, GraspFeatures, OneStepReplayBuffer  # noqa: E402
+from agents.rl.features import features_class  # noqa: E402
 
 
 def _observations(env, n=3):
@@ -80,3 +82,48 @@ def test_one_step_buffer_stores_observations_once(env):
     assert torch.all(sample.dones == 1) and torch.all(sample.rewards == 1)
     with pytest.raises(ValueError, match="one-step"):
         buffer.add(batched, batched, action, np.array([0.0]), np.array([False]), [{}])
+
+
+def _batch(observations, transpose=()):
+    """Observations as SB3 hands them to an extractor: float tensors, laid out as the space."""
+    batch = {k: torch.as_tensor(np.stack([o[k] for o in observations])) for k in observations[0]}
+    return {k: v.permute(0, 3, 1, 2) if k in transpose else v for k, v in batch.items()}
+
+
+@pytest.fixture(scope="module")
+def critic_encoder(env):
+    torch.manual_seed(0)
+    return CriticEncoderFeatures(_space(env.observation_space, ("rgb",)), 32, "geometry-aware")
+
+
+def test_critic_encoder_reads_what_the_critic_reads(env, critic_encoder):
+    observations = _observations(env, 2)
+    code = critic_encoder.code(_batch(observations, ("rgb",)))  # SB3 transposes rgb only
+    own = critic.load("geometry-aware").encode_many(observations)["image_code"]
+    assert code.shape == own.shape == (2, 256)
+    torch.testing.assert_close(code, own, rtol=0, atol=1e-5)
+    assert critic_encoder(_batch(observations, ("rgb",))).shape == (2, 32)
+
+
+def test_critic_encoder_is_frozen_and_its_head_learns(env, critic_encoder):
+    trained = [name for name, p in critic_encoder.named_parameters() if p.requires_grad]
+    assert trained == ["head.0.weight", "head.0.bias"]
+    critic_encoder.train()
+    assert critic_encoder.training and not critic_encoder.encoder.training
+    features = critic_encoder(_batch(_observations(env, 2), ("rgb",)))
+    features.sum().backward()
+    assert critic_encoder.head[0].weight.grad is not None
+    assert all(p.grad is None for p in critic_encoder.encoder.parameters())
+    critic_encoder.zero_grad()
+
+
+def test_critic_encoder_refuses_other_observations(env):
+    space = env.observation_space.spaces
+    with pytest.raises(ValueError, match="full observation.*lacks \\['view_matrix'\\]"):
+        CriticEncoderFeatures(spaces.Dict({k: v for k, v in space.items() if k != "view_matrix"}))
+    small = {k: spaces.Box(0, 255, (96, 96, space[k].shape[-1]), np.uint8) for k in ("rgb", "mask")}
+    with pytest.raises(ValueError, match="128 x 128 images"):
+        CriticEncoderFeatures(spaces.Dict({**space, **small}))
+    with pytest.raises(ValueError, match="features must be one of"):
+        features_class("resnet")
+    assert features_class("critic-encoder") is CriticEncoderFeatures
