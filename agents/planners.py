@@ -225,6 +225,8 @@ def _describe_run(folder: pathlib.Path) -> dict[str, Any]:
     reward = config.get("reward", "?")
     design = config.get("design", "full")
     where = "" if design == "full" else f", {design} {config.get('observation', 'full')}"
+    if config.get("features", "grasp") != "grasp":
+        where += f", {config['features']} features"
     steps, wall_s = config.get("steps"), run.get("wall_s")
     card = folder / "card.json"
     if card.is_file():  # a shipped policy: its card says which model and budget it is

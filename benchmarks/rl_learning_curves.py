@@ -93,8 +93,11 @@ def _run_model(path: pathlib.Path, episodes, progress: bool) -> dict:
 
 
 def _agent(record: dict) -> str:
+    """The agent a run is a seed of: algorithm, reward, design, observation, features."""
     config = record["config"]
-    return f"{config['algo']}-{config['reward']}-{config['design']}-{config['observation']}"
+    agent = f"{config['algo']}-{config['reward']}-{config['design']}-{config['observation']}"
+    features = config.get("features", "grasp")  # runs from before RLConfig.features: grasp
+    return agent if features == "grasp" else f"{agent}-{features}"
 
 
 def _model_at(run: pathlib.Path, budget: int | None) -> tuple[int, pathlib.Path]:

@@ -148,3 +148,12 @@ def test_rl_learning_curves_evaluate_every_checkpoint_once(tmp_path, capsys):
     again = json.loads(out.read_text())
     assert again["runs"] == report["runs"]
     assert capsys.readouterr().out.strip().splitlines()[-1].startswith("rl_learning_curves (3 ")
+
+
+def test_rl_learning_curves_keep_features_apart():
+    agent = _script("rl_learning_curves")._agent
+    config = {"algo": "ppo", "reward": "sim", "design": "object-centric", "observation": "full"}
+    assert agent({"config": config}) == "ppo-sim-object-centric-full"  # from before features
+    assert agent({"config": {**config, "features": "grasp"}}) == "ppo-sim-object-centric-full"
+    encoder = {"config": {**config, "features": "critic-encoder"}}
+    assert agent(encoder) == "ppo-sim-object-centric-full-critic-encoder"
