@@ -7,7 +7,7 @@ pytest.importorskip("torch")
 pytest.importorskip("stable_baselines3")
 
 from agents.evaluation import episode_set, run_episodes, summarize  # noqa: E402
-from agents.rl import SHIPPED, load_policy, shipped_card  # noqa: E402
+from agents.rl import SHIPPED, RLConfig, load_policy, shipped_card  # noqa: E402
 from agents.rl.shipped import CARD_FORMAT, MAX_BYTES, POLICIES_DIR, shipped_path  # noqa: E402
 
 TOLERANCE = 0.2
@@ -41,7 +41,7 @@ def test_a_shipped_policy_is_small_and_carded(name):
 def test_a_shipped_policy_acts_in_its_env_and_holds_its_recorded_success(name):
     policy = load_policy(name)
     card = shipped_card(name)
-    assert policy.config.to_dict() == card["config"]
+    assert policy.config == RLConfig.from_dict(card["config"])  # fields added since: defaults
     env = policy.make_env(split="test")
     try:
         # Episodes no run was chosen or carded on: seed 2 of the novel objects.
