@@ -269,7 +269,8 @@ def main(argv: list[str] | None = None) -> int:
             )
         old_methods = {m: row for m, row in old["methods"].items() if m not in methods}
         report = {**old, "methods": old_methods, "sets": old["sets"]}
-        report["commands"] = [*old.get("commands", [old["command"]]), command.strip()]
+        earlier = [c for c in old.get("commands", [old["command"]]) if c != command.strip()]
+        report["commands"] = [*earlier, command.strip()]  # a rerun's command moves to the end
     start = time.perf_counter()
     for method in methods:
         report["methods"][method] = run_method(method, episode_sets, not args.quiet)

@@ -95,6 +95,8 @@ def test_grasp_success_update_adds_rows_and_keeps_the_others(tmp_path):
     assert set(after["methods"]["antipodal"]["sets"]) == {"novel", "train"}  # custom left out
     assert after["sets"] == before["sets"] and len(after["commands"]) == 2
     assert "| - |" in (tmp_path / "grasp_success.md").read_text()
+    assert bench.main([*update, "--update", "--quiet", "--out", str(tmp_path)]) == 0  # rerun
+    assert json.loads(path.read_text())["commands"] == after["commands"]  # listed once
     with pytest.raises(SystemExit):  # another episode set than the report's
         bench.main(["--methods", "antipodal", "--novel", "3", "--update", "--out", str(tmp_path)])
 

@@ -10,6 +10,7 @@ import functools
 import io
 import os
 import pathlib
+import shutil
 import time
 from collections.abc import Mapping
 from typing import Any
@@ -330,7 +331,9 @@ def train(
             checkpoint (no unpickling); resumed runs do not repeat an uninterrupted run bit for
             bit, and SAC restarts with an empty replay buffer. The Monitor logs are cut back to
             the checkpoint and the resumed episodes go to files of their own
-            (`agents.rl.records.trim_monitor_logs`, `agents.rl.records.episode_clock`).
+            (`agents.rl.records.trim_monitor_logs`, `agents.rl.records.episode_clock`). A
+            finished run that goes on to more ``steps`` keeps its final model as the checkpoint
+            ``model_{timesteps}_steps.zip``.
 
     Returns:
         The path of ``model.zip``.
@@ -345,6 +348,11 @@ def train(
     if start_from == model_path and done >= config.steps:
         return model_path
     out.mkdir(parents=True, exist_ok=True)
+    if start_from == model_path:  # a finished run goes on: its final model stays a checkpoint
+        kept = out / "checkpoints" / f"model_{done}_steps.zip"
+        if not kept.exists():
+            kept.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(model_path, kept)
     threads = torch.get_num_threads()
     torch.set_num_threads(config.torch_threads)
     set_random_seed(config.seed)

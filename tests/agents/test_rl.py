@@ -314,3 +314,15 @@ def test_cli_train_then_eval(tmp_path, capsys):
     assert "no setting 'n_step'; allowed:" in capsys.readouterr().err
     assert main(["rl", "eval", str(tmp_path / "missing"), "--quiet"]) == 2
     assert "no run folder or model file" in capsys.readouterr().err
+
+
+def test_a_finished_run_that_goes_on_keeps_its_final_model(ppo_run, tmp_path):
+    longer = tmp_path / "longer"
+    shutil.copytree(ppo_run, longer)
+    final = (longer / "model.zip").read_bytes()
+    assert not (longer / "checkpoints" / "model_128_steps.zip").exists()  # 128: the final step
+    train(tiny("ppo", 192), longer, progress=False, resume=True)
+    assert (longer / "checkpoints" / "model_128_steps.zip").read_bytes() == final
+    run = json.loads((longer / "config.json").read_text())
+    assert run["timesteps"] == 192 and run["resumed_from"] == 128
+    assert (longer / "model.zip").read_bytes() != final
