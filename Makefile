@@ -134,14 +134,19 @@ grasp-benchmark: rl-baselines
 
 # The shipped RL policies and docs/rl.md's learning curves: QT-Opt in the object-centric design
 # (3 seeds; seed 0 to 20,000 episodes for its curve), in the top-down design and on the
-# critic's reward, PPO with the height map to 100,000 episodes; then the curves, shipping (the
-# best object-centric seed at 10,000 episodes on the curves' seed-0 episodes: seed 2 here) and
-# the benchmark's rows (about 3 hours on 2 cores one after another). The session that made them
+# critic's reward; PPO with the height map to 100,000 episodes (3 seeds); PPO on the full
+# observation from scratch and through the critic's encoder (10,000, then resumed to 50,000);
+# then the curves, shipping (QT-Opt: the best object-centric seed at 10,000 episodes on the
+# curves' seed-0 episodes, seed 2 here; PPO: the best seed on the benchmark's 252, seed 2 here)
+# and the benchmark's rows (about 5 hours on 2 cores one after another). The session that made them
 # ran seeds 1 and 2 and the top-down run with --steps 20000 and stopped each after its
 # 10,000-episode checkpoint and shipped that checkpoint (vrgrasp rl ship --model); nothing in
 # QT-Opt depends on the total, so --steps 10000 should give the same weights (not checked).
 QT = $(VRG) rl train --algo qtopt --observation heightmap --checkpoint-every 2000 --quiet
 OC = runs/rl/qtopt-object-centric
+PPO_OC = $(VRG) rl train --algo ppo --design object-centric --quiet
+PPO_HM = runs/rl/ppo-object-centric-heightmap
+PPO_CE = runs/rl/ppo-object-centric-full-critic-encoder-s0
 rl-policies: install
 	$(QT) --design object-centric --steps 20000 --seed 0 --out $(OC)-s0
 	$(QT) --design object-centric --steps 10000 --seed 1 --out $(OC)-s1
@@ -149,16 +154,26 @@ rl-policies: install
 	$(QT) --design top-down --steps 10000 --seed 0 --out runs/rl/qtopt-top-down-s0
 	$(QT) --design object-centric --steps 10000 --reward critic --critic geometry-aware-refined \
 		--out runs/rl/qtopt-critic-object-centric-s0
-	$(VRG) rl train --algo ppo --design object-centric --observation heightmap --steps 100000 \
-		--checkpoint-every 10000 --quiet --out runs/rl/ppo-object-centric-heightmap-s0
+	for seed in 0 1 2; do \
+		$(PPO_OC) --observation heightmap --steps 100000 --checkpoint-every 10000 \
+			--seed $$seed --out $(PPO_HM)-s$$seed || exit 1; \
+	done
+	$(PPO_OC) --observation full --steps 10000 --checkpoint-every 5000 \
+		--out runs/rl/ppo-object-centric-full-s0
+	$(PPO_OC) --observation full --features critic-encoder --steps 10000 --checkpoint-every 5000 \
+		--out $(PPO_CE)
+	$(PPO_OC) --observation full --features critic-encoder --steps 50000 --checkpoint-every 5000 \
+		--out $(PPO_CE) --resume
 	$(PY) benchmarks/rl_learning_curves.py --runs $(OC)-s0 $(OC)-s1 $(OC)-s2 \
 		runs/rl/qtopt-top-down-s0 runs/rl/qtopt-critic-object-centric-s0 \
-		runs/rl/ppo-object-centric-heightmap-s0 --budget qtopt=10000 \
+		$(PPO_HM)-s0 $(PPO_HM)-s1 $(PPO_HM)-s2 runs/rl/ppo-object-centric-full-s0 $(PPO_CE) \
+		--budget qtopt=10000 \
 		--out docs/benchmarks/rl_learning_curves.json --plot docs/images/rl_learning_curves.png
 	$(VRG) rl ship $(OC)-s2 --name qtopt-object-centric
 	$(VRG) rl ship runs/rl/qtopt-top-down-s0 --name qtopt-top-down
+	$(VRG) rl ship $(PPO_HM)-s2 --name ppo-object-centric
 	$(PY) benchmarks/grasp_success.py --methods --rl qtopt-object-centric qtopt-top-down \
-		--custom 0 --update --out docs
+		ppo-object-centric --custom 0 --update --out docs
 
 # Episodes per second of RL's vector envs: each design, both rewards (the critic per env and
 # batched), SB3's and Gymnasium's async vector envs, 1 and 2 workers (about 10 minutes).
