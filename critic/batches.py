@@ -5,6 +5,14 @@ A batch is drawn from `critic.data.SceneSet` by index arrays and a `numpy.random
 on nothing but those three numbers). Views become network inputs through
 `critic.inputs.view_batch`; poses stay world positions and rotation matrices, which each
 outcome network turns into its own per-pose inputs (`critic.models.OutcomeNet.score`).
+
+Training under sensor noise: given a `grasp_env.depth_noise.DepthNoise`, the input views'
+depth is corrupted as a real RGB-D sensor would corrupt it (`apply_depth_noise`) before the
+networks' inputs are built, with draws from the step's generator taken after every other draw
+of the batch (a batch without noise is what it was before noise existed). The packed views are
+64 x 64 (pixel ``(2 i + 1, 2 j + 1)`` of the 128 x 128 render), so pixel-sized effects (edge
+holes, lateral jitter, specks) are twice as coarse in the world as at the camera's own
+resolution. Stage 1's supervision views stay clean.
 """
 
 from __future__ import annotations
@@ -15,6 +23,7 @@ import torch
 from critic.data import SceneSet
 from critic.inputs import pose_rotations, view_batch
 from critic.projection import subsample
+from grasp_env.depth_noise import DepthNoise, apply_depth_noise
 
 __all__ = [
     "draw_outcome_batch",
@@ -48,12 +57,36 @@ def pick_views(
     return out
 
 
-def scene_views(scenes: SceneSet, view_ids: np.ndarray) -> dict[str, torch.Tensor]:
-    """`critic.inputs.view_batch` of packed views (B,) -> the networks' per-view inputs."""
+def scene_views(
+    scenes: SceneSet,
+    view_ids: np.ndarray,
+    noise: DepthNoise | None = None,
+    rng: np.random.Generator | None = None,
+) -> dict[str, torch.Tensor]:
+    """`critic.inputs.view_batch` of packed views (B,) -> the networks' per-view inputs.
+
+    Args:
+        scenes: The packed scenes.
+        view_ids: (B,) views.
+        noise: Corrupt each view's depth with this sensor model first (`apply_depth_noise`,
+            the mask kept: the module doc). None: the views as packed.
+        rng: The draws of the noise, view after view; needed with `noise`.
+
+    Raises:
+        ValueError: For `noise` without `rng`.
+    """
     ix = torch.from_numpy(np.asarray(view_ids))
+    depth = scenes.depth[ix].float()
+    if noise is not None:
+        if rng is None:
+            raise ValueError("scene_views with noise needs the step's rng")
+        projections = scenes.projection_matrix[ix].numpy()
+        views = depth.numpy()
+        noisy = [apply_depth_noise(views[b], projections[b], noise, rng) for b in range(len(views))]
+        depth = torch.from_numpy(np.stack(noisy).astype(np.float32))
     return view_batch(
         scenes.rgb[ix],
-        scenes.depth[ix].float(),
+        depth,
         scenes.mask[ix],
         scenes.view_matrix[ix],
         scenes.projection_matrix[ix],
@@ -70,6 +103,7 @@ def shape_batch(
     supervision_views: int,
     target_stride: int,
     elevations: tuple[float, ...],
+    noise: DepthNoise | None = None,
 ) -> dict:
     """One stage-1 batch: input views and the supervision views of the same scenes.
 
@@ -81,6 +115,7 @@ def shape_batch(
         supervision_views: K, views per scene the prediction is projected to.
         target_stride: Supervision pixels: every n-th pixel of the 64 x 64 views.
         elevations: Elevations (degrees) whose views are used.
+        noise: Sensor noise on the input views' depth (`scene_views`); None for none.
 
     Returns:
         {"views": `scene_views` of the B input views, "target_view" and "target_projection"
@@ -91,7 +126,7 @@ def shape_batch(
     inputs = pick_views(scenes, scene_ids, elevations, rng, 1)[:, 0]
     targets = torch.from_numpy(pick_views(scenes, scene_ids, elevations, rng, supervision_views))
     return {
-        "views": scene_views(scenes, inputs),
+        "views": scene_views(scenes, inputs, noise, rng),
         "target_view": scenes.view_matrix[targets],
         "target_projection": scenes.projection_matrix[targets],
         "target_mask": subsample(scenes.mask[targets], target_stride).float(),
@@ -99,13 +134,21 @@ def shape_batch(
     }
 
 
-def outcome_batch(scenes: SceneSet, view_ids: np.ndarray, grasp_ids: np.ndarray) -> dict:
+def outcome_batch(
+    scenes: SceneSet,
+    view_ids: np.ndarray,
+    grasp_ids: np.ndarray,
+    noise: DepthNoise | None = None,
+    rng: np.random.Generator | None = None,
+) -> dict:
     """Views, poses and labels for scoring grasps (B scenes x G grasps).
 
     Args:
         scenes: The packed scenes.
         view_ids: (B,) the view each scene is scored from.
         grasp_ids: (B, G) grasps of those scenes.
+        noise: Sensor noise on the views' depth (`scene_views`); None for none.
+        rng: The noise's draws; needed with `noise`.
 
     Returns:
         {"views": `scene_views`, "position" (B, G, 3), "rotation" (B, G, 3, 3) world,
@@ -115,7 +158,7 @@ def outcome_batch(scenes: SceneSet, view_ids: np.ndarray, grasp_ids: np.ndarray)
     pose = scenes.grasp_pose[g]
     rotation = torch.from_numpy(pose_rotations(pose[..., 3:].reshape(-1, 4).numpy()))
     return {
-        "views": scene_views(scenes, view_ids),
+        "views": scene_views(scenes, view_ids, noise, rng),
         "position": pose[..., :3],
         "rotation": rotation.reshape(*g.shape, 3, 3),
         "success": scenes.grasp_success[g],
@@ -135,6 +178,7 @@ def draw_outcome_batch(
     grasps_per_scene: int,
     extra_fraction: float,
     elevations: tuple[float, ...],
+    noise: DepthNoise | None = None,
 ) -> dict:
     """One stage-2 training batch: scenes, one view each, grasps drawn from each scene.
 
@@ -147,6 +191,8 @@ def draw_outcome_batch(
         grasps_per_scene: Grasps drawn per scene (with replacement only if it has fewer).
         extra_fraction: Share of the scenes drawn from `extra_pool` when it is not empty.
         elevations: Elevations (degrees) whose views are used.
+        noise: Sensor noise on the views' depth (`scene_views`), drawn after the scenes, views
+            and grasps; None for none.
 
     Returns:
         `outcome_batch` of the drawn scenes and grasps.
@@ -166,4 +212,4 @@ def draw_outcome_batch(
     for b, s in enumerate(scene_ids):
         own = scenes.grasps_of(int(s))
         grasps[b] = rng.choice(own, size=grasps_per_scene, replace=len(own) < grasps_per_scene)
-    return outcome_batch(scenes, views, grasps)
+    return outcome_batch(scenes, views, grasps, noise, rng)

@@ -56,6 +56,7 @@ from critic.models import OutcomeConfig, OutcomeNet, ShapeConfig, ShapeNet, buil
 from critic.projection import project
 from grasp_env import __version__
 from grasp_env.camera import TRAIN_ELEVATIONS_DEG
+from grasp_env.depth_noise import DepthNoise
 from grasp_env.objects import DIVERSE_VALIDATION_OBJECTS, VALIDATION_OBJECTS
 
 __all__ = [
@@ -98,6 +99,17 @@ def _normalized_data(config: object) -> None:
         raise TypeError(f"data must be a folder or a tuple of folders, got {type(data).__name__}")
 
 
+def _check_noise(config: ShapeTrainConfig | OutcomeTrainConfig) -> None:
+    """Check ``depth_noise``: a `DepthNoise` or None; a dict (a stored config's) becomes one."""
+    noise = config.depth_noise
+    if isinstance(noise, dict):
+        object.__setattr__(config, "depth_noise", DepthNoise(**noise))
+    elif noise is not None and not isinstance(noise, DepthNoise):
+        raise ValueError(
+            f"depth_noise must be a grasp_env.depth_noise.DepthNoise or None, got {noise!r}"
+        )
+
+
 def data_folders(config: ShapeTrainConfig | OutcomeTrainConfig) -> tuple[str, ...]:
     """The dataset folders a training config reads, in order."""
     return (config.data,) if isinstance(config.data, str) else tuple(config.data)
@@ -126,6 +138,10 @@ class ShapeTrainConfig:
         allow_incomplete: Train on the finished units of an unfinished dataset.
         aim: Where views from other cameras are resampled to (`critic.data.pack_scenes`,
             `critic.views.AIMS`); the trained critic scores with the same aim.
+        depth_noise: Train on input views whose depth a real sensor's noise corrupts
+            (`grasp_env.depth_noise.DepthNoise`, drawn anew for every batch:
+            `critic.batches`); None (the default) trains on the rendered depth. Validation
+            stays on clean views.
         model: The shape network.
     """
 
@@ -146,9 +162,11 @@ class ShapeTrainConfig:
     allow_incomplete: bool = False
     aim: str = "view"
     model: ShapeConfig = field(default_factory=ShapeConfig)
+    depth_noise: DepthNoise | None = None
 
     def __post_init__(self) -> None:
         _normalized_data(self)
+        _check_noise(self)
 
 
 @dataclass(frozen=True)
@@ -191,6 +209,10 @@ class OutcomeTrainConfig:
         extra_fraction: Share of each batch's scenes drawn from `extra_data`, in (0, 1).
         aim: Where views from other cameras are resampled to (`critic.data.pack_scenes`,
             `critic.views.AIMS`); the trained critic scores with the same aim.
+        depth_noise: Train on input views whose depth a real sensor's noise corrupts
+            (`grasp_env.depth_noise.DepthNoise`, drawn anew for every batch:
+            `critic.batches`); None (the default) trains on the rendered depth. Validation
+            stays on clean views.
         model: The outcome network.
     """
 
@@ -218,9 +240,11 @@ class OutcomeTrainConfig:
     extra_fraction: float = 0.5
     aim: str = "view"
     model: OutcomeConfig = field(default_factory=OutcomeConfig)
+    depth_noise: DepthNoise | None = None
 
     def __post_init__(self) -> None:
         _normalized_data(self)
+        _check_noise(self)
         if not 0.0 < self.extra_fraction < 1.0:
             raise ValueError(f"extra_fraction must be in (0, 1), got {self.extra_fraction!r}")
         if self.shape_checkpoint is not None and not self.model.reads_shape:
@@ -330,6 +354,7 @@ class _ShapeStage:
             c.supervision_views,
             c.target_stride,
             c.elevations,
+            c.depth_noise,
         )
         return shape_loss(net, batch, c, self.scenes.width, self.scenes.height)
 
@@ -360,6 +385,7 @@ class _OutcomeStage:
             c.grasps_per_scene,
             c.extra_fraction,
             c.elevations,
+            c.depth_noise,
         )
         return outcome_loss(net, batch, self.weights)
 
