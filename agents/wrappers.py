@@ -66,6 +66,19 @@ def check_rig(scorer: object, env: gym.Env) -> None:
         check(env)
 
 
+def _require_vrgrasp(env: gym.Env, wrapper: str) -> None:
+    """Raise TypeError unless ``env`` is VRGrasp-v0's (it ends episodes without physics)."""
+    base = env.unwrapped
+    for method in ("action_to_pose", "end_episode"):
+        if not callable(getattr(base, method, None)):
+            raise TypeError(f"{wrapper} wraps VRGrasp-v0; {type(base).__name__} has no {method}()")
+
+
+def _copy(observation: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """A copy of an observation dict that the env's next step cannot change."""
+    return {key: np.array(value, copy=True) for key, value in observation.items()}
+
+
 class CriticReward(gym.Wrapper):
     """Reward a VRGrasp-v0 episode with a critic's success probability of the chosen pose.
 
@@ -96,12 +109,7 @@ class CriticReward(gym.Wrapper):
             raise TypeError(
                 f"critic must have a score(observation, poses) method, got {type(critic).__name__}"
             )
-        base = env.unwrapped
-        for method in ("action_to_pose", "end_episode"):
-            if not callable(getattr(base, method, None)):
-                raise TypeError(
-                    f"CriticReward wraps VRGrasp-v0; {type(base).__name__} has no {method}()"
-                )
+        _require_vrgrasp(env, "CriticReward")
         self.critic = critic
         self.mode = mode
         self._observation: dict[str, np.ndarray] | None = None
@@ -112,7 +120,7 @@ class CriticReward(gym.Wrapper):
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Reset the wrapped env and remember the observation the critic will score on."""
         obs, info = self.env.reset(seed=seed, options=options)
-        self._observation = {key: np.array(value, copy=True) for key, value in obs.items()}
+        self._observation = _copy(obs)
         return obs, info
 
     def critic_probability(self, action: np.ndarray) -> float:
@@ -177,20 +185,14 @@ class DeferredCriticReward(gym.Wrapper):
 
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
-        base = env.unwrapped
-        for method in ("action_to_pose", "end_episode"):
-            if not callable(getattr(base, method, None)):
-                raise TypeError(
-                    f"DeferredCriticReward wraps VRGrasp-v0; {type(base).__name__} has no "
-                    f"{method}()"
-                )
+        _require_vrgrasp(env, "DeferredCriticReward")
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Reset the wrapped env; its info carries a copy of the observation to score on."""
         obs, info = self.env.reset(seed=seed, options=options)
-        info[DEFERRED_OBSERVATION] = {key: np.array(value, copy=True) for key, value in obs.items()}
+        info[DEFERRED_OBSERVATION] = _copy(obs)
         return obs, info
 
     def step(

@@ -28,7 +28,6 @@ import argparse
 import hashlib
 import json
 import pathlib
-import re
 import sys
 from collections import defaultdict
 
@@ -47,11 +46,9 @@ REFERENCE_METHODS = {
 
 def _checkpoints(run: pathlib.Path) -> list[tuple[int, pathlib.Path]]:
     """(steps, file) of a run's checkpoints and its final model, by steps."""
-    found = []
-    for path in (run / "checkpoints").glob("model_*_steps.zip"):
-        match = re.fullmatch(r"model_(\d+)_steps\.zip", path.name)
-        if match:
-            found.append((int(match.group(1)), path))
+    from agents.rl.records import run_checkpoints
+
+    found = run_checkpoints(run)
     record = json.loads((run / "config.json").read_text())
     if (run / "model.zip").is_file():  # a finished run's last model
         found.append((int(record.get("timesteps", 0)), run / "model.zip"))
@@ -123,15 +120,15 @@ def _curve(
 ) -> dict:
     record = json.loads((run / "config.json").read_text())
     budget = budgets.get(record["config"]["algo"])
-    from agents.rl.records import episode_clock
+    from agents.rl.records import episode_clock, seconds_at
 
     clock = episode_clock(run)
     points = []
     for steps, path in _checkpoints(run):
         row = _evaluate(path, episodes, progress, cache)
-        ended = clock[min(steps, len(clock)) - 1] if steps > 0 and len(clock) else 0.0
+        ended = seconds_at(clock, steps) or 0.0
         points.append(
-            {**row, "train_episodes": steps, "wall_s": round(float(ended), 1), "file": path.name}
+            {**row, "train_episodes": steps, "wall_s": round(ended, 1), "file": path.name}
         )
     steps, path = _model_at(run, budget)
     return {

@@ -25,6 +25,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecTransposeImage
 
 from agents.rl.config import RLConfig
 from agents.rl.features import features_class
+from agents.rl.records import COUNTERS, model_counters
 
 __all__ = [
     "COUNTERS",
@@ -36,9 +37,6 @@ __all__ = [
     "read_model",
     "sb3_space",
 ]
-
-COUNTERS: tuple[str, ...] = ("num_timesteps", "_n_updates", "_episode_num")
-"""The training counters read back from a model zip's ``data`` JSON (non-negative ints)."""
 
 
 def model_settings(config: RLConfig) -> dict[str, Any]:
@@ -196,13 +194,7 @@ def read_model(path: str | os.PathLike) -> SavedModel:
         ValueError,
     ) as err:
         raise ValueError(f"{path} is not a stable-baselines3 model file: {err}") from err
-    data = data if isinstance(data, dict) else {}
-    counters = {
-        k: data[k]
-        for k in COUNTERS
-        if isinstance(data.get(k), int) and not isinstance(data[k], bool) and data[k] >= 0
-    }
-    return SavedModel(state_dicts, variables, counters)
+    return SavedModel(state_dicts, variables, model_counters(data))
 
 
 def load_weights(model: BaseAlgorithm, path: str | os.PathLike) -> None:

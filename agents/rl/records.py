@@ -30,9 +30,12 @@ __all__ = [
     "check_recorded_settings",
     "episode_clock",
     "jsonable",
+    "model_counters",
     "monitor_stem",
     "new_record",
     "read_record",
+    "run_checkpoints",
+    "seconds_at",
     "space_from_json",
     "space_to_json",
     "trim_monitor_logs",
@@ -41,6 +44,8 @@ __all__ = [
 ]
 
 FORMAT = "vrgrasp-rl"
+COUNTERS: tuple[str, ...] = ("num_timesteps", "_n_updates", "_episode_num")
+"""The training counters read back from a model zip's ``data`` JSON (non-negative ints)."""
 
 
 def jsonable(value: Any) -> Any:
@@ -231,6 +236,26 @@ def check_recorded_settings(
         )
 
 
+def model_counters(data: Any) -> dict[str, int]:
+    """The `COUNTERS` an SB3 model zip's ``data`` JSON holds as non-negative ints."""
+    data = data if isinstance(data, Mapping) else {}
+    return {
+        k: data[k]
+        for k in COUNTERS
+        if isinstance(data.get(k), int) and not isinstance(data[k], bool) and data[k] >= 0
+    }
+
+
+def run_checkpoints(run: str | os.PathLike) -> list[tuple[int, pathlib.Path]]:
+    """(timesteps, path) of a run's ``checkpoints/model_{steps}_steps.zip``, oldest first."""
+    found = []
+    for path in (pathlib.Path(run) / "checkpoints").glob("model_*_steps.zip"):
+        count = path.stem[len("model_") : -len("_steps")]
+        if count.isdigit():
+            found.append((int(count), path))
+    return sorted(found)
+
+
 _MONITOR_LOG = re.compile(r"^(\d+)(?:\.from(\d+))?\.monitor\.csv$")
 
 
@@ -325,3 +350,13 @@ def episode_clock(run: str | os.PathLike) -> np.ndarray:
         times.append(segment + offset)
         offset += float(segment.max(initial=0.0))
     return np.sort(np.concatenate(times)) if times else np.zeros(0, dtype=np.float64)
+
+
+def seconds_at(clock: np.ndarray, episodes: int | None) -> float | None:
+    """Seconds of training at which `episode_clock`'s run had finished ``episodes`` episodes.
+
+    None without episodes or logs; past the logs' end, when the last logged episode ended.
+    """
+    if not episodes or not len(clock):
+        return None
+    return float(clock[min(episodes, len(clock)) - 1])

@@ -28,7 +28,7 @@ import zipfile
 from collections.abc import Mapping
 from typing import Any
 
-from agents.rl.records import episode_clock
+from agents.rl.records import episode_clock, model_counters, seconds_at
 from grasp_env.files import write_json_atomic
 
 __all__ = [
@@ -75,17 +75,13 @@ def shipped_card(name: str) -> dict[str, Any]:
 def _timesteps(model: pathlib.Path) -> int | None:
     """The ``num_timesteps`` counter of an SB3 model zip (its ``data`` member, plain JSON)."""
     with zipfile.ZipFile(model) as archive:
-        data = json.loads(archive.read("data"))
-    value = data.get("num_timesteps") if isinstance(data, dict) else None
-    return value if isinstance(value, int) else None
+        return model_counters(json.loads(archive.read("data"))).get("num_timesteps")
 
 
 def _seconds_at(run: pathlib.Path, episodes: int | None) -> float | None:
     """Seconds into the run at which it had finished ``episodes`` episodes (Monitor logs)."""
-    clock = episode_clock(run)
-    if not episodes or not len(clock):
-        return None
-    return round(float(clock[min(episodes, len(clock)) - 1]), 1)
+    seconds = seconds_at(episode_clock(run), episodes)
+    return None if seconds is None else round(seconds, 1)
 
 
 def ship(

@@ -33,6 +33,7 @@ from agents.rl.records import (
     monitor_stem,
     new_record,
     read_record,
+    run_checkpoints,
     trim_monitor_logs,
     versions,
     write_record,
@@ -256,16 +257,6 @@ class _Checkpoints(BaseCallback):
         return True
 
 
-def _checkpoints(folder: pathlib.Path) -> list[tuple[int, pathlib.Path]]:
-    """(timesteps, path) of `_Checkpoints`' ``model_{steps}_steps.zip`` files, oldest first."""
-    found = []
-    for path in folder.glob("model_*_steps.zip"):
-        count = path.stem[len("model_") : -len("_steps")]
-        if count.isdigit():
-            found.append((int(count), path))
-    return sorted(found)
-
-
 def _config_changes(saved: RLConfig, config: RLConfig) -> list[str]:
     """The fields (``algo_kwargs.<key>`` for settings) in which a resumed run would differ."""
     fields = [
@@ -285,7 +276,7 @@ def _resume_point(
 ) -> tuple[int, pathlib.Path | None]:
     """Timesteps already done and the model file to continue from (0, None for a new run)."""
     config_path, model_path = out / "config.json", out / "model.zip"
-    candidates = _checkpoints(out / "checkpoints")
+    candidates = run_checkpoints(out)
     if not (config_path.exists() or model_path.exists() or candidates):
         return 0, None
     if not resume:

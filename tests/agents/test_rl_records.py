@@ -9,7 +9,10 @@ from gymnasium import spaces
 
 from agents.rl.records import (
     episode_clock,
+    model_counters,
     monitor_stem,
+    run_checkpoints,
+    seconds_at,
     space_from_json,
     space_to_json,
     trim_monitor_logs,
@@ -118,3 +121,28 @@ def test_records_with_flat_bounds_are_still_read():
     _assert_same_box(space_from_json(flat), box)
     with pytest.raises(ValueError, match="not a recorded space"):
         space_from_json({**flat, "high": [1.0, 2.0]})
+
+
+def test_run_checkpoints_lists_only_the_runs_checkpoint_files(tmp_path):
+    folder = tmp_path / "checkpoints"
+    folder.mkdir()
+    for name in ("model_20_steps.zip", "model_5_steps.zip", "model_x_steps.zip", "notes.zip"):
+        (folder / name).write_bytes(b"")
+    assert [(n, p.name) for n, p in run_checkpoints(tmp_path)] == [
+        (5, "model_5_steps.zip"),
+        (20, "model_20_steps.zip"),
+    ]
+    assert run_checkpoints(tmp_path / "missing") == []
+
+
+def test_model_counters_keep_non_negative_ints_only():
+    data = {"num_timesteps": 64, "_n_updates": -1, "_episode_num": True, "other": 3}
+    assert model_counters(data) == {"num_timesteps": 64}
+    assert model_counters(["not", "a", "dict"]) == {}
+
+
+def test_seconds_at_reads_the_clock_at_an_episode_count():
+    clock = np.array([1.0, 2.5, 4.0])
+    assert seconds_at(clock, 2) == 2.5
+    assert seconds_at(clock, 10) == 4.0  # past the logs' end: the last episode
+    assert seconds_at(clock, 0) is None and seconds_at(np.zeros(0), 3) is None
