@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import json
 import os
 import pathlib
 import warnings
@@ -41,7 +40,7 @@ import torch
 from critic.checkpoint import config_from_dict, config_to_dict, read_torch_dict, save_torch_atomic
 from critic.inputs import IMAGE_SIZE, pose_rotations, prepare_views, view_batch
 from critic.models import OutcomeConfig, OutcomeNet, build_outcome
-from critic.shipped import RECOMMENDED, SHIPPED, weights_dir
+from critic.shipped import RECOMMENDED, SHIPPED, card_path, read_card, weights_dir
 from critic.views import to_critic_camera
 from grasp_env import __version__
 from grasp_env.camera import CameraConfig
@@ -438,7 +437,7 @@ def resolve_weights(name_or_path: str | os.PathLike) -> tuple[pathlib.Path, dict
         if digest != card["sha256"]:
             raise ValueError(
                 f"critic weights {path} are corrupt: their sha256 {digest[:12]}... differs from "
-                f"the one recorded in {_card_path(path)} ({card['sha256'][:12]}...)"
+                f"the one recorded in {card_path(path)} ({card['sha256'][:12]}...)"
             )
     return path, _read_weights(path)
 
@@ -544,23 +543,8 @@ def _default_recipe() -> dict:
     }
 
 
-def _card_path(weights: pathlib.Path) -> pathlib.Path:
-    return weights.with_suffix(".json")
-
-
 def _write_card(weights: pathlib.Path, card: dict) -> None:
-    write_json_atomic(_card_path(weights), card)
-
-
-def read_card(weights: str | os.PathLike) -> dict | None:
-    """The JSON card beside a weights file, or None if it has none."""
-    path = _card_path(pathlib.Path(weights))
-    if not path.is_file():
-        return None
-    try:
-        return json.loads(path.read_text())
-    except json.JSONDecodeError as err:
-        raise ValueError(f"the card {path} is not valid JSON: {err}") from err
+    write_json_atomic(card_path(weights), card)
 
 
 def record_metrics(weights: str | os.PathLike, metrics: dict) -> None:
@@ -572,6 +556,6 @@ def record_metrics(weights: str | os.PathLike, metrics: dict) -> None:
     weights = pathlib.Path(weights)
     card = read_card(weights)
     if card is None:
-        raise FileNotFoundError(f"{weights} has no card ({_card_path(weights)}); export it first")
+        raise FileNotFoundError(f"{weights} has no card ({card_path(weights)}); export it first")
     card["metrics"] = {**card.get("metrics", {}), **metrics}
     _write_card(weights, card)

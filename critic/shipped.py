@@ -30,10 +30,11 @@ A card is the JSON file beside the weights (``critic/weights/<name>.json``, writ
 from __future__ import annotations
 
 import json
+import os
 import pathlib
 from collections.abc import Iterator, Mapping
 
-__all__ = ["RECOMMENDED", "SHIPPED", "ShippedCritics", "weights_dir"]
+__all__ = ["RECOMMENDED", "SHIPPED", "ShippedCritics", "card_path", "read_card", "weights_dir"]
 
 
 def weights_dir() -> pathlib.Path:
@@ -41,11 +42,31 @@ def weights_dir() -> pathlib.Path:
     return pathlib.Path(__file__).resolve().parent / "weights"
 
 
+def card_path(weights: str | os.PathLike) -> pathlib.Path:
+    """Where a weights file's JSON card is: beside it, ``<name>.json``."""
+    return pathlib.Path(weights).with_suffix(".json")
+
+
+def read_card(weights: str | os.PathLike) -> dict | None:
+    """The JSON card beside a weights file, or None if it has none.
+
+    Raises:
+        ValueError: if the card is not valid JSON.
+    """
+    path = card_path(weights)
+    if not path.is_file():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise ValueError(f"the card {path} is not valid JSON: {err}") from err
+
+
 class ShippedCritics(Mapping[str, dict]):
     """The shipped critics as a read-only mapping: name -> its card (a dict).
 
     Iterating gives the names in order; ``name in SHIPPED`` asks whether a name is shipped;
-    ``SHIPPED[name]`` reads its card (`critic.api.read_card` of its weights).
+    ``SHIPPED[name]`` reads its card (`read_card` of its weights).
 
     Args:
         names: The shipped names, in order.
@@ -68,13 +89,13 @@ class ShippedCritics(Mapping[str, dict]):
         """
         if name not in self._names:
             raise KeyError(f"no shipped critic {name!r}; shipped: {', '.join(self._names)}")
-        path = weights_dir() / f"{name}.json"
-        if not path.is_file():
-            raise FileNotFoundError(f"the card of shipped critic {name!r} is missing: {path}")
-        try:
-            return json.loads(path.read_text())
-        except json.JSONDecodeError as err:
-            raise ValueError(f"the card {path} is not valid JSON: {err}") from err
+        weights = weights_dir() / f"{name}.pt"
+        card = read_card(weights)
+        if card is None:
+            raise FileNotFoundError(
+                f"the card of shipped critic {name!r} is missing: {card_path(weights)}"
+            )
+        return card
 
     def __contains__(self, name: object) -> bool:
         return name in self._names
