@@ -47,21 +47,18 @@ def ceiling(design: str, tries: int, episodes: int, progress: bool) -> dict:
             held[info["category"]].append(outcomes)
     finally:
         env.close()
-    rows = {
-        category: {
-            "episodes": len(v),
-            "held_by_any_try": float(np.mean([any(o) for o in v])),
-            "per_try": float(np.mean(v)),
-        }
-        for category, v in sorted(held.items())
-    }
-    every = [o for v in held.values() for o in v]
-    rows["all"] = {
-        "episodes": len(every),
-        "held_by_any_try": float(np.mean([any(o) for o in every])),
-        "per_try": float(np.mean(every)),
-    }
+    rows = {category: _row(v) for category, v in sorted(held.items())}
+    rows["all"] = _row([o for v in held.values() for o in v])
     return rows
+
+
+def _row(episodes: list[list[bool]]) -> dict:
+    """Episodes, the share any try held, and the per-try rate, of per-episode try outcomes."""
+    return {
+        "episodes": len(episodes),
+        "held_by_any_try": float(np.mean([any(o) for o in episodes])),
+        "per_try": float(np.mean(episodes)),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
