@@ -85,6 +85,11 @@ def test_a_noisy_run_trains_and_records_its_noise(critic_dataset, tmp_path):
     clean = T.OutcomeTrainConfig(**{**config.__dict__, "depth_noise": None})
     with pytest.raises(ValueError, match="another configuration"):
         T.train_outcome(clean, progress=False)
+    # The noise reaches the training: the same seed on clean depth ends elsewhere.
+    elsewhere = T.OutcomeTrainConfig(**{**clean.__dict__, "out": str(tmp_path / "clean")})
+    T.train_outcome(elsewhere, progress=False)
+    clean_model = T.load_checkpoint(tmp_path / "clean" / T.CHECKPOINT_NAME)["model"]
+    assert any(not torch.equal(clean_model[k], v) for k, v in ckpt["model"].items())
 
 
 def test_the_cli_names_the_noise_models():
