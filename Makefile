@@ -173,7 +173,7 @@ rl-policies: install
 	$(VRG) rl ship runs/rl/qtopt-top-down-s0 --name qtopt-top-down
 	$(VRG) rl ship $(PPO_HM)-s2 --name ppo-object-centric
 	$(PY) benchmarks/grasp_success.py --methods --rl qtopt-object-centric qtopt-top-down \
-		ppo-object-centric --custom 0 --update --out docs
+		ppo-object-centric --update --out docs
 
 # Episodes per second of RL's vector envs: each design, both rewards (the critic per env and
 # batched), SB3's and Gymnasium's async vector envs, 1 and 2 workers (about 10 minutes).

@@ -33,19 +33,49 @@ import numpy as np
 
 from grasp_env.camera import ELEVATIONS_DEG
 from grasp_env.objects import OBJECT_SPLITS, list_objects, resolve_object, split_of
+from grasp_env.objects.diverse import KUKA_CATEGORY
 from grasp_env.outcomes import OUTCOMES
 from grasp_env.poses import validate_poses
 from grasp_env.validation import positive_int
 
 __all__ = [
+    "EVALUATION_SETS",
     "OUTCOMES",
     "Episode",
     "EpisodeResult",
     "episode_set",
+    "evaluation_objects",
     "run_episodes",
     "summarize",
     "wilson_interval",
 ]
+
+
+EVALUATION_SETS: dict[str, str] = {
+    "novel": "the 21 novel tableware objects (split 'test')",
+    "train": "the 80 tableware training objects (split 'train')",
+    "kuka-test": "KukaDiverseObjectEnv's 100 test objects (kuka_000, kuka_010, ..., kuka_990)",
+    "extra": "pybullet_data's duck, teddy and mug (split 'eval-only')",
+}
+"""The benchmarks' named object sets (`evaluation_objects`). Only "train" is ever trained on."""
+
+
+def evaluation_objects(name: str) -> str | list[str]:
+    """What `episode_set` draws a named evaluation set from (`EVALUATION_SETS`).
+
+    Returns:
+        A split name (``"test"``, ``"train"``, ``"eval-only"``) or, for ``"kuka-test"``, the
+        Kuka objects of the ``"diverse-test"`` split (random_urdfs numbered ...0; 168 is not
+        among them, so all 100).
+
+    Raises:
+        ValueError: for a name not in `EVALUATION_SETS`.
+    """
+    if name not in EVALUATION_SETS:
+        raise ValueError(f"evaluation set must be one of {list(EVALUATION_SETS)}, got {name!r}")
+    if name == "kuka-test":
+        return list_objects("diverse-test", category=KUKA_CATEGORY)
+    return {"novel": "test", "train": "train", "extra": "eval-only"}[name]
 
 
 @dataclass(frozen=True)

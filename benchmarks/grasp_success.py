@@ -28,24 +28,43 @@ import time
 import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-SETS = ("novel", "train", "custom")
+SETS = ("novel", "train", "kuka-test", "extra")
 SET_TITLES = {
     "novel": "21 novel objects",
     "train": "training objects",
-    "custom": "objects outside the 101",
+    "kuka-test": "Kuka's 100 test objects",
+    "extra": "duck, teddy, mug",
 }
-CUSTOM_OBJECTS = [f"random_urdfs/{i:03d}/{i:03d}.urdf" for i in range(0, 40, 4)] + [
-    "duck_vhacd.urdf",
-    "teddy_vhacd.urdf",
-]
-"""pybullet_data files: 10 of the random objects KukaDiverseObjectEnv grasps, a duck, a teddy."""
 
 
-def custom_objects() -> list[str]:
-    """Absolute paths of `CUSTOM_OBJECTS` in the installed pybullet_data."""
-    import pybullet_data
+def held_by_object(results) -> dict[str, list[int]]:
+    """``{object: [episodes held, episodes]}`` over a set's episode results, sorted by object."""
+    counts: dict[str, list[int]] = {}
+    for r in results:
+        row = counts.setdefault(r.episode.object, [0, 0])
+        row[0] += int(r.success)
+        row[1] += 1
+    return dict(sorted(counts.items()))
 
-    return [os.path.join(pybullet_data.getDataPath(), name) for name in CUSTOM_OBJECTS]
+
+def failure_split(report: dict, set_name: str, method: str) -> dict[str, int] | None:
+    """A method's failed episodes on a set, split by whose failure they are.
+
+    ``"planner"``: episodes on an object that some method of the report held at least once;
+    ``"object"``: on an object no method held (too large, too flat, or a collision model
+    that is not its visual mesh). None for rows without per-object counts.
+    """
+    rows = [r["sets"][set_name] for r in report["methods"].values() if set_name in r["sets"]]
+    if not all("by_object" in r for r in rows):
+        return None
+    held_somewhere = {o for r in rows for o, (held, _) in r["by_object"].items() if held}
+    mine = report["methods"][method]["sets"].get(set_name)
+    if mine is None:
+        return None
+    split = {"planner": 0, "object": 0}
+    for obj, (held, episodes) in mine["by_object"].items():
+        split["planner" if obj in held_somewhere else "object"] += episodes - held
+    return split
 
 
 def run_method(method: str, episode_sets: dict, progress: bool) -> dict:
@@ -65,6 +84,7 @@ def run_method(method: str, episode_sets: dict, progress: bool) -> dict:
             start = time.perf_counter()
             results = run_episodes(env, planner, episodes, progress, desc=f"{method} {name}")
             summary = summarize(results)
+            summary["by_object"] = held_by_object(results)
             summary["wall_s"] = round(time.perf_counter() - start, 1)
             out["sets"][name] = summary
             print(
@@ -122,13 +142,34 @@ def write_markdown(report: dict, path: pathlib.Path) -> None:
         lines.append("| method | " + " | ".join(categories) + " |")
         lines.append("|---|" + "---|" * len(categories))
         for row in report["methods"].values():
-            by = row["sets"]["novel"]["by_category"]
+            by = row["sets"].get("novel", {}).get("by_category", {})
             lines.append(
                 f"| {row['label']} | "
                 + " | ".join(
                     f"{100 * by[c]['success']:.0f}" if c in by else "-" for c in categories
                 )
                 + " |"
+            )
+    lines += [
+        "",
+        "## Failures by set",
+        "",
+        "Failed episodes as collision / empty / dropped, then split by whose failure they are: "
+        "on an object some method of this table held at least once (the planner's), or on one "
+        "no method held (the object's: too large or flat for the gripper, or a collision model "
+        "that is not its visual mesh).",
+        "",
+        "| method | set | collision / empty / dropped | planner's / object's |",
+        "|---|---|---|---|",
+    ]
+    for method, row in report["methods"].items():
+        for set_name, summary in row["sets"].items():
+            outcomes = summary["outcomes"]
+            split = failure_split(report, set_name, method)
+            whose = "-" if split is None else f"{split['planner']} / {split['object']}"
+            lines.append(
+                f"| {row['label']} | {SET_TITLES[set_name]} | {outcomes['collision']} / "
+                f"{outcomes['empty']} / {outcomes['dropped']} | {whose} |"
             )
     budgets = [(row["label"], row["budget"]) for row in report["methods"].values() if row["budget"]]
     if budgets:
@@ -196,6 +237,27 @@ def plot(report: dict, path: pathlib.Path) -> None:
     plt.close(fig)
 
 
+def merge_sets(old: dict, new: dict, parser: argparse.ArgumentParser) -> dict:
+    """The report an ``--update`` run writes into: ``old`` with ``new``'s sets merged in.
+
+    A set both have must have the same size (and the seed must match), or the rows would not
+    compare. A set only ``new`` has is added (the old rows show "-" there); a set the
+    benchmark no longer runs (not in `SETS`, e.g. the former ``"custom"``) is dropped from the
+    report and from every old row.
+    """
+    clash = {s: (old["sets"][s], n) for s, n in new["sets"].items() if old["sets"].get(s, n) != n}
+    if old["seed"] != new["seed"] or clash:
+        parser.error(
+            f"--update: the report has seed {old['seed']} and sets {old['sets']}, this run "
+            f"{new['seed']} and {new['sets']} (a set may be left out with size 0)"
+        )
+    sets = {s: n for s, n in {**old["sets"], **new["sets"]}.items() if s in SETS}
+    for row in old["methods"].values():
+        row["sets"] = {s: summary for s, summary in row["sets"].items() if s in sets}
+    merged = {k: v for k, v in old.items() if k != "custom_objects"}
+    return {**merged, "sets": dict(sorted(sets.items(), key=lambda item: SETS.index(item[0])))}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -207,9 +269,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rl", nargs="*", default=[], help="RL run folders (vrgrasp rl train)")
     parser.add_argument("--novel", type=int, default=252, help="episodes on the novel objects")
     parser.add_argument("--train", type=int, default=200, help="episodes on training objects")
-    parser.add_argument("--custom", type=int, default=96, help="episodes on other objects")
+    parser.add_argument("--kuka", type=int, default=400, help="episodes on Kuka's test objects")
+    parser.add_argument("--extra", type=int, default=24, help="episodes on duck, teddy and mug")
     parser.add_argument("--seed", type=int, default=0, help="which episode set")
-    parser.add_argument("--quick", action="store_true", help="21 / 14 / 12 episodes")
+    parser.add_argument("--quick", action="store_true", help="21 / 14 / 20 / 6 episodes")
     parser.add_argument("--out", default=None, help="docs folder to write the report into")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     parser.add_argument(
@@ -235,17 +298,18 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(1)
-    from agents.evaluation import episode_set
+    from agents.evaluation import episode_set, evaluation_objects
     from agents.planners import BENCHMARK
 
     if args.quick:
-        args.novel, args.train, args.custom = 21, 14, 12
+        args.novel, args.train, args.kuka, args.extra = 21, 14, 20, 6
     methods = list(BENCHMARK if args.methods is None else args.methods)
     methods += [f"rl:{run}" for run in args.rl]
-    sizes = {"novel": args.novel, "train": args.train, "custom": args.custom}
-    sources = {"novel": "test", "train": "train", "custom": custom_objects()}
+    sizes = {"novel": args.novel, "train": args.train, "kuka-test": args.kuka, "extra": args.extra}
     episode_sets = {
-        name: episode_set(sources[name], n, seed=args.seed) for name, n in sizes.items() if n > 0
+        name: episode_set(evaluation_objects(name), n, seed=args.seed)
+        for name, n in sizes.items()
+        if n > 0
     }
     command = "python benchmarks/grasp_success.py " + " ".join(argv or sys.argv[1:])
     report = {
@@ -254,21 +318,14 @@ def main(argv: list[str] | None = None) -> int:
         "machine": f"{platform.machine()}, {os.cpu_count()} cores, torch 1 thread",
         "seed": args.seed,
         "sets": {name: len(episodes) for name, episodes in episode_sets.items()},
-        "custom_objects": CUSTOM_OBJECTS,
         "methods": {},
     }
     if args.update:
         if not args.out:
             parser.error("--update needs --out")
         old = json.loads((pathlib.Path(args.out) / "benchmarks" / "grasp_success.json").read_text())
-        same = all(old["sets"].get(name) == n for name, n in report["sets"].items())
-        if old["seed"] != report["seed"] or not same:
-            parser.error(
-                f"--update: the report has seed {old['seed']} and sets {old['sets']}, this run "
-                f"{report['seed']} and {report['sets']} (a set may be left out with size 0)"
-            )
-        old_methods = {m: row for m, row in old["methods"].items() if m not in methods}
-        report = {**old, "methods": old_methods, "sets": old["sets"]}
+        report = {**merge_sets(old, report, parser), "methods": {}}
+        report["methods"] = {m: row for m, row in old["methods"].items() if m not in methods}
         earlier = [c for c in old.get("commands", [old["command"]]) if c != command.strip()]
         report["commands"] = [*earlier, command.strip()]  # a rerun's command moves to the end
     start = time.perf_counter()
@@ -285,11 +342,10 @@ def main(argv: list[str] | None = None) -> int:
         write_markdown(report, out / "grasp_success.md")
         plot(report, out / "images" / "grasp_success.png")
     print(json.dumps(report, indent=1))
-    best = (
-        report["methods"].get("cem-geometry-aware-refined")
-        or report["methods"].get("cem-geometry-aware")
-        or next(iter(report["methods"].values()))
-    )
+    from critic import RECOMMENDED
+
+    rows = report["methods"]
+    best = rows.get(f"cem-{RECOMMENDED}") or next(iter(rows.values()))
     first = next(iter(best["sets"]))
     print(
         f"grasp_success: {best['label']} {best['sets'][first]['success']:.1%} on "
@@ -297,8 +353,8 @@ def main(argv: list[str] | None = None) -> int:
         f"{best['sets'][first]['plan_ms']['median']:.0f} ms; "
         + ", ".join(
             f"{row['label']} {row['sets'][first]['success']:.1%}"
-            for m, row in report["methods"].items()
-            if row is not best
+            for row in rows.values()
+            if row is not best and first in row["sets"]
         )
     )
     return 0

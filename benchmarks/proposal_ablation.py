@@ -22,7 +22,6 @@ Prints the JSON and a one-line summary.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 
 from _report import emit  # benchmarks/ is the script's folder, first on sys.path
@@ -33,22 +32,6 @@ PROPOSALS: dict[str, dict] = {
     "antipodal-40": {"prior_fraction": 0.4, "antipodal_fraction": 0.4},
 }
 """First-round mixes: prior / antipodal / geometric shares (geometric: the rest, 20 %)."""
-
-
-def pybullet_objects(kind: str) -> list[str]:
-    """Absolute paths of pybullet_data objects.
-
-    ``"kuka-test"``: random_urdfs numbered ...0 (KukaDiverseObjectEnv's test split);
-    ``"extra"``: the duck, the teddy and the mug.
-    """
-    import pybullet_data
-
-    root = pybullet_data.getDataPath()
-    if kind == "kuka-test":
-        names = [f"random_urdfs/{i:03d}/{i:03d}.urdf" for i in range(0, 1000, 10)]
-    else:
-        names = ["duck_vhacd.urdf", "teddy_vhacd.urdf", "objects/mug.urdf"]
-    return [os.path.join(root, n) for n in names]
 
 
 def make_planner(critic_obj, antipodal_weight: float, proposals: str):
@@ -87,13 +70,10 @@ def main(argv: list[str] | None = None) -> int:
     import critic
     import grasp_env  # noqa: F401 - registers VRGrasp-v0
     from agents import AntipodalPlanner
-    from agents.evaluation import episode_set, run_episodes, summarize
+    from agents.evaluation import episode_set, evaluation_objects, run_episodes, summarize
 
-    sets = {
-        "novel": episode_set("test", args.novel, seed=0),
-        "kuka-test": episode_set(pybullet_objects("kuka-test"), args.kuka, seed=0),
-        "extra": episode_set(pybullet_objects("extra"), args.extra, seed=0),
-    }
+    sizes = {"novel": args.novel, "kuka-test": args.kuka, "extra": args.extra}
+    sets = {name: episode_set(evaluation_objects(name), n, seed=0) for name, n in sizes.items()}
     loaded = critic.load(args.critic)
     rows: dict = {"antipodal heuristic": {"planner": AntipodalPlanner(seed=0)}}
     for weight in args.antipodal_weights:

@@ -23,22 +23,48 @@ def _script(name):
 
 def test_grasp_success_writes_table_json_and_plot(tmp_path, capsys):
     bench = _script("grasp_success")
-    argv = ["--methods", "random", "antipodal", "--novel", "2", "--train", "1", "--custom", "1"]
+    argv = ["--methods", "random", "antipodal", "--novel", "2", "--train", "1"]
+    argv += ["--kuka", "2", "--extra", "1"]
     assert bench.main([*argv, "--quiet", "--out", str(tmp_path)]) == 0
     report = json.loads((tmp_path / "benchmarks" / "grasp_success.json").read_text())
-    assert report["sets"] == {"novel": 2, "train": 1, "custom": 1}
-    for row in report["methods"].values():
+    assert report["sets"] == {"novel": 2, "train": 1, "kuka-test": 2, "extra": 1}
+    extra = {"pybullet_duck", "pybullet_teddy", "pybullet_mug"}
+    for method, row in report["methods"].items():
         novel = row["sets"]["novel"]
         assert novel["episodes"] == 2 and sum(novel["outcomes"].values()) == 2
         assert 0.0 <= novel["ci95"][0] <= novel["success"] <= novel["ci95"][1] <= 1.0
+        kuka = row["sets"]["kuka-test"]["by_object"]  # drawn from Kuka's test split only
+        assert all(name.startswith("kuka_") and name.endswith("0") for name in kuka)
+        assert set(row["sets"]["extra"]["by_object"]) <= extra
+        for set_name, summary in row["sets"].items():  # every failed episode is someone's
+            failed = summary["episodes"] - sum(held for held, _ in summary["by_object"].values())
+            split = bench.failure_split(report, set_name, method)
+            assert split["planner"] + split["object"] == failed
     table = (tmp_path / "grasp_success.md").read_text()
-    assert "antipodal heuristic" in table and "[" in table
+    assert "antipodal heuristic" in table and "[" in table and "## Failures by set" in table
     assert (tmp_path / "images" / "grasp_success.png").stat().st_size > 10_000
     assert capsys.readouterr().out.strip().splitlines()[-1].startswith("grasp_success: ")
     (tmp_path / "grasp_success.md").unlink()
     json_path = tmp_path / "benchmarks" / "grasp_success.json"
     assert bench.main(["--from-json", str(json_path), "--out", str(tmp_path)]) == 0
     assert (tmp_path / "grasp_success.md").read_text() == table
+
+
+def test_grasp_success_failure_split_blames_the_object_only_if_no_method_held_it():
+    bench = _script("grasp_success")
+    report = {
+        "methods": {
+            "a": {"sets": {"kuka-test": {"by_object": {"kuka_000": [0, 2], "kuka_010": [1, 2]}}}},
+            "b": {"sets": {"kuka-test": {"by_object": {"kuka_000": [0, 2], "kuka_010": [0, 2]}}}},
+            "old": {"sets": {"novel": {"success": 0.5}}},  # a row without per-object counts
+        }
+    }
+    assert bench.failure_split(report, "kuka-test", "a") == {"planner": 1, "object": 2}
+    assert bench.failure_split(report, "kuka-test", "b") == {"planner": 2, "object": 2}
+    assert bench.failure_split(report, "novel", "old") is None
+    from agents.evaluation import EVALUATION_SETS
+
+    assert bench.SETS == tuple(EVALUATION_SETS) == tuple(bench.SET_TITLES)
 
 
 def test_reward_throughput_reports_every_reward(tmp_path, capsys):
@@ -84,21 +110,53 @@ def test_rl_throughput_times_every_row_of_a_design(tmp_path, capsys):
 
 def test_grasp_success_update_adds_rows_and_keeps_the_others(tmp_path):
     bench = _script("grasp_success")
-    sizes = ["--novel", "2", "--train", "1", "--custom", "1", "--quiet", "--out", str(tmp_path)]
-    assert bench.main(["--methods", "random", *sizes]) == 0
+    out = ["--quiet", "--out", str(tmp_path)]
+    assert (
+        bench.main(
+            ["--methods", "random", "--novel", "2", "--train", "1", *_no_pybullet_sets(), *out]
+        )
+        == 0
+    )
     path = tmp_path / "benchmarks" / "grasp_success.json"
     before = json.loads(path.read_text())
-    update = ["--methods", "antipodal", "--novel", "2", "--train", "1", "--custom", "0"]
-    assert bench.main([*update, "--update", "--quiet", "--out", str(tmp_path)]) == 0
+    update = ["--methods", "antipodal", "--novel", "2", "--train", "0", *_no_pybullet_sets()]
+    assert bench.main([*update, "--update", *out]) == 0
     after = json.loads(path.read_text())
     assert after["methods"]["random"] == before["methods"]["random"]
-    assert set(after["methods"]["antipodal"]["sets"]) == {"novel", "train"}  # custom left out
+    assert set(after["methods"]["antipodal"]["sets"]) == {"novel"}  # train left out
     assert after["sets"] == before["sets"] and len(after["commands"]) == 2
     assert "| - |" in (tmp_path / "grasp_success.md").read_text()
-    assert bench.main([*update, "--update", "--quiet", "--out", str(tmp_path)]) == 0  # rerun
+    assert bench.main([*update, "--update", *out]) == 0  # rerun
     assert json.loads(path.read_text())["commands"] == after["commands"]  # listed once
     with pytest.raises(SystemExit):  # another episode set than the report's
         bench.main(["--methods", "antipodal", "--novel", "3", "--update", "--out", str(tmp_path)])
+    # A report from before the Kuka sets: its "custom" set is dropped, a new set is added.
+    legacy = json.loads(path.read_text())
+    legacy["sets"]["custom"] = 96
+    legacy["custom_objects"] = ["random_urdfs/000/000.urdf"]
+    legacy["methods"]["random"]["sets"]["custom"] = legacy["methods"]["random"]["sets"]["novel"]
+    path.write_text(json.dumps(legacy))
+    extra = [
+        "--methods",
+        "antipodal",
+        "--novel",
+        "0",
+        "--train",
+        "0",
+        "--kuka",
+        "0",
+        "--extra",
+        "1",
+    ]
+    assert bench.main([*extra, "--update", *out]) == 0
+    merged = json.loads(path.read_text())
+    assert merged["sets"] == {"novel": 2, "train": 1, "extra": 1} and "custom_objects" not in merged
+    assert set(merged["methods"]["random"]["sets"]) == {"novel", "train"}
+    assert set(merged["methods"]["antipodal"]["sets"]) == {"extra"}
+
+
+def _no_pybullet_sets() -> list[str]:
+    return ["--kuka", "0", "--extra", "0"]
 
 
 def test_design_ceiling_bounds_the_random_policy(tmp_path, capsys):

@@ -8,13 +8,15 @@ import pytest
 
 from agents import RandomPlanner
 from agents.evaluation import (
+    EVALUATION_SETS,
     OUTCOMES,
     episode_set,
+    evaluation_objects,
     run_episodes,
     summarize,
     wilson_interval,
 )
-from grasp_env.objects import list_objects
+from grasp_env.objects import TRAINING_SPLITS, list_objects, split_of
 
 
 def test_episode_set_covers_every_object_and_elevation_evenly():
@@ -54,6 +56,26 @@ def test_episode_set_rejects_bad_input(kwargs, message):
 def test_episode_set_rejects_an_unknown_object_before_any_episode():
     with pytest.raises(ValueError, match="mug_99"):
         episode_set(["mug_01", "mug_99"], 4)
+
+
+def test_evaluation_sets_name_the_benchmark_objects_and_only_train_is_trainable():
+    kuka = evaluation_objects("kuka-test")
+    assert len(kuka) == 100 and kuka[:2] == ["kuka_000", "kuka_010"] and kuka[-1] == "kuka_990"
+    assert evaluation_objects("novel") == "test" and evaluation_objects("train") == "train"
+    assert list_objects(evaluation_objects("extra")) == [
+        "pybullet_duck",
+        "pybullet_teddy",
+        "pybullet_mug",
+    ]
+    for name in EVALUATION_SETS:
+        source = evaluation_objects(name)
+        objects = list_objects(source) if isinstance(source, str) else source
+        trainable = {split_of(o) in TRAINING_SPLITS for o in objects}
+        assert trainable == {name == "train"}, name
+    episodes = episode_set(kuka, 400, seed=0)  # the benchmark's: every object at 4 elevations
+    assert Counter(e.object for e in episodes) == dict.fromkeys(kuka, 4)
+    with pytest.raises(ValueError, match="evaluation set must be one of"):
+        evaluation_objects("custom")
 
 
 def test_wilson_interval_matches_known_values():
