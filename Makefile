@@ -94,13 +94,17 @@ critic-refined: install
 # evaluation. Once measured, add "generalist" to critic.api.SHIPPED (and RECOMMENDED if it wins).
 GEN_DATA = data/full data/diverse
 GEN_SHAPE_STEPS ?= 3000
+# Seed 0's stage 1 on the union carved the whole grid away by step 30 (silhouette IoU 0 from
+# then on, no recovery in 800 steps); seed 1 (and seed 0 at --lr 3e-4) recovered from the same
+# early dip, as every run on data/full alone does. train-shape now warns of such a collapse.
+GEN_SHAPE_SEED ?= 1
 GEN_GA_STEPS ?= 8000
 GEN_MINE_SCENES ?= 2400
 critic-generalist: install
 	$(VRG) dataset generate --preset full --workers 2 --out data/full
 	$(VRG) dataset generate --preset diverse --workers 2 --out data/diverse
 	$(VRG) critic train-shape --data $(GEN_DATA) --out runs/shape-generalist \
-		--steps $(GEN_SHAPE_STEPS)
+		--steps $(GEN_SHAPE_STEPS) --seed $(GEN_SHAPE_SEED)
 	$(VRG) critic train-outcome --model geometry-aware --shape runs/shape-generalist/checkpoint.pt \
 		--fine-tune --data $(GEN_DATA) --out runs/generalist-stage2 --steps $(GEN_GA_STEPS)
 	$(VRG) agents mine --critic runs/generalist-stage2/best.pt --splits train diverse-train \

@@ -40,6 +40,7 @@ import hashlib
 import os
 import pathlib
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -62,11 +63,13 @@ from grasp_env.objects import DIVERSE_VALIDATION_OBJECTS, VALIDATION_OBJECTS
 __all__ = [
     "BEST_NAME",
     "CHECKPOINT_NAME",
+    "COLLAPSE_STEPS",
     "OutcomeTrainConfig",
     "ShapeTrainConfig",
     "load_checkpoint",
     "outcome_logits",
     "outcome_loss",
+    "shape_collapsed",
     "shape_loss",
     "train_outcome",
     "data_folders",
@@ -447,6 +450,7 @@ def _fit(run: _Run, progress: bool) -> dict:
     net = torch.nn.parallel.DistributedDataParallel(run.model) if world > 1 else run.model
     logger = _Logger(run, rank, state.step, progress)
     running: dict[str, float] = {}
+    warned = False
     for step in range(state.step, config.steps):
         t0 = time.perf_counter()
         rng = np.random.default_rng([config.seed, step, rank])
@@ -462,6 +466,8 @@ def _fit(run: _Run, progress: bool) -> dict:
         if _due(step, config.log_every, config.steps):
             _log_metrics(state, running, step, config.log_every, logger)
             running = {}
+            if rank == 0 and not warned:
+                warned = _warn_if_collapsed(state.history, config)
         if rank == 0 and run.task.validates and _due(step, config.val_every, config.steps):
             _validate(run, net, state, step, logger, out / BEST_NAME, world)
         if _due(step, config.checkpoint_every, config.steps):
@@ -587,6 +593,45 @@ def _log_metrics(
     state.history.append(metrics)
     logger.bar.set_postfix({k: f"{v:.3g}" for k, v in metrics.items() if k != "step"})
     logger.scalars(metrics, step + 1)
+
+
+COLLAPSE_STEPS = 100
+"""Steps of silhouette IoU 0 after which stage 1 counts as collapsed (`shape_collapsed`)."""
+
+
+def shape_collapsed(history: list[dict], log_every: int) -> bool:
+    """Whether stage 1 has predicted empty silhouettes for the last `COLLAPSE_STEPS` steps.
+
+    Seen once on data/full + data/diverse (seed 0): the early dip every run shows turned into
+    a grid carved away everywhere, which gets no gradient back (no recovery in 800 steps).
+    Training warns when this holds (`train_shape`).
+
+    Args:
+        history: Logged metrics, oldest first (each with ``step`` and ``silhouette_iou``,
+            averaged over the ``log_every`` steps before it).
+        log_every: Steps each entry averages.
+    """
+    logs = [m for m in history if "silhouette_iou" in m]
+    if not logs:
+        return False
+    recent = [m for m in logs if m["step"] > logs[-1]["step"] - COLLAPSE_STEPS]
+    span = recent[-1]["step"] - recent[0]["step"] + log_every
+    return span >= COLLAPSE_STEPS and all(m["silhouette_iou"] <= 0.0 for m in recent)
+
+
+def _warn_if_collapsed(history: list[dict], config: object) -> bool:
+    """Warn of a collapsed stage 1 (`shape_collapsed`); returns whether it warned."""
+    if not shape_collapsed(history, config.log_every):
+        return False
+    warnings.warn(
+        f"stage 1 has collapsed: the predicted silhouettes have been empty (IoU 0) for "
+        f"{COLLAPSE_STEPS} steps, up to step {history[-1]['step']}. Such a run does not "
+        f"recover; stop it and train again with another --seed (now {config.seed}) or a "
+        f"lower --lr (now {config.lr:g}).",
+        RuntimeWarning,
+        stacklevel=2,
+    )
+    return True
 
 
 def _validate(

@@ -94,6 +94,32 @@ def test_killed_run_resumes_to_where_an_unbroken_run_ends(critic_dataset, tmp_pa
     assert [h["loss"] for h in a["history"]] == [h["loss"] for h in b["history"]]
 
 
+def test_a_collapsed_stage_one_is_told_after_its_steps_of_empty_silhouettes():
+    def history(ious, every=10):
+        return [{"step": every * (i + 1), "silhouette_iou": v} for i, v in enumerate(ious)]
+
+    steps = T.COLLAPSE_STEPS // 10
+    assert T.shape_collapsed(history([0.4] + [0.0] * steps), 10)
+    assert not T.shape_collapsed(history([0.4] + [0.0] * (steps - 1)), 10)  # not long enough
+    assert not T.shape_collapsed(history([0.0] * steps + [0.01]), 10)  # recovering
+    assert not T.shape_collapsed([{"step": 10, "loss": 1.0}], 10)  # not a shape run
+    assert not T.shape_collapsed([], 10)
+
+
+def test_shape_training_warns_once_when_it_collapses(critic_dataset, tmp_path, monkeypatch):
+    real = T.shape_loss
+
+    def empty_silhouettes(*args, **kwargs):
+        loss, values = real(*args, **kwargs)
+        return loss, {**values, "silhouette_iou": 0.0}
+
+    monkeypatch.setattr(T, "shape_loss", empty_silhouettes)
+    monkeypatch.setattr(T, "COLLAPSE_STEPS", 2)
+    with pytest.warns(RuntimeWarning, match="stage 1 has collapsed.*another --seed") as caught:
+        T.train_shape(_shape_config(critic_dataset, tmp_path / "run"), progress=False)
+    assert len([w for w in caught if "collapsed" in str(w.message)]) == 1
+
+
 def test_extending_a_run_equals_an_unbroken_longer_run(critic_dataset, tmp_path):
     T.train_shape(_shape_config(critic_dataset, tmp_path / "long"), progress=False)
     short = T.ShapeTrainConfig(
