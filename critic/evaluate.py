@@ -5,9 +5,12 @@ scene at each elevation (15 and 45 seen in training, 30 and 60 novel), as the pa
 the accuracy (threshold 0.5) is reported per category and overall, next to the paper's
 numbers. Also: accuracy on training objects, ROC-AUC, calibration (reliability diagram),
 accuracy by perturbation size, and the shape network's IoU against the voxelized true mesh
-with the paper's Fig. 4 (input view, predicted and true occupancy).
+with the paper's Fig. 4 (input view, predicted and true occupancy). Given the diverse-test
+objects' scenes (``--diverse-data``), also the accuracy on those never-trained objects
+(`critic.evaluate_diverse`).
 
     vrgrasp critic evaluate --data data/full --out docs
+    vrgrasp critic evaluate --data data/full --diverse-data data/diverse-test --out docs
 """
 
 from __future__ import annotations
@@ -23,6 +26,12 @@ from tqdm import tqdm
 from critic.api import GraspCritic
 from critic.batches import scene_views
 from critic.data import ALL_CATEGORIES, SceneSet
+from critic.evaluate_diverse import (
+    check_diverse_test_objects,
+    diverse_test_markdown,
+    diverse_test_table,
+    scored_objects,
+)
 from critic.inputs import pose_rotations
 from critic.voxelize import TRUE_OCCUPIED, voxelize_object
 from grasp_env.camera import ELEVATIONS_DEG, NOVEL_ELEVATIONS_DEG, TRAIN_ELEVATIONS_DEG
@@ -371,6 +380,7 @@ def write_report(
     seed: int = 0,
     progress: bool = True,
     command: str = "vrgrasp critic evaluate",
+    diverse: SceneSet | None = None,
 ) -> dict:
     """Evaluate critics and write ``critic_results.md``, plots and JSON under `out`.
 
@@ -384,10 +394,22 @@ def write_report(
         seed: Seed of the scene subsets.
         progress: Show progress bars.
         command: The command line recorded in the report.
+        diverse: The diverse-test objects' scenes (`critic.evaluate_diverse.load_diverse_test`),
+            or None (the default: the report is what it was without them). Given, each critic
+            scores every one of them and the report gains a ``"diverse_test"`` section
+            (`critic.evaluate_diverse.diverse_test_table` per critic) and its markdown.
 
     Returns:
         The results (also written as ``benchmarks/critic_eval.json``).
+
+    Raises:
+        ValueError: if `diverse` holds an object of another split than ``"diverse-test"``, or
+            no scene.
     """
+    if diverse is not None:  # refused before anything is scored or written
+        check_diverse_test_objects(diverse.objects, source="the diverse-test scenes")
+        if diverse.n_scenes == 0:
+            raise ValueError("the diverse-test scenes are empty: no demonstration was found")
     out = pathlib.Path(out)
     (out / "images").mkdir(parents=True, exist_ok=True)
     (out / "benchmarks").mkdir(parents=True, exist_ok=True)
@@ -423,9 +445,31 @@ def write_report(
         "paper": PAPER,
         "test_digest": test.digest,
     }
+    markdown = _markdown(report, results)
+    if diverse is not None:
+        report["diverse_test"] = _diverse_section(critics, diverse, progress)
+        markdown += "\n" + diverse_test_markdown(report["diverse_test"])
     (out / "benchmarks" / "critic_eval.json").write_text(json.dumps(report, indent=1) + "\n")
-    (out / "critic_results.md").write_text(_markdown(report, results))
+    (out / "critic_results.md").write_text(markdown)
     return report
+
+
+def _diverse_section(critics: dict[str, GraspCritic], scenes: SceneSet, progress: bool) -> dict:
+    """Every critic on every diverse-test scene: the report's ``"diverse_test"`` section."""
+    with_scenes, without = scored_objects(scenes)
+    section: dict = {
+        "digest": scenes.digest,
+        "objects": len(with_scenes),
+        "objects_without_scenes": without,
+        "scenes": scenes.n_scenes,
+        "critics": {},
+    }
+    for kind, critic in critics.items():
+        t0 = time.perf_counter()
+        table = diverse_test_table(score_scenes(critic, scenes, progress=progress), scenes)
+        table["eval_seconds"] = round(time.perf_counter() - t0, 1)
+        section["critics"][kind] = table
+    return section
 
 
 def _per_object_scenes(scenes: SceneSet, total: int, rng: np.random.Generator) -> np.ndarray:

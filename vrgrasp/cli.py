@@ -113,8 +113,9 @@ def _add_dataset(sub) -> None:
     gen.add_argument(
         "--preset",
         default="small",
-        help="small, full (the 101 tableware objects), diverse, diverse-small (the diverse "
-        "training objects), or a preset JSON path",
+        help="a shipped preset: small, full (the 101 tableware objects), diverse-test "
+        "(evaluation sets of the diverse test objects), diverse, diverse-small (the diverse "
+        "training objects); or a preset JSON path",
     )
     gen.add_argument("--out", required=True, help="output folder (resumed if it exists)")
     gen.add_argument("--workers", type=int, default=1, help="parallel processes / Ray CPUs")

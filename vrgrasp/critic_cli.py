@@ -100,6 +100,11 @@ def _evaluate(args: argparse.Namespace) -> int:
     from critic.evaluate import write_report
     from critic.train import TRAIN_ELEVATIONS
 
+    diverse = None
+    if args.diverse_data is not None:  # checked first: it refuses any training-split object
+        from critic.evaluate_diverse import load_diverse_test
+
+        diverse = load_diverse_test(args.diverse_data, progress=not args.quiet)
     loaded = {spec: critic.load(spec) for spec in args.critics}
     critics = {c.kind: c for c in loaded.values()}
     test = pack_scenes(args.data, "test", progress=not args.quiet)
@@ -116,6 +121,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         train_scenes=args.train_scenes,
         progress=not args.quiet,
         command=command.strip(),
+        diverse=diverse,
     )
     for spec, c in loaded.items():
         if args.record and spec in SHIPPED:
@@ -135,6 +141,8 @@ def _evaluate(args: argparse.Namespace) -> int:
             }
             if kind == "geometry-aware" and report.get("shape_iou"):
                 metrics["shape_iou"] = report["shape_iou"]["mean"]
+            if diverse is not None:
+                metrics.update(_diverse_metrics(report["diverse_test"], kind))
             record_metrics(c.meta["path"], metrics)
     for kind, res in report["critics"].items():
         groups = res["accuracy"]["by_group"]
@@ -142,8 +150,30 @@ def _evaluate(args: argparse.Namespace) -> int:
             f"{kind}: novel objects, seen elevations {groups['seen']['all']:.1f} %, novel "
             f"elevations {groups['novel']['all']:.1f} %"
         )
+    if diverse is not None:
+        section = report["diverse_test"]
+        for kind, res in section["critics"].items():
+            print(
+                f"{kind}: {section['objects']} diverse-test objects {res['accuracy']:.1f} % "
+                f"(balanced {res['balanced_accuracy']:.1f} %)"
+            )
     print(f"wrote {args.out}/critic_results.md")
     return 0
+
+
+def _diverse_metrics(section: dict, kind: str) -> dict:
+    """The card's diverse-test figures: accuracy overall, per elevation and category, digest."""
+    res = section["critics"][kind]
+    return {
+        "diverse_test_accuracy": {
+            "all": round(res["accuracy"], 2),
+            "balanced": round(res["balanced_accuracy"], 2),
+            "by_elevation": {e: round(v["accuracy"], 2) for e, v in res["by_elevation"].items()},
+            "by_category": {c: round(v["accuracy"], 2) for c, v in res["by_category"].items()},
+            "objects": section["objects"],
+        },
+        "diverse_test_digest": section["digest"],
+    }
 
 
 def _export(args: argparse.Namespace) -> int:
@@ -213,6 +243,12 @@ def add_critic(sub) -> None:
     evaluate.add_argument("--out", default="docs", help="docs folder (default: docs)")
     evaluate.add_argument("--shape-scenes", type=int, default=84)
     evaluate.add_argument("--train-scenes", type=int, default=300)
+    evaluate.add_argument(
+        "--diverse-data",
+        default=None,
+        help="also report accuracy on this dataset of diverse-test objects only (never trained "
+        "on; vrgrasp dataset generate --preset diverse-test), e.g. data/diverse-test",
+    )
     evaluate.add_argument(
         "--record", action="store_true", help="store the figures in the shipped weights' cards"
     )

@@ -24,7 +24,7 @@ from grasp_env.validation import positive_int
 __all__ = ["DatasetPreset", "load_preset", "PRESET_NAMES", "PRESET_DIR"]
 
 PRESET_DIR = pathlib.Path(__file__).with_name("presets")
-PRESET_NAMES: tuple[str, ...] = ("small", "full", "diverse", "diverse-small")
+PRESET_NAMES: tuple[str, ...] = ("small", "full", "diverse", "diverse-small", "diverse-test")
 """The shipped presets.
 
 - ``small``, ``full``: the 101 tableware objects (VR-Grasping-101; ``full`` takes 42-45 min on
@@ -42,6 +42,18 @@ PRESET_NAMES: tuple[str, ...] = ("small", "full", "diverse", "diverse-small")
   and ``full`` + ``diverse`` about 75-82 min.
 - ``diverse-small``: three diverse-train objects (a box, a cylinder, a Kuka object), three
   styles, seconds to generate (the tests').
+- ``diverse-test``: every ``"diverse-test"`` object (185: the procedural families' 85 and
+  Kuka's 100 random_urdfs ending in 0; never trained on), an evaluation split, so each unit gets
+  the balanced evaluation set: styles ``top_down``, ``side``, ``antipodal``, one demonstration
+  of 40 grasps (20 successes, 20 failures) per (object, style), 4 views per scene (one per
+  elevation): 555 units, at most 22.2K grasps, for the critic's accuracy on never-trained
+  objects (``vrgrasp critic evaluate --diverse-data``). Measured (December 2026, this 2-core
+  machine, one worker at nice 19 beside a 2-worker generation, CPU time): 12 sampled objects
+  (8 of the families', 4 of Kuka's) took 2.3 CPU-s per full object (3 units of 40 grasps;
+  0.3-2.1 s a unit, the antipodal style the dearest), Kuka's 1.4-3.8 s, and 0.2-1.7 s an
+  object without a scene (18 of the families' 85 are wider than the gripper's 9.5 cm
+  everywhere; a thin plate lying flat gave none either). So ``diverse-test`` needs about
+  400-580 CPU-s: 3.5-5 min on 2 workers, about 20K grasps, 500 scenes, 2K views, 60 MB.
 """
 DEFAULT_SCALES: tuple[tuple[float, float], ...] = (
     (0.002, 2.0),

@@ -16,6 +16,7 @@ from grasp_env.dataset.demonstrator import ANTIPODAL_FRICTION, STYLES, style_can
 from grasp_env.dataset.generate import run_unit
 from grasp_env.dataset.presets import PRESET_NAMES, load_preset
 from grasp_env.dataset.reader import build_index
+from grasp_env.dataset.runner import generate_dataset
 from grasp_env.dataset.stats import dataset_stats
 from grasp_env.dataset.storage import load_shard, read_manifest
 from grasp_env.dataset.units import expected_grasps, plan_units, split_selection, unit_rng
@@ -25,6 +26,17 @@ from grasp_env.objects import category_index, list_objects, load_mesh
 from grasp_env.objects.diverse import kuka_number
 
 DIVERSE_SMALL_DIGEST = "be55b40331fb70fed212453a571d1b46bbe59dbdf63af0c0aafdbb24cf573046"
+# unit 24 of `diverse-test`: blob_042 / top_down, an evaluation unit (1 scene, 40 grasps, 20 won).
+DIVERSE_TEST_UNIT_24 = {
+    "object": "blob_042",
+    "style": "top_down",
+    "split": "diverse-test",
+    "content_digest": "b24633c11b657aac4c648acb164d9716ea07fd8f0b3fca5bababd7ef4c96587c",
+    "n_scenes": 1,
+    "n_grasps": 40,
+    "n_success": 20,
+    "n_views": 4,
+}
 
 
 def test_diverse_presets_hold_only_diverse_train_objects():
@@ -46,6 +58,30 @@ def test_diverse_presets_hold_only_diverse_train_objects():
     assert set(small.objects) < set(diverse.objects)
     assert len(plan_units(diverse)) == 1224 * 6
     assert sum(expected_grasps(diverse, u) for u in plan_units(diverse)) == 1224 * 6 * 30
+
+
+def test_diverse_test_preset_holds_every_diverse_test_object_as_evaluation_units():
+    preset = load_preset("diverse-test")
+    assert "diverse-test" in PRESET_NAMES
+    assert list(preset.objects) == sorted(list_objects(split="diverse-test"))
+    assert len(preset.objects) == 185
+    assert not set(preset.objects) & set(load_preset("diverse").objects)
+    units = plan_units(preset)
+    assert {u.split for u in units} == {"diverse-test"} and all(u.is_test for u in units)
+    kuka = [kuka_number(u.object) for u in units if u.category == "kuka"]
+    assert len(set(kuka)) == 100 and all(n % 10 == 0 for n in kuka)
+    assert preset.styles == ("top_down", "side", "antipodal")
+    assert len(units) == 185 * 3
+    # The balanced evaluation sets: one demonstration of 40 grasps, 20 of them successes.
+    assert (preset.test_demos_per_unit, preset.test_grasps_per_demo) == (1, 40)
+    assert preset.test_successes_per_demo == 20 and preset.views_per_scene == 4
+    assert sum(expected_grasps(preset, u) for u in units) == 185 * 3 * 40
+
+
+def test_a_unit_of_the_diverse_test_preset_is_pinned(tmp_path):
+    result = generate_dataset("diverse-test", tmp_path / "dt", unit_ids=[24], progress=False)
+    entry = result["units"]["24"]
+    assert {k: entry[k] for k in DIVERSE_TEST_UNIT_24} == DIVERSE_TEST_UNIT_24
 
 
 def test_diverse_small_generates_and_verifies(diverse_small_dataset):
