@@ -237,6 +237,23 @@ def plot(report: dict, path: pathlib.Path) -> None:
     plt.close(fig)
 
 
+def table_order(rows: dict) -> dict:
+    """Rows in table order: the planners (`agents.planners.BENCHMARK` first), then RL policies.
+
+    Within each group a row keeps its place, so an ``--update`` run's rows do not move the
+    older ones around.
+    """
+    from agents.planners import BENCHMARK
+
+    def key(item: tuple[str, dict]) -> tuple[int, int]:
+        method = item[0]
+        if method.startswith("rl:"):
+            return (2, 0)
+        return (0, BENCHMARK.index(method)) if method in BENCHMARK else (1, 0)
+
+    return dict(sorted(rows.items(), key=key))
+
+
 def merge_sets(old: dict, new: dict, parser: argparse.ArgumentParser) -> dict:
     """The report an ``--update`` run writes into: ``old`` with ``new``'s sets merged in.
 
@@ -331,6 +348,7 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     for method in methods:
         report["methods"][method] = run_method(method, episode_sets, not args.quiet)
+    report["methods"] = table_order(report["methods"])
     report["wall_s"] = round(
         report.get("wall_s", 0.0) * args.update + time.perf_counter() - start, 1
     )

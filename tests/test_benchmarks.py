@@ -65,6 +65,14 @@ def test_grasp_success_failure_split_blames_the_object_only_if_no_method_held_it
     from agents.evaluation import EVALUATION_SETS
 
     assert bench.SETS == tuple(EVALUATION_SETS) == tuple(bench.SET_TITLES)
+    rows = dict.fromkeys(["rl:qtopt", "cem:mine.pt", "antipodal", "rl:ppo", "random"], {})
+    assert list(bench.table_order(rows)) == [
+        "random",
+        "antipodal",
+        "cem:mine.pt",
+        "rl:qtopt",
+        "rl:ppo",
+    ]
 
 
 def test_reward_throughput_reports_every_reward(tmp_path, capsys):
