@@ -91,7 +91,10 @@ critic-refined: install
 # validation objects, or pybullet_data's duck, teddy and mug), a refinement on the mined scenes
 # beside the data, and export under the name `generalist`. Every step resumes. Estimated on 2
 # cores: 80 min data, 25 min shape, 35 min stage 2, 35 min mining, 10 min refinement and
-# evaluation. Once measured, add "generalist" to critic.api.SHIPPED (and RECOMMENDED if it wins).
+# evaluation. Measured (December 2026): data 80 min, shape 26 min, stage 2 8000 steps 52 min
+# (beside other jobs). The shipped generalist.pt is stage 2's best.pt (step 7000), exported with
+# the recipe's export and evaluate lines pointed at runs/generalist-stage2/best.pt: the session
+# stopped before mining. Rerunning this target resumes at the mining step.
 GEN_DATA = data/full data/diverse
 GEN_SHAPE_STEPS ?= 3000
 # Seed 0's stage 1 on the union carved the whole grid away by step 30 (silhouette IoU 0 from
@@ -103,6 +106,7 @@ GEN_MINE_SCENES ?= 2400
 critic-generalist: install
 	$(VRG) dataset generate --preset full --workers 2 --out data/full
 	$(VRG) dataset generate --preset diverse --workers 2 --out data/diverse
+	$(VRG) dataset generate --preset diverse-test --workers 2 --out data/diverse-test
 	$(VRG) critic train-shape --data $(GEN_DATA) --out runs/shape-generalist \
 		--steps $(GEN_SHAPE_STEPS) --seed $(GEN_SHAPE_SEED)
 	$(VRG) critic train-outcome --model geometry-aware --shape runs/shape-generalist/checkpoint.pt \
@@ -114,9 +118,9 @@ critic-generalist: install
 		--out runs/generalist --steps 800 --lr 3e-4 --val-every 400 --checkpoint-every 100
 	$(VRG) critic export runs/generalist/best.pt --out critic/weights/generalist.pt \
 		--recipe '{"make": "make critic-generalist"}'
-	$(VRG) critic evaluate --critics critic/weights/generalist.pt --data data/full \
-		--out docs/generalist
-	$(VRG) critic check --critics critic/weights/generalist.pt
+	$(VRG) critic evaluate --critics generalist --data data/full --diverse-data data/diverse-test \
+		--record --out docs/generalist
+	$(VRG) critic check --critics generalist --record
 
 # The planners' grasp prior (agents/data/grasp_prior.npz) from data/full's training objects.
 grasp-prior: install

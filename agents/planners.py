@@ -259,6 +259,23 @@ def _antipodal(seed: int = 0, device: str = "cpu") -> Planner:
     return AntipodalPlanner(seed=seed)
 
 
+GENERALIST_PROPOSALS = {"prior_fraction": 0.6, "antipodal_fraction": 0.2}
+"""CEM's first round for the generalist critic: 60 % from the grasp prior, 20 % the antipodal
+heuristic's picks from the depth cloud, 20 % geometric (`agents.cem.CEMConfig`). Chosen in
+`benchmarks/proposal_ablation.py --critic generalist` (84 novel / 100 Kuka-test / 12
+duck-teddy-mug episodes, seed 0): 95.2 / 100 / 83.3 % against 92.9 / 98.0 / 66.7 % with the
+default mix (80 / 0 / 20)."""
+
+
+def _cem_generalist_antipodal(seed: int = 0, device: str = "cpu") -> Planner:
+    import critic
+    from agents.cem import CEMConfig, CEMPlanner
+
+    return CEMPlanner(
+        critic.load("generalist", device=device), CEMConfig(**GENERALIST_PROPOSALS), seed=seed
+    )
+
+
 def _antipodal_scorer(device: str = "cpu") -> Scorer:
     from agents.heuristics import AntipodalScorer
 
@@ -291,7 +308,19 @@ register_scorer(
     "CEM, geometry-aware critic refined on mined failures",
     "CEM GA refined",
 )
+register_scorer(
+    "generalist",
+    _shipped_critic("generalist"),
+    "CEM, generalist critic (tableware + diverse objects)",
+    "CEM generalist",
+)
 register_scorer("antipodal", _antipodal_scorer, "CEM, antipodal heuristic's score", "CEM antipodal")
+register_planner(
+    "cem-generalist-antipodal",
+    _cem_generalist_antipodal,
+    "CEM, generalist critic, a fifth of the first round from the antipodal heuristic",
+    "CEM generalist + antipodal",
+)
 
 BENCHMARK: tuple[str, ...] = (
     "random",
@@ -299,5 +328,7 @@ BENCHMARK: tuple[str, ...] = (
     "cem-baseline",
     "cem-geometry-aware",
     "cem-geometry-aware-refined",
+    "cem-generalist",
+    "cem-generalist-antipodal",
 )
 """The grasp-success benchmark's planners that need no training run, in table order."""

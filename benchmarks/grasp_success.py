@@ -52,14 +52,14 @@ def failure_split(report: dict, set_name: str, method: str) -> dict[str, int] | 
 
     ``"planner"``: episodes on an object that some method of the report held at least once;
     ``"object"``: on an object no method held (too large, too flat, or a collision model
-    that is not its visual mesh). None for rows without per-object counts.
+    that is not its visual mesh). Only rows with per-object counts take part (rows from
+    before them have none); None for such a row itself.
     """
-    rows = [r["sets"][set_name] for r in report["methods"].values() if set_name in r["sets"]]
-    if not all("by_object" in r for r in rows):
-        return None
+    rows = [r["sets"].get(set_name, {}) for r in report["methods"].values()]
+    rows = [r for r in rows if "by_object" in r]
     held_somewhere = {o for r in rows for o, (held, _) in r["by_object"].items() if held}
     mine = report["methods"][method]["sets"].get(set_name)
-    if mine is None:
+    if mine is None or "by_object" not in mine:
         return None
     split = {"planner": 0, "object": 0}
     for obj, (held, episodes) in mine["by_object"].items():

@@ -445,10 +445,10 @@ def resolve_weights(name_or_path: str | os.PathLike) -> tuple[pathlib.Path, dict
 def load(name_or_path: str | os.PathLike = RECOMMENDED, device: str = "cpu") -> GraspCritic:
     """Load a shipped critic by name or a checkpoint / weights file by path.
 
-    With no name it loads the recommended critic (`RECOMMENDED`, ``"geometry-aware-refined"``:
-    the one to plan grasps with). Name ``"geometry-aware"`` for dataset accuracy, shape
-    prediction and the critic reward, whose recorded figures it made; ``"baseline"`` for the
-    fastest scoring (`critic.shipped` says which to use when).
+    With no name it loads the recommended critic (`RECOMMENDED`, ``"generalist"``: the one to
+    plan grasps with, on tableware and beyond). Name ``"geometry-aware"`` for the critic reward
+    and the figures it made; ``"baseline"`` for the fastest scoring (`critic.shipped` says
+    which to use when).
 
     Args:
         name_or_path: A shipped name (`SHIPPED`: ``"geometry-aware-refined"``,

@@ -1,27 +1,30 @@
 """The shipped critics' room: their names, their cards, and which one to use when (no torch).
 
     import critic
-    critic.RECOMMENDED                       # "geometry-aware-refined": what critic.load() loads
+    critic.RECOMMENDED                       # "generalist": what critic.load() loads
     list(critic.SHIPPED)                     # the names
     critic.SHIPPED["geometry-aware"]         # its card: recipe, gripper, camera, metrics
 
 Which to use when:
 
-- ``"geometry-aware-refined"`` (`RECOMMENDED`): to plan grasps, with CEM
-  (``agents.planners.build("cem-geometry-aware-refined")``) or any search that picks the poses a
-  critic rates highest. It was fine-tuned on the poses CEM itself picked and the simulator
-  labelled (``make critic-refined``), so it is the one least fooled by a planner; it holds the
-  most grasps on the novel tableware objects (docs/grasp_success.md), though it is 1-2 points
-  below ``"geometry-aware"`` on the dataset's Tables I/II.
-- ``"geometry-aware"``: the paper's critic. For dataset accuracy (Tables I/II), shape
-  prediction (`GraspCritic.predict_shape`), and wherever recorded figures were made with it:
-  the critic reward (``VRGraspCritic-v0``, ``agents.rl.RLConfig.critic``), mining rounds, the
-  throughput benchmarks. Name it explicitly there; ``critic.load()`` no longer means it.
+- ``"generalist"`` (`RECOMMENDED`): to plan grasps on any object, with CEM
+  (``agents.planners.build("cem-generalist")``, or ``"cem-generalist-antipodal"`` with a fifth
+  of the first round from the antipodal heuristic). It is the geometry-aware critic trained on
+  the tableware and the 1,224 diverse-train objects (procedural families and Kuka's
+  random_urdfs not ending in 0; ``make critic-generalist``, stage 2: its mining round is not
+  run yet). On the grasp-success benchmark it holds 94.0 % of the novel tableware, 99.2 % of
+  Kuka's test objects and 79.2 % of the duck, teddy and mug (docs/grasp_success.md), and its
+  Tables I/II accuracy (82.1-83.1 %) and its 85.6 % on the 162 scored diverse-test objects are
+  the best of the four.
+- ``"geometry-aware-refined"``: the tableware critic fine-tuned on the poses CEM itself picked
+  (``make critic-refined``); 93.7 % of the novel tableware, 38.5 % of Kuka's test objects.
+  Where figures recorded before the generalist were made with it.
+- ``"geometry-aware"``: the paper's critic, tableware only. Wherever recorded figures were made
+  with it: the critic reward (``VRGraspCritic-v0``, ``agents.rl.RLConfig.critic``), mining
+  rounds, the throughput benchmarks. Name it explicitly there; ``critic.load()`` does not mean
+  it.
 - ``"baseline"``: the paper's baseline (image and pose, no shape): the fastest scorer, for
   comparisons and for scoring very many poses.
-- Objects unlike tableware (your own, pybullet_data's, Kuka's): every shipped critic learned
-  tableware only and loses to the antipodal heuristic there (``agents.planners.build(
-  "antipodal")``); prefer it until a generalist critic ships (docs/own_objects.md).
 
 A card is the JSON file beside the weights (``critic/weights/<name>.json``, written by
 `critic.api.export_weights` and `critic.api.record_metrics`), read afresh on every access.
@@ -110,8 +113,10 @@ class ShippedCritics(Mapping[str, dict]):
         return f"ShippedCritics({self._names!r}, recommended={self.recommended!r})"
 
 
-RECOMMENDED = "geometry-aware-refined"
+RECOMMENDED = "generalist"
 """The critic `critic.load` loads when given no name: the best at planning (see above)."""
-SHIPPED = ShippedCritics(("geometry-aware", "baseline", "geometry-aware-refined"), RECOMMENDED)
+SHIPPED = ShippedCritics(
+    ("geometry-aware", "baseline", "geometry-aware-refined", "generalist"), RECOMMENDED
+)
 """The critics shipped with the package: name -> card (see the module docstring for which to
 use when)."""

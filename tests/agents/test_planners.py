@@ -16,6 +16,8 @@ def test_the_benchmark_names_build_and_carry_their_table_labels():
         "cem-baseline",
         "cem-geometry-aware",
         "cem-geometry-aware-refined",
+        "cem-generalist",
+        "cem-generalist-antipodal",
     )
     assert set(planners.BENCHMARK) <= set(planners.names())
     labels = {name: planners.describe(name)["label"] for name in planners.BENCHMARK}
@@ -25,9 +27,15 @@ def test_the_benchmark_names_build_and_carry_their_table_labels():
         "cem-baseline": "CEM, baseline critic",
         "cem-geometry-aware": "CEM, geometry-aware critic",
         "cem-geometry-aware-refined": "CEM, geometry-aware critic refined on mined failures",
+        "cem-generalist": "CEM, generalist critic (tableware + diverse objects)",
+        "cem-generalist-antipodal": "CEM, generalist critic, a fifth of the first round from "
+        "the antipodal heuristic",
     }
     assert planners.describe("cem-baseline")["budget"] == {"poses_scored_per_plan": 1756}
     assert isinstance(planners.build("random", seed=2), RandomPlanner)
+    mixed = planners.build("cem-generalist-antipodal", seed=0)
+    assert (mixed.config.prior_fraction, mixed.config.antipodal_fraction) == (0.6, 0.2)
+    assert mixed.scorer.meta["path"].endswith("generalist.pt")
 
 
 def test_cem_combines_with_any_scorer_by_name():
@@ -39,6 +47,7 @@ def test_cem_combines_with_any_scorer_by_name():
         "baseline",
         "geometry-aware",
         "geometry-aware-refined",
+        "generalist",
     }
 
 

@@ -21,7 +21,7 @@ def test_shipped_weights_are_small_and_carry_their_recipe():
         path = weights_dir() / f"{name}.pt"
         card = read_card(path)
         total += path.stat().st_size
-        assert name.startswith(card["kind"])  # geometry-aware-refined is a geometry-aware critic
+        assert card["kind"] in ("baseline", "geometry-aware")  # refined, generalist: geometry-aware
         assert card["recipe"]["make"] in (
             "make critic-weights",
             "make critic-refined",
@@ -30,7 +30,7 @@ def test_shipped_weights_are_small_and_carry_their_recipe():
         assert len(card["data_digest"]) == 64
         groups = card["metrics"]["novel_objects_accuracy_by_group"]
         assert set(groups) == {"seen", "novel"}
-    assert total < 25e6
+    assert total < 35e6  # four critics: 3.4 MB baseline, 9.0 MB each geometry-aware one
 
 
 @pytest.mark.parametrize("name", SHIPPED)

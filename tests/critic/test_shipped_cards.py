@@ -11,12 +11,13 @@ from critic.shipped import ShippedCritics
 
 
 def test_shipped_maps_each_name_to_its_card():
-    assert list(critic.SHIPPED) == ["geometry-aware", "baseline", "geometry-aware-refined"]
-    assert len(critic.SHIPPED) == 3 and "baseline" in critic.SHIPPED
-    assert "generalist" not in critic.SHIPPED and 3 not in critic.SHIPPED
+    names = ["geometry-aware", "baseline", "geometry-aware-refined", "generalist"]
+    assert list(critic.SHIPPED) == names
+    assert len(critic.SHIPPED) == 4 and "generalist" in critic.SHIPPED
+    assert "geometry-aware-generalist" not in critic.SHIPPED and 3 not in critic.SHIPPED
     for name, card in critic.SHIPPED.items():
         assert card == read_card(weights_dir() / f"{name}.pt")
-        assert name.startswith(card["kind"]) and len(card["sha256"]) == 64
+        assert card["kind"] in ("baseline", "geometry-aware") and len(card["sha256"]) == 64
     refined = critic.SHIPPED["geometry-aware-refined"]
     assert refined["recipe"]["make"] == "make critic-refined"
     assert refined["metrics"]["novel_objects_accuracy_by_group"]["novel"] == pytest.approx(77.0)
@@ -25,11 +26,16 @@ def test_shipped_maps_each_name_to_its_card():
 
 
 def test_load_with_no_name_loads_the_recommended_critic():
-    assert critic.RECOMMENDED == "geometry-aware-refined" == critic.SHIPPED.recommended
-    default, named = critic.load(), critic.load("geometry-aware-refined")
+    assert critic.RECOMMENDED == "generalist" == critic.SHIPPED.recommended
+    default, named = critic.load(), critic.load("generalist")
     assert default.meta["path"] == named.meta["path"]
-    assert default.meta["path"].endswith("geometry-aware-refined.pt")
-    assert default.metrics == critic.SHIPPED["geometry-aware-refined"]["metrics"]
+    assert default.meta["path"].endswith("generalist.pt")
+    assert default.metrics == critic.SHIPPED["generalist"]["metrics"]
+    generalist = critic.SHIPPED["generalist"]
+    assert generalist["recipe"]["make"] == "make critic-generalist"
+    assert generalist["metrics"]["diverse_test_accuracy"]["objects"] == 162
+    by_elevation = generalist["metrics"]["novel_objects_accuracy_by_elevation"]
+    assert min(by_elevation.values()) >= 79.0  # issue 13's floor at every elevation
     assert critic.load("geometry-aware").meta["path"].endswith("geometry-aware.pt")
 
 
