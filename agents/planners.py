@@ -33,6 +33,7 @@ from agents.scoring import Planner, Scorer
 
 __all__ = [
     "BENCHMARK",
+    "GENERALIST_PROPOSALS",
     "PlannerSpec",
     "build",
     "build_scorer",
