@@ -91,8 +91,9 @@ critic-refined: install
 # validation objects, or pybullet_data's duck, teddy and mug), a refinement on the mined scenes
 # beside the data, and export under the name `generalist`. Every step resumes. Estimated on 2
 # cores: 80 min data, 25 min shape, 35 min stage 2, 35 min mining, 10 min refinement and
-# evaluation. Measured (December 2026): data 80 min, shape 26 min, stage 2 8000 steps 52 min
-# (beside other jobs). The shipped generalist.pt is stage 2's best.pt (step 7000), exported with
+# evaluation. Measured (December 2026, beside other jobs): shape 26 min, stage 2 (8000 steps)
+# 52 min, diverse-test 22 min on one worker; the data's 80 min is estimated from full's 42-45 min
+# and 5,198 of diverse's units taking 25.8 min on 2 workers. The shipped generalist.pt is stage 2's best.pt (step 7000), exported with
 # the recipe's export and evaluate lines pointed at runs/generalist-stage2/best.pt: the session
 # stopped before mining. Rerunning this target resumes at the mining step.
 GEN_DATA = data/full data/diverse

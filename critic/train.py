@@ -611,12 +611,16 @@ def shape_collapsed(history: list[dict], log_every: int) -> bool:
             averaged over the ``log_every`` steps before it).
         log_every: Steps each entry averages.
     """
-    logs = [m for m in history if "silhouette_iou" in m]
-    if not logs:
-        return False
-    recent = [m for m in logs if m["step"] > logs[-1]["step"] - COLLAPSE_STEPS]
-    span = recent[-1]["step"] - recent[0]["step"] + log_every
-    return span >= COLLAPSE_STEPS and all(m["silhouette_iou"] <= 0.0 for m in recent)
+    if not history or "silhouette_iou" not in history[-1]:
+        return False  # not a shape run (or nothing logged yet)
+    last, first = history[-1]["step"], None
+    for m in reversed(history):  # only the tail: this runs at every log
+        if m["step"] <= last - COLLAPSE_STEPS:
+            break
+        if m["silhouette_iou"] > 0.0:
+            return False
+        first = m["step"]
+    return last - first + log_every >= COLLAPSE_STEPS
 
 
 def _warn_if_collapsed(history: list[dict], config: object) -> bool:
