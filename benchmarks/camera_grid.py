@@ -22,6 +22,10 @@ plane), so a row measures the whole real-camera path against the renderer's own 
     python benchmarks/camera_grid.py --cameras default --real-frames --out \
         docs/benchmarks/camera_grid_real_frames.json
 
+``--depth-noise default`` (or ``giga``) corrupts every frame's depth with a real sensor's noise
+(`grasp_env.depth_noise.DepthNoise()`, RealSense-like, or `DepthNoise.giga()`): VRGrasp-v0's
+``depth_noise`` argument, seeded by the episode, so every planner sees the same noisy frames.
+
 Prints the JSON and a one-line summary.
 """
 
@@ -47,6 +51,18 @@ CAMERAS: dict[str, dict] = {
     "640x480": {"width": 640, "height": 480},
 }
 """The issue's grid: one change from the default camera each."""
+
+DEPTH_NOISE: tuple[str, ...] = ("none", "default", "giga")
+"""``--depth-noise``: none, `grasp_env.depth_noise.DepthNoise()` or `DepthNoise.giga()`."""
+
+
+def depth_noise(name: str):
+    """The `grasp_env.depth_noise.DepthNoise` that ``name`` (of `DEPTH_NOISE`) names, or None."""
+    from grasp_env.depth_noise import DepthNoise
+
+    if name not in DEPTH_NOISE:
+        raise ValueError(f"depth noise must be one of {DEPTH_NOISE}, got {name!r}")
+    return {"none": None, "default": DepthNoise(), "giga": DepthNoise.giga()}[name]
 
 
 class RealFrames:
@@ -74,9 +90,19 @@ class RealFrames:
 
 
 def run_camera(
-    name: str, planner_name: str, aim: str, episodes: int, progress: bool, real: bool = False
+    name: str,
+    planner_name: str,
+    aim: str,
+    episodes: int,
+    progress: bool,
+    real: bool = False,
+    noise: str = "none",
 ) -> dict:
-    """Success of one planner through one camera of the grid (``real``: via `RealFrames`)."""
+    """Success of one planner through one camera of the grid.
+
+    ``real``: through `RealFrames`; ``noise``: the depth noise (of `DEPTH_NOISE`) every frame
+    carries.
+    """
     import gymnasium as gym
 
     import grasp_env  # noqa: F401 - registers VRGrasp-v0
@@ -89,7 +115,9 @@ def run_camera(
     planner.scorer.aim = aim
     if real:
         planner = RealFrames(planner)
-    env = gym.make("VRGrasp-v0", camera=CameraConfig(**CAMERAS[name]))
+    env = gym.make(
+        "VRGrasp-v0", camera=CameraConfig(**CAMERAS[name]), depth_noise=depth_noise(noise)
+    )
     errors: dict[str, list[float]] = {"box_centre": [], "centroid": []}
 
     def placement_errors(_, obs) -> None:  # how far the content aim's estimates are off
@@ -117,6 +145,7 @@ def run_camera(
         "camera": CAMERAS[name],
         "aim": aim,
         "real_frames": real,
+        "depth_noise": noise,
         "episodes": summary["episodes"],
         "success": summary["success"],
         "ci95": summary["ci95"],
@@ -146,6 +175,13 @@ def main(argv: list[str] | None = None) -> int:
         help="each camera twice: its frames as they are and as a real camera's (OpenCV, "
         "uint16 mm, no mask, via critic.observation_from_rgbd)",
     )
+    parser.add_argument(
+        "--depth-noise",
+        choices=DEPTH_NOISE,
+        default="none",
+        help="corrupt every frame's depth with a sensor model (grasp_env.depth_noise): default "
+        "(RealSense-like) or giga; default: none",
+    )
     args = parser.parse_args(argv)
 
     import torch
@@ -155,8 +191,11 @@ def main(argv: list[str] | None = None) -> int:
     for aim in args.aims:
         for name in args.cameras:
             for real in (False, True) if args.real_frames else (False,):
-                row = run_camera(name, args.planner, aim, args.episodes, not args.quiet, real)
+                row = run_camera(
+                    name, args.planner, aim, args.episodes, not args.quiet, real, args.depth_noise
+                )
                 key = f"{name}/{aim}" + ("/real-frames" if real else "")
+                key += "" if args.depth_noise == "none" else f"/noise-{args.depth_noise}"
                 rows[key] = row
                 low, high = row["ci95"]
                 print(
@@ -167,6 +206,7 @@ def main(argv: list[str] | None = None) -> int:
         "command": "python benchmarks/camera_grid.py " + " ".join(argv or sys.argv[1:]),
         "planner": args.planner,
         "episodes_per_camera": args.episodes,
+        "depth_noise": args.depth_noise,
         "cameras": rows,
     }
     emit(report, args.out)

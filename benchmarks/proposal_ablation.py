@@ -8,13 +8,20 @@ CEM with the refined critic, varying two things (issue 13, section 3):
 - the score: the critic alone, or the critic times a power of the antipodal score
   (`agents.scoring.ProductScorer`; ``--antipodal-weights``, default the square root).
 
-Sets: the 21 novel tableware objects; KukaDiverseObjectEnv's test objects (pybullet_data's
-`random_urdfs` numbered ...0, never trained on); pybullet_data's duck, teddy and mug. The
-antipodal heuristic alone is the reference row. Every set is a fixed seeded episode set
+Sets (``--sets``): the 21 novel tableware objects; KukaDiverseObjectEnv's test objects
+(pybullet_data's `random_urdfs` numbered ...0, never trained on); pybullet_data's duck, teddy and
+mug; and, to choose a mix on, the critics' validation objects, held out of training, of the
+grasp prior and of mining (``validation``: the 7 tableware ones,
+`grasp_env.objects.VALIDATION_OBJECTS`; ``diverse-validation``: the 67 diverse-train ones,
+`grasp_env.objects.DIVERSE_VALIDATION_OBJECTS`). The antipodal heuristic alone is the
+reference row. Every set is a fixed seeded episode set
 (`agents.evaluation.episode_set`), the same for every row; success carries its 95 % Wilson
 interval and does not depend on what else runs on the machine.
 
     python benchmarks/proposal_ablation.py --out docs/benchmarks/proposal_ablation.json
+    python benchmarks/proposal_ablation.py --critic generalist --sets validation \
+        diverse-validation --antipodal-weights 0 --proposals shipped antipodal-10 antipodal-20 \
+        antipodal-30 antipodal-40      # how the generalist's mix is chosen
 
 Prints the JSON and a one-line summary.
 """
@@ -28,10 +35,28 @@ from _report import emit  # benchmarks/ is the script's folder, first on sys.pat
 
 PROPOSALS: dict[str, dict] = {
     "shipped": {},
+    "antipodal-10": {"prior_fraction": 0.7, "antipodal_fraction": 0.1},
     "antipodal-20": {"prior_fraction": 0.6, "antipodal_fraction": 0.2},
+    "antipodal-30": {"prior_fraction": 0.5, "antipodal_fraction": 0.3},
     "antipodal-40": {"prior_fraction": 0.4, "antipodal_fraction": 0.4},
 }
 """First-round mixes: prior / antipodal / geometric shares (geometric: the rest, 20 %)."""
+
+SETS: tuple[str, ...] = ("novel", "kuka-test", "extra", "validation", "diverse-validation")
+"""The sets ``--sets`` takes: `agents.evaluation.EVALUATION_SETS`' test sets and the validation
+objects."""
+
+
+def set_objects(name: str):
+    """What `agents.evaluation.episode_set` draws the set ``name`` (one of `SETS`) from."""
+    from agents.evaluation import evaluation_objects
+    from grasp_env.objects import DIVERSE_VALIDATION_OBJECTS, VALIDATION_OBJECTS
+
+    if name == "validation":
+        return list(VALIDATION_OBJECTS)
+    if name == "diverse-validation":
+        return list(DIVERSE_VALIDATION_OBJECTS)
+    return evaluation_objects(name)
 
 
 def make_planner(critic_obj, antipodal_weight: float, proposals: str):
@@ -52,6 +77,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--kuka", type=int, default=100, help="episodes on Kuka's test objects")
     parser.add_argument("--extra", type=int, default=12, help="episodes on duck, teddy, mug")
     parser.add_argument(
+        "--validation", type=int, default=168, help="episodes on the 7 tableware validation objects"
+    )
+    parser.add_argument(
+        "--diverse-validation",
+        type=int,
+        default=134,
+        help="episodes on the 67 diverse validation objects",
+    )
+    parser.add_argument("--sets", nargs="+", default=["novel", "kuka-test", "extra"], choices=SETS)
+    parser.add_argument(
         "--antipodal-weights",
         nargs="+",
         type=float,
@@ -70,10 +105,16 @@ def main(argv: list[str] | None = None) -> int:
     import critic
     import grasp_env  # noqa: F401 - registers VRGrasp-v0
     from agents import AntipodalPlanner
-    from agents.evaluation import episode_set, evaluation_objects, run_episodes, summarize
+    from agents.evaluation import episode_set, run_episodes, summarize
 
-    sizes = {"novel": args.novel, "kuka-test": args.kuka, "extra": args.extra}
-    sets = {name: episode_set(evaluation_objects(name), n, seed=0) for name, n in sizes.items()}
+    sizes = {
+        "novel": args.novel,
+        "kuka-test": args.kuka,
+        "extra": args.extra,
+        "validation": args.validation,
+        "diverse-validation": args.diverse_validation,
+    }
+    sets = {name: episode_set(set_objects(name), sizes[name], seed=0) for name in args.sets}
     loaded = critic.load(args.critic)
     rows: dict = {"antipodal heuristic": {"planner": AntipodalPlanner(seed=0)}}
     for weight in args.antipodal_weights:

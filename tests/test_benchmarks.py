@@ -225,3 +225,48 @@ def test_rl_learning_curves_keep_features_apart():
     assert agent({"config": {**config, "features": "grasp"}}) == "ppo-sim-object-centric-full"
     encoder = {"config": {**config, "features": "critic-encoder"}}
     assert agent(encoder) == "ppo-sim-object-centric-full-critic-encoder"
+
+
+def test_proposal_ablation_draws_its_validation_sets_from_the_held_out_objects(tmp_path):
+    from grasp_env.objects import (
+        DIVERSE_VALIDATION_OBJECTS,
+        TRAINING_SPLITS,
+        VALIDATION_OBJECTS,
+        split_of,
+    )
+
+    bench = _script("proposal_ablation")
+    assert bench.set_objects("validation") == list(VALIDATION_OBJECTS)
+    assert bench.set_objects("diverse-validation") == list(DIVERSE_VALIDATION_OBJECTS)
+    for name in ("validation", "diverse-validation"):  # held out, but of training splits
+        assert {split_of(o) for o in bench.set_objects(name)} <= set(TRAINING_SPLITS)
+    argv = ["--critic", "baseline", "--sets", "validation", "diverse-validation"]
+    argv += ["--validation", "2", "--diverse-validation", "1", "--antipodal-weights", "0"]
+    argv += ["--proposals", "shipped", "antipodal-10", "--quiet"]
+    out = tmp_path / "ablation.json"
+    assert bench.main([*argv, "--out", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert report["episodes"] == {"validation": 2, "diverse-validation": 1}
+    assert set(report["rows"]) == {
+        "antipodal heuristic",
+        "critic / shipped",
+        "critic / antipodal-10",
+    }
+    assert report["rows"]["critic / antipodal-10"]["proposals"]["antipodal_fraction"] == 0.1
+    for row in report["rows"].values():
+        for summary in row["sets"].values():
+            assert sum(summary["outcomes"].values()) == summary["episodes"]
+
+
+def test_camera_grid_runs_under_depth_noise():
+    from grasp_env.depth_noise import DepthNoise
+
+    bench = _script("camera_grid")
+    assert bench.depth_noise("none") is None
+    assert bench.depth_noise("default") == DepthNoise()
+    assert bench.depth_noise("giga") == DepthNoise.giga()
+    with pytest.raises(ValueError, match="depth noise must be one of"):
+        bench.depth_noise("kinect")
+    row = bench.run_camera("default", "cem-baseline", "view", 1, False, noise="default")
+    assert row["depth_noise"] == "default" and row["episodes"] == 1
+    assert sum(row["outcomes"].values()) == 1
