@@ -52,18 +52,6 @@ CAMERAS: dict[str, dict] = {
 }
 """The issue's grid: one change from the default camera each."""
 
-DEPTH_NOISE: tuple[str, ...] = ("none", "default", "giga")
-"""``--depth-noise``: none, `grasp_env.depth_noise.DepthNoise()` or `DepthNoise.giga()`."""
-
-
-def depth_noise(name: str):
-    """The `grasp_env.depth_noise.DepthNoise` that ``name`` (of `DEPTH_NOISE`) names, or None."""
-    from grasp_env.depth_noise import DepthNoise
-
-    if name not in DEPTH_NOISE:
-        raise ValueError(f"depth noise must be one of {DEPTH_NOISE}, got {name!r}")
-    return {"none": None, "default": DepthNoise(), "giga": DepthNoise.giga()}[name]
-
 
 class RealFrames:
     """A planner that sees each frame as a RealSense driver hands it over, and no mask.
@@ -100,8 +88,8 @@ def run_camera(
 ) -> dict:
     """Success of one planner through one camera of the grid.
 
-    ``real``: through `RealFrames`; ``noise``: the depth noise (of `DEPTH_NOISE`) every frame
-    carries.
+    ``real``: through `RealFrames`; ``noise``: the depth noise every frame carries (a name of
+    `grasp_env.depth_noise.NAMED_MODELS`).
     """
     import gymnasium as gym
 
@@ -110,13 +98,14 @@ def run_camera(
     from agents.evaluation import episode_set, run_episodes, summarize
     from critic.views import content_placement
     from grasp_env.camera import CameraConfig, backproject_depth
+    from grasp_env.depth_noise import named_depth_noise
 
     planner = planners.build(planner_name, seed=0)
     planner.scorer.aim = aim
     if real:
         planner = RealFrames(planner)
     env = gym.make(
-        "VRGrasp-v0", camera=CameraConfig(**CAMERAS[name]), depth_noise=depth_noise(noise)
+        "VRGrasp-v0", camera=CameraConfig(**CAMERAS[name]), depth_noise=named_depth_noise(noise)
     )
     errors: dict[str, list[float]] = {"box_centre": [], "centroid": []}
 
@@ -162,6 +151,8 @@ def run_camera(
 
 
 def main(argv: list[str] | None = None) -> int:
+    from grasp_env.depth_noise import NAMED_MODELS
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--planner", default="cem-geometry-aware-refined")
     parser.add_argument("--episodes", type=int, default=84, help="per camera (default 84)")
@@ -177,7 +168,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--depth-noise",
-        choices=DEPTH_NOISE,
+        choices=NAMED_MODELS,
         default="none",
         help="corrupt every frame's depth with a sensor model (grasp_env.depth_noise): default "
         "(RealSense-like) or giga; default: none",

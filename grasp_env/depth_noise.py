@@ -49,7 +49,14 @@ from scipy import ndimage
 from grasp_env.camera import intrinsic_cv, near_far
 from grasp_env.validation import positive_int
 
-__all__ = ["MASK_MODES", "DepthNoise", "apply_depth_noise", "noisy_observation"]
+__all__ = [
+    "MASK_MODES",
+    "NAMED_MODELS",
+    "DepthNoise",
+    "apply_depth_noise",
+    "named_depth_noise",
+    "noisy_observation",
+]
 
 MASK_MODES: tuple[str, ...] = ("keep", "valid")
 """What `noisy_observation` does with the mask: keep it, or clear it where a hole is."""
@@ -163,6 +170,24 @@ class DepthNoise:
             correlated_sigma=0.005,
             correlated_scale=4,
         )
+
+
+NAMED_MODELS: tuple[str, ...] = ("none", "default", "giga")
+"""The models `named_depth_noise` knows (the CLI's and the benchmarks' ``--depth-noise``)."""
+
+
+def named_depth_noise(name: str) -> DepthNoise | None:
+    """The depth-noise model called ``name`` (one of `NAMED_MODELS`).
+
+    ``"none"`` is None, ``"default"`` `DepthNoise()` (RealSense-like), ``"giga"``
+    `DepthNoise.giga`.
+
+    Raises:
+        ValueError: for a name not in `NAMED_MODELS`.
+    """
+    if name not in NAMED_MODELS:
+        raise ValueError(f"depth noise must be one of {list(NAMED_MODELS)}, got {name!r}")
+    return {"none": None, "default": DepthNoise(), "giga": DepthNoise.giga()}[name]
 
 
 def _depth_image(depth: object) -> tuple[np.ndarray, tuple[int, ...]]:

@@ -259,14 +259,7 @@ def test_proposal_ablation_draws_its_validation_sets_from_the_held_out_objects(t
 
 
 def test_camera_grid_runs_under_depth_noise():
-    from grasp_env.depth_noise import DepthNoise
-
     bench = _script("camera_grid")
-    assert bench.depth_noise("none") is None
-    assert bench.depth_noise("default") == DepthNoise()
-    assert bench.depth_noise("giga") == DepthNoise.giga()
-    with pytest.raises(ValueError, match="depth noise must be one of"):
-        bench.depth_noise("kinect")
     row = bench.run_camera("default", "cem-baseline", "view", 1, False, noise="default")
     assert row["depth_noise"] == "default" and row["episodes"] == 1
     assert sum(row["outcomes"].values()) == 1

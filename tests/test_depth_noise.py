@@ -231,3 +231,20 @@ def test_mask_free_segmentation_finds_the_object_in_a_noisy_frame(env, name, ele
     # Measured 0.86-0.99 against the true silhouette (holes are no object to the segmentation).
     assert (found & truth).sum() / (found | truth).sum() > 0.8
     assert (found & seen).sum() / seen.sum() > 0.9
+
+
+def test_named_models_are_the_command_lines_choices():
+    import argparse
+
+    from grasp_env.depth_noise import NAMED_MODELS, named_depth_noise
+    from vrgrasp import critic_cli
+
+    assert named_depth_noise("none") is None
+    assert named_depth_noise("default") == DepthNoise()
+    assert named_depth_noise("giga") == DepthNoise.giga()
+    with pytest.raises(ValueError, match="depth noise must be one of"):
+        named_depth_noise("kinect")
+    parser = argparse.ArgumentParser()
+    critic_cli._common(parser, "runs/x")
+    (action,) = [a for a in parser._actions if a.dest == "depth_noise"]
+    assert tuple(action.choices) == NAMED_MODELS  # the CLI spells them out to import lazily

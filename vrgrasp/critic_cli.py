@@ -37,7 +37,7 @@ def _common(p: argparse.ArgumentParser, out_default: str) -> None:
     )
     p.add_argument(
         "--depth-noise",
-        choices=["none", "default", "giga"],
+        choices=["none", "default", "giga"],  # grasp_env.depth_noise.NAMED_MODELS
         default="none",
         help="train on input depth corrupted by a sensor model (grasp_env.depth_noise): "
         "default (RealSense-like, DepthNoise()) or giga (DepthNoise.giga()); default: none",
@@ -45,17 +45,12 @@ def _common(p: argparse.ArgumentParser, out_default: str) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def _depth_noise(name: str) -> object:
-    """The `DepthNoise` that ``--depth-noise`` names, or None."""
-    from grasp_env.depth_noise import DepthNoise
-
-    return {"none": None, "default": DepthNoise(), "giga": DepthNoise.giga()}[name]
-
-
 def _overrides(args: argparse.Namespace, names: tuple[str, ...]) -> dict:
     data = args.data if isinstance(args.data, str) else tuple(args.data)
     out = {"data": data, "out": args.out, "allow_incomplete": args.allow_incomplete}
-    noise = _depth_noise(args.depth_noise)
+    from grasp_env.depth_noise import named_depth_noise
+
+    noise = named_depth_noise(args.depth_noise)
     if noise is not None:
         out["depth_noise"] = noise
     for name in names:
