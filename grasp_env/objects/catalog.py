@@ -11,6 +11,7 @@ unreadable meta, a file whose sha256 differs) is rebuilt with a warning.
 from __future__ import annotations
 
 import difflib
+import functools
 import hashlib
 import json
 import logging
@@ -45,6 +46,29 @@ logger = logging.getLogger(__name__)
 
 SPLITS: tuple[str, ...] = diverse.OBJECT_SPLITS
 FILES: tuple[str, ...] = ("visual.obj", "collision.obj", "object.urdf")
+MESH_LIBRARIES: tuple[str, ...] = ("trimesh", "manifold3d", "coacd")
+"""The libraries that shape an entry's bytes: an entry built under other versions of them is
+rebuilt (manifold3d 4.0.0, for one, triangulates the tableware's unions differently)."""
+
+
+def mesh_library_versions() -> dict[str, str]:
+    """{library: installed version} of `MESH_LIBRARIES` ("missing" where one is not installed)."""
+    return dict(_mesh_library_versions())
+
+
+@functools.cache
+def _mesh_library_versions() -> tuple[tuple[str, str], ...]:
+    from importlib import metadata
+
+    versions = {}
+    for name in MESH_LIBRARIES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = "missing"
+    return tuple(versions.items())
+
+
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 _REGISTRY: dict[str, ObjectAsset] = {}
 _URDF_MESH_SCALE: dict[str, np.ndarray] = {}
@@ -223,6 +247,7 @@ def _write_entry(
             "radius": radius,
             "n_hulls": len(hulls),
             "generator_version": GENERATOR_VERSION,
+            "mesh_libraries": mesh_library_versions(),
             "sha256": {f: _sha256(tmp / f) for f in FILES},
         }
         (tmp / "meta.json").write_text(json.dumps(meta, indent=1, sort_keys=True))
@@ -261,6 +286,10 @@ def _read_valid(folder: pathlib.Path, key: str, value: str) -> tuple[dict | None
         return None, f"unreadable meta.json ({exc})"
     if not isinstance(meta, dict) or meta.get(key) != value:
         return None, f"{key} changed"
+    if meta.get("mesh_libraries") != mesh_library_versions():
+        return None, (
+            f"built with {meta.get('mesh_libraries')}, not the installed {mesh_library_versions()}"
+        )
     for f in FILES:
         path = folder / f
         if not path.is_file() or _sha256(path) != meta.get("sha256", {}).get(f):

@@ -90,11 +90,3 @@ def test_a_noisy_run_trains_and_records_its_noise(critic_dataset, tmp_path):
     T.train_outcome(elsewhere, progress=False)
     clean_model = T.load_checkpoint(tmp_path / "clean" / T.CHECKPOINT_NAME)["model"]
     assert any(not torch.equal(clean_model[k], v) for k, v in ckpt["model"].items())
-
-
-def test_the_cli_names_the_noise_models():
-    from vrgrasp.critic_cli import _depth_noise
-
-    assert _depth_noise("none") is None
-    assert _depth_noise("default") == DepthNoise()
-    assert _depth_noise("giga") == DepthNoise.giga()

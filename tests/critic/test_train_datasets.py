@@ -3,7 +3,10 @@
 The pinned digests were recorded with the code before several folders were possible (commit
 81683d5) on the tiny tableware preset (`tests/conftest.py`'s ``critic_dataset``), with torch
 2.13.0 on x86_64 CPUs, one torch thread: they hash every weight and every logged loss and
-accuracy.
+accuracy. Torch's CPU kernels differ in the last bits between instruction sets, so the weights'
+digests are pinned per `torch.backends.cpu.get_cpu_capability()`: the first set was recorded
+with that commit on the machines of the time (taken to be AVX512 ones: an AVX2-only machine
+gives the second set, in December 2026, with the same accuracies and the same packages).
 """
 
 import hashlib
@@ -20,12 +23,22 @@ from grasp_env.objects import DIVERSE_VALIDATION_OBJECTS
 
 PINNED_TORCH = "2.13.0"
 BEFORE = {  # tiny runs of both stages on one folder, before several folders were possible
-    "shape": "4585f2b45cc70d28",
-    "baseline": "1d57db82bbb6bb42",
-    "geometry-aware": "5455957e50493cff",
     "baseline_best": {"balanced_accuracy": 52.083333333333336, "n": 36, "step": 4},
     "geometry-aware_best": {"balanced_accuracy": 62.5, "n": 36, "step": 4},
 }
+WEIGHTS_BEFORE = {  # the same runs' weight digests, per CPU capability
+    "AVX512": {
+        "shape": "4585f2b45cc70d28",
+        "baseline": "1d57db82bbb6bb42",
+        "geometry-aware": "5455957e50493cff",
+    },
+    "AVX2": {
+        "shape": "e0267337c504acf3",
+        "baseline": "8a2dbabf33bbbfd1",
+        "geometry-aware": "c300eb19d05a960a",
+    },
+}
+CAPABILITY = torch.backends.cpu.get_cpu_capability()
 
 
 def _digest(ckpt: dict) -> str:
@@ -72,6 +85,9 @@ def one_thread():
 
 
 @pytest.mark.skipif(torch.__version__.split("+")[0] != PINNED_TORCH, reason="pinned on 2.13.0")
+@pytest.mark.skipif(
+    CAPABILITY not in WEIGHTS_BEFORE, reason=f"digests pinned on {list(WEIGHTS_BEFORE)} CPUs"
+)
 def test_one_folder_trains_exactly_as_before_several_folders_were_possible(
     critic_dataset, tmp_path, one_thread
 ):
@@ -87,7 +103,7 @@ def test_one_folder_trains_exactly_as_before_several_folders_were_possible(
         assert ckpt["train_config"]["data"] == str(critic_dataset)  # recorded as before
         found[kind] = _digest(ckpt)
         found[f"{kind}_best"] = ckpt["best"]
-    assert found == BEFORE
+    assert found == {**BEFORE, **WEIGHTS_BEFORE[CAPABILITY]}
 
 
 def test_a_run_written_before_several_folders_resumes_to_the_unbroken_end(critic_dataset, tmp_path):

@@ -87,6 +87,20 @@ def test_reuse_corruption_and_recipe_change(_tmp_cache, monkeypatch, caplog):
     assert not [p for p in (_tmp_cache / "objects").iterdir() if p.name.startswith(".")]
 
 
+def test_an_entry_built_under_other_mesh_library_versions_is_rebuilt(monkeypatch, caplog):
+    installed = catalog.mesh_library_versions()
+    assert set(installed) == {"trimesh", "manifold3d", "coacd"}
+    first = get_object("mug_03")
+    meta_path = first.urdf_path.parent / "meta.json"
+    assert json.loads(meta_path.read_text())["mesh_libraries"] == installed
+    other = {**installed, "manifold3d": "4.0.0" if installed["manifold3d"] != "4.0.0" else "3.5.5"}
+    monkeypatch.setattr(catalog, "_mesh_library_versions", lambda: tuple(other.items()))
+    with caplog.at_level(logging.WARNING, logger="grasp_env.objects.catalog"):
+        assert get_object("mug_03") == first
+    assert "not the installed" in caplog.text  # rebuilt, and the log says why
+    assert json.loads(meta_path.read_text())["mesh_libraries"] == other
+
+
 def test_build_all_and_force(_tmp_cache):
     assets = build_all(["bottle_00", "mug_00"], progress=False)
     assert [a.name for a in assets] == ["bottle_00", "mug_00"]
