@@ -265,7 +265,11 @@ GENERALIST_PROPOSALS = {"prior_fraction": 0.6, "antipodal_fraction": 0.2}
 heuristic's picks from the depth cloud, 20 % geometric (`agents.cem.CEMConfig`). Chosen in
 `benchmarks/proposal_ablation.py --critic generalist` (84 novel / 100 Kuka-test / 12
 duck-teddy-mug episodes, seed 0): 95.2 / 100 / 83.3 % against 92.9 / 98.0 / 66.7 % with the
-default mix (80 / 0 / 20)."""
+default mix (80 / 0 / 20). Those episodes share the benchmark's objects. On the validation
+objects, held out of training, the prior and mining (`--sets validation diverse-validation`,
+168 + 134 episodes, `docs/benchmarks/proposal_validation_generalist.json`), the shares 0, 10,
+20 and 40 % held 276, 278, 276 and 277 of 302 episodes: the antipodal share is within noise
+there, so `cem-generalist` (the faster default mix) stays the recommended planner."""
 
 
 def _cem_generalist_antipodal(seed: int = 0, device: str = "cpu") -> Planner:
