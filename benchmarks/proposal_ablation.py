@@ -21,7 +21,8 @@ interval and does not depend on what else runs on the machine.
     python benchmarks/proposal_ablation.py --out docs/benchmarks/proposal_ablation.json
     python benchmarks/proposal_ablation.py --critic generalist --sets validation \
         diverse-validation --antipodal-weights 0 --proposals shipped antipodal-10 antipodal-20 \
-        antipodal-30 antipodal-40      # how the generalist's mix is chosen
+        antipodal-40 --out docs/benchmarks/proposal_validation_generalist.json
+        # how the generalist's mix was checked on objects it was not chosen on
 
 Prints the JSON and a one-line summary.
 """

@@ -5,7 +5,8 @@ An entry holds ``visual.obj``, ``collision.obj`` (one ``o hull_<i>`` group per
 convex cell: pybullet loads it as a compound of convex hulls), ``object.urdf``
 and ``meta.json``. Entries are written to a temporary folder and moved into
 place, so a crash never leaves half an entry; a stale entry (other recipe hash,
-unreadable meta, a file whose sha256 differs) is rebuilt with a warning.
+unreadable meta, a file whose sha256 differs, other versions of `MESH_LIBRARIES`) is rebuilt
+with a warning.
 """
 
 from __future__ import annotations
