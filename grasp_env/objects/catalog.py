@@ -255,9 +255,18 @@ def _write_entry(
         dest = root / name
         if dest.exists():  # a directory cannot be replaced in one step: move it aside first
             trash = pathlib.Path(tempfile.mkdtemp(prefix=f".old-{name}-", dir=root))
-            os.replace(dest, trash / name)
+            try:
+                os.replace(dest, trash / name)
+            except FileNotFoundError:  # another process rebuilding it moved it aside first
+                pass
             shutil.rmtree(trash, ignore_errors=True)
-        os.replace(tmp, dest)
+        try:
+            os.replace(tmp, dest)
+        except OSError:
+            # Another process put its entry in place first (dataset workers rebuild the same
+            # stale entries at once): built from the same recipe, it is this one; keep it.
+            if not (dest / "meta.json").is_file():
+                raise
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return _asset_from_meta(dest, meta)

@@ -1,5 +1,6 @@
 import json
 import logging
+import shutil
 
 import numpy as np
 import pytest
@@ -99,6 +100,27 @@ def test_an_entry_built_under_other_mesh_library_versions_is_rebuilt(monkeypatch
         assert get_object("mug_03") == first
     assert "not the installed" in caplog.text  # rebuilt, and the log says why
     assert json.loads(meta_path.read_text())["mesh_libraries"] == other
+
+
+def test_two_processes_rebuilding_one_entry_do_not_collide(monkeypatch):
+    first = build_object("cup_02")
+    folder = first.urdf_path.parent
+    real_replace = catalog.os.replace
+    calls = []
+
+    def racing_replace(src, dst):  # the other process acts just before each of our moves
+        calls.append(dst)
+        if len(calls) == 1:  # it moved the old entry aside before us
+            shutil.rmtree(folder)
+        if len(calls) == 2:  # and put its rebuilt entry in place before us
+            shutil.copytree(src, folder)
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(catalog.os, "replace", racing_replace)
+    again = build_object("cup_02", force=True)
+    assert again == first and len(calls) == 2
+    assert json.loads((folder / "meta.json").read_text())["name"] == "cup_02"
+    assert not [p for p in folder.parent.iterdir() if p.name.startswith(".")]
 
 
 def test_build_all_and_force(_tmp_cache):
