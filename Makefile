@@ -95,7 +95,11 @@ critic-refined: install
 # 52 min, diverse-test 22 min on one worker; the data's 80 min is estimated from full's 42-45 min
 # and 5,198 of diverse's units taking 25.8 min on 2 workers. The shipped generalist.pt is stage 2's best.pt (step 7000), exported with
 # the recipe's export and evaluate lines pointed at runs/generalist-stage2/best.pt: the session
-# stopped before mining. Rerunning this target resumes at the first unfinished step; from a
+# stopped before mining. A later session ran the mining round and the refinement from the
+# shipped weights: CEM over the refined critic held 271 of 302 validation episodes against stage
+# 2's 275 (docs/benchmarks/refinement_validation_*.json), so stage 2's weights stay shipped
+# and this target's last four lines would ship a weaker critic; choose on validation before
+# exporting. Rerunning this target resumes at the first unfinished step; from a
 # clean checkout (no data/ or runs/) that is the data, so the whole recipe runs (about 4 hours
 # on 2 cores). Data made under other mesh libraries than pyproject.toml's pins is a different
 # sample (a few labels of each unit flip): regenerate it after changing them.
