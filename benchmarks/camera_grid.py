@@ -77,6 +77,22 @@ class RealFrames:
         return self.planner.plan(observation_from_rgbd(rgb, depth_mm, intrinsic, cam_to_world))
 
 
+def make_env(name: str, noise: str = "none"):
+    """VRGrasp-v0 seen through the grid's camera ``name``.
+
+    ``noise``: the depth noise of every frame (a name of `grasp_env.depth_noise.NAMED_MODELS`).
+    """
+    import gymnasium as gym
+
+    import grasp_env  # noqa: F401 - registers VRGrasp-v0
+    from grasp_env.camera import CameraConfig
+    from grasp_env.depth_noise import named_depth_noise
+
+    return gym.make(
+        "VRGrasp-v0", camera=CameraConfig(**CAMERAS[name]), depth_noise=named_depth_noise(noise)
+    )
+
+
 def run_camera(
     name: str,
     planner_name: str,
@@ -91,22 +107,16 @@ def run_camera(
     ``real``: through `RealFrames`; ``noise``: the depth noise every frame carries (a name of
     `grasp_env.depth_noise.NAMED_MODELS`).
     """
-    import gymnasium as gym
-
-    import grasp_env  # noqa: F401 - registers VRGrasp-v0
     from agents import planners
     from agents.evaluation import episode_set, run_episodes, summarize
     from critic.views import content_placement
-    from grasp_env.camera import CameraConfig, backproject_depth
-    from grasp_env.depth_noise import named_depth_noise
+    from grasp_env.camera import backproject_depth
 
     planner = planners.build(planner_name, seed=0)
     planner.scorer.aim = aim
     if real:
         planner = RealFrames(planner)
-    env = gym.make(
-        "VRGrasp-v0", camera=CameraConfig(**CAMERAS[name]), depth_noise=named_depth_noise(noise)
-    )
+    env = make_env(name, noise)
     errors: dict[str, list[float]] = {"box_centre": [], "centroid": []}
 
     def placement_errors(_, obs) -> None:  # how far the content aim's estimates are off

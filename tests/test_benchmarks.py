@@ -260,6 +260,15 @@ def test_proposal_ablation_draws_its_validation_sets_from_the_held_out_objects(t
 
 def test_camera_grid_runs_under_depth_noise():
     bench = _script("camera_grid")
+    frames = {}
+    for noise in ("none", "default"):
+        env = bench.make_env("default", noise)
+        try:
+            frames[noise] = env.reset(seed=3, options={"object": "mug_03"})[0]["depth"]
+        finally:
+            env.close()
+    changed = frames["none"] != frames["default"]  # the sensor model reaches the frames
+    assert changed.mean() > 0.5  # axial noise moves (nearly) every reading
     row = bench.run_camera("default", "cem-baseline", "view", 1, False, noise="default")
     assert row["depth_noise"] == "default" and row["episodes"] == 1
     assert sum(row["outcomes"].values()) == 1
