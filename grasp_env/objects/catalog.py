@@ -296,10 +296,9 @@ def _read_valid(folder: pathlib.Path, key: str, value: str) -> tuple[dict | None
         return None, f"unreadable meta.json ({exc})"
     if not isinstance(meta, dict) or meta.get(key) != value:
         return None, f"{key} changed"
-    if meta.get("mesh_libraries") != mesh_library_versions():
-        return None, (
-            f"built with {meta.get('mesh_libraries')}, not the installed {mesh_library_versions()}"
-        )
+    installed = mesh_library_versions()
+    if meta.get("mesh_libraries") != installed:
+        return None, f"built with {meta.get('mesh_libraries')}, not the installed {installed}"
     for f in FILES:
         path = folder / f
         if not path.is_file() or _sha256(path) != meta.get("sha256", {}).get(f):
