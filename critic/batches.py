@@ -9,7 +9,10 @@ outcome network turns into its own per-pose inputs (`critic.models.OutcomeNet.sc
 Training under sensor noise: given a `grasp_env.depth_noise.DepthNoise`, the input views'
 depth is corrupted as a real RGB-D sensor would corrupt it (`apply_depth_noise`) before the
 networks' inputs are built, with draws from the step's generator taken after every other draw
-of the batch (a batch without noise is what it was before noise existed). The packed views are
+of the batch (a batch without noise is what it was before noise existed). With a share below 1
+(``noise_share``), each view is corrupted only if a uniform draw falls below it, so a batch
+mixes clean and noisy views, as a critic that must stay exact on clean frames needs; a share
+of 1 draws nothing more than before shares existed. The packed views are
 64 x 64 (pixel ``(2 i + 1, 2 j + 1)`` of the 128 x 128 render), so pixel-sized effects (edge
 holes, lateral jitter, specks) are twice as coarse in the world as at the camera's own
 resolution. Stage 1's supervision views stay clean.
@@ -62,6 +65,7 @@ def scene_views(
     view_ids: np.ndarray,
     noise: DepthNoise | None = None,
     rng: np.random.Generator | None = None,
+    noise_share: float = 1.0,
 ) -> dict[str, torch.Tensor]:
     """`critic.inputs.view_batch` of packed views (B,) -> the networks' per-view inputs.
 
@@ -71,18 +75,26 @@ def scene_views(
         noise: Corrupt each view's depth with this sensor model first (`apply_depth_noise`,
             the mask kept: the module doc). None: the views as packed.
         rng: The draws of the noise, view after view; needed with `noise`.
+        noise_share: Corrupt each view with this probability, in (0, 1] (the module doc).
 
     Raises:
-        ValueError: For `noise` without `rng`.
+        ValueError: For `noise` without `rng`, or a share outside (0, 1].
     """
     ix = torch.from_numpy(np.asarray(view_ids))
     depth = scenes.depth[ix].float()
     if noise is not None:
         if rng is None:
             raise ValueError("scene_views with noise needs the step's rng")
+        if not 0.0 < noise_share <= 1.0:
+            raise ValueError(f"noise_share must be in (0, 1], got {noise_share!r}")
         projections = scenes.projection_matrix[ix].numpy()
         views = depth.numpy()
-        noisy = [apply_depth_noise(views[b], projections[b], noise, rng) for b in range(len(views))]
+        noisy = [
+            apply_depth_noise(views[b], projections[b], noise, rng)
+            if noise_share == 1.0 or rng.random() < noise_share
+            else views[b]
+            for b in range(len(views))
+        ]
         depth = torch.from_numpy(np.stack(noisy).astype(np.float32))
     return view_batch(
         scenes.rgb[ix],
@@ -140,6 +152,7 @@ def outcome_batch(
     grasp_ids: np.ndarray,
     noise: DepthNoise | None = None,
     rng: np.random.Generator | None = None,
+    noise_share: float = 1.0,
 ) -> dict:
     """Views, poses and labels for scoring grasps (B scenes x G grasps).
 
@@ -149,6 +162,7 @@ def outcome_batch(
         grasp_ids: (B, G) grasps of those scenes.
         noise: Sensor noise on the views' depth (`scene_views`); None for none.
         rng: The noise's draws; needed with `noise`.
+        noise_share: Share of the views corrupted (`scene_views`).
 
     Returns:
         {"views": `scene_views`, "position" (B, G, 3), "rotation" (B, G, 3, 3) world,
@@ -158,7 +172,7 @@ def outcome_batch(
     pose = scenes.grasp_pose[g]
     rotation = torch.from_numpy(pose_rotations(pose[..., 3:].reshape(-1, 4).numpy()))
     return {
-        "views": scene_views(scenes, view_ids, noise, rng),
+        "views": scene_views(scenes, view_ids, noise, rng, noise_share),
         "position": pose[..., :3],
         "rotation": rotation.reshape(*g.shape, 3, 3),
         "success": scenes.grasp_success[g],
@@ -179,6 +193,7 @@ def draw_outcome_batch(
     extra_fraction: float,
     elevations: tuple[float, ...],
     noise: DepthNoise | None = None,
+    noise_share: float = 1.0,
 ) -> dict:
     """One stage-2 training batch: scenes, one view each, grasps drawn from each scene.
 
@@ -193,6 +208,7 @@ def draw_outcome_batch(
         elevations: Elevations (degrees) whose views are used.
         noise: Sensor noise on the views' depth (`scene_views`), drawn after the scenes, views
             and grasps; None for none.
+        noise_share: Share of the views corrupted (`scene_views`).
 
     Returns:
         `outcome_batch` of the drawn scenes and grasps.
@@ -212,4 +228,4 @@ def draw_outcome_batch(
     for b, s in enumerate(scene_ids):
         own = scenes.grasps_of(int(s))
         grasps[b] = rng.choice(own, size=grasps_per_scene, replace=len(own) < grasps_per_scene)
-    return outcome_batch(scenes, views, grasps, noise, rng)
+    return outcome_batch(scenes, views, grasps, noise, rng, noise_share)

@@ -326,6 +326,15 @@ def dataset_rig(manifest: dict) -> dict[str, dict]:
 
 def _resampled(views: dict, keep: np.ndarray, camera: CameraConfig, aim: str) -> dict:
     """The kept views, each resampled into `camera` (`critic.views.to_critic_camera`)."""
+    h, w = camera.height, camera.width
+    if not keep.any():  # a unit that found no demonstration, or no view at these elevations
+        return {
+            "rgb": np.zeros((0, h, w, 3), np.uint8),
+            "depth": np.zeros((0, h, w), np.float32),
+            "mask": np.zeros((0, h, w), np.uint8),
+            "view": np.zeros((0, 16), np.float32),
+            "projection": np.zeros((0, 16), np.float32),
+        }
     out: dict[str, list] = {k: [] for k in ("rgb", "depth", "mask", "view", "projection")}
     for i in np.flatnonzero(keep):
         view = to_critic_camera(
@@ -340,8 +349,8 @@ def _resampled(views: dict, keep: np.ndarray, camera: CameraConfig, aim: str) ->
             aim,
         )
         out["rgb"].append(view["rgb"])
-        out["depth"].append(np.asarray(view["depth"]).reshape(camera.height, camera.width))
-        out["mask"].append(np.asarray(view["mask"]).reshape(camera.height, camera.width))
+        out["depth"].append(np.asarray(view["depth"]).reshape(h, w))
+        out["mask"].append(np.asarray(view["mask"]).reshape(h, w))
         out["view"].append(view["view_matrix"])
         out["projection"].append(view["projection_matrix"])
     return {k: np.stack(v) for k, v in out.items()}

@@ -216,6 +216,10 @@ class OutcomeTrainConfig:
             (`grasp_env.depth_noise.DepthNoise`, drawn anew for every batch:
             `critic.batches`); None (the default) trains on the rendered depth. Validation
             stays on clean views.
+        depth_noise_share: With `depth_noise`, the share of input views it corrupts, in
+            (0, 1]: each view is drawn noisy with this probability (`critic.batches`), so
+            the critic learns noisy frames without forgetting clean ones. 1 (the default)
+            corrupts every view, as before shares existed.
         model: The outcome network.
     """
 
@@ -244,10 +248,15 @@ class OutcomeTrainConfig:
     aim: str = "view"
     model: OutcomeConfig = field(default_factory=OutcomeConfig)
     depth_noise: DepthNoise | None = None
+    depth_noise_share: float = 1.0
 
     def __post_init__(self) -> None:
         _normalized_data(self)
         _check_noise(self)
+        share = self.depth_noise_share
+        if isinstance(share, bool) or not isinstance(share, (int, float)) or not 0 < share <= 1:
+            raise ValueError(f"depth_noise_share must be in (0, 1], got {share!r}")
+        object.__setattr__(self, "depth_noise_share", float(share))
         if not 0.0 < self.extra_fraction < 1.0:
             raise ValueError(f"extra_fraction must be in (0, 1), got {self.extra_fraction!r}")
         if self.shape_checkpoint is not None and not self.model.reads_shape:
@@ -389,6 +398,7 @@ class _OutcomeStage:
             c.extra_fraction,
             c.elevations,
             c.depth_noise,
+            c.depth_noise_share,
         )
         return outcome_loss(net, batch, self.weights)
 

@@ -84,6 +84,33 @@ def _dataset_generate(args: argparse.Namespace) -> int:
     return 0 if result["complete"] else 1
 
 
+def _dataset_reshoot(args: argparse.Namespace) -> int:
+    from grasp_env.camera import CameraRanges
+    from grasp_env.dataset.runner import reshoot_dataset
+
+    ranges = CameraRanges(
+        distance=tuple(args.distance),
+        fov_deg=tuple(args.fov),
+        target_height=tuple(args.target_height),
+        aim_offset=args.aim_offset,
+    )
+    result = reshoot_dataset(
+        args.source,
+        args.out,
+        ranges,
+        views_seed=args.views_seed,
+        workers=args.workers,
+        progress=not args.quiet,
+    )
+    totals = result["totals"]
+    print(
+        f"{args.out}: {totals['n_views']} views of {totals['n_scenes']} scenes rendered anew "
+        f"({result['generated']} units now), {totals['n_grasps']} grasps kept; "
+        f"digest {result['digest']}"
+    )
+    return 0
+
+
 def _dataset_verify(args: argparse.Namespace) -> int:
     from grasp_env.dataset.verify import verify_dataset
 
@@ -124,6 +151,47 @@ def _add_dataset(sub) -> None:
     gen.add_argument("--seed", type=int, default=None, help="master seed (default: preset's)")
     gen.add_argument("--quiet", action="store_true", help="no progress bar")
     gen.set_defaults(func=_dataset_generate)
+    reshoot = dataset.add_parser(
+        "reshoot",
+        help="render a finished dataset's scenes anew under random cameras (labels kept, "
+        "no physics: minutes, not hours)",
+    )
+    reshoot.add_argument("source", help="a complete dataset folder")
+    reshoot.add_argument("--out", required=True, help="output folder (resumed if it exists)")
+    reshoot.add_argument(
+        "--distance",
+        type=float,
+        nargs=2,
+        default=(0.3, 1.0),
+        metavar=("LOW", "HIGH"),
+        help="eye-to-aim distance range, metres (default 0.3 1.0)",
+    )
+    reshoot.add_argument(
+        "--fov",
+        type=float,
+        nargs=2,
+        default=(30.0, 80.0),
+        metavar=("LOW", "HIGH"),
+        help="vertical field of view range, degrees (default 30 80)",
+    )
+    reshoot.add_argument(
+        "--target-height",
+        type=float,
+        nargs=2,
+        default=(0.05, 0.15),
+        metavar=("LOW", "HIGH"),
+        help="aim height above the placement point, metres (default 0.05 0.15)",
+    )
+    reshoot.add_argument(
+        "--aim-offset",
+        type=float,
+        default=0.0,
+        help="the aim also moves up to this far off the placement point in x and y, metres",
+    )
+    reshoot.add_argument("--views-seed", type=int, default=0, help="seed of the new views")
+    reshoot.add_argument("--workers", type=int, default=1, help="parallel processes")
+    reshoot.add_argument("--quiet", action="store_true", help="no progress bar")
+    reshoot.set_defaults(func=_dataset_reshoot)
     verify = dataset.add_parser("verify", help="check every shard against the manifest")
     verify.add_argument("dir")
     verify.set_defaults(func=_dataset_verify)

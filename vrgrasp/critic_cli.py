@@ -76,7 +76,8 @@ def _train_outcome(args: argparse.Namespace) -> int:
     from critic.models import OutcomeConfig
     from critic.train import OutcomeTrainConfig, train_outcome
 
-    kw = _overrides(args, (*_TRAIN_KEYS, "grasps_per_scene", "init", "extra_fraction", "val_every"))
+    keys = ("grasps_per_scene", "init", "extra_fraction", "val_every", "depth_noise_share")
+    kw = _overrides(args, (*_TRAIN_KEYS, *keys))
     kw.update(
         shape_checkpoint=args.shape,
         fine_tune=args.fine_tune,
@@ -225,6 +226,12 @@ def add_critic(sub) -> None:
         "--extra-fraction", type=float, default=None, help="share of each batch from them"
     )
     outcome.add_argument("--val-every", type=int, default=None, help="steps between validations")
+    outcome.add_argument(
+        "--depth-noise-share",
+        type=float,
+        default=None,
+        help="with --depth-noise, the share of input views it corrupts, in (0, 1] (default 1)",
+    )
     outcome.set_defaults(func=_train_outcome)
 
     evaluate = critic.add_parser("evaluate", help="Tables I/II, shape IoU, plots into docs/")

@@ -35,14 +35,14 @@ from grasp_env.camera import (
 from grasp_env.dataset.augment import perturb_demo
 from grasp_env.dataset.demonstrator import NoCandidatesError, StyleCandidates, style_candidates
 from grasp_env.dataset.presets import DatasetPreset
-from grasp_env.dataset.units import WorkUnit, scene_rng, unit_rng
+from grasp_env.dataset.units import WorkUnit, scene_rng, unit_rng, views_rng
 from grasp_env.grasps import transform_grasps
 from grasp_env.objects import get_object, load_mesh
 from grasp_env.outcomes import OUTCOMES
 from grasp_env.planning import depth_variants, lift_off_table
 from grasp_env.sim import World
 
-__all__ = ["run_unit", "UnitData", "NO_SCALE"]
+__all__ = ["run_unit", "reshoot_unit", "UnitData", "NO_SCALE"]
 
 NO_SCALE = 255  # perturb_scale of the demonstration grasp itself
 _OUTCOME_INDEX = {name: i for i, name in enumerate(OUTCOMES)}
@@ -194,6 +194,27 @@ def _label_test(world, demo_pose, demo_result, rng, preset, scene) -> _Grasps | 
     return out
 
 
+def _render_view(world: World, camera: CameraConfig, aim: np.ndarray, elevation, azimuth):
+    """One view of the world as it stands: (rgb, depth, mask, view, proj, elevation, azimuth)."""
+    viewpoint = make_viewpoint(aim, camera, elevation, azimuth)
+    view, proj = camera_matrices(viewpoint, camera)
+    render_proj = render_projection_matrix(proj, camera.width, camera.height, camera.renderer)
+    rgb, zbuffer, seg = world.render(
+        view, render_proj, camera.width, camera.height, camera.renderer
+    )
+    depth = linearize_depth(zbuffer, camera.near, camera.far)
+    mask = segmentation_mask(seg, world.object_id)[..., 0]
+    return rgb, depth, mask, view, proj, elevation, azimuth
+
+
+def _view_camera(rng, preset, camera: CameraConfig, placement: np.ndarray):
+    """The camera and aim point of one view: the preset's, or drawn from its camera ranges."""
+    if preset.camera_ranges is None:
+        return camera, placement
+    camera, _, _, shift = preset.camera_ranges.draw(rng, preset.camera)
+    return camera, placement + np.array([shift[0], shift[1], 0.0])
+
+
 def _render_views(world: World, placement: np.ndarray, rng, preset, camera: CameraConfig):
     """Views at every elevation, `views_per_elevation` stratified random azimuths each.
 
@@ -208,21 +229,8 @@ def _render_views(world: World, placement: np.ndarray, rng, preset, camera: Came
         offset = rng.uniform(0.0, 360.0 / vpe)
         for k in range(vpe):
             azimuth = (offset + k * 360.0 / vpe) % 360.0
-            aim = placement
-            if preset.camera_ranges is not None:
-                camera, _, _, shift = preset.camera_ranges.draw(rng, preset.camera)
-                aim = placement + np.array([shift[0], shift[1], 0.0])
-            viewpoint = make_viewpoint(aim, camera, elevation, azimuth)
-            view, proj = camera_matrices(viewpoint, camera)
-            render_proj = render_projection_matrix(
-                proj, camera.width, camera.height, camera.renderer
-            )
-            rgb, zbuffer, seg = world.render(
-                view, render_proj, camera.width, camera.height, camera.renderer
-            )
-            depth = linearize_depth(zbuffer, camera.near, camera.far)
-            mask = segmentation_mask(seg, world.object_id)[..., 0]
-            rows.append((rgb, depth, mask, view, proj, elevation, azimuth))
+            view_camera, aim = _view_camera(rng, preset, camera, placement)
+            rows.append(_render_view(world, view_camera, aim, elevation, azimuth))
     return rows
 
 
@@ -299,6 +307,51 @@ def run_unit(preset: DatasetPreset, unit: WorkUnit, master_seed: int) -> UnitDat
         world.close()
     info = {"scene_attempts": attempt, "skipped": skipped, "style_fallback": cands.fallback}
     return UnitData(_view_arrays(views, camera), _scene_arrays(scenes), grasps.arrays(), info)
+
+
+def reshoot_unit(preset: DatasetPreset, unit: WorkUnit, source: dict, views_seed: int) -> UnitData:
+    """Render a finished unit's scenes anew under the preset's camera, keeping every label.
+
+    No physics runs: each scene's object is placed at its recorded settled pose (the gripper
+    parked, as when the source rendered it) and every source view is rendered again at its
+    own elevation and azimuth, with a camera drawn from ``preset.camera_ranges`` (as
+    `run_unit` draws one) or, without ranges, the preset's camera. The grasps and scenes are
+    the source's, unchanged; the views' randomness comes from `views_rng`.
+
+    Args:
+        preset: The source's preset with the new camera ranges.
+        unit: The work unit.
+        source: The source shard (`grasp_env.dataset.storage.load_shard`).
+        views_seed: Seed of the new views.
+
+    Returns:
+        The unit's arrays (deterministic in the arguments).
+    """
+    scenes, old = source["scenes"], source["views"]
+    info = {**source["attrs"].get("info", {}), "reshot_from": source["attrs"]["content_digest"]}
+    rows = []
+    if len(old["scene"]):
+        urdf = str(get_object(unit.object).urdf_path)
+        world = World(preset.protocol, preset.gripper)
+        try:
+            world.gripper.park()
+            for s in range(len(scenes["object_pose"])):
+                pose, placement = scenes["object_pose"][s], scenes["placement"][s]
+                world.load_object(urdf, tuple(pose[:3]), tuple(pose[3:]))
+                rng = views_rng(views_seed, unit.unit_id, s)
+                for v in np.flatnonzero(old["scene"] == s):
+                    camera, aim = _view_camera(rng, preset, preset.camera, placement)
+                    row = _render_view(
+                        world,
+                        camera,
+                        aim,
+                        float(old["elevation_deg"][v]),
+                        float(old["azimuth_deg"][v]),
+                    )
+                    rows.append((s, *row))
+        finally:
+            world.close()
+    return UnitData(_view_arrays(rows, preset.camera), scenes, source["grasps"], info)
 
 
 def _view_arrays(views: list, camera: CameraConfig) -> dict[str, np.ndarray]:

@@ -23,10 +23,11 @@ import pathlib
 import tempfile
 import time
 from collections.abc import Iterator
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 from tqdm import tqdm
 
+from grasp_env.camera import CameraRanges
 from grasp_env.dataset.presets import DatasetPreset, load_preset
 from grasp_env.dataset.storage import (
     FORMAT_VERSION,
@@ -47,7 +48,14 @@ from grasp_env.files import write_bytes_atomic
 from grasp_env.gripper import GripperConfig
 from grasp_env.validation import positive_int
 
-__all__ = ["generate_dataset", "preset_digest", "BACKENDS", "MANIFEST_DUTY"]
+__all__ = [
+    "BACKENDS",
+    "MANIFEST_DUTY",
+    "generate_dataset",
+    "preset_digest",
+    "reshoot_dataset",
+    "reshoot_digest",
+]
 
 logger = logging.getLogger(__name__)
 BACKENDS: tuple[str, ...] = ("local", "ray")
@@ -82,7 +90,18 @@ def preset_digest(preset: DatasetPreset) -> str:
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
-def _unit_attrs(preset: DatasetPreset, unit: WorkUnit) -> dict:
+def reshoot_digest(preset: DatasetPreset, source_digest: str, views_seed: int) -> str:
+    """The digest a reshoot records in place of `preset_digest`.
+
+    It is over the preset (with its new camera ranges), the source dataset's digest and the
+    views' seed, so a reshoot never resumes into a generated dataset's folder, nor into one of
+    another source or seed.
+    """
+    spec = {"preset": preset_digest(preset), "source": source_digest, "views_seed": views_seed}
+    return hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()
+
+
+def _unit_attrs(preset: DatasetPreset, unit: WorkUnit, digest: str) -> dict:
     return {
         "unit_id": unit.unit_id,
         "object": unit.object,
@@ -91,39 +110,57 @@ def _unit_attrs(preset: DatasetPreset, unit: WorkUnit) -> dict:
         "style": unit.style,
         "master_seed": preset.master_seed,
         "preset": preset.name,
-        "preset_digest": preset_digest(preset),
+        "preset_digest": digest,
     }
 
 
-def _make_shard(preset_dict: dict, unit: WorkUnit, path: str) -> tuple[dict, float]:
-    """Run a unit and write its shard at `path`; returns (attrs, seconds)."""
-    from grasp_env.dataset.generate import run_unit  # the simulator, only in workers
+def _make_shard(
+    preset_dict: dict, unit: WorkUnit, path: str, digest: str, reshoot: tuple | None = None
+) -> tuple[dict, float]:
+    """Run a unit and write its shard at `path`; returns (attrs, seconds).
+
+    Given ``reshoot = (source shard, views seed)``, the finished unit is rendered anew instead.
+    """
+    from grasp_env.dataset.generate import reshoot_unit, run_unit  # the simulator, in workers
 
     start = time.perf_counter()
     preset = DatasetPreset.from_dict(preset_dict)
-    data = run_unit(preset, unit, preset.master_seed)
+    if reshoot is None:
+        data = run_unit(preset, unit, preset.master_seed)
+    else:
+        data = reshoot_unit(preset, unit, load_shard(reshoot[0]), reshoot[1])
     groups = {"grasps": data.grasps, "scenes": data.scenes, "views": data.views}
-    attrs = write_shard(path, groups, {**_unit_attrs(preset, unit), "info": data.info})
+    attrs = write_shard(path, groups, {**_unit_attrs(preset, unit, digest), "info": data.info})
     return attrs, time.perf_counter() - start
 
 
 def _local_task(task: tuple) -> tuple[int, dict, float]:
-    preset_dict, unit, path = task
-    attrs, seconds = _make_shard(preset_dict, unit, path)
+    preset_dict, unit, path, digest, reshoot = task
+    attrs, seconds = _make_shard(preset_dict, unit, path, digest, reshoot)
     return unit.unit_id, attrs, seconds
 
 
 def _shard_bytes(preset_dict: dict, unit: WorkUnit) -> tuple[bytes, float]:
     with tempfile.TemporaryDirectory(prefix="vrgrasp-unit-") as tmp:
         path = os.path.join(tmp, "shard.h5")
-        _, seconds = _make_shard(preset_dict, unit, path)
+        digest = preset_digest(DatasetPreset.from_dict(preset_dict))
+        _, seconds = _make_shard(preset_dict, unit, path, digest)
         return pathlib.Path(path).read_bytes(), seconds
 
 
 def _run_local(
-    preset: DatasetPreset, todo: list[WorkUnit], shards: pathlib.Path, workers: int
+    preset: DatasetPreset,
+    todo: list[WorkUnit],
+    shards: pathlib.Path,
+    workers: int,
+    digest: str,
+    source: pathlib.Path | None = None,
+    views_seed: int = 0,
 ) -> Iterator[tuple[int, float]]:
-    tasks = [(preset.to_dict(), u, str(shards / shard_name(u))) for u in todo]
+    def reshoot(unit: WorkUnit) -> tuple | None:
+        return None if source is None else (str(source / shard_name(unit)), views_seed)
+
+    tasks = [(preset.to_dict(), u, str(shards / shard_name(u)), digest, reshoot(u)) for u in todo]
     if workers == 1:
         for task in tasks:
             unit_id, _, seconds = _local_task(task)
@@ -177,11 +214,10 @@ def _entry(root: pathlib.Path, path: pathlib.Path, attrs: dict) -> dict:
 
 
 def _accept_existing(
-    root: pathlib.Path, preset: DatasetPreset, units: list[WorkUnit], old: dict
+    root: pathlib.Path, digest: str, units: list[WorkUnit], old: dict
 ) -> dict[int, dict]:
     """Entries of the shards already on disk that are complete and valid (others deleted)."""
     entries = {}
-    digest = preset_digest(preset)
     for unit in units:
         path = root / "shards" / shard_name(unit)
         if not path.exists():
@@ -205,7 +241,13 @@ def _accept_existing(
     return entries
 
 
-def _manifest(preset: DatasetPreset, units: list[WorkUnit], entries: dict[int, dict]) -> dict:
+def _manifest(
+    preset: DatasetPreset,
+    units: list[WorkUnit],
+    entries: dict[int, dict],
+    digest: str,
+    views_from: dict | None = None,
+) -> dict:
     totals = {
         key: sum(e[key] for e in entries.values())
         for key in ("n_grasps", "n_scenes", "n_views", "n_success")
@@ -214,7 +256,7 @@ def _manifest(preset: DatasetPreset, units: list[WorkUnit], entries: dict[int, d
         "format_version": FORMAT_VERSION,
         "generator_version": GENERATOR_VERSION,
         "preset": preset.to_dict(),
-        "preset_digest": preset_digest(preset),
+        "preset_digest": digest,
         "gripper": preset.gripper.to_dict(),
         "camera": preset.camera.to_dict(),
         "master_seed": preset.master_seed,
@@ -226,6 +268,8 @@ def _manifest(preset: DatasetPreset, units: list[WorkUnit], entries: dict[int, d
     }
     if preset.camera_ranges is not None:  # recorded only where there are any, as new data
         manifest["camera_ranges"] = preset.camera_ranges.to_dict()
+    if views_from is not None:  # a reshoot (`reshoot_dataset`): its source and views' seed
+        manifest["views_from"] = views_from
     return manifest
 
 
@@ -265,25 +309,66 @@ def generate_dataset(
     preset = load_preset(preset)
     if seed is not None:
         preset = replace(preset, master_seed=int(seed))
-    root = pathlib.Path(out)
+    return _drive(
+        preset,
+        pathlib.Path(out),
+        _Run(
+            preset_digest(preset),
+            "another preset or seed; choose another --out or the same preset and seed to resume",
+        ),
+        workers,
+        backend,
+        address,
+        progress,
+        unit_ids,
+    )
+
+
+@dataclass(frozen=True)
+class _Run:
+    """What makes a run's folder its own: its digest, and, for a reshoot, its source."""
+
+    digest: str
+    mismatch: str
+    source: pathlib.Path | None = None
+    views_seed: int = 0
+    views_from: dict | None = None
+
+
+def _drive(
+    preset: DatasetPreset,
+    root: pathlib.Path,
+    run: _Run,
+    workers: int,
+    backend: str,
+    address: str | None,
+    progress: bool,
+    unit_ids: list[int] | None,
+) -> dict:
+    """Resume or start the run in `root`.
+
+    Accepts the finished shards, runs the rest and keeps the manifest current; returns it,
+    plus ``"generated"`` and ``"unit_seconds"``.
+    """
     shards = root / "shards"
     shards.mkdir(parents=True, exist_ok=True)
     old: dict = {}
     if (root / MANIFEST).exists():
         manifest = read_manifest(root)
-        if manifest.get("preset_digest") != preset_digest(preset):
-            raise ValueError(
-                f"{root} holds a dataset of another preset or seed; choose another "
-                "--out or the same preset and seed to resume"
-            )
+        if manifest.get("preset_digest") != run.digest:
+            raise ValueError(f"{root} holds a dataset of {run.mismatch}")
         old = manifest.get("units", {})
     for folder in (root, shards):
         for leftover in folder.glob(f".*{TMP_MARK}*"):
             with contextlib.suppress(FileNotFoundError):
                 leftover.unlink()
     units = plan_units(preset)
-    entries = _accept_existing(root, preset, units, old)
-    write_json_atomic(root / MANIFEST, _manifest(preset, units, entries))
+
+    def manifest_now() -> dict:
+        return _manifest(preset, units, entries, run.digest, run.views_from)
+
+    entries = _accept_existing(root, run.digest, units, old)
+    write_json_atomic(root / MANIFEST, manifest_now())
     wanted = set(range(len(units)) if unit_ids is None else unit_ids)
     if not wanted <= set(range(len(units))):
         raise ValueError(f"unit_ids must be in [0, {len(units)}), got {sorted(wanted)}")
@@ -300,13 +385,15 @@ def generate_dataset(
     bar = tqdm(
         total=sum(expected_grasps(preset, u) for u in todo),
         unit="grasp",
-        desc=f"dataset {preset.name}",
+        desc=f"dataset {preset.name}" + (" (reshoot)" if run.source else ""),
         disable=not progress,
         smoothing=0.1,
     )
     try:
         if backend == "local":
-            stream = _run_local(preset, todo, shards, workers)
+            stream = _run_local(
+                preset, todo, shards, workers, run.digest, run.source, run.views_seed
+            )
         else:
             stream = _run_ray(preset, todo, shards, workers, address)
         written, cost = time.perf_counter(), 0.0  # when the last write ended, what it took
@@ -316,15 +403,82 @@ def generate_dataset(
             seconds[unit_id] = took
             start = time.perf_counter()
             if start - written >= cost / MANIFEST_DUTY:
-                write_json_atomic(root / MANIFEST, _manifest(preset, units, entries))
+                write_json_atomic(root / MANIFEST, manifest_now())
                 written = time.perf_counter()
                 cost = written - start
             bar.update(expected_grasps(preset, by_id[unit_id]))
             bar.set_postfix(units=f"{len(entries)}/{len(units)}")
     finally:
         bar.close()
-    result = _manifest(preset, units, entries)
+    result = manifest_now()
     if seconds:
         write_json_atomic(root / MANIFEST, result)
     result.update(generated=len(seconds), unit_seconds=seconds)
     return result
+
+
+def reshoot_dataset(
+    source: str | os.PathLike,
+    out: str | os.PathLike,
+    camera_ranges: CameraRanges | None = None,
+    views_seed: int = 0,
+    workers: int = 1,
+    progress: bool = True,
+) -> dict:
+    """Render a finished dataset's scenes anew under random cameras, keeping every label.
+
+    Labels cost physics (minutes per unit); views cost a render (milliseconds). A reshoot
+    copies the source's grasps and scenes and renders each of its views again at the view's
+    own elevation and azimuth, with a distance, field of view, aim height and aim offset drawn
+    from `camera_ranges` (`grasp_env.dataset.generate.reshoot_unit`): a camera-randomized
+    dataset in minutes, for training a critic under camera variation. Its manifest is a
+    dataset's like any other (its preset carries the ranges, so `critic.data.pack_scenes`
+    resamples its views into the critic's camera) plus ``views_from``: the source's digest and
+    the views' seed. It resumes as `generate_dataset` does, on local processes.
+
+    Args:
+        source: A complete dataset folder.
+        out: Output folder (created); an unfinished reshoot of the same source, ranges and
+            seed there is resumed.
+        camera_ranges: The ranges; None takes `grasp_env.camera.CameraRanges()` (distance
+            0.3-1.0 m, fov 30-80 degrees, aim height 0.05-0.15 m). Their elevation and azimuth
+            ranges are not used: every view keeps its source's.
+        views_seed: Seed of the new views (the same seed gives the same bytes).
+        workers: Local processes.
+        progress: Show a progress bar with an ETA.
+
+    Returns:
+        The manifest, plus ``"generated"`` (units rendered now) and ``"unit_seconds"``.
+
+    Raises:
+        ValueError: for bad arguments, an incomplete source, a source that is itself a
+            reshoot, or a folder holding a different dataset.
+        grasp_env.dataset.CorruptShardError: naming a source shard that fails its checks.
+    """
+    workers = positive_int("workers", workers)
+    if isinstance(views_seed, bool) or not isinstance(views_seed, int) or views_seed < 0:
+        raise ValueError(f"views_seed must be an integer >= 0, got {views_seed!r}")
+    ranges = CameraRanges() if camera_ranges is None else camera_ranges
+    if not isinstance(ranges, CameraRanges):
+        raise ValueError(
+            f"camera_ranges must be a grasp_env.camera.CameraRanges or None, got "
+            f"{type(ranges).__name__}"
+        )
+    source = pathlib.Path(source)
+    manifest = read_manifest(source)
+    if not manifest.get("complete"):
+        raise ValueError(f"{source} is incomplete: finish it (vrgrasp dataset generate resumes)")
+    if "views_from" in manifest:
+        raise ValueError(f"{source} is itself a reshoot: reshoot its source instead")
+    if pathlib.Path(out).resolve() == source.resolve():
+        raise ValueError("out must be another folder than source")
+    preset = replace(DatasetPreset.from_dict(manifest["preset"]), camera_ranges=ranges)
+    views_from = {"digest": manifest["digest"], "views_seed": views_seed}
+    run = _Run(
+        reshoot_digest(preset, manifest["digest"], views_seed),
+        "another source, camera ranges or views seed; choose another out to reshoot anew",
+        source / "shards",
+        views_seed,
+        views_from,
+    )
+    return _drive(preset, pathlib.Path(out), run, workers, "local", None, progress, None)

@@ -28,6 +28,7 @@ __all__ = [
     "shard_name",
     "split_selection",
     "unit_rng",
+    "views_rng",
 ]
 
 EVALUATION_SPLITS: tuple[str, ...] = ("test", "diverse-test", "eval-only")
@@ -128,6 +129,15 @@ def unit_rng(master_seed: int, unit_id: int) -> np.random.Generator:
 def scene_rng(master_seed: int, unit_id: int, attempt: int) -> np.random.Generator:
     """The generator of a unit's scene attempt ``attempt`` (0, 1, ...)."""
     seq = np.random.SeedSequence([int(master_seed), int(unit_id), 1 + int(attempt)])
+    return np.random.default_rng(seq)
+
+
+def views_rng(views_seed: int, unit_id: int, scene: int) -> np.random.Generator:
+    """The generator of the views a reshoot renders of a unit's scene ``scene`` (0, 1, ...).
+
+    Its own stream (spawn key 1): it never repeats a `unit_rng` or `scene_rng` stream.
+    """
+    seq = np.random.SeedSequence([int(views_seed), int(unit_id), int(scene)], spawn_key=(1,))
     return np.random.default_rng(seq)
 
 

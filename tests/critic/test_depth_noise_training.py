@@ -90,3 +90,24 @@ def test_a_noisy_run_trains_and_records_its_noise(critic_dataset, tmp_path):
     T.train_outcome(elsewhere, progress=False)
     clean_model = T.load_checkpoint(tmp_path / "clean" / T.CHECKPOINT_NAME)["model"]
     assert any(not torch.equal(clean_model[k], v) for k, v in ckpt["model"].items())
+
+
+def test_a_noise_share_corrupts_some_views_and_keeps_the_rest_clean(train_scenes):
+    pool = B.usable_scenes(train_scenes, ELEVATIONS)
+    views = np.repeat(pool[:4], 10)  # 40 views of 4 scenes
+    clean = B.scene_views(train_scenes, views)["image"][:, 3]
+    rng = np.random.default_rng(5)
+    half = B.scene_views(train_scenes, views, DepthNoise(), rng, noise_share=0.5)["image"][:, 3]
+    moved = np.array([not torch.equal(half[b], clean[b]) for b in range(len(views))])
+    assert 10 <= moved.sum() <= 30  # about half of the 40, each view drawn on its own
+    every = B.scene_views(train_scenes, views, DepthNoise(), np.random.default_rng(5))["image"]
+    ones = B.scene_views(
+        train_scenes, views, DepthNoise(), np.random.default_rng(5), noise_share=1.0
+    )["image"]
+    assert torch.equal(every, ones)  # a share of 1 draws exactly what no share drew
+    with pytest.raises(ValueError, match="noise_share must be in"):
+        B.scene_views(train_scenes, views, DepthNoise(), rng, noise_share=0.0)
+    with pytest.raises(ValueError, match="depth_noise_share must be in"):
+        T.OutcomeTrainConfig(depth_noise=DepthNoise(), depth_noise_share=1.5)
+    config = T.OutcomeTrainConfig(depth_noise=DepthNoise(), depth_noise_share=0.5)
+    assert config_to_dict(config)["depth_noise_share"] == 0.5

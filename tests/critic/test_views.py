@@ -3,6 +3,7 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch
 
 from critic.views import to_critic_camera, virtual_camera
 from grasp_env.camera import CameraConfig
@@ -116,3 +117,23 @@ def test_a_dataset_under_camera_ranges_packs_into_the_critics_camera(tmp_path):
     assert (scenes.mask.flatten(1).sum(1) > 10).all()  # every view still shows the object
     with pytest.raises(ValueError, match="aim must be one of"):
         pack_scenes(tmp_path / "ds", "train", progress=False, aim="centre")
+
+
+def test_a_reshoot_packs_with_its_labels_and_the_views_resampled(critic_dataset, tmp_path):
+    from critic.data import _resampled, pack_scenes
+    from grasp_env.camera import CameraConfig, CameraRanges
+    from grasp_env.dataset.runner import reshoot_dataset
+
+    ranges = CameraRanges(distance=(0.35, 0.9), fov_deg=(35.0, 75.0))
+    reshoot_dataset(critic_dataset, tmp_path / "cams", ranges, progress=False)
+    source = pack_scenes(critic_dataset, "train", cache=False, progress=False)
+    cams = pack_scenes(tmp_path / "cams", "train", cache=False, progress=False)
+    for key in ("grasp_pose", "grasp_success", "grasp_scene", "scene_pose", "view_scene"):
+        assert torch.equal(getattr(cams, key), getattr(source, key)), key
+    assert cams.rgb.shape == source.rgb.shape  # resampled into the critic's own camera
+    assert not torch.equal(cams.depth, source.depth)
+    assert (cams.mask.flatten(1).sum(1) > 10).all()
+    # A unit without views (no demonstration found) resamples to nothing, not to an error.
+    empty = {"view_matrix": np.zeros((0, 16), np.float32)}
+    none = _resampled(empty, np.zeros(0, bool), CameraConfig(), "view")
+    assert none["rgb"].shape == (0, 128, 128, 3) and none["view"].shape == (0, 16)
