@@ -26,6 +26,9 @@ plane), so a row measures the whole real-camera path against the renderer's own 
 (`grasp_env.depth_noise.DepthNoise()`, RealSense-like, or `DepthNoise.giga()`): VRGrasp-v0's
 ``depth_noise`` argument, seeded by the episode, so every planner sees the same noisy frames.
 
+``--objects validation`` (or ``diverse-validation``) runs the grid on objects held out of every
+critic's training instead of the novel ones, so critics are chosen without the benchmark's set.
+
 Prints the JSON and a one-line summary.
 """
 
@@ -37,6 +40,7 @@ import time
 
 import numpy as np
 from _report import emit  # benchmarks/ is the script's folder, first on sys.path
+from proposal_ablation import set_objects
 
 CAMERAS: dict[str, dict] = {
     "default": {},
@@ -51,6 +55,10 @@ CAMERAS: dict[str, dict] = {
     "640x480": {"width": 640, "height": 480},
 }
 """The issue's grid: one change from the default camera each."""
+GRID_SETS: tuple[str, ...] = ("novel", "validation", "diverse-validation")
+"""Object sets a grid runs on (`proposal_ablation.set_objects`): the 21 novel tableware objects,
+or the 7 tableware and 67 diverse validation objects, held out of every critic's training, to
+choose between critics without looking at the novel set."""
 
 
 class RealFrames:
@@ -101,11 +109,13 @@ def run_camera(
     progress: bool,
     real: bool = False,
     noise: str = "none",
+    objects: str = "novel",
 ) -> dict:
     """Success of one planner through one camera of the grid.
 
     ``real``: through `RealFrames`; ``noise``: the depth noise every frame carries (a name of
-    `grasp_env.depth_noise.NAMED_MODELS`).
+    `grasp_env.depth_noise.NAMED_MODELS`); ``objects``: the episodes' object set (a name of
+    `GRID_SETS`).
     """
     from agents import planners
     from agents.evaluation import episode_set, run_episodes, summarize
@@ -132,7 +142,7 @@ def run_camera(
         results = run_episodes(
             env,
             planner,
-            episode_set("test", episodes, seed=0),
+            episode_set(set_objects(objects), episodes, seed=0),
             progress,
             desc=f"{name} {aim}",
             after_step=placement_errors if aim == "content" else None,
@@ -145,6 +155,7 @@ def run_camera(
         "aim": aim,
         "real_frames": real,
         "depth_noise": noise,
+        "objects": objects,
         "episodes": summary["episodes"],
         "success": summary["success"],
         "ci95": summary["ci95"],
@@ -183,6 +194,13 @@ def main(argv: list[str] | None = None) -> int:
         help="corrupt every frame's depth with a sensor model (grasp_env.depth_noise): default "
         "(RealSense-like) or giga; default: none",
     )
+    parser.add_argument(
+        "--objects",
+        choices=GRID_SETS,
+        default="novel",
+        help="the episodes' objects: the 21 novel ones (default) or a validation set, to "
+        "choose between critics without the novel set",
+    )
     args = parser.parse_args(argv)
 
     import torch
@@ -193,7 +211,14 @@ def main(argv: list[str] | None = None) -> int:
         for name in args.cameras:
             for real in (False, True) if args.real_frames else (False,):
                 row = run_camera(
-                    name, args.planner, aim, args.episodes, not args.quiet, real, args.depth_noise
+                    name,
+                    args.planner,
+                    aim,
+                    args.episodes,
+                    not args.quiet,
+                    real,
+                    args.depth_noise,
+                    args.objects,
                 )
                 key = f"{name}/{aim}" + ("/real-frames" if real else "")
                 key += "" if args.depth_noise == "none" else f"/noise-{args.depth_noise}"
@@ -208,11 +233,12 @@ def main(argv: list[str] | None = None) -> int:
         "planner": args.planner,
         "episodes_per_camera": args.episodes,
         "depth_noise": args.depth_noise,
+        "objects": args.objects,
         "cameras": rows,
     }
     emit(report, args.out)
     line = ", ".join(f"{k} {v['success']:.1%}" for k, v in rows.items())
-    print(f"camera_grid ({args.planner}, {args.episodes} novel episodes each): {line}")
+    print(f"camera_grid ({args.planner}, {args.episodes} {args.objects} episodes each): {line}")
     return 0
 
 

@@ -73,8 +73,8 @@ def score_scenes(
 
     Returns:
         Flat arrays, one row per (view, grasp): "probability", "success", "elevation",
-        "category" (index into `critic.data.ALL_CATEGORIES`), "scene", "grasp", "perturb_m",
-        "perturb_deg".
+        "category" (index into `critic.data.ALL_CATEGORIES`), "scene", "view", "grasp",
+        "perturb_m", "perturb_deg".
     """
     ids = np.arange(scenes.n_scenes) if scene_ids is None else np.asarray(scene_ids)
     views = np.concatenate([scenes.views_of(int(s), elevations) for s in ids])
@@ -107,6 +107,7 @@ def score_scenes(
         "elevation": scenes.view_elevation.numpy()[view],
         "category": category[scene],
         "scene": scene,
+        "view": view,
         "grasp": grasp,
         "perturb_m": scenes.grasp_perturb_m.numpy()[grasp],
         "perturb_deg": scenes.grasp_perturb_deg.numpy()[grasp],

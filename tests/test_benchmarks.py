@@ -5,6 +5,7 @@ import json
 import pathlib
 import sys
 
+import numpy as np
 import pytest
 
 BENCHMARKS = pathlib.Path(__file__).resolve().parents[1] / "benchmarks"
@@ -272,3 +273,42 @@ def test_camera_grid_runs_under_depth_noise():
     row = bench.run_camera("default", "cem-baseline", "view", 1, False, noise="default")
     assert row["depth_noise"] == "default" and row["episodes"] == 1
     assert sum(row["outcomes"].values()) == 1
+
+
+def test_camera_grid_runs_on_the_validation_objects():
+    from grasp_env.objects import VALIDATION_OBJECTS
+
+    bench = _script("camera_grid")
+    assert bench.set_objects("validation") == list(VALIDATION_OBJECTS)
+    row = bench.run_camera("fov-60", "cem-baseline", "view", 2, False, objects="validation")
+    assert row["objects"] == "validation" and row["episodes"] == 2
+    assert set(row["by_category"]) <= {
+        "bottle",
+        "bowl",
+        "cup",
+        "mug",
+        "plate",
+        "sugarbowl",
+        "teapot",
+    }
+
+
+def test_camera_accuracy_scores_the_dataset_and_its_reshoot(critic_dataset, tmp_path):
+    from grasp_env.camera import CameraRanges
+    from grasp_env.dataset.runner import reshoot_dataset
+
+    bench = _script("camera_accuracy")
+    cams = tmp_path / "cams"
+    reshoot_dataset(critic_dataset, cams, CameraRanges(distance=(0.3, 1.0)), progress=False)
+    cameras = bench.view_cameras(cams)
+    assert 0.2 < cameras["distance"].min() and cameras["distance"].max() < 1.15
+    assert np.ptp(cameras["distance"]) > 0.05
+    assert ((cameras["fov_deg"] > 30 - 1e-3) & (cameras["fov_deg"] < 80 + 1e-3)).all()
+    source = bench.view_cameras(critic_dataset)  # the default camera: 0.5 m from its aim
+    np.testing.assert_allclose(source["fov_deg"], 45.0, atol=1e-3)
+    row = bench.evaluate("baseline", str(critic_dataset), str(cams), progress=False)
+    for label in ("dataset_camera", "random_cameras"):
+        assert 0.0 <= row[label]["accuracy"] <= 100.0 and row[label]["n"] > 0
+    assert row["dataset_camera"]["n"] == row["random_cameras"]["n"]  # the same grasps
+    by_distance = row["random_cameras"]["by_distance_m"]
+    assert sum(b["n"] for b in by_distance.values()) == row["random_cameras"]["n"]

@@ -5,6 +5,7 @@ Importing this package never imports torch or pybullet; `GraspDataset` (torch) a
 
     from grasp_env.dataset import generate_dataset, verify_dataset, GraspDataset
     generate_dataset("small", "data/small", workers=2)
+    reshoot_dataset("data/small", "data/small-cams")  # the same labels under random cameras
     ds = GraspDataset("data/small", split="train", elevations=(15, 45))
 """
 
@@ -21,6 +22,7 @@ __all__ = [
     "load_preset",
     "load_shard",
     "plan_units",
+    "reshoot_dataset",
     "verify_dataset",
 ]
 
@@ -30,10 +32,10 @@ def __getattr__(name: str):
         from grasp_env.dataset import reader
 
         return reader.GraspDataset
-    if name == "generate_dataset":
-        from grasp_env.dataset.runner import generate_dataset
+    if name in ("generate_dataset", "reshoot_dataset"):
+        from grasp_env.dataset import runner
 
-        return generate_dataset
+        return getattr(runner, name)
     if name == "verify_dataset":
         from grasp_env.dataset.verify import verify_dataset
 

@@ -1,0 +1,149 @@
+"""The critics' accuracy on the novel tableware at the dataset's camera and at random cameras.
+
+The camera grid (`camera_grid.py`) measures whole plans, 84 episodes a camera, so its intervals
+are about 10 points wide. This measures the critic alone on every grasp of the novel objects'
+evaluation sets (50 % successes each), twice: through the dataset's own camera (``--data``,
+e.g. ``data/full``) and through the random cameras of its reshoot (``--cams``, made by
+``vrgrasp dataset reshoot``: the same scenes and labels, every view rendered again at a distance
+of 0.3-1.0 m and a field of view of 30-80 degrees, its aim moved by up to 3 cm). Every view is
+resampled into the critic's camera as an observation would be (`critic.views`), so the gap
+between the two columns is what camera variation costs the critic; rows at random cameras are
+also split by the view's distance (eye to the point 10 cm above the placement point, metres)
+and field of view.
+
+    python benchmarks/camera_accuracy.py --critics generalist runs/generalist-cams/best.pt \
+        --out docs/benchmarks/camera_accuracy.json
+
+Prints the JSON and a one-line summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+import time
+
+import numpy as np
+from _report import emit  # benchmarks/ is the script's folder, first on sys.path
+
+DISTANCE_BINS: tuple[float, ...] = (0.3, 0.45, 0.6, 0.8, 1.05)
+FOV_BINS: tuple[float, ...] = (30.0, 45.0, 60.0, 80.0)
+
+
+def view_cameras(root: str | pathlib.Path, split: str = "test") -> dict[str, np.ndarray]:
+    """Distance (m) and vertical field of view (degrees) of every view, in packing order.
+
+    Args:
+        root: A dataset folder.
+        split: The split packed (`critic.data.pack_scenes`' order: units by id, views in order).
+
+    Returns:
+        {"distance": (V,), "fov_deg": (V,)} float64.
+    """
+    from grasp_env.dataset.storage import load_shard, read_manifest
+    from grasp_env.dataset.units import split_selection
+
+    root = pathlib.Path(root)
+    wanted = split_selection(split)
+    units = read_manifest(root)["units"]
+    distance, fov = [], []
+    for key in sorted(int(k) for k in units):
+        entry = units[str(key)]
+        if entry["split"] not in wanted:
+            continue
+        shard = load_shard(root / entry["file"], images=False)
+        views, placement = shard["views"], shard["scenes"]["placement"]
+        for view, proj, scene in zip(
+            views["view_matrix"], views["projection_matrix"], views["scene"], strict=True
+        ):
+            eye = np.linalg.inv(view.reshape(4, 4).T.astype(np.float64))[:3, 3]
+            distance.append(np.linalg.norm(eye - (placement[scene] + [0.0, 0.0, 0.1])))
+            fov.append(np.degrees(2.0 * np.arctan(1.0 / proj[5])))
+    return {"distance": np.asarray(distance), "fov_deg": np.asarray(fov)}
+
+
+def summary(scored: dict[str, np.ndarray], rows: np.ndarray) -> dict:
+    """Accuracy (%), ROC-AUC and grasp count of the scored rows selected by ``rows``."""
+    from critic.evaluate import roc_auc
+
+    correct = (scored["probability"][rows] > 0.5) == (scored["success"][rows] > 0.5)
+    return {
+        "accuracy": round(100.0 * float(correct.mean()), 2),
+        "auc": round(roc_auc(scored["probability"][rows], scored["success"][rows]), 4),
+        "n": int(rows.sum()),
+    }
+
+
+def binned(scored: dict, values: np.ndarray, edges: tuple[float, ...]) -> dict[str, dict]:
+    """`summary` per bin of a per-view value."""
+    per_row = values[scored["view"]]
+    out = {}
+    for low, high in zip(edges[:-1], edges[1:], strict=True):
+        rows = (per_row >= low) & (per_row < high)
+        if rows.any():
+            out[f"{low:g}-{high:g}"] = summary(scored, rows)
+    return out
+
+
+def evaluate(critic_name: str, data: str, cams: str, progress: bool) -> dict:
+    """One critic's accuracy at the dataset's camera and at the reshoot's cameras."""
+    import critic
+    from critic.data import pack_scenes
+    from critic.evaluate import score_scenes
+
+    start = time.perf_counter()
+    grader = critic.load(critic_name)
+    row: dict = {}
+    for label, root in (("dataset_camera", data), ("random_cameras", cams)):
+        scenes = pack_scenes(root, "test", progress=progress)
+        scored = score_scenes(grader, scenes, progress=progress)
+        everything = np.ones(len(scored["success"]), bool)
+        row[label] = summary(scored, everything)
+        row[label]["by_elevation"] = {
+            f"{e:g}": summary(scored, np.isclose(scored["elevation"], e))
+            for e in sorted(np.unique(scored["elevation"]))
+        }
+        if label == "random_cameras":
+            cameras = view_cameras(root)
+            row[label]["by_distance_m"] = binned(scored, cameras["distance"], DISTANCE_BINS)
+            row[label]["by_fov_deg"] = binned(scored, cameras["fov_deg"], FOV_BINS)
+    row["cost_points"] = round(
+        row["dataset_camera"]["accuracy"] - row["random_cameras"]["accuracy"], 2
+    )
+    row["wall_s"] = round(time.perf_counter() - start, 1)
+    return row
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--critics", nargs="+", default=["generalist"], help="shipped names or critic files"
+    )
+    parser.add_argument("--data", default="data/full", help="the dataset (its own camera)")
+    parser.add_argument("--cams", default="data/full-cams", help="its reshoot (random cameras)")
+    parser.add_argument("--out", default=None, help="JSON path")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    args = parser.parse_args(argv)
+
+    import torch
+
+    torch.set_num_threads(1)
+    rows = {name: evaluate(name, args.data, args.cams, not args.quiet) for name in args.critics}
+    report = {
+        "command": "python benchmarks/camera_accuracy.py " + " ".join(argv or sys.argv[1:]),
+        "data": args.data,
+        "cams": args.cams,
+        "critics": rows,
+    }
+    emit(report, args.out)
+    line = ", ".join(
+        f"{name} {r['dataset_camera']['accuracy']:.1f} -> {r['random_cameras']['accuracy']:.1f} %"
+        for name, r in rows.items()
+    )
+    print(f"camera_accuracy (novel tableware, dataset camera -> random cameras): {line}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
