@@ -73,6 +73,7 @@ def _dataset_generate(args: argparse.Namespace) -> int:
         address=args.address,
         seed=args.seed,
         progress=not args.quiet,
+        objects=args.objects,
     )
     totals = result["totals"]
     state = "complete" if result["complete"] else "INCOMPLETE"
@@ -81,6 +82,16 @@ def _dataset_generate(args: argparse.Namespace) -> int:
         f"{totals['n_grasps']} grasps, {totals['n_scenes']} scenes, {totals['n_views']} views "
         f"({result['generated']} units generated now); digest {result['digest']}"
     )
+    if args.objects:  # a subset asked for: done when its units are
+        from grasp_env.dataset.presets import DatasetPreset
+        from grasp_env.dataset.units import plan_units
+
+        wanted = set(args.objects)
+        units = plan_units(DatasetPreset.from_dict(result["preset"]))
+        asked = sum(u.object in wanted for u in units)
+        finished = sum(e["object"] in wanted for e in result["units"].values())
+        print(f"{finished} of the {asked} units of the {len(wanted)} objects asked for are done")
+        return 0 if finished == asked else 1
     return 0 if result["complete"] else 1
 
 
@@ -101,6 +112,7 @@ def _dataset_reshoot(args: argparse.Namespace) -> int:
         views_seed=args.views_seed,
         workers=args.workers,
         progress=not args.quiet,
+        allow_incomplete=args.allow_incomplete,
     )
     totals = result["totals"]
     print(
@@ -149,6 +161,13 @@ def _add_dataset(sub) -> None:
     gen.add_argument("--backend", choices=["local", "ray"], default="local")
     gen.add_argument("--address", default=None, help="Ray cluster address (ray backend)")
     gen.add_argument("--seed", type=int, default=None, help="master seed (default: preset's)")
+    gen.add_argument(
+        "--objects",
+        nargs="+",
+        default=None,
+        metavar="NAME",
+        help="generate only these objects' units (a subset first; rerun without it to finish)",
+    )
     gen.add_argument("--quiet", action="store_true", help="no progress bar")
     gen.set_defaults(func=_dataset_generate)
     reshoot = dataset.add_parser(
@@ -156,7 +175,7 @@ def _add_dataset(sub) -> None:
         help="render a finished dataset's scenes anew under random cameras (labels kept, "
         "no physics: minutes, not hours)",
     )
-    reshoot.add_argument("source", help="a complete dataset folder")
+    reshoot.add_argument("source", help="a complete dataset folder (see --allow-incomplete)")
     reshoot.add_argument("--out", required=True, help="output folder (resumed if it exists)")
     reshoot.add_argument(
         "--distance",
@@ -190,6 +209,11 @@ def _add_dataset(sub) -> None:
     )
     reshoot.add_argument("--views-seed", type=int, default=0, help="seed of the new views")
     reshoot.add_argument("--workers", type=int, default=1, help="parallel processes")
+    reshoot.add_argument(
+        "--allow-incomplete",
+        action="store_true",
+        help="reshoot the finished units of a dataset still being generated (rerun to add more)",
+    )
     reshoot.add_argument("--quiet", action="store_true", help="no progress bar")
     reshoot.set_defaults(func=_dataset_reshoot)
     verify = dataset.add_parser("verify", help="check every shard against the manifest")

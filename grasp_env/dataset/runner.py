@@ -282,6 +282,7 @@ def generate_dataset(
     seed: int | None = None,
     progress: bool = True,
     unit_ids: list[int] | None = None,
+    objects: list[str] | None = None,
 ) -> dict:
     """Generate (or resume) a dataset.
 
@@ -296,6 +297,9 @@ def generate_dataset(
         progress: Show a progress bar with an ETA.
         unit_ids: Run only these units (the dataset stays incomplete; for benchmarks and
             for regenerating single units).
+        objects: Run only these objects' units (every style of each; the dataset stays
+            incomplete until a run without it): a subset to train on first, the rest later.
+            Not with `unit_ids`.
 
     Returns:
         The manifest, plus ``"generated"`` (units run now) and ``"unit_seconds"``.
@@ -309,6 +313,10 @@ def generate_dataset(
     preset = load_preset(preset)
     if seed is not None:
         preset = replace(preset, master_seed=int(seed))
+    if objects is not None:
+        if unit_ids is not None:
+            raise ValueError("pass unit_ids or objects, not both")
+        unit_ids = _object_units(preset, objects)
     return _drive(
         preset,
         pathlib.Path(out),
@@ -322,6 +330,19 @@ def generate_dataset(
         progress,
         unit_ids,
     )
+
+
+def _object_units(preset: DatasetPreset, objects: list[str]) -> list[int]:
+    """The ids of the preset's units of these objects."""
+    units = plan_units(preset)
+    known = {u.object for u in units}
+    names = set(objects)
+    if not names or not names <= known:
+        raise ValueError(
+            f"objects must name objects of the {preset.name!r} preset ({len(known)} of them, "
+            f"e.g. {sorted(known)[0]!r}), got unknown {sorted(names - known) or 'none'}"
+        )
+    return [u.unit_id for u in units if u.object in names]
 
 
 @dataclass(frozen=True)
@@ -424,6 +445,7 @@ def reshoot_dataset(
     views_seed: int = 0,
     workers: int = 1,
     progress: bool = True,
+    allow_incomplete: bool = False,
 ) -> dict:
     """Render a finished dataset's scenes anew under random cameras, keeping every label.
 
@@ -446,13 +468,19 @@ def reshoot_dataset(
         views_seed: Seed of the new views (the same seed gives the same bytes).
         workers: Local processes.
         progress: Show a progress bar with an ETA.
+        allow_incomplete: Reshoot the source's finished units, complete or not (a dataset
+            still being generated). The reshoot is then keyed on the source's preset rather
+            than its content (``views_from`` names its ``preset_digest``), so running it again
+            as the source grows renders just the new units, to completion; every shard still
+            names its source unit's content digest (``info["reshot_from"]``).
 
     Returns:
         The manifest, plus ``"generated"`` (units rendered now) and ``"unit_seconds"``.
 
     Raises:
-        ValueError: for bad arguments, an incomplete source, a source that is itself a
-            reshoot, or a folder holding a different dataset.
+        ValueError: for bad arguments, an incomplete source (without `allow_incomplete`) or
+            one with no finished unit, a source that is itself a reshoot, or a folder holding
+            a different dataset.
         grasp_env.dataset.CorruptShardError: naming a source shard that fails its checks.
     """
     workers = positive_int("workers", workers)
@@ -466,19 +494,32 @@ def reshoot_dataset(
         )
     source = pathlib.Path(source)
     manifest = read_manifest(source)
-    if not manifest.get("complete"):
-        raise ValueError(f"{source} is incomplete: finish it (vrgrasp dataset generate resumes)")
+    complete = bool(manifest.get("complete"))
+    if not complete and not allow_incomplete:
+        raise ValueError(
+            f"{source} is incomplete: finish it (vrgrasp dataset generate resumes) or pass "
+            "allow_incomplete to reshoot its finished units"
+        )
     if "views_from" in manifest:
         raise ValueError(f"{source} is itself a reshoot: reshoot its source instead")
     if pathlib.Path(out).resolve() == source.resolve():
         raise ValueError("out must be another folder than source")
     preset = replace(DatasetPreset.from_dict(manifest["preset"]), camera_ranges=ranges)
-    views_from = {"digest": manifest["digest"], "views_seed": views_seed}
+    unit_ids = None
+    if allow_incomplete:  # keyed on the source's preset, so the reshoot grows with the source
+        unit_ids = sorted(int(unit_id) for unit_id in manifest.get("units", {}))
+        if not unit_ids:
+            raise ValueError(f"{source} has no finished unit to reshoot yet")
+        source_key = f"preset:{manifest['preset_digest']}"
+        views_from = {"preset_digest": manifest["preset_digest"], "views_seed": views_seed}
+    else:
+        source_key = manifest["digest"]
+        views_from = {"digest": source_key, "views_seed": views_seed}
     run = _Run(
-        reshoot_digest(preset, manifest["digest"], views_seed),
+        reshoot_digest(preset, source_key, views_seed),
         "another source, camera ranges or views seed; choose another out to reshoot anew",
         source / "shards",
         views_seed,
         views_from,
     )
-    return _drive(preset, pathlib.Path(out), run, workers, "local", None, progress, None)
+    return _drive(preset, pathlib.Path(out), run, workers, "local", None, progress, unit_ids)

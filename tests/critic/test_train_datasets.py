@@ -3,10 +3,12 @@
 The pinned digests were recorded with the code before several folders were possible (commit
 81683d5) on the tiny tableware preset (`tests/conftest.py`'s ``critic_dataset``), with torch
 2.13.0 on x86_64 CPUs, one torch thread: they hash every weight and every logged loss and
-accuracy. Torch's CPU kernels differ in the last bits between instruction sets, so the weights'
-digests are pinned per `torch.backends.cpu.get_cpu_capability()`: the first set was recorded
-with that commit on the machines of the time (taken to be AVX512 ones: an AVX2-only machine
-gives the second set, in December 2026, with the same accuracies and the same packages).
+accuracy. Torch's CPU kernels differ in the last bits between instruction sets and between CPU
+makers, so the weights' digests are pinned per `torch.backends.cpu.get_cpu_capability()`, one
+set per kind of machine seen: the first was recorded with that commit on the machines of the
+time (taken to be Intel AVX512 ones); an AVX2-only machine gives the AVX2 set and an AMD EPYC
+with AVX512 the second AVX512 set (December 2026; that commit's own code, run on the AMD
+machine, gives the same set), with the same accuracies and the same packages.
 """
 
 import hashlib
@@ -26,17 +28,26 @@ BEFORE = {  # tiny runs of both stages on one folder, before several folders wer
     "baseline_best": {"balanced_accuracy": 52.083333333333336, "n": 36, "step": 4},
     "geometry-aware_best": {"balanced_accuracy": 62.5, "n": 36, "step": 4},
 }
-WEIGHTS_BEFORE = {  # the same runs' weight digests, per CPU capability
-    "AVX512": {
-        "shape": "4585f2b45cc70d28",
-        "baseline": "1d57db82bbb6bb42",
-        "geometry-aware": "5455957e50493cff",
-    },
-    "AVX2": {
-        "shape": "e0267337c504acf3",
-        "baseline": "8a2dbabf33bbbfd1",
-        "geometry-aware": "c300eb19d05a960a",
-    },
+WEIGHTS_BEFORE = {  # the same runs' weight digests, per CPU capability: one set per machine kind
+    "AVX512": (
+        {  # Intel
+            "shape": "4585f2b45cc70d28",
+            "baseline": "1d57db82bbb6bb42",
+            "geometry-aware": "5455957e50493cff",
+        },
+        {  # AMD EPYC
+            "shape": "e0a85ca25a5e5d31",
+            "baseline": "da2cbb742f3a3be5",
+            "geometry-aware": "b55705d27ceeabe0",
+        },
+    ),
+    "AVX2": (
+        {
+            "shape": "e0267337c504acf3",
+            "baseline": "8a2dbabf33bbbfd1",
+            "geometry-aware": "c300eb19d05a960a",
+        },
+    ),
 }
 CAPABILITY = torch.backends.cpu.get_cpu_capability()
 
@@ -103,7 +114,8 @@ def test_one_folder_trains_exactly_as_before_several_folders_were_possible(
         assert ckpt["train_config"]["data"] == str(critic_dataset)  # recorded as before
         found[kind] = _digest(ckpt)
         found[f"{kind}_best"] = ckpt["best"]
-    assert found == {**BEFORE, **WEIGHTS_BEFORE[CAPABILITY]}
+    assert {k: found.pop(k) for k in BEFORE} == BEFORE
+    assert found in WEIGHTS_BEFORE[CAPABILITY]
 
 
 def test_a_run_written_before_several_folders_resumes_to_the_unbroken_end(critic_dataset, tmp_path):

@@ -124,3 +124,57 @@ def test_a_reshoot_refuses_what_it_cannot_do(reference_dataset, reshoot, tmp_pat
     (incomplete / "manifest.json").write_text(json.dumps({**manifest, "complete": False}))
     with pytest.raises(ValueError, match="incomplete"):
         reshoot_dataset(incomplete, tmp_path / "y", RANGES, progress=False)
+
+
+def test_a_partial_source_is_generated_by_objects_and_reshot_as_it_grows(
+    tiny_preset_path, reference_dataset, reshoot, tmp_path
+):
+    """--objects generates a subset first; --allow-incomplete reshoots what is done, then more."""
+    from grasp_env.dataset.runner import generate_dataset, reshoot_dataset
+
+    objects = sorted({e["object"] for e in read_manifest(reference_dataset)["units"].values()})
+    source = tmp_path / "source"
+    first = generate_dataset(tiny_preset_path, source, objects=objects[:1], progress=False)
+    assert not first["complete"] and {e["object"] for e in first["units"].values()} == {objects[0]}
+    with pytest.raises(ValueError, match="allow_incomplete"):
+        reshoot_dataset(source, tmp_path / "cams", RANGES, views_seed=3, progress=False)
+    part = reshoot_dataset(
+        source, tmp_path / "cams", RANGES, views_seed=3, progress=False, allow_incomplete=True
+    )
+    assert part["units"].keys() == first["units"].keys() and not part["complete"]
+    assert part["views_from"] == {"preset_digest": first["preset_digest"], "views_seed": 3}
+    generate_dataset(tiny_preset_path, source, progress=False)  # the source finishes
+    grown = reshoot_dataset(
+        source, tmp_path / "cams", RANGES, views_seed=3, progress=False, allow_incomplete=True
+    )
+    assert grown["complete"] and grown["generated"] == grown["n_units"] - len(part["units"])
+    full, _ = reshoot  # the same views as a reshoot of the finished source, unit by unit
+    ours, theirs = _shards(tmp_path / "cams"), _shards(full)
+    assert ours.keys() == theirs.keys()
+    for name, shard in ours.items():
+        for key, array in theirs[name]["views"].items():
+            np.testing.assert_array_equal(shard["views"][key], array, err_msg=f"{name} {key}")
+    with pytest.raises(ValueError, match="objects must name"):
+        generate_dataset(tiny_preset_path, tmp_path / "x", objects=["kettle_00"], progress=False)
+    with pytest.raises(ValueError, match="not both"):
+        generate_dataset(tiny_preset_path, tmp_path / "x", objects=objects, unit_ids=[0])
+
+
+def test_the_cli_generates_a_subset_then_reshoots_it(
+    tiny_preset_path, reference_dataset, tmp_path, capsys
+):
+    from vrgrasp.cli import main
+
+    first = sorted({e["object"] for e in read_manifest(reference_dataset)["units"].values()})[0]
+    source, cams = tmp_path / "source", tmp_path / "cams"
+    args = ["dataset", "generate", "--preset", str(tiny_preset_path), "--out", str(source)]
+    assert main([*args, "--objects", first, "--quiet"]) == 0  # the subset asked for is done
+    assert main([*args, "--objects", "kettle_00", "--quiet"]) == 2
+    assert "objects must name" in capsys.readouterr().err
+    reshoot = ["dataset", "reshoot", str(source), "--out", str(cams), "--quiet"]
+    assert main(reshoot) == 2
+    assert "allow_incomplete" in capsys.readouterr().err
+    assert main([*reshoot, "--allow-incomplete", "--distance", "0.4", "0.9"]) == 0
+    manifest = read_manifest(cams)
+    assert {e["object"] for e in manifest["units"].values()} == {first}
+    assert manifest["camera_ranges"]["distance"] == [0.4, 0.9]
