@@ -34,6 +34,7 @@ import numpy as np
 from grasp_env.camera import ELEVATIONS_DEG
 from grasp_env.objects import OBJECT_SPLITS, list_objects, resolve_object, split_of
 from grasp_env.objects.diverse import KUKA_CATEGORY
+from grasp_env.observation import ObjectNotInView
 from grasp_env.outcomes import OUTCOMES
 from grasp_env.poses import validate_poses
 from grasp_env.validation import positive_int
@@ -41,6 +42,7 @@ from grasp_env.validation import positive_int
 __all__ = [
     "EVALUATION_SETS",
     "OUTCOMES",
+    "UNSEEN",
     "Episode",
     "EpisodeResult",
     "episode_set",
@@ -58,6 +60,10 @@ EVALUATION_SETS: dict[str, str] = {
     "extra": "pybullet_data's duck, teddy and mug (split 'eval-only')",
 }
 """The benchmarks' named object sets (`evaluation_objects`). Only "train" is ever trained on."""
+UNSEEN = "unseen"
+"""The outcome of an episode whose observation showed the planner no object
+(`grasp_env.observation.ObjectNotInView`, e.g. a tiny object seen from far away): a failure,
+with no trial run; `summarize` lists it beside `OUTCOMES` where it happened."""
 
 
 def evaluation_objects(name: str) -> str | list[str]:
@@ -101,7 +107,8 @@ class EpisodeResult:
         episode: The episode.
         category: The object's category (``"custom"`` for a user's file).
         success: Whether the grasp held the object.
-        outcome: ``"success"``, ``"collision"``, ``"empty"`` or ``"dropped"``.
+        outcome: ``"success"``, ``"collision"``, ``"empty"`` or ``"dropped"``; or
+            ``"unseen"`` (`UNSEEN`) where the planner saw no object and no trial ran.
         plan_s: Wall time of the planner's call, seconds.
         score: The planner's own score of its pose (``last_score``), NaN if it has none.
         pose: (7,) the pose tried, world, xyz metres + quaternion xyzw.
@@ -124,7 +131,7 @@ class EpisodeResult:
             outcome=self.outcome,
             plan_s=self.plan_s,
             score=None if math.isnan(self.score) else self.score,
-            pose=[float(v) for v in self.pose],
+            pose=None if np.isnan(self.pose).any() else [float(v) for v in self.pose],
         )
         return row
 
@@ -214,7 +221,9 @@ def run_episodes(
         planner: ``plan(observation) -> (7,) world pose`` (tried through
             ``env.unwrapped.pose_to_action``) or ``act(observation) -> action`` (stepped as it
             is; the pose recorded is the one the trial tried, from the step's ``info``);
-            reseeded per episode if it has ``reseed(seed)``.
+            reseeded per episode if it has ``reseed(seed)``. A plan that raises
+            `grasp_env.observation.ObjectNotInView` fails its episode with outcome `UNSEEN`
+            (NaN pose, no trial); any other error propagates.
         episodes: From `episode_set`.
         progress: Show a progress bar with the running success rate.
         desc: The progress bar's label.
@@ -244,17 +253,24 @@ def run_episodes(
         if callable(getattr(planner, "reseed", None)):
             planner.reseed(episode.seed)
         start = time.perf_counter()
-        action, pose = _action_of(planner, env, obs)
+        try:
+            action, pose = _action_of(planner, env, obs)
+        except ObjectNotInView:  # nothing to plan on (a tiny object far away): a failure
+            action = None
         plan_s = time.perf_counter() - start
-        _, reward, _, _, step_info = env.step(action)
-        if pose is None:
-            pose = np.concatenate([step_info["position"], step_info["quaternion"]])
         score = getattr(planner, "last_score", None)
+        if action is None:
+            reward, outcome, score, pose = 0.0, UNSEEN, None, np.full(7, np.nan)
+        else:
+            _, reward, _, _, step_info = env.step(action)
+            outcome = str(step_info["outcome"])
+            if pose is None:
+                pose = np.concatenate([step_info["position"], step_info["quaternion"]])
         result = EpisodeResult(
             episode=episode,
             category=str(info.get("category", "custom")),
             success=bool(reward > 0.5),
-            outcome=str(step_info["outcome"]),
+            outcome=outcome,
             plan_s=plan_s,
             score=float("nan") if score is None else float(score),
             pose=pose,
@@ -312,7 +328,11 @@ def summarize(results: Sequence[EpisodeResult]) -> dict[str, Any]:
         groups["by_elevation"][f"{r.episode.elevation_deg:g}"].append(r)
     return {
         **_rate(results),
-        "outcomes": {name: outcomes.get(name, 0) for name in OUTCOMES},
+        "outcomes": {
+            name: outcomes.get(name, 0)
+            for name in (*OUTCOMES, UNSEEN)
+            if name != UNSEEN or outcomes.get(name)
+        },
         "plan_ms": {
             "median": float(np.median(plan_ms)),
             "mean": float(plan_ms.mean()),

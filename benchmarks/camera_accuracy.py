@@ -63,6 +63,20 @@ def view_cameras(root: str | pathlib.Path, split: str = "test") -> dict[str, np.
     return {"distance": np.asarray(distance), "fov_deg": np.asarray(fov)}
 
 
+def novel_units(*roots: str | pathlib.Path) -> dict[str, int]:
+    """How many units of the novel objects each folder has finished (105 in a complete full)."""
+    from grasp_env.dataset.storage import read_manifest
+    from grasp_env.dataset.units import split_selection
+
+    wanted = split_selection("test")
+    out = {}
+    for root in roots:
+        manifest = read_manifest(root)
+        done = sum(e["split"] in wanted for e in manifest["units"].values())
+        out[str(root)] = done
+    return out
+
+
 def summary(scored: dict[str, np.ndarray], rows: np.ndarray) -> dict:
     """Accuracy (%), ROC-AUC and grasp count of the scored rows selected by ``rows``."""
     from critic.evaluate import roc_auc
@@ -86,7 +100,9 @@ def binned(scored: dict, values: np.ndarray, edges: tuple[float, ...]) -> dict[s
     return out
 
 
-def evaluate(critic_name: str, data: str, cams: str, progress: bool) -> dict:
+def evaluate(
+    critic_name: str, data: str, cams: str, progress: bool, allow_incomplete: bool = False
+) -> dict:
     """One critic's accuracy at the dataset's camera and at the reshoot's cameras."""
     import critic
     from critic.data import pack_scenes
@@ -96,7 +112,7 @@ def evaluate(critic_name: str, data: str, cams: str, progress: bool) -> dict:
     grader = critic.load(critic_name)
     row: dict = {}
     for label, root in (("dataset_camera", data), ("random_cameras", cams)):
-        scenes = pack_scenes(root, "test", progress=progress)
+        scenes = pack_scenes(root, "test", progress=progress, allow_incomplete=allow_incomplete)
         scored = score_scenes(grader, scenes, progress=progress)
         everything = np.ones(len(scored["success"]), bool)
         row[label] = summary(scored, everything)
@@ -122,18 +138,28 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--data", default="data/full", help="the dataset (its own camera)")
     parser.add_argument("--cams", default="data/full-cams", help="its reshoot (random cameras)")
+    parser.add_argument(
+        "--allow-incomplete",
+        action="store_true",
+        help="the finished units of unfinished folders (the report counts the novel units)",
+    )
     parser.add_argument("--out", default=None, help="JSON path")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
+    units = novel_units(args.data, args.cams)
 
     import torch
 
     torch.set_num_threads(1)
-    rows = {name: evaluate(name, args.data, args.cams, not args.quiet) for name in args.critics}
+    rows = {
+        name: evaluate(name, args.data, args.cams, not args.quiet, args.allow_incomplete)
+        for name in args.critics
+    }
     report = {
         "command": "python benchmarks/camera_accuracy.py " + " ".join(argv or sys.argv[1:]),
         "data": args.data,
         "cams": args.cams,
+        "novel_units": units,
         "critics": rows,
     }
     emit(report, args.out)

@@ -20,6 +20,7 @@ from grasp_env.camera import intrinsic_cv, near_far
 __all__ = [
     "GEOMETRY_KEYS",
     "OBSERVATION_KEYS",
+    "ObjectNotInView",
     "check_observation",
     "observation_key",
     "require_object",
@@ -123,8 +124,17 @@ def observation_key(observation: Mapping, keys: Iterable[str] = OBSERVATION_KEYS
 _FAR_MARGIN = 1e-4
 
 
+class ObjectNotInView(ValueError):
+    """An observation that shows no object: nothing a grasp planner can plan on.
+
+    A `ValueError` (what every caller caught before it existed). An evaluation counts such an
+    episode as a failure without a trial (`agents.evaluation.run_episodes`: outcome
+    ``"unseen"``): a camera too far for a tiny object, or aimed away from it.
+    """
+
+
 def require_object(observation: Mapping) -> None:
-    """Raise a ValueError that says why an observation shows no object, if it shows none.
+    """Raise `ObjectNotInView` saying why an observation shows no object, if it shows none.
 
     An object is shown when some pixel under the mask has a depth reading in front of the far
     plane (what every reader of the object's points keeps).
@@ -133,11 +143,12 @@ def require_object(observation: Mapping) -> None:
         observation: VRGrasp-v0's observation dict (depth, mask, projection_matrix read).
 
     Raises:
-        ValueError: If the depth has no reading at all ("the observation shows no object: its
-            depth has no reading ..."), the mask is empty ("the observation's mask shows no
-            object: it is empty, the object is out of view ..."), or no pixel under the mask
-            has a reading; or for a malformed observation (`check_observation`) or a
-            projection matrix that is no pinhole camera or has singular intrinsics.
+        ObjectNotInView: If the depth has no reading at all ("the observation shows no object:
+            its depth has no reading ..."), the mask is empty ("the observation's mask shows
+            no object: it is empty, the object is out of view ..."), or no pixel under the
+            mask has a reading.
+        ValueError: For a malformed observation (`check_observation`) or a projection matrix
+            that is no pinhole camera or has singular intrinsics.
     """
     obs = check_observation(observation, ("depth", "mask", "projection_matrix"))
     height, width = obs["depth"].shape
@@ -145,18 +156,18 @@ def require_object(observation: Mapping) -> None:
     _, far = near_far(obs["projection_matrix"])
     reading = (obs["depth"] > 0.0) & (obs["depth"] < far * (1.0 - _FAR_MARGIN))
     if not reading.any():
-        raise ValueError(
+        raise ObjectNotInView(
             "the observation shows no object: its depth has no reading, every pixel reads the "
             f"far plane ({far:g} m) or 0 (expected the table and the object in front of it: "
             "is the camera pointed at the scene, and is the depth in metres?)"
         )
     if not obs["mask"].any():
-        raise ValueError(
+        raise ObjectNotInView(
             "the observation's mask shows no object: it is empty, so the object is out of view "
             "(expected the object inside the image: aim the camera at it or widen the view)"
         )
     if not (reading & obs["mask"]).any():
-        raise ValueError(
+        raise ObjectNotInView(
             "the observation shows no object: no pixel under its mask has a depth reading in "
             f"front of the far plane ({far:g} m) (expected the object's depth under its mask)"
         )

@@ -8,6 +8,8 @@ import sys
 import numpy as np
 import pytest
 
+from grasp_env.dataset.storage import read_manifest
+
 BENCHMARKS = pathlib.Path(__file__).resolve().parents[1] / "benchmarks"
 
 
@@ -312,3 +314,8 @@ def test_camera_accuracy_scores_the_dataset_and_its_reshoot(critic_dataset, tmp_
     assert row["dataset_camera"]["n"] == row["random_cameras"]["n"]  # the same grasps
     by_distance = row["random_cameras"]["by_distance_m"]
     assert sum(b["n"] for b in by_distance.values()) == row["random_cameras"]["n"]
+    assert bench.novel_units(critic_dataset) == {
+        str(critic_dataset): sum(
+            e["split"] == "test" for e in read_manifest(critic_dataset)["units"].values()
+        )
+    }

@@ -10,6 +10,7 @@ from agents import RandomPlanner
 from agents.evaluation import (
     EVALUATION_SETS,
     OUTCOMES,
+    UNSEEN,
     episode_set,
     evaluation_objects,
     run_episodes,
@@ -17,6 +18,7 @@ from agents.evaluation import (
     wilson_interval,
 )
 from grasp_env.objects import TRAINING_SPLITS, list_objects, split_of
+from grasp_env.observation import ObjectNotInView, require_object
 
 
 def test_episode_set_covers_every_object_and_elevation_evenly():
@@ -119,6 +121,32 @@ def test_run_episodes_takes_act_planners(env):
     results = run_episodes(env, _FixedAction(), episode_set(["bottle_06"], 1), progress=False)
     assert results[0].outcome in OUTCOMES and math.isnan(results[0].score)
     assert np.isclose(np.linalg.norm(results[0].pose[3:]), 1.0)
+
+
+class _Blind:
+    """A planner that sees no object in every second episode (as a far camera on a tiny one)."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def plan(self, observation):
+        self.calls += 1
+        if self.calls % 2:
+            require_object({**observation, "mask": np.zeros_like(observation["mask"])})
+        return RandomPlanner(seed=0).plan(observation)
+
+
+def test_an_episode_whose_planner_sees_no_object_fails_without_a_trial(env):
+    with pytest.raises(ObjectNotInView, match="mask shows no object"):
+        _Blind().plan(env.reset(seed=0, options={"object": "bottle_06"})[0])
+    assert issubclass(ObjectNotInView, ValueError)  # what callers caught before it existed
+    results = run_episodes(env, _Blind(), episode_set(["bottle_06"], 2), progress=False)
+    unseen, seen = results
+    assert unseen.outcome == UNSEEN and not unseen.success and np.isnan(unseen.pose).all()
+    assert seen.outcome in OUTCOMES and unseen.to_dict()["pose"] is None
+    summary = summarize(results)
+    assert summary["outcomes"][UNSEEN] == 1 and sum(summary["outcomes"].values()) == 2
+    assert summary["success"] == seen.success / 2
 
 
 def test_run_episodes_refuses_what_neither_plans_nor_acts():
