@@ -11,6 +11,14 @@ between the two columns is what camera variation costs the critic; rows at rando
 also split by the view's distance (eye to the point 10 cm above the placement point, metres)
 and field of view.
 
+The critic's default aim (``--aim view``) places its grid where the optical axis meets the
+trained aim height (9 cm), so a reshoot whose aim height varies (``reshoot``'s default 5-15 cm)
+puts the grid centimetres off the object, the more so the lower the camera (a median 9.4 cm at
+15 degrees, 2.7 cm at 60, on `data/full`'s reshoot): that column then measures the aim as much
+as the camera. ``--aim content`` places the grid from the object's visible points instead, and a
+reshoot made with ``--target-height 0.09 0.09`` keeps the trained aim height, so either
+separates what distance and field of view cost from what the aim costs.
+
     python benchmarks/camera_accuracy.py --critics generalist runs/generalist-cams/best.pt \
         --out docs/benchmarks/camera_accuracy.json
 
@@ -101,9 +109,18 @@ def binned(scored: dict, values: np.ndarray, edges: tuple[float, ...]) -> dict[s
 
 
 def evaluate(
-    critic_name: str, data: str, cams: str, progress: bool, allow_incomplete: bool = False
+    critic_name: str,
+    data: str,
+    cams: str,
+    progress: bool,
+    allow_incomplete: bool = False,
+    aim: str = "view",
 ) -> dict:
-    """One critic's accuracy at the dataset's camera and at the reshoot's cameras."""
+    """One critic's accuracy at the dataset's camera and at the reshoot's cameras.
+
+    ``aim``: where the reshoot's views are resampled to (`critic.views.AIMS`); the dataset's
+    own views are read as they are.
+    """
     import critic
     from critic.data import pack_scenes
     from critic.evaluate import score_scenes
@@ -112,7 +129,13 @@ def evaluate(
     grader = critic.load(critic_name)
     row: dict = {}
     for label, root in (("dataset_camera", data), ("random_cameras", cams)):
-        scenes = pack_scenes(root, "test", progress=progress, allow_incomplete=allow_incomplete)
+        scenes = pack_scenes(
+            root,
+            "test",
+            progress=progress,
+            allow_incomplete=allow_incomplete,
+            aim=aim if label == "random_cameras" else "view",
+        )
         scored = score_scenes(grader, scenes, progress=progress)
         everything = np.ones(len(scored["success"]), bool)
         row[label] = summary(scored, everything)
@@ -143,6 +166,12 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="the finished units of unfinished folders (the report counts the novel units)",
     )
+    parser.add_argument(
+        "--aim",
+        choices=["view", "content"],
+        default="view",
+        help="where the reshoot's views are resampled to (critic.views.AIMS; default view)",
+    )
     parser.add_argument("--out", default=None, help="JSON path")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
@@ -152,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
 
     torch.set_num_threads(1)
     rows = {
-        name: evaluate(name, args.data, args.cams, not args.quiet, args.allow_incomplete)
+        name: evaluate(name, args.data, args.cams, not args.quiet, args.allow_incomplete, args.aim)
         for name in args.critics
     }
     report = {
@@ -160,6 +189,7 @@ def main(argv: list[str] | None = None) -> int:
         "data": args.data,
         "cams": args.cams,
         "novel_units": units,
+        "aim": args.aim,
         "critics": rows,
     }
     emit(report, args.out)
