@@ -5,7 +5,7 @@ PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
 .PHONY: install demo test test-all bench lint assets clean critic-weights critic-eval \
-	critic-frozen grasp-prior critic-refined critic-generalist rl-baselines grasp-benchmark rl-throughput \
+	critic-frozen grasp-prior critic-refined critic-generalist critic-generalist-cams rl-baselines grasp-benchmark rl-throughput \
 	rl-policies
 
 $(STAMP): pyproject.toml
@@ -129,6 +129,38 @@ critic-generalist: install
 	$(VRG) critic evaluate --critics generalist --data data/full --diverse-data data/diverse-test \
 		--record --out docs/generalist
 	$(VRG) critic check --critics generalist --record
+
+# Camera randomization for the generalist (issue 14), measured in December 2026 and not shipped:
+# a 28-object subset of data/full's training objects (the 7 validation ones and 3 more per
+# category, all five styles) and its reshoot under random cameras (distance 0.3-1.0 m, fov
+# 30-80, aim height 5-15 cm, aim up to 3 cm off), then 800-step fine-tunes of the shipped
+# generalist on the clean views alone (the control, runs/generalist-tw) and on clean and
+# reshot views (runs/generalist-cams); then with replay of a 183-object subset of the diverse
+# objects (every 10th diverse-train object and the 67 validation ones) and reshoots that keep
+# the trained aim height (runs/generalist-cams-replay). None passed runs/select/RULE.md's rule
+# (the README's "Other cameras" gives the figures); about 45 minutes on 2 cores.
+CAMS_OBJECTS = bottle_00 bowl_00 cup_01 plate_01 mug_00 sugarbowl_00 teapot_00 \
+	bottle_02 bottle_07 bottle_13 bowl_02 bowl_07 bowl_13 cup_04 cup_09 cup_13 \
+	plate_04 plate_09 plate_13 mug_03 mug_08 mug_12 sugarbowl_03 sugarbowl_08 sugarbowl_13 \
+	teapot_02 teapot_06 teapot_11
+# every 10th diverse-train object (name order) and the 67 diverse validation objects
+CAMS_DIVERSE = $(shell $(PY) -c "from grasp_env.objects import DIVERSE_VALIDATION_OBJECTS as V, list_objects as L; o = [n for n in L(split='diverse-train') if n not in V]; print(*sorted(set(sorted(o)[::10]) | set(V)))")
+CAMS_TUNE = --model geometry-aware --init generalist --fine-tune --allow-incomplete --steps 800 \
+	--lr 1e-4 --val-every 400 --checkpoint-every 100
+CAMS_AIMED = --target-height 0.09 0.09 --aim-offset 0.01 --workers 2 --allow-incomplete
+critic-generalist-cams: install
+	$(VRG) dataset generate --preset full --workers 2 --out data/full --objects $(CAMS_OBJECTS)
+	$(VRG) dataset reshoot data/full --out data/full-cams --aim-offset 0.03 --workers 2 \
+		--allow-incomplete
+	OMP_NUM_THREADS=1 $(VRG) critic train-outcome $(CAMS_TUNE) --data data/full \
+		--out runs/generalist-tw
+	OMP_NUM_THREADS=1 $(VRG) critic train-outcome $(CAMS_TUNE) --data data/full data/full-cams \
+		--out runs/generalist-cams
+	$(VRG) dataset generate --preset diverse --workers 2 --out data/diverse --objects $(CAMS_DIVERSE)
+	$(VRG) dataset reshoot data/full --out data/full-cams-aimed $(CAMS_AIMED)
+	$(VRG) dataset reshoot data/diverse --out data/diverse-cams-aimed $(CAMS_AIMED)
+	$(VRG) critic train-outcome $(CAMS_TUNE) --data data/full data/diverse data/full-cams-aimed \
+		data/diverse-cams-aimed --out runs/generalist-cams-replay
 
 # The planners' grasp prior (agents/data/grasp_prior.npz) from data/full's training objects.
 grasp-prior: install
