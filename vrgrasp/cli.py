@@ -177,30 +177,19 @@ def _add_dataset(sub) -> None:
     )
     reshoot.add_argument("source", help="a complete dataset folder (see --allow-incomplete)")
     reshoot.add_argument("--out", required=True, help="output folder (resumed if it exists)")
-    reshoot.add_argument(
-        "--distance",
-        type=float,
-        nargs=2,
-        default=(0.3, 1.0),
-        metavar=("LOW", "HIGH"),
-        help="eye-to-aim distance range, metres (default 0.3 1.0)",
-    )
-    reshoot.add_argument(
-        "--fov",
-        type=float,
-        nargs=2,
-        default=(30.0, 80.0),
-        metavar=("LOW", "HIGH"),
-        help="vertical field of view range, degrees (default 30 80)",
-    )
-    reshoot.add_argument(
-        "--target-height",
-        type=float,
-        nargs=2,
-        default=(0.05, 0.15),
-        metavar=("LOW", "HIGH"),
-        help="aim height above the placement point, metres (default 0.05 0.15)",
-    )
+    for flag, (low, high), what in (
+        ("--distance", (0.3, 1.0), "eye-to-aim distance range, metres"),
+        ("--fov", (30.0, 80.0), "vertical field of view range, degrees"),
+        ("--target-height", (0.05, 0.15), "aim height above the placement point, metres"),
+    ):
+        reshoot.add_argument(
+            flag,
+            type=float,
+            nargs=2,
+            default=(low, high),
+            metavar=("LOW", "HIGH"),
+            help=f"{what} (default {low:g} {high:g})",
+        )
     reshoot.add_argument(
         "--aim-offset",
         type=float,
