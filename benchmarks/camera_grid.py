@@ -11,6 +11,10 @@ not depend on what else runs on the machine (every plan is seeded).
     python benchmarks/camera_grid.py --out docs/benchmarks/camera_grid.json   # ~10 minutes
     python benchmarks/camera_grid.py --episodes 21 --cameras default fov-60   # a quick look
 
+``--cameras aim-0.05 aim-0.15`` (`AIM_CAMERAS`, not in the default grid) aims the camera 5 or
+15 cm above the placement point instead of the trained 9 cm, where the view aim misplaces the
+critic's grid and the content aim does not.
+
 With ``aim="content"`` each row also reports how far the content aim's placement point (the
 visible points' bounding-box centre) and, for comparison, their centroid lie from the true one.
 
@@ -55,6 +59,13 @@ CAMERAS: dict[str, dict] = {
     "640x480": {"width": 640, "height": 480},
 }
 """The issue's grid: one change from the default camera each."""
+AIM_CAMERAS: dict[str, dict] = {
+    "aim-0.05": {"target_height": 0.05},
+    "aim-0.15": {"target_height": 0.15},
+}
+"""Cameras aimed 5 or 15 cm above the placement point instead of the trained 9 cm, where the view
+aim misplaces the grid (run by name with ``--cameras``, not in the default grid)."""
+ALL_CAMERAS: dict[str, dict] = {**CAMERAS, **AIM_CAMERAS}
 GRID_SETS: tuple[str, ...] = ("novel", "validation", "diverse-validation")
 """Object sets a grid runs on (`proposal_ablation.set_objects`): the 21 novel tableware objects,
 or the 7 tableware and 67 diverse validation objects, held out of every critic's training, to
@@ -97,7 +108,7 @@ def make_env(name: str, noise: str = "none"):
     from grasp_env.depth_noise import named_depth_noise
 
     return gym.make(
-        "VRGrasp-v0", camera=CameraConfig(**CAMERAS[name]), depth_noise=named_depth_noise(noise)
+        "VRGrasp-v0", camera=CameraConfig(**ALL_CAMERAS[name]), depth_noise=named_depth_noise(noise)
     )
 
 
@@ -151,7 +162,7 @@ def run_camera(
         env.close()
     summary = summarize(results)
     row = {
-        "camera": CAMERAS[name],
+        "camera": ALL_CAMERAS[name],
         "aim": aim,
         "real_frames": real,
         "depth_noise": noise,
@@ -177,7 +188,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--planner", default="cem-geometry-aware-refined")
     parser.add_argument("--episodes", type=int, default=84, help="per camera (default 84)")
-    parser.add_argument("--cameras", nargs="+", default=list(CAMERAS), choices=list(CAMERAS))
+    parser.add_argument(
+        "--cameras",
+        nargs="+",
+        default=list(CAMERAS),
+        choices=list(ALL_CAMERAS),
+        help="default: the issue's grid; also aim-0.05, aim-0.15 (aimed off the trained height)",
+    )
     parser.add_argument("--aims", nargs="+", default=["view", "content"])
     parser.add_argument("--out", default=None, help="JSON path")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")

@@ -121,7 +121,8 @@ class GraspCritic:
         self._cache: tuple[dict, dict] | None = None
         self.aim = str(meta.get("train_config", {}).get("aim", "view"))
         """Where the critic's camera aims (`critic.views.AIMS`): as it was trained (``"view"``
-        for the shipped critics); ``"content"`` for cameras not aimed at the object."""
+        for the shipped critics); ``"content"`` for cameras not aimed at the object;
+        ``"auto"``: the view's placement unless the object's visible points put it elsewhere."""
 
     def __repr__(self) -> str:
         return f"GraspCritic(kind={self.kind!r}, device={str(self.device)!r})"

@@ -21,11 +21,13 @@ camera is resampled into that camera before anything else reads it (numpy, learn
 Where the placement point comes from (`aim`): ``"view"`` finds it where the optical axis meets
 the plane at the aim height (`critic.grid.placement_from_view`, correct for cameras aimed like
 the trained one); ``"content"`` takes the centre of the horizontal bounding box of the object's
-back-projected points, so a camera aimed anywhere works. (The bounding box, not the centroid:
-the visible points lie on the side facing the camera, and their centroid is pulled towards it.
-``python benchmarks/camera_grid.py`` measures what each aim costs.) At the trained camera with
-``aim="view"`` the virtual camera is the real one and the observation passes through untouched
-(bit for bit).
+back-projected points, so a camera aimed anywhere works; ``"auto"`` takes the view's point
+unless it lies more than `AUTO_TOLERANCE_M` from the content's, then the content's (exact where
+the camera is aimed like the trained one, robust where it is not). (The bounding box, not the
+centroid: the visible points lie on the side facing the camera, and their centroid is pulled
+towards it. ``python benchmarks/camera_grid.py`` measures what each aim costs.) At the trained
+camera with ``aim="view"`` (or ``"auto"``, which keeps the view's point there) the virtual camera
+is the real one and the observation passes through untouched (bit for bit).
 
 The rest of the critic then reads the virtual observation as it reads a training view.
 """
@@ -49,18 +51,27 @@ from grasp_env.camera import (
 )
 from grasp_env.observation import check_observation, require_object
 
-__all__ = ["AIMS", "content_placement", "to_critic_camera", "virtual_camera"]
+__all__ = ["AIMS", "AUTO_TOLERANCE_M", "content_placement", "to_critic_camera", "virtual_camera"]
 
-AIMS: tuple[str, ...] = ("view", "content")
+AIMS: tuple[str, ...] = ("view", "content", "auto")
 """Where the virtual camera aims (see the module doc)."""
+AUTO_TOLERANCE_M = 0.03
+"""``aim="auto"`` keeps the view's placement point while it lies within this far of the
+content's (horizontally, metres); the content aim's own error is a few millimetres (p90 about
+15 mm at the default camera), a camera aimed 4 cm off the trained height moves the view's
+placement 15 cm at 15 degrees of elevation."""
 _FAR_MARGIN = 1e-4  # depth within this fraction of the far plane is background
 _MATRIX_TOLERANCE = 1e-6  # matrices this close count as the trained camera's
 
 
 def _placement(obs: dict[str, np.ndarray], camera: CameraConfig, aim: str) -> np.ndarray:
+    if aim == "content":
+        return content_placement(obs)
+    view = placement_from_view(obs["view_matrix"], camera.target_height)
     if aim == "view":
-        return placement_from_view(obs["view_matrix"], camera.target_height)
-    return content_placement(obs)
+        return view
+    content = content_placement(obs)  # "auto": the view's point unless the content belies it
+    return view if np.linalg.norm((view - content)[:2]) <= AUTO_TOLERANCE_M else content
 
 
 def content_placement(observation: Mapping) -> np.ndarray:
@@ -141,7 +152,7 @@ def to_critic_camera(
     Args:
         observation: An observation dict (VRGrasp-v0's layout, any resolution and camera).
         camera: The camera the critic was trained with (`critic.GraspCritic.camera`).
-        aim: ``"view"`` or ``"content"``: where the placement point comes from.
+        aim: ``"view"``, ``"content"`` or ``"auto"``: where the placement point comes from.
 
     Returns:
         The observation as the trained camera sees it: rgb (H, W, 3) uint8, depth (H, W, 1)
@@ -151,7 +162,7 @@ def to_critic_camera(
 
     Raises:
         ValueError: for a malformed observation, an unknown `aim`, an observation that shows
-            no object (with ``aim="content"``; `grasp_env.observation.require_object` says
+            no object (with ``aim="content"`` or ``"auto"``; `require_object` says
             why), a projection matrix with singular intrinsics, or a camera looking straight
             down. (With ``aim="view"`` an observation without an object passes through as it
             is; `critic.GraspCritic` refuses it before scoring.)

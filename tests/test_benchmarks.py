@@ -277,6 +277,17 @@ def test_camera_grid_runs_under_depth_noise():
     assert sum(row["outcomes"].values()) == 1
 
 
+def test_camera_grid_has_cameras_aimed_off_the_trained_height_outside_its_grid():
+    bench = _script("camera_grid")
+    assert not set(bench.AIM_CAMERAS) & set(bench.CAMERAS)  # the grid is unchanged
+    for name, height in (("aim-0.05", 0.05), ("aim-0.15", 0.15)):
+        env = bench.make_env(name, "none")
+        try:
+            assert env.unwrapped.camera.target_height == height
+        finally:
+            env.close()
+
+
 def test_camera_grid_runs_on_the_validation_objects():
     from grasp_env.objects import VALIDATION_OBJECTS
 

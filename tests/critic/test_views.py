@@ -70,6 +70,25 @@ def test_content_aim_finds_the_object_wherever_the_camera_looks(reference):
     assert out["mask"].sum() > 100
 
 
+def test_auto_aim_keeps_the_view_where_it_holds_and_the_content_where_it_does_not(reference):
+    from critic.grid import placement_from_view
+
+    obs, info = reference
+    out = to_critic_camera(obs, TRAINED, aim="auto")  # the trained camera: untouched
+    for key in ("rgb", "view_matrix", "projection_matrix"):
+        assert np.array_equal(out[key], obs[key])
+    for height in (0.03, 0.15):  # aimed off the trained height: the content's point wins
+        low, info = _observe(CameraConfig(target_height=height), elevation=15)
+        auto = to_critic_camera(low, TRAINED, aim="auto")
+        content = to_critic_camera(low, TRAINED, aim="content")
+        assert np.array_equal(auto["view_matrix"], content["view_matrix"])
+        found = placement_from_view(auto["view_matrix"], TRAINED.target_height)
+        truth = np.asarray(info["placement_point"])[:2]
+        assert np.linalg.norm(found[:2] - truth) < 0.03
+        view = placement_from_view(low["view_matrix"], TRAINED.target_height)
+        assert np.linalg.norm(view[:2] - truth) > 0.1  # where the view aim would put it
+
+
 def test_bad_input_is_refused(reference):
     obs, _ = reference
     with pytest.raises(ValueError, match="aim must be one of"):
