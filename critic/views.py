@@ -57,9 +57,13 @@ AIMS: tuple[str, ...] = ("view", "content", "auto")
 """Where the virtual camera aims (see the module doc)."""
 AUTO_TOLERANCE_M = 0.03
 """``aim="auto"`` keeps the view's placement point while it lies within this far of the
-content's (horizontally, metres); the content aim's own error is a few millimetres (p90 about
-15 mm at the default camera), a camera aimed 4 cm off the trained height moves the view's
-placement 15 cm at 15 degrees of elevation."""
+content's (horizontally, metres). At the trained camera the view's point is exact and the
+content's is off by a median of a few millimetres (p99 23 mm, at most 52 mm over the
+benchmark's 876 episodes: 2 of them beyond 3 cm, `python benchmarks/aim_agreement.py`); a
+camera aimed 4 cm off the trained height moves the view's point 15 cm at 15 degrees of
+elevation, 7 cm at 30 and 4 cm at 45. (A 6 cm tolerance overrides no benchmark episode at the
+trained camera but keeps the 4 cm misplacements: 81.0 % with the camera aimed 5 cm up, against
+94.0 % at 3 cm; `docs/benchmarks/camera_grid_aim_auto6cm_generalist.json`.)"""
 _FAR_MARGIN = 1e-4  # depth within this fraction of the far plane is background
 _MATRIX_TOLERANCE = 1e-6  # matrices this close count as the trained camera's
 

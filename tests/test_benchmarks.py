@@ -330,3 +330,10 @@ def test_camera_accuracy_scores_the_dataset_and_its_reshoot(critic_dataset, tmp_
             e["split"] == "test" for e in read_manifest(critic_dataset)["units"].values()
         )
     }
+
+
+def test_aim_agreement_measures_how_far_the_two_aims_lie_apart():
+    bench = _script("aim_agreement")
+    trained = bench.distances("novel", 2, "default")  # the view's point is exact there
+    assert trained.shape == (2,) and (trained < 0.06).all()
+    assert (bench.distances("novel", 2, "aim-0.15") > trained).all()  # aimed 6 cm too high

@@ -1,0 +1,88 @@
+"""How far the view aim's and the content aim's placement points lie apart at a camera.
+
+The critic's ``aim="auto"`` (`critic.views`) keeps the view's placement point (where the
+optical axis meets the trained aim height) unless the content's (the centre of the object's
+visible points) lies more than `critic.views.AUTO_TOLERANCE_M` from it. At a camera aimed like
+the trained one the view's point is exact, so their distance there is the content estimate's
+own error, and the episodes where it exceeds the tolerance are the ones where ``"auto"`` would
+differ from ``"view"``. This resets every episode of the grasp-success benchmark's sets (the
+same seeded episodes, `agents.evaluation.episode_set`) and measures that distance; no planning,
+no trial (about a minute on one core).
+
+    python benchmarks/aim_agreement.py --out docs/benchmarks/aim_agreement.json
+    python benchmarks/aim_agreement.py --camera aim-0.05   # a camera aimed 5 cm up instead of 9
+
+Prints the JSON and a one-line summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+from _report import emit  # benchmarks/ is the script's folder, first on sys.path
+from camera_grid import ALL_CAMERAS, make_env
+
+SETS: dict[str, int] = {"novel": 252, "train": 200, "kuka-test": 400, "extra": 24}
+"""The grasp-success benchmark's sets and their episode counts."""
+
+
+def distances(set_name: str, episodes: int, camera: str) -> np.ndarray:
+    """Per episode, the horizontal distance (m) between the two aims' placement points."""
+    from agents.evaluation import episode_set, evaluation_objects
+    from critic.grid import placement_from_view
+    from critic.views import content_placement
+    from grasp_env.camera import CameraConfig
+
+    trained = CameraConfig()
+    env = make_env(camera, "none")
+    out = []
+    try:
+        for ep in episode_set(evaluation_objects(set_name), episodes, seed=0):
+            obs, _ = env.reset(
+                seed=ep.seed, options={"object": ep.object, "elevation": ep.elevation_deg}
+            )
+            view = placement_from_view(obs["view_matrix"], trained.target_height)
+            out.append(np.linalg.norm((view - content_placement(obs))[:2]))
+    finally:
+        env.close()
+    return np.asarray(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from critic.views import AUTO_TOLERANCE_M
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--camera", default="default", choices=list(ALL_CAMERAS))
+    parser.add_argument("--out", default=None, help="JSON path")
+    args = parser.parse_args(argv)
+    rows = {}
+    for name, episodes in SETS.items():
+        mm = 1000.0 * distances(name, episodes, args.camera)
+        rows[name] = {
+            "episodes": len(mm),
+            "median_mm": round(float(np.median(mm)), 1),
+            "p99_mm": round(float(np.percentile(mm, 99)), 1),
+            "max_mm": round(float(mm.max()), 1),
+            "beyond_tolerance": int((mm > 1000.0 * AUTO_TOLERANCE_M).sum()),
+        }
+    report = {
+        "command": "python benchmarks/aim_agreement.py " + " ".join(argv or sys.argv[1:]),
+        "camera": args.camera,
+        "auto_tolerance_mm": 1000.0 * AUTO_TOLERANCE_M,
+        "sets": rows,
+    }
+    emit(report, args.out)
+    beyond = sum(r["beyond_tolerance"] for r in rows.values())
+    episodes = sum(r["episodes"] for r in rows.values())
+    worst = max(r["max_mm"] for r in rows.values())
+    print(
+        f"aim_agreement ({args.camera}): {beyond} of {episodes} episodes beyond the auto aim's "
+        f"{1000 * AUTO_TOLERANCE_M:.0f} mm; at most {worst:.1f} mm apart"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
