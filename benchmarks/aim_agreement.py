@@ -31,11 +31,10 @@ SETS: dict[str, int] = {"novel": 252, "train": 200, "kuka-test": 400, "extra": 2
 def distances(set_name: str, episodes: int, camera: str) -> np.ndarray:
     """Per episode, the horizontal distance (m) between the two aims' placement points."""
     from agents.evaluation import episode_set, evaluation_objects
-    from critic.grid import placement_from_view
-    from critic.views import content_placement
+    from critic.views import aim_gap
     from grasp_env.camera import CameraConfig
 
-    trained = CameraConfig()
+    trained = CameraConfig()  # the shipped critics' camera
     env = make_env(camera, "none")
     out = []
     try:
@@ -43,8 +42,7 @@ def distances(set_name: str, episodes: int, camera: str) -> np.ndarray:
             obs, _ = env.reset(
                 seed=ep.seed, options={"object": ep.object, "elevation": ep.elevation_deg}
             )
-            view = placement_from_view(obs["view_matrix"], trained.target_height)
-            out.append(np.linalg.norm((view - content_placement(obs))[:2]))
+            out.append(aim_gap(obs, trained))
     finally:
         env.close()
     return np.asarray(out)

@@ -14,10 +14,11 @@ and field of view.
 The critic's default aim (``--aim view``) places its grid where the optical axis meets the
 trained aim height (9 cm), so a reshoot whose aim height varies (``reshoot``'s default 5-15 cm)
 puts the grid centimetres off the object, the more so the lower the camera (a median 9.4 cm at
-15 degrees, 2.7 cm at 60, on `data/full`'s reshoot): that column then measures the aim as much
-as the camera. ``--aim content`` places the grid from the object's visible points instead, and a
-reshoot made with ``--target-height 0.09 0.09`` keeps the trained aim height, so either
-separates what distance and field of view cost from what the aim costs.
+15 degrees, 2.7 cm at 60, on `data/full`'s reshoot; ``--placement-only`` prints these): that
+column then measures the aim as much as the camera. ``--aim content`` places the grid from the
+object's visible points instead, and a reshoot made with ``--target-height 0.09 0.09`` keeps
+the trained aim height, so either separates what distance and field of view cost from what
+the aim costs.
 
     python benchmarks/camera_accuracy.py --critics generalist runs/generalist-cams/best.pt \
         --out docs/benchmarks/camera_accuracy.json
@@ -40,35 +41,62 @@ FOV_BINS: tuple[float, ...] = (30.0, 45.0, 60.0, 80.0)
 
 
 def view_cameras(root: str | pathlib.Path, split: str = "test") -> dict[str, np.ndarray]:
-    """Distance (m) and vertical field of view (degrees) of every view, in packing order.
+    """Distance (m), vertical field of view (degrees) and view-aim error of every view.
 
     Args:
         root: A dataset folder.
         split: The split packed (`critic.data.pack_scenes`' order: units by id, views in order).
 
     Returns:
-        {"distance": (V,), "fov_deg": (V,)} float64.
+        {"distance": (V,), "fov_deg": (V,), "elevation_deg": (V,), "view_aim_error": (V,)}
+        float64; the last is how far (horizontally, metres) the view aim puts the placement
+        point from the true one, assuming the dataset camera's aim height.
     """
+    from critic.grid import placement_from_view
     from grasp_env.dataset.storage import load_shard, read_manifest
     from grasp_env.dataset.units import split_selection
 
     root = pathlib.Path(root)
     wanted = split_selection(split)
-    units = read_manifest(root)["units"]
-    distance, fov = [], []
+    manifest = read_manifest(root)
+    aim_height = manifest["camera"]["target_height"]
+    units = manifest["units"]
+    rows: dict[str, list[float]] = {
+        k: [] for k in ("distance", "fov_deg", "elevation_deg", "view_aim_error")
+    }
     for key in sorted(int(k) for k in units):
         entry = units[str(key)]
         if entry["split"] not in wanted:
             continue
         shard = load_shard(root / entry["file"], images=False)
         views, placement = shard["views"], shard["scenes"]["placement"]
-        for view, proj, scene in zip(
-            views["view_matrix"], views["projection_matrix"], views["scene"], strict=True
+        for view, proj, scene, elevation in zip(
+            views["view_matrix"],
+            views["projection_matrix"],
+            views["scene"],
+            views["elevation_deg"],
+            strict=True,
         ):
-            eye = np.linalg.inv(view.reshape(4, 4).T.astype(np.float64))[:3, 3]
-            distance.append(np.linalg.norm(eye - (placement[scene] + [0.0, 0.0, 0.1])))
-            fov.append(np.degrees(2.0 * np.arctan(1.0 / proj[5])))
-    return {"distance": np.asarray(distance), "fov_deg": np.asarray(fov)}
+            view = view.astype(np.float64)
+            eye = np.linalg.inv(view.reshape(4, 4).T)[:3, 3]
+            rows["distance"].append(np.linalg.norm(eye - (placement[scene] + [0.0, 0.0, 0.1])))
+            rows["fov_deg"].append(np.degrees(2.0 * np.arctan(1.0 / proj[5])))
+            rows["elevation_deg"].append(float(elevation))
+            found = np.asarray(placement_from_view(view, aim_height)).ravel()
+            rows["view_aim_error"].append(np.linalg.norm(found[:2] - placement[scene][:2]))
+    return {k: np.asarray(v, np.float64) for k, v in rows.items()}
+
+
+def view_aim_errors(cameras: dict[str, np.ndarray]) -> dict[str, dict[str, float]]:
+    """Per elevation, the median and 90th percentile of `view_cameras`' view-aim error, cm."""
+    out = {}
+    for elevation in sorted(np.unique(cameras["elevation_deg"])):
+        cm = 100.0 * cameras["view_aim_error"][cameras["elevation_deg"] == elevation]
+        out[f"{elevation:g}"] = {
+            "median_cm": round(float(np.median(cm)), 1),
+            "p90_cm": round(float(np.percentile(cm, 90)), 1),
+        }
+    return out
 
 
 def novel_units(*roots: str | pathlib.Path) -> dict[str, int]:
@@ -77,12 +105,10 @@ def novel_units(*roots: str | pathlib.Path) -> dict[str, int]:
     from grasp_env.dataset.units import split_selection
 
     wanted = split_selection("test")
-    out = {}
-    for root in roots:
-        manifest = read_manifest(root)
-        done = sum(e["split"] in wanted for e in manifest["units"].values())
-        out[str(root)] = done
-    return out
+    return {
+        str(root): sum(e["split"] in wanted for e in read_manifest(root)["units"].values())
+        for root in roots
+    }
 
 
 def summary(scored: dict[str, np.ndarray], rows: np.ndarray) -> dict:
@@ -147,6 +173,7 @@ def evaluate(
             cameras = view_cameras(root)
             row[label]["by_distance_m"] = binned(scored, cameras["distance"], DISTANCE_BINS)
             row[label]["by_fov_deg"] = binned(scored, cameras["fov_deg"], FOV_BINS)
+            row[label]["view_aim_error_by_elevation"] = view_aim_errors(cameras)
     row["cost_points"] = round(
         row["dataset_camera"]["accuracy"] - row["random_cameras"]["accuracy"], 2
     )
@@ -172,10 +199,27 @@ def main(argv: list[str] | None = None) -> int:
         default="view",
         help="where the reshoot's views are resampled to (critic.views.AIMS; default view)",
     )
+    parser.add_argument(
+        "--placement-only",
+        action="store_true",
+        help="only where the view aim places the grid on the reshoot's views (no critic)",
+    )
     parser.add_argument("--out", default=None, help="JSON path")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
     units = novel_units(args.data, args.cams)
+    if args.placement_only:
+        errors = view_aim_errors(view_cameras(args.cams))
+        report = {
+            "command": "python benchmarks/camera_accuracy.py " + " ".join(argv or sys.argv[1:]),
+            "cams": args.cams,
+            "novel_units": units,
+            "view_aim_error_by_elevation": errors,
+        }
+        emit(report, args.out)
+        line = ", ".join(f"{e} deg {r['median_cm']:.1f} cm" for e, r in errors.items())
+        print(f"camera_accuracy (view aim's placement error, median): {line}")
+        return 0
 
     import torch
 

@@ -51,7 +51,14 @@ from grasp_env.camera import (
 )
 from grasp_env.observation import check_observation, require_object
 
-__all__ = ["AIMS", "AUTO_TOLERANCE_M", "content_placement", "to_critic_camera", "virtual_camera"]
+__all__ = [
+    "AIMS",
+    "AUTO_TOLERANCE_M",
+    "aim_gap",
+    "content_placement",
+    "to_critic_camera",
+    "virtual_camera",
+]
 
 AIMS: tuple[str, ...] = ("view", "content", "auto")
 """Where the virtual camera aims (see the module doc)."""
@@ -75,7 +82,25 @@ def _placement(obs: dict[str, np.ndarray], camera: CameraConfig, aim: str) -> np
     if aim == "view":
         return view
     content = content_placement(obs)  # "auto": the view's point unless the content belies it
-    return view if np.linalg.norm((view - content)[:2]) <= AUTO_TOLERANCE_M else content
+    return view if _horizontal_gap(view, content) <= AUTO_TOLERANCE_M else content
+
+
+def _horizontal_gap(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.linalg.norm((np.asarray(a) - np.asarray(b))[:2]))
+
+
+def aim_gap(observation: Mapping, camera: CameraConfig) -> float:
+    """How far apart the view aim's and the content aim's placement points lie, metres.
+
+    What ``aim="auto"`` compares with `AUTO_TOLERANCE_M` (horizontally; `camera` is the
+    critic's trained one, whose aim height the view aim assumes).
+
+    Raises:
+        ValueError: for a malformed observation or one that shows no object.
+    """
+    obs = check_observation(observation)
+    view = placement_from_view(obs["view_matrix"], camera.target_height)
+    return _horizontal_gap(view, content_placement(obs))
 
 
 def content_placement(observation: Mapping) -> np.ndarray:

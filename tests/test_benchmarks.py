@@ -319,6 +319,10 @@ def test_camera_accuracy_scores_the_dataset_and_its_reshoot(critic_dataset, tmp_
     assert ((cameras["fov_deg"] > 30 - 1e-3) & (cameras["fov_deg"] < 80 + 1e-3)).all()
     source = bench.view_cameras(critic_dataset)  # the default camera: 0.5 m from its aim
     np.testing.assert_allclose(source["fov_deg"], 45.0, atol=1e-3)
+    assert source["view_aim_error"].max() < 1e-3  # aimed as trained: the view aim is exact
+    errors = bench.view_aim_errors(cameras)  # aim heights 5-15 cm: centimetres off
+    assert set(errors) == {f"{e:g}" for e in np.unique(cameras["elevation_deg"])}
+    assert max(r["median_cm"] for r in errors.values()) > 1.0
     row = bench.evaluate("baseline", str(critic_dataset), str(cams), progress=False)
     for label in ("dataset_camera", "random_cameras"):
         assert 0.0 <= row[label]["accuracy"] <= 100.0 and row[label]["n"] > 0

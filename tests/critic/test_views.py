@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import torch
 
-from critic.views import to_critic_camera, virtual_camera
+from critic.views import AUTO_TOLERANCE_M, aim_gap, to_critic_camera, virtual_camera
 from grasp_env.camera import CameraConfig
 
 TRAINED = CameraConfig()
@@ -87,6 +87,8 @@ def test_auto_aim_keeps_the_view_where_it_holds_and_the_content_where_it_does_no
         assert np.linalg.norm(found[:2] - truth) < 0.03
         view = placement_from_view(low["view_matrix"], TRAINED.target_height)
         assert np.linalg.norm(view[:2] - truth) > 0.1  # where the view aim would put it
+        assert aim_gap(low, TRAINED) > AUTO_TOLERANCE_M  # what made auto take the content
+    assert aim_gap(obs, TRAINED) <= AUTO_TOLERANCE_M
 
 
 def test_bad_input_is_refused(reference):
