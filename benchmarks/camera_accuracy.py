@@ -11,14 +11,17 @@ between the two columns is what camera variation costs the critic; rows at rando
 also split by the view's distance (eye to the point 10 cm above the placement point, metres)
 and field of view.
 
-The critic's default aim (``--aim view``) places its grid where the optical axis meets the
-trained aim height (9 cm), so a reshoot whose aim height varies (``reshoot``'s default 5-15 cm)
-puts the grid centimetres off the object, the more so the lower the camera (a median 9.4 cm at
-15 degrees, 2.7 cm at 60, on `data/full`'s reshoot; ``--placement-only`` prints these): that
-column then measures the aim as much as the camera. ``--aim content`` places the grid from the
-object's visible points instead, and a reshoot made with ``--target-height 0.09 0.09`` keeps
-the trained aim height, so either separates what distance and field of view cost from what
-the aim costs.
+``--aim view`` (this script's default, the aim the figures of December 2026 were measured with)
+places the critic's grid where the optical axis meets the trained aim height (9 cm), so a
+reshoot whose aim height varies (``reshoot``'s default 5-15 cm) puts the grid centimetres off
+the object, the more so the lower the camera (a median 9.4 cm at 15 degrees, 2.7 cm at 60, on
+`data/full`'s reshoot; ``--placement-only`` prints these): that column then measures the aim as
+much as the camera. ``--aim content`` places the grid from the object's visible points instead,
+and a reshoot made with ``--target-height 0.09 0.09`` keeps the trained aim height, so either
+separates what distance and field of view cost from what the aim costs. ``--aim auto``, the
+shipped critics' own default (`critic.api.scoring_aim`), takes the view's placement unless the
+visible points put it more than 3 cm elsewhere; the aim applies to both columns (with ``view``
+the dataset's own views pass through untouched).
 
     python benchmarks/camera_accuracy.py --critics generalist runs/generalist-cams/best.pt \
         --out docs/benchmarks/camera_accuracy.json
@@ -144,8 +147,8 @@ def evaluate(
 ) -> dict:
     """One critic's accuracy at the dataset's camera and at the reshoot's cameras.
 
-    ``aim``: where the reshoot's views are resampled to (`critic.views.AIMS`); the dataset's
-    own views are read as they are.
+    ``aim``: where the views are resampled to (`critic.views.AIMS`); with ``"view"`` the
+    dataset's own views pass through untouched.
     """
     import critic
     from critic.data import pack_scenes
@@ -160,7 +163,7 @@ def evaluate(
             "test",
             progress=progress,
             allow_incomplete=allow_incomplete,
-            aim=aim if label == "random_cameras" else "view",
+            aim=aim,
         )
         scored = score_scenes(grader, scenes, progress=progress)
         everything = np.ones(len(scored["success"]), bool)
@@ -195,9 +198,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--aim",
-        choices=["view", "content"],
+        choices=["view", "content", "auto"],
         default="view",
-        help="where the reshoot's views are resampled to (critic.views.AIMS; default view)",
+        help="where the views are resampled to (critic.views.AIMS; default view; the critics "
+        "score with auto)",
     )
     parser.add_argument(
         "--placement-only",

@@ -46,6 +46,8 @@ import numpy as np
 from _report import emit  # benchmarks/ is the script's folder, first on sys.path
 from proposal_ablation import set_objects
 
+from critic.views import AIMS
+
 CAMERAS: dict[str, dict] = {
     "default": {},
     "distance-0.35": {"distance": 0.35},
@@ -195,7 +197,13 @@ def main(argv: list[str] | None = None) -> int:
         choices=list(ALL_CAMERAS),
         help="default: the issue's grid; also aim-0.05, aim-0.15 (aimed off the trained height)",
     )
-    parser.add_argument("--aims", nargs="+", default=["view", "content"])
+    parser.add_argument(
+        "--aims",
+        nargs="+",
+        choices=AIMS,
+        default=["auto", "view", "content"],
+        help="the critic aims to compare (default: all three; auto is the critic's default)",
+    )
     parser.add_argument("--out", default=None, help="JSON path")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     parser.add_argument(

@@ -61,6 +61,7 @@ __all__ = [
     "read_card",
     "record_metrics",
     "resolve_weights",
+    "scoring_aim",
     "weights_dir",
 ]
 
@@ -85,6 +86,24 @@ def outcome_config(data: Mapping) -> OutcomeConfig:
     return config_from_dict(
         OutcomeConfig, data["model_config"], defaults={"gripper": GripperConfig()}
     )
+
+
+def scoring_aim(meta: Mapping) -> str:
+    """The aim (`critic.views.AIMS`) a critic scores with unless told otherwise.
+
+    A critic trained on views aimed like its camera (``train_config.aim == "view"``, every
+    shipped one) scores with ``"auto"``: at such views it is ``"view"`` (it overrides 2 of the
+    grasp-success benchmark's 876 episodes, `python benchmarks/aim_agreement.py`), and for a
+    camera aimed elsewhere it falls back to the object's visible points (94.0 % against the
+    view aim's 50.0 % with the camera aimed 5 cm above the placement point instead of 9,
+    `docs/benchmarks/camera_grid_aim_generalist.json`). A critic trained with another aim
+    scores with that aim.
+
+    Args:
+        meta: A weights card (`read_card`) or checkpoint metadata.
+    """
+    trained = str(meta.get("train_config", {}).get("aim", "view"))
+    return "auto" if trained == "view" else trained
 
 
 def _critic_arrays(observation: Mapping) -> dict[str, np.ndarray]:
@@ -119,10 +138,12 @@ class GraspCritic:
         self.kind: str = meta["kind"]
         self._cache_key: bytes | None = None
         self._cache: tuple[dict, dict] | None = None
-        self.aim = str(meta.get("train_config", {}).get("aim", "view"))
-        """Where the critic's camera aims (`critic.views.AIMS`): as it was trained (``"view"``
-        for the shipped critics); ``"content"`` for cameras not aimed at the object;
-        ``"auto"``: the view's placement unless the object's visible points put it elsewhere."""
+        self.aim = scoring_aim(meta)
+        """Where the critic's camera aims (`critic.views.AIMS`; `scoring_aim` picks the default):
+        ``"auto"``, the view's placement unless the object's visible points put it more than
+        `critic.views.AUTO_TOLERANCE_M` elsewhere; ``"view"``, always the view's (exact for
+        cameras aimed like the trained one, 9 cm above the placement point); ``"content"``,
+        always the visible points'."""
 
     def __repr__(self) -> str:
         return f"GraspCritic(kind={self.kind!r}, device={str(self.device)!r})"
@@ -248,7 +269,7 @@ class GraspCritic:
                 + (
                     "where the camera's optical axis meets the plane of its aim height, "
                     "and the object is not there; for a camera not aimed at the object set "
-                    "critic.aim = 'content'"
+                    "critic.aim = 'content' (or 'auto', the default)"
                     if self.aim == "view"
                     else "at the object's visible points and sees none of them"
                 )

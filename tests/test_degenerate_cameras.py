@@ -86,7 +86,7 @@ def critic():
     return load("geometry-aware")
 
 
-@pytest.mark.parametrize("aim", ["view", "content"])
+@pytest.mark.parametrize("aim", ["view", "content", "auto"])
 def test_the_critic(views, critic, aim):
     good, away, _ = views
     critic.aim = aim
@@ -97,7 +97,7 @@ def test_the_critic(views, critic, aim):
             critic.predict_shape(observation)
         with pytest.raises(ValueError, match=message):
             content_placement(observation)
-    critic.aim = "view"
+    critic.aim = "auto"
     assert critic.score(good, POSES).shape == (1,)  # and a good one still scores
 
 
@@ -106,9 +106,9 @@ def test_the_critic_says_when_its_aim_misses_the_object(views, critic):
     critic.aim = "view"
     with pytest.raises(ValueError, match="outside the critic's view: .* critic.aim = 'content'"):
         critic.score(aside, POSES)
-    critic.aim = "content"
-    assert critic.score(aside, POSES).shape == (1,)
-    critic.aim = "view"
+    for aim in ("content", "auto"):  # "auto", the default, falls back to the visible points
+        critic.aim = aim
+        assert critic.score(aside, POSES).shape == (1,)
 
 
 def test_planners_and_heuristics(views):

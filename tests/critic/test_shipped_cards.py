@@ -6,7 +6,7 @@ import sys
 import pytest
 
 import critic
-from critic.api import read_card, weights_dir
+from critic.api import read_card, scoring_aim, weights_dir
 from critic.shipped import ShippedCritics
 
 
@@ -23,6 +23,14 @@ def test_shipped_maps_each_name_to_its_card():
     assert refined["metrics"]["novel_objects_accuracy_by_group"]["novel"] == pytest.approx(77.0)
     with pytest.raises(KeyError, match="shipped: geometry-aware, baseline"):
         critic.SHIPPED["geometry-awre"]
+
+
+def test_shipped_critics_score_with_the_auto_aim():
+    for name in critic.SHIPPED:
+        assert critic.load(name).aim == "auto"  # trained on views aimed like their camera
+    assert scoring_aim({"train_config": {"aim": "view"}}) == "auto"
+    assert scoring_aim({}) == "auto"  # cards from before the aim was recorded
+    assert scoring_aim({"train_config": {"aim": "content"}}) == "content"
 
 
 def test_load_with_no_name_loads_the_recommended_critic():
