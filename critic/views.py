@@ -23,11 +23,14 @@ the plane at the aim height (`critic.grid.placement_from_view`, correct for came
 the trained one); ``"content"`` takes the centre of the horizontal bounding box of the object's
 back-projected points, so a camera aimed anywhere works; ``"auto"`` takes the view's point
 unless it lies more than `AUTO_TOLERANCE_M` from the content's, then the content's (exact where
-the camera is aimed like the trained one, robust where it is not). (The bounding box, not the
-centroid: the visible points lie on the side facing the camera, and their centroid is pulled
-towards it. ``python benchmarks/camera_grid.py`` measures what each aim costs.) At the trained
-camera with ``aim="view"`` (or ``"auto"``, which keeps the view's point there) the virtual camera
-is the real one and the observation passes through untouched (bit for bit).
+the camera is aimed like the trained one, robust where it is not; the critics' default,
+`critic.api.scoring_aim`). (The bounding box, not the centroid: the visible points lie on the
+side facing the camera, and their centroid is pulled towards it; the bounding box still misses
+the hidden far side, so the content's point lies up to about 5 cm nearer the camera for a large
+object seen from low down.) ``python benchmarks/camera_grid.py`` measures what each aim costs.
+At the trained camera with ``aim="view"`` (and with ``"auto"`` wherever it keeps the view's
+point, all but 2 of the grasp-success benchmark's 876 episodes) the virtual camera is the real
+one and the observation passes through untouched (bit for bit).
 
 The rest of the critic then reads the virtual observation as it reads a training view.
 """
