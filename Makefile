@@ -5,7 +5,8 @@ PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
 .PHONY: install demo test test-all bench lint assets clean critic-weights critic-eval \
-	critic-frozen grasp-prior critic-refined critic-generalist critic-generalist-cams rl-baselines grasp-benchmark rl-throughput \
+	critic-frozen grasp-prior critic-refined critic-generalist critic-generalist-cams \
+	critic-generalist-mined rl-baselines grasp-benchmark rl-throughput \
 	rl-policies
 
 $(STAMP): pyproject.toml
@@ -161,6 +162,30 @@ critic-generalist-cams: install
 	$(VRG) dataset reshoot data/diverse --out data/diverse-cams-aimed $(CAMS_AIMED)
 	$(VRG) critic train-outcome $(CAMS_TUNE) --data data/full data/diverse data/full-cams-aimed \
 		data/diverse-cams-aimed --out runs/generalist-cams-replay
+
+# A second mining round for the generalist (issue 13), measured in December 2026 and not shipped:
+# CEM with the shipped generalist (the planner as shipped, the default camera) on 2 x 2,400 new
+# episodes of the tableware and diverse training objects (seeds 7 and 8; each round 20-25
+# minutes on one worker beside other jobs, 88.9 / 88.8 % of the chosen poses held), then
+# 800-step fine-tunes of the shipped generalist at lr 1e-4 replaying the data/full and
+# data/diverse subsets above: a quarter of each batch from the first round
+# (runs/generalist-mined-a), or half from both (runs/generalist-mined-b). Neither passed the
+# selection rule of the README's "Training under camera randomization" ("What the numbers say"
+# gives the figures); about 35 minutes on 2 cores after the subsets.
+MINE_TUNE = --model geometry-aware --init generalist --fine-tune --allow-incomplete --steps 800 \
+	--lr 1e-4 --val-every 400 --checkpoint-every 100 --data data/full data/diverse
+MINE_R2 = $(VRG) agents mine --critic generalist --splits train diverse-train --scenes 2400 \
+	--workers 2
+critic-generalist-mined: install
+	$(VRG) dataset generate --preset full --workers 2 --out data/full --objects $(CAMS_OBJECTS)
+	$(VRG) dataset generate --preset diverse --workers 2 --out data/diverse --objects $(CAMS_DIVERSE)
+	$(MINE_R2) --seed 7 --out data/mined/generalist-r2
+	$(MINE_R2) --seed 8 --out data/mined/generalist-r3
+	OMP_NUM_THREADS=1 $(VRG) critic train-outcome $(MINE_TUNE) \
+		--extra-data data/mined/generalist-r2 --extra-fraction 0.25 --out runs/generalist-mined-a
+	OMP_NUM_THREADS=1 $(VRG) critic train-outcome $(MINE_TUNE) \
+		--extra-data data/mined/generalist-r2 data/mined/generalist-r3 --extra-fraction 0.5 \
+		--out runs/generalist-mined-b
 
 # The planners' grasp prior (agents/data/grasp_prior.npz) from data/full's training objects.
 grasp-prior: install
