@@ -169,9 +169,10 @@ critic-generalist-cams: install
 # minutes on one worker beside other jobs, 88.9 / 88.8 % of the chosen poses held), then
 # 800-step fine-tunes of the shipped generalist at lr 1e-4 replaying the data/full and
 # data/diverse subsets above: a quarter of each batch from the first round
-# (runs/generalist-mined-a), or half from both (runs/generalist-mined-b). Neither passed the
+# (runs/generalist-mined-a), or half from both (runs/generalist-mined-b); then the first again
+# on the whole of data/full and data/diverse (runs/generalist-mined-full). None passed the
 # selection rule of the README's "Training under camera randomization" ("What the numbers say"
-# gives the figures); about 35 minutes on 2 cores after the subsets.
+# gives the figures); about 35 minutes on 2 cores after the subsets, and 65 more for the rest.
 MINE_TUNE = --model geometry-aware --init generalist --fine-tune --allow-incomplete --steps 800 \
 	--lr 1e-4 --val-every 400 --checkpoint-every 100 --data data/full data/diverse
 MINE_R2 = $(VRG) agents mine --critic generalist --splits train diverse-train --scenes 2400 \
@@ -186,6 +187,10 @@ critic-generalist-mined: install
 	OMP_NUM_THREADS=1 $(VRG) critic train-outcome $(MINE_TUNE) \
 		--extra-data data/mined/generalist-r2 data/mined/generalist-r3 --extra-fraction 0.5 \
 		--out runs/generalist-mined-b
+	$(VRG) dataset generate --preset full --workers 2 --out data/full
+	$(VRG) dataset generate --preset diverse --workers 2 --out data/diverse
+	$(VRG) critic train-outcome $(filter-out --allow-incomplete,$(MINE_TUNE)) \
+		--extra-data data/mined/generalist-r2 --extra-fraction 0.25 --out runs/generalist-mined-full
 
 # The planners' grasp prior (agents/data/grasp_prior.npz) from data/full's training objects.
 grasp-prior: install
