@@ -326,13 +326,12 @@ def summarize(results: Sequence[EpisodeResult]) -> dict[str, Any]:
     for r in results:
         groups["by_category"][r.category].append(r)
         groups["by_elevation"][f"{r.episode.elevation_deg:g}"].append(r)
+    counts = {name: outcomes.get(name, 0) for name in OUTCOMES}
+    if outcomes.get(UNSEEN):  # listed only where it happened
+        counts[UNSEEN] = outcomes[UNSEEN]
     return {
         **_rate(results),
-        "outcomes": {
-            name: outcomes.get(name, 0)
-            for name in (*OUTCOMES, UNSEEN)
-            if name != UNSEEN or outcomes.get(name)
-        },
+        "outcomes": counts,
         "plan_ms": {
             "median": float(np.median(plan_ms)),
             "mean": float(plan_ms.mean()),

@@ -6,8 +6,10 @@ visible points) lies more than `critic.views.AUTO_TOLERANCE_M` from it. At a cam
 the trained one the view's point is exact, so their distance there is the content estimate's
 own error, and the episodes where it exceeds the tolerance are the ones where ``"auto"`` would
 differ from ``"view"``. This resets every episode of the grasp-success benchmark's sets (the
-same seeded episodes, `agents.evaluation.episode_set`) and measures that distance; no planning,
-no trial (about a minute on one core).
+same seeded episodes, `agents.evaluation.episode_set`) and measures that distance, split along
+and across the camera's horizontal viewing direction (the hidden far side of an object pulls
+the content's point towards the camera, along it), and lists the episodes beyond the
+tolerance; no planning, no trial (about a minute on one core).
 
     python benchmarks/aim_agreement.py --out docs/benchmarks/aim_agreement.json
     python benchmarks/aim_agreement.py --camera aim-0.05   # a camera aimed 5 cm up instead of 9
@@ -28,24 +30,38 @@ SETS: dict[str, int] = {"novel": 252, "train": 200, "kuka-test": 400, "extra": 2
 """The grasp-success benchmark's sets and their episode counts."""
 
 
-def distances(set_name: str, episodes: int, camera: str) -> np.ndarray:
-    """Per episode, the horizontal distance (m) between the two aims' placement points."""
+def offsets(set_name: str, episodes: int, camera: str) -> dict[str, np.ndarray]:
+    """Per episode, where the content aim's placement point lies from the view aim's.
+
+    Returns:
+        {"gap_m": (N,) the horizontal distance (`critic.views.aim_gap`), "along_m": (N,) its
+        component along the camera's horizontal viewing direction (negative: the content's
+        point lies nearer the camera, as the object's hidden far side pulls it), "object":
+        (N,) names, "elevation_deg": (N,)}.
+    """
     from agents.evaluation import episode_set, evaluation_objects
-    from critic.views import aim_gap
-    from grasp_env.camera import CameraConfig
+    from critic.grid import placement_from_view
+    from critic.views import aim_gap, content_placement
+    from grasp_env.camera import CameraConfig, cam2world_gl
 
     trained = CameraConfig()  # the shipped critics' camera
     env = make_env(camera, "none")
-    out = []
+    rows: dict[str, list] = {"gap_m": [], "along_m": [], "object": [], "elevation_deg": []}
     try:
         for ep in episode_set(evaluation_objects(set_name), episodes, seed=0):
             obs, _ = env.reset(
                 seed=ep.seed, options={"object": ep.object, "elevation": ep.elevation_deg}
             )
-            out.append(aim_gap(obs, trained))
+            view = placement_from_view(obs["view_matrix"], trained.target_height)
+            offset = np.asarray(content_placement(obs) - view)[:2]
+            forward = -cam2world_gl(obs["view_matrix"])[:2, 2]  # the camera looks down -z
+            rows["gap_m"].append(aim_gap(obs, trained))
+            rows["along_m"].append(float(offset @ forward / np.linalg.norm(forward)))
+            rows["object"].append(ep.object)
+            rows["elevation_deg"].append(ep.elevation_deg)
     finally:
         env.close()
-    return np.asarray(out)
+    return {k: np.asarray(v) for k, v in rows.items()}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -57,13 +73,26 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     rows = {}
     for name, episodes in SETS.items():
-        mm = 1000.0 * distances(name, episodes, args.camera)
+        found = offsets(name, episodes, args.camera)
+        mm, along = 1000.0 * found["gap_m"], 1000.0 * found["along_m"]
+        beyond = mm > 1000.0 * AUTO_TOLERANCE_M
         rows[name] = {
             "episodes": len(mm),
             "median_mm": round(float(np.median(mm)), 1),
             "p99_mm": round(float(np.percentile(mm, 99)), 1),
             "max_mm": round(float(mm.max()), 1),
-            "beyond_tolerance": int((mm > 1000.0 * AUTO_TOLERANCE_M).sum()),
+            "median_abs_along_mm": round(float(np.median(np.abs(along))), 1),
+            "median_abs_across_mm": round(float(np.median(np.sqrt(mm**2 - along**2))), 1),
+            "beyond_tolerance": int(beyond.sum()),
+            "beyond_tolerance_episodes": [
+                {
+                    "object": str(found["object"][i]),
+                    "elevation_deg": float(found["elevation_deg"][i]),
+                    "gap_mm": round(float(mm[i]), 1),
+                    "along_mm": round(float(along[i]), 1),
+                }
+                for i in np.flatnonzero(beyond)
+            ],
         }
     report = {
         "command": "python benchmarks/aim_agreement.py " + " ".join(argv or sys.argv[1:]),

@@ -39,6 +39,8 @@ import time
 import numpy as np
 from _report import emit  # benchmarks/ is the script's folder, first on sys.path
 
+from critic.views import AIMS
+
 DISTANCE_BINS: tuple[float, ...] = (0.3, 0.45, 0.6, 0.8, 1.05)
 FOV_BINS: tuple[float, ...] = (30.0, 45.0, 60.0, 80.0)
 
@@ -198,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--aim",
-        choices=["view", "content", "auto"],
+        choices=AIMS,
         default="view",
         help="where the views are resampled to (critic.views.AIMS; default view; the critics "
         "score with auto)",

@@ -81,11 +81,14 @@ _MATRIX_TOLERANCE = 1e-6  # matrices this close count as the trained camera's
 def _placement(obs: dict[str, np.ndarray], camera: CameraConfig, aim: str) -> np.ndarray:
     if aim == "content":
         return content_placement(obs)
-    view = placement_from_view(obs["view_matrix"], camera.target_height)
     if aim == "view":
-        return view
-    content = content_placement(obs)  # "auto": the view's point unless the content belies it
+        return _view_placement(obs, camera)
+    view, content = _view_placement(obs, camera), content_placement(obs)  # "auto"
     return view if _horizontal_gap(view, content) <= AUTO_TOLERANCE_M else content
+
+
+def _view_placement(obs: dict[str, np.ndarray], camera: CameraConfig) -> np.ndarray:
+    return placement_from_view(obs["view_matrix"], camera.target_height)
 
 
 def _horizontal_gap(a: np.ndarray, b: np.ndarray) -> float:
@@ -102,8 +105,7 @@ def aim_gap(observation: Mapping, camera: CameraConfig) -> float:
         ValueError: for a malformed observation or one that shows no object.
     """
     obs = check_observation(observation)
-    view = placement_from_view(obs["view_matrix"], camera.target_height)
-    return _horizontal_gap(view, content_placement(obs))
+    return _horizontal_gap(_view_placement(obs, camera), content_placement(obs))
 
 
 def content_placement(observation: Mapping) -> np.ndarray:

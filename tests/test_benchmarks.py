@@ -338,6 +338,8 @@ def test_camera_accuracy_scores_the_dataset_and_its_reshoot(critic_dataset, tmp_
 
 def test_aim_agreement_measures_how_far_the_two_aims_lie_apart():
     bench = _script("aim_agreement")
-    trained = bench.distances("novel", 2, "default")  # the view's point is exact there
+    found = bench.offsets("novel", 2, "default")
+    trained = found["gap_m"]  # the view's point is exact there
     assert trained.shape == (2,) and (trained < 0.06).all()
-    assert (bench.distances("novel", 2, "aim-0.15") > trained).all()  # aimed 6 cm too high
+    assert (np.abs(found["along_m"]) <= trained + 1e-9).all()  # a component of the gap
+    assert (bench.offsets("novel", 2, "aim-0.15")["gap_m"] > trained).all()  # aimed 6 cm high

@@ -95,15 +95,22 @@ def _dataset_generate(args: argparse.Namespace) -> int:
     return 0 if result["complete"] else 1
 
 
+_RESHOOT_RANGES: tuple[tuple[str, str, str], ...] = (
+    ("--distance", "distance", "eye-to-aim distance range, metres"),
+    ("--fov", "fov_deg", "vertical field of view range, degrees"),
+    ("--target-height", "target_height", "aim height above the placement point, metres"),
+)
+"""``dataset reshoot``'s range flags and the `grasp_env.camera.CameraRanges` fields they set."""
+
+
 def _dataset_reshoot(args: argparse.Namespace) -> int:
     from grasp_env.camera import CameraRanges
     from grasp_env.dataset.runner import reshoot_dataset
 
-    ranges = CameraRanges(
-        distance=tuple(args.distance),
-        fov_deg=tuple(args.fov),
-        target_height=tuple(args.target_height),
-        aim_offset=args.aim_offset,
+    given = {field: getattr(args, field) for _, field, _ in _RESHOOT_RANGES}
+    given["aim_offset"] = args.aim_offset
+    ranges = CameraRanges(  # what is not given keeps CameraRanges' default
+        **{k: tuple(v) if isinstance(v, list) else v for k, v in given.items() if v is not None}
     )
     result = reshoot_dataset(
         args.source,
@@ -177,24 +184,20 @@ def _add_dataset(sub) -> None:
     )
     reshoot.add_argument("source", help="a complete dataset folder (see --allow-incomplete)")
     reshoot.add_argument("--out", required=True, help="output folder (resumed if it exists)")
-    for flag, (low, high), what in (
-        ("--distance", (0.3, 1.0), "eye-to-aim distance range, metres"),
-        ("--fov", (30.0, 80.0), "vertical field of view range, degrees"),
-        ("--target-height", (0.05, 0.15), "aim height above the placement point, metres"),
-    ):
+    for flag, field, what in _RESHOOT_RANGES:
         reshoot.add_argument(
             flag,
             type=float,
             nargs=2,
-            default=(low, high),
+            dest=field,
             metavar=("LOW", "HIGH"),
-            help=f"{what} (default {low:g} {high:g})",
+            help=f"{what} (default: grasp_env.camera.CameraRanges().{field})",
         )
     reshoot.add_argument(
         "--aim-offset",
         type=float,
-        default=0.0,
-        help="the aim also moves up to this far off the placement point in x and y, metres",
+        help="the aim also moves up to this far off the placement point in x and y, metres "
+        "(default: CameraRanges().aim_offset, none)",
     )
     reshoot.add_argument("--views-seed", type=int, default=0, help="seed of the new views")
     reshoot.add_argument("--workers", type=int, default=1, help="parallel processes")

@@ -178,3 +178,7 @@ def test_the_cli_generates_a_subset_then_reshoots_it(
     manifest = read_manifest(cams)
     assert {e["object"] for e in manifest["units"].values()} == {first}
     assert manifest["camera_ranges"]["distance"] == [0.4, 0.9]
+    defaults = CameraRanges()  # the flags not given keep CameraRanges' defaults
+    assert manifest["camera_ranges"]["fov_deg"] == list(defaults.fov_deg)
+    assert manifest["camera_ranges"]["target_height"] == list(defaults.target_height)
+    assert manifest["camera_ranges"]["aim_offset"] == defaults.aim_offset
