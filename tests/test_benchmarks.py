@@ -343,3 +343,23 @@ def test_aim_agreement_measures_how_far_the_two_aims_lie_apart():
     assert trained.shape == (2,) and (trained < 0.06).all()
     assert (np.abs(found["along_m"]) <= trained + 1e-9).all()  # a component of the gap
     assert (bench.offsets("novel", 2, "aim-0.15")["gap_m"] > trained).all()  # aimed 6 cm high
+
+
+def test_selection_rule_counts_the_committed_candidates(tmp_path):
+    bench = _script("selection_rule")
+    docs = BENCHMARKS.parent / "docs" / "benchmarks"
+    objects = ("validation", "diverse-validation")
+    for name, validation, grid in (("a", 276, 1407), ("b", 273, 1378), ("full", 275, 1395)):
+        grids = [str(docs / f"mined_grid_{o}_{name}.json") for o in objects]
+        out = tmp_path / f"{name}.json"
+        args = ["--validation", str(docs / f"mined_validation_{name}.json"), "--grids", *grids]
+        assert bench.main([*args, "--out", str(out)]) == 0
+        report = json.loads(out.read_text())
+        assert (report["validation_total"], report["grid_total"]) == (validation, grid)
+        assert report["passes"] == {"validation": True, "grid": False}
+        assert not report["replaces_shipped"]
+    shipped = [docs / f"cams_grid_{o}_stage2.json" for o in objects]
+    assert sum(bench.grid_held(path) for path in shipped) == bench.SHIPPED_GRID
+    assert (
+        sum(bench.validation_held(docs / "refinement_validation_stage2_auto.json").values()) == 275
+    )
