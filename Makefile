@@ -6,7 +6,7 @@ STAMP   = $(VENV)/.installed
 
 .PHONY: install demo test test-all bench lint assets clean critic-weights critic-eval \
 	critic-frozen grasp-prior critic-refined critic-generalist critic-generalist-cams \
-	critic-generalist-mined rl-baselines grasp-benchmark rl-throughput \
+	critic-generalist-mined critic-select rl-baselines grasp-benchmark rl-throughput \
 	rl-policies
 
 $(STAMP): pyproject.toml
@@ -191,6 +191,31 @@ critic-generalist-mined: install
 	$(VRG) dataset generate --preset diverse --workers 2 --out data/diverse
 	$(VRG) critic train-outcome $(filter-out --allow-incomplete,$(MINE_TUNE)) \
 		--extra-data data/mined/generalist-r2 --extra-fraction 0.25 --out runs/generalist-mined-full
+
+# The generalist's selection rule for a candidate critic (benchmarks/selection_rule.py):
+# `make critic-select CRITIC=runs/<run>/best.pt NAME=<name>` measures it as the rule says (CEM
+# on the 302 validation episodes at the default camera; the grid's cameras on the validation
+# and diverse-validation objects, 1,512 episodes at the non-default ones), three jobs at once
+# on one thread each (about 5 minutes on 2 cores), writes the JSONs to runs/select/ and prints
+# whether the candidate replaces the shipped generalist.
+SELECT = runs/select
+critic-select: install
+	@test -n "$(CRITIC)" -a -n "$(NAME)" || \
+		{ echo "usage: make critic-select CRITIC=<critic .pt or name> NAME=<name>"; exit 2; }
+	mkdir -p $(SELECT)
+	export OMP_NUM_THREADS=1; \
+	$(PY) benchmarks/proposal_ablation.py --critic $(CRITIC) --sets validation \
+		diverse-validation --antipodal-weights 0 --proposals shipped --quiet \
+		--out $(SELECT)/validation_$(NAME).json > $(SELECT)/validation_$(NAME).log 2>&1 & \
+	for set in validation diverse-validation; do \
+		$(PY) benchmarks/camera_grid.py --planner cem:$(CRITIC) --aims view --objects $$set \
+			--quiet --out $(SELECT)/grid_$${set}_$(NAME).json \
+			> $(SELECT)/grid_$${set}_$(NAME).log 2>&1 & \
+	done; \
+	wait
+	$(PY) benchmarks/selection_rule.py --validation $(SELECT)/validation_$(NAME).json \
+		--grids $(SELECT)/grid_validation_$(NAME).json \
+		$(SELECT)/grid_diverse-validation_$(NAME).json --out $(SELECT)/rule_$(NAME).json
 
 # The planners' grasp prior (agents/data/grasp_prior.npz) from data/full's training objects.
 grasp-prior: install

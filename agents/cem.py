@@ -25,7 +25,10 @@ The search:
 4. Robust selection (``robust_candidates`` > 0): the best ``robust_candidates`` poses of the
    whole search are each scored again at ``robust_samples`` small perturbations (Gaussian,
    ``robust_position_std`` metres, ``robust_rotation_std`` radians; the first is the pose
-   itself), and the pose whose neighbourhood scores best on average wins. A critic's
+   itself), and the pose whose neighbourhood scores best on average wins. With
+   ``robust_spacing`` set, the candidates are the best poses at least that far apart from
+   each other (in position or in angle), not the best poses outright, which after CEM has
+   converged are near-copies of one pose. A critic's
    single-pose maximum is often a narrow spike where it is wrong (a planner exploits its
    scorer's errors); a grasp whose neighbours also score well is one the critic is sure of,
    and it tolerates the few millimetres a real arm misses by.
@@ -36,10 +39,12 @@ from the planner's `numpy.random.Generator` (seeded), so two planners with one s
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -58,7 +63,15 @@ from agents.scoring import Scorer, score_poses
 from grasp_env.poses import nearest_finger_swap
 from grasp_env.validation import positive_int
 
-__all__ = ["CEMConfig", "CEMIteration", "CEMPlanner", "CEMResult", "RobustPick"]
+__all__ = [
+    "CEMConfig",
+    "CEMIteration",
+    "CEMPlanner",
+    "CEMResult",
+    "RobustPick",
+    "reconfigured",
+    "spread_out",
+]
 
 
 @dataclass(frozen=True)
@@ -98,6 +111,13 @@ class CEMConfig:
         robust_position_std: Standard deviation of the perturbations' positions, metres.
             Defaults to 0.005.
         robust_rotation_std: Of their rotation-vector components, radians. Defaults to 0.05.
+        robust_spacing: ``(metres, radians)``: two robust candidates are at least this far
+            apart in position or in angle (up to the finger swap); the candidates are then the
+            best poses picked greedily by score, each skipping poses within both distances of
+            one already picked (filled up with the best of the rest if too few are apart).
+            None (the default): the best ``robust_candidates`` poses outright. With the
+            generalist, ``(0.01, 0.25)`` held 272 of the 302 validation episodes against the
+            default's 275 (`docs/benchmarks/spread_validation.json`): no gain.
         proposals: Where the first round's proposals come from and the box every pose is
             kept in (near the object, above the table, not from below).
     """
@@ -116,6 +136,7 @@ class CEMConfig:
     robust_samples: int = 16
     robust_position_std: float = 0.005
     robust_rotation_std: float = 0.05
+    robust_spacing: tuple[float, float] | None = None
     proposals: ProposalConfig = field(default_factory=ProposalConfig)
 
     def __post_init__(self) -> None:
@@ -151,6 +172,18 @@ class CEMConfig:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise ValueError(f"CEMConfig.{name} must be a number > 0, got {value!r}")
+        if self.robust_spacing is not None and not (
+            isinstance(self.robust_spacing, tuple)
+            and len(self.robust_spacing) == 2
+            and all(
+                isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0
+                for v in self.robust_spacing
+            )
+        ):
+            raise ValueError(
+                "CEMConfig.robust_spacing must be None or a (metres, radians) tuple of two "
+                f"numbers >= 0, got {self.robust_spacing!r}"
+            )
         if not isinstance(self.proposals, ProposalConfig):
             raise TypeError(
                 f"CEMConfig.proposals must be a ProposalConfig, got {type(self.proposals).__name__}"
@@ -195,7 +228,8 @@ class RobustPick:
     """The robust selection of a plan (`CEMConfig.robust_candidates`).
 
     Attributes:
-        candidates: (K, 7) the search's best poses, best single score first.
+        candidates: (K, 7) the search's best poses (`CEMConfig.robust_spacing`: the best ones
+            apart), best single score first.
         scores: (K, M) their scores at the perturbations (column 0: the pose itself).
         chosen: Index of the candidate returned (the best mean over its row).
     """
@@ -235,6 +269,46 @@ class CEMResult:
     def overhead_s(self) -> float:
         """Time spent in the planner itself (sampling, fitting, checks), seconds."""
         return self.elapsed_s - self.scorer_s
+
+
+def spread_out(
+    poses: np.ndarray, order: np.ndarray, k: int, spacing_m: float, spacing_rad: float
+) -> np.ndarray:
+    """Up to ``k`` poses in ranked order, pairwise apart in position or angle.
+
+    Greedy, as non-maximum suppression: keep the best pose left, drop every pose within
+    ``spacing_m`` metres AND ``spacing_rad`` radians of it (up to the finger swap,
+    `grasp_env.poses.FINGER_SWAP`), repeat. If fewer than ``k`` poses are apart, the best of
+    the dropped ones fill up the list.
+
+    Args:
+        poses: (N, 7) world poses, xyz metres + quaternion xyzw.
+        order: (N,) indices into ``poses``, best first.
+        k: How many to return.
+        spacing_m: Position distance, metres.
+        spacing_rad: Angle, radians.
+
+    Returns:
+        (min(k, N),) indices into ``poses``: the kept ones in ranked order, then the fill.
+    """
+    matrices = Rotation.from_quat(poses[:, 3:]).as_matrix()
+    # cos of the angle between R_a and R_b is (trace(R_a^T R_b) - 1) / 2; the finger swap
+    # (a half turn about the approach axis z) flips the sign of the x and y columns' terms.
+    min_trace = 1.0 + 2.0 * math.cos(min(spacing_rad, math.pi))
+    remaining = np.asarray(order)
+    kept: list[int] = []
+    while remaining.size and len(kept) < k:
+        best, rest = remaining[0], remaining[1:]
+        kept.append(int(best))
+        columns = np.einsum("nij,ij->nj", matrices[rest], matrices[best])
+        trace = np.maximum(columns.sum(axis=1), columns[:, 2] - columns[:, 0] - columns[:, 1])
+        gap = np.linalg.norm(poses[rest, :3] - poses[best, :3], axis=1)
+        remaining = rest[~((gap <= spacing_m) & (trace >= min_trace))]
+    chosen = np.asarray(kept, dtype=np.int64)
+    if len(chosen) < k:
+        fill = np.asarray(order)[~np.isin(order, chosen)]
+        chosen = np.concatenate([chosen, fill[: k - len(chosen)]])
+    return chosen
 
 
 def _fit(elites: np.ndarray, floor: np.ndarray) -> tuple[np.ndarray, Rotation, np.ndarray]:
@@ -405,7 +479,11 @@ class CEMPlanner:
         c = self.config
         samples = np.concatenate([it.samples for it in history])
         scores = np.concatenate([it.scores for it in history])
-        top = np.argsort(-scores, kind="stable")[: c.robust_candidates]
+        order = np.argsort(-scores, kind="stable")
+        if c.robust_spacing is None:
+            top = order[: c.robust_candidates]
+        else:
+            top = spread_out(samples, order, c.robust_candidates, *c.robust_spacing)
         candidates = samples[top]
         k, m = len(candidates), c.robust_samples
         noise = self.rng.standard_normal((k, m, 6))
@@ -434,3 +512,24 @@ class CEMPlanner:
         x = mean + self.rng.standard_normal((n, 6)) @ np.linalg.cholesky(cov).T
         rotations = rotation * Rotation.from_rotvec(x[:, 3:])
         return np.concatenate([clip_positions(x[:, :3], bounds), rotations.as_quat()], axis=1)
+
+
+def reconfigured(planner: CEMPlanner, changes: Mapping[str, Any], seed: int = 0) -> CEMPlanner:
+    """A new CEM planner with the same scorer and prior and some `CEMConfig` fields changed.
+
+    Args:
+        planner: The planner to copy.
+        changes: Field names to new values; lists become tuples (as JSON gives them, e.g.
+            ``{"robust_spacing": [0.01, 0.25]}``).
+        seed: The new planner's seed.
+
+    Raises:
+        ValueError: for a name that is not a `CEMConfig` field, or a value it refuses.
+    """
+    fields = {f.name for f in dataclasses.fields(CEMConfig)}
+    unknown = sorted(set(changes) - fields)
+    if unknown:
+        raise ValueError(f"not CEMConfig fields: {unknown}; expected some of {sorted(fields)}")
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in changes.items()}
+    config = dataclasses.replace(planner.config, **values)
+    return CEMPlanner(planner.scorer, config, seed=seed, prior=planner.prior)

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import json
 import pathlib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -155,7 +155,9 @@ def build_scorer(name: str, device: str = "cpu") -> Scorer:
     raise ValueError(f"unknown scorer {name!r}; expected one of {list(scorer_names())} or a .pt")
 
 
-def build(name: str, seed: int = 0, device: str = "cpu") -> Any:
+def build(
+    name: str, seed: int = 0, device: str = "cpu", cem: Mapping[str, Any] | None = None
+) -> Any:
     """A planner by name (see the module docstring).
 
     Args:
@@ -163,13 +165,27 @@ def build(name: str, seed: int = 0, device: str = "cpu") -> Any:
             ``"rl:<run folder>"``.
         seed: The planner's seed (the benchmark reseeds per episode).
         device: Where a critic or policy runs.
+        cem: `agents.cem.CEMConfig` fields to change in a CEM planner's configuration
+            (`agents.cem.reconfigured`), e.g. ``{"robust_spacing": (0.01, 0.25)}``.
 
     Returns:
         An object with ``plan(observation)`` (or ``act(observation)`` for an RL policy).
 
     Raises:
-        ValueError: For an unknown name, listing the known ones.
+        ValueError: For an unknown name, listing the known ones; for ``cem`` with a planner
+            that is not CEM, or a field `CEMConfig` lacks or refuses.
     """
+    planner = _build(name, seed, device)
+    if cem:
+        from agents.cem import CEMPlanner, reconfigured
+
+        if not isinstance(planner, CEMPlanner):
+            raise ValueError(f"cem= changes a CEM planner's knobs; {name!r} is not one")
+        planner = reconfigured(planner, cem, seed=seed)
+    return planner
+
+
+def _build(name: str, seed: int, device: str) -> Any:
     from agents.cem import CEMPlanner
 
     if name in _PLANNERS:

@@ -43,7 +43,7 @@ import sys
 import time
 
 import numpy as np
-from _report import emit  # benchmarks/ is the script's folder, first on sys.path
+from _report import CEM_HELP, cem_changes, emit  # the script's folder is on sys.path
 from proposal_ablation import set_objects
 
 from critic.views import AIMS
@@ -123,19 +123,20 @@ def run_camera(
     real: bool = False,
     noise: str = "none",
     objects: str = "novel",
+    cem: dict | None = None,
 ) -> dict:
     """Success of one planner through one camera of the grid.
 
     ``real``: through `RealFrames`; ``noise``: the depth noise every frame carries (a name of
     `grasp_env.depth_noise.NAMED_MODELS`); ``objects``: the episodes' object set (a name of
-    `GRID_SETS`).
+    `GRID_SETS`); ``cem``: CEM knobs changed (`agents.planners.build`).
     """
     from agents import planners
     from agents.evaluation import episode_set, run_episodes, summarize
     from critic.views import content_placement
     from grasp_env.camera import backproject_depth
 
-    planner = planners.build(planner_name, seed=0)
+    planner = planners.build(planner_name, seed=0, cem=cem)
     planner.scorer.aim = aim
     if real:
         planner = RealFrames(planner)
@@ -226,7 +227,9 @@ def main(argv: list[str] | None = None) -> int:
         help="the episodes' objects: the 21 novel ones (default) or a validation set, to "
         "choose between critics without the novel set",
     )
+    parser.add_argument("--cem", default=None, help=CEM_HELP)
     args = parser.parse_args(argv)
+    cem = cem_changes(args.cem)
 
     import torch
 
@@ -244,6 +247,7 @@ def main(argv: list[str] | None = None) -> int:
                     real,
                     args.depth_noise,
                     args.objects,
+                    cem,
                 )
                 key = f"{name}/{aim}" + ("/real-frames" if real else "")
                 key += "" if args.depth_noise == "none" else f"/noise-{args.depth_noise}"
@@ -256,6 +260,7 @@ def main(argv: list[str] | None = None) -> int:
     report = {
         "command": "python benchmarks/camera_grid.py " + " ".join(argv or sys.argv[1:]),
         "planner": args.planner,
+        "cem": cem,
         "episodes_per_camera": args.episodes,
         "depth_noise": args.depth_noise,
         "objects": args.objects,

@@ -32,7 +32,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from _report import emit  # benchmarks/ is the script's folder, first on sys.path
+from _report import CEM_HELP, cem_changes, emit  # the script's folder is on sys.path
 
 PROPOSALS: dict[str, dict] = {
     "shipped": {},
@@ -60,15 +60,20 @@ def set_objects(name: str):
     return evaluation_objects(name)
 
 
-def make_planner(critic_obj, antipodal_weight: float, proposals: str):
-    """CEM over the critic times ``antipodal ** antipodal_weight`` (0: the critic alone)."""
+def make_planner(critic_obj, antipodal_weight: float, proposals: str, cem: dict | None = None):
+    """CEM over the critic times ``antipodal ** antipodal_weight`` (0: the critic alone).
+
+    ``cem``: further `agents.cem.CEMConfig` fields changed (``--cem``).
+    """
     from agents import AntipodalScorer, CEMConfig, CEMPlanner
     from agents.scoring import ProductScorer
 
     target = critic_obj
     if antipodal_weight > 0:
         target = ProductScorer(critic_obj, AntipodalScorer(), (1.0, antipodal_weight))
-    return CEMPlanner(target, CEMConfig(**PROPOSALS[proposals]))
+    from agents.cem import reconfigured
+
+    return reconfigured(CEMPlanner(target, CEMConfig(**PROPOSALS[proposals])), cem or {})
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -97,7 +102,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--proposals", nargs="+", default=list(PROPOSALS), choices=PROPOSALS)
     parser.add_argument("--out", default=None, help="JSON path")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    parser.add_argument("--cem", default=None, help=CEM_HELP)
     args = parser.parse_args(argv)
+    cem = cem_changes(args.cem)
 
     import gymnasium as gym
     import torch
@@ -122,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
         scorer = "critic" if weight == 0 else f"critic x antipodal^{weight:g}"
         for proposals in args.proposals:
             rows[f"{scorer} / {proposals}"] = {
-                "planner": make_planner(loaded, weight, proposals),
+                "planner": make_planner(loaded, weight, proposals, cem),
                 "proposals": PROPOSALS[proposals],
                 "antipodal_weight": weight,
             }
@@ -152,6 +159,7 @@ def main(argv: list[str] | None = None) -> int:
         "benchmark": "proposal_ablation",
         "command": "python benchmarks/proposal_ablation.py " + " ".join(argv or sys.argv[1:]),
         "critic": args.critic,
+        "cem": cem,
         "episodes": {k: len(v) for k, v in sets.items()},
         "rows": report_rows,
     }

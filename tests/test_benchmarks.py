@@ -246,10 +246,21 @@ def test_proposal_ablation_draws_its_validation_sets_from_the_held_out_objects(t
     argv = ["--critic", "baseline", "--sets", "validation", "diverse-validation"]
     argv += ["--validation", "2", "--diverse-validation", "1", "--antipodal-weights", "0"]
     argv += ["--proposals", "shipped", "antipodal-10", "--quiet"]
+    argv += ["--cem", '{"robust_spacing": [0.01, 0.25], "iterations": 1}']
     out = tmp_path / "ablation.json"
     assert bench.main([*argv, "--out", str(out)]) == 0
     report = json.loads(out.read_text())
     assert report["episodes"] == {"validation": 2, "diverse-validation": 1}
+    assert report["cem"] == {"robust_spacing": [0.01, 0.25], "iterations": 1}
+    from agents import PoseBumpScorer
+
+    bump = PoseBumpScorer(np.array([0.0, 0.0, 0.1, 0.0, 0.0, 0.0, 1.0]))
+    planner = bench.make_planner(bump, 0, "antipodal-10", report["cem"])
+    assert planner.config.robust_spacing == (0.01, 0.25) and planner.config.iterations == 1
+    assert planner.config.antipodal_fraction == 0.1  # the mix is kept
+    for bad in ("[0.01]", "{not json"):
+        with pytest.raises(SystemExit, match="--cem must be a JSON object"):
+            bench.cem_changes(bad)
     assert set(report["rows"]) == {
         "antipodal heuristic",
         "critic / shipped",

@@ -107,6 +107,9 @@ def test_config_and_inputs_are_validated(bottle_obs):
         CEMConfig(iterations=-1)
     with pytest.raises(ValueError, match="position_std_floor"):
         CEMConfig(position_std_floor=0.0)
+    for bad in ((0.01,), (0.01, -0.1), [0.01, 0.2], (0.01, float("nan"))):
+        with pytest.raises(ValueError, match=r"robust_spacing must be None or a \(metres"):
+            CEMConfig(robust_spacing=bad)
     with pytest.raises(TypeError, match="score"):
         CEMPlanner(object())
     obs, placement = bottle_obs
@@ -163,3 +166,59 @@ def test_poses_from_below_score_zero(bottle_obs):
     for it in planner.last_history:
         steep = approach_polar(it.samples[:, 3:]) > planner.config.proposals.max_polar
         assert np.all(it.scores[steep] == 0.0)
+
+
+def test_spread_out_keeps_the_best_poses_that_are_apart():
+    from agents.cem import spread_out
+    from grasp_env.poses import FINGER_SWAP
+
+    base = Rotation.from_euler("x", 2.5)
+    turned = base * Rotation.from_euler("x", 0.5)
+    poses = np.array(
+        [
+            [0.0, 0.0, 0.1, *base.as_quat()],  # the best
+            [0.004, 0.0, 0.1, *(base * FINGER_SWAP).as_quat()],  # its finger-swapped twin, 4 mm off
+            [0.0, 0.0, 0.1, *turned.as_quat()],  # same place, 0.5 rad turned: apart
+            [0.03, 0.0, 0.1, *base.as_quat()],  # 3 cm off: apart
+            [0.031, 0.0, 0.1, *base.as_quat()],  # 1 mm from the last: near it
+        ]
+    )
+    order = np.arange(5)
+    assert spread_out(poses, order, 3, 0.01, 0.25).tolist() == [0, 2, 3]
+    # too few apart: the best of the dropped fill up, in ranked order
+    assert spread_out(poses, order, 5, 0.01, 0.25).tolist() == [0, 2, 3, 1, 4]
+    # zero spacing drops nothing: the ranked order itself
+    assert spread_out(poses, order[::-1], 5, 0.0, 0.0).tolist() == [4, 3, 2, 1, 0]
+
+
+def test_robust_spacing_spreads_the_candidates(bottle_obs):
+    from agents.cem import spread_out
+    from grasp_env.poses import nearest_finger_swap
+
+    obs, placement = bottle_obs
+
+    def apart_pairs(candidates):
+        count = 0
+        for i in range(len(candidates)):
+            for j in range(i):
+                gap = np.linalg.norm(candidates[i, :3] - candidates[j, :3])
+                angle = nearest_finger_swap(
+                    Rotation.from_quat(candidates[i : i + 1, 3:]),
+                    Rotation.from_quat(candidates[j, 3:]),
+                )[1][0]
+                count += gap > 0.01 or angle > 0.25
+        return count
+
+    config = CEMConfig(robust_spacing=(0.01, 0.25))
+    planner = CEMPlanner(PoseBumpScorer(_target(placement)), config, seed=0)
+    planner.plan(obs)
+    candidates = planner.last_result.robust.candidates
+    assert candidates.shape == (16, 7)
+    assert apart_pairs(candidates) == 16 * 15 // 2  # a converged search: still 16 distinct poses
+    plain = CEMPlanner(PoseBumpScorer(_target(placement)), seed=0)
+    plain.plan(obs)
+    assert apart_pairs(plain.last_result.robust.candidates) < 16 * 15 // 4  # mostly near-copies
+    samples = np.concatenate([it.samples for it in planner.last_history])
+    scores = np.concatenate([it.scores for it in planner.last_history])
+    order = np.argsort(-scores, kind="stable")
+    np.testing.assert_array_equal(candidates, samples[spread_out(samples, order, 16, 0.01, 0.25)])

@@ -51,6 +51,21 @@ def test_cem_combines_with_any_scorer_by_name():
     }
 
 
+def test_cem_knobs_change_by_name_and_bad_ones_are_refused():
+    mixed = planners.build("cem-generalist-antipodal", seed=0, cem={"robust_spacing": [0.01, 0.25]})
+    assert mixed.config.robust_spacing == (0.01, 0.25)  # the JSON list became the tuple
+    assert (mixed.config.prior_fraction, mixed.config.antipodal_fraction) == (0.6, 0.2)  # kept
+    assert mixed.scorer.meta["path"].endswith("generalist.pt") and mixed.prior is not None
+    plain = planners.build("cem-antipodal", seed=0, cem={})
+    assert plain.config == planners.build("cem-antipodal").config
+    with pytest.raises(ValueError, match=r"not CEMConfig fields: \['robust_spread'\]"):
+        planners.build("cem-antipodal", cem={"robust_spread": 0.01})
+    with pytest.raises(ValueError, match="CEMConfig.iterations"):
+        planners.build("cem-antipodal", cem={"iterations": -1})
+    with pytest.raises(ValueError, match="'antipodal' is not one"):
+        planners.build("antipodal", cem={"iterations": 2})
+
+
 def test_unknown_names_list_what_is_known():
     with pytest.raises(ValueError, match="unknown planner 'dexnet'.*'random'"):
         planners.build("dexnet")
