@@ -6,7 +6,7 @@ STAMP   = $(VENV)/.installed
 
 .PHONY: install demo test test-all bench lint assets clean critic-weights critic-eval \
 	critic-frozen grasp-prior critic-refined critic-generalist critic-generalist-cams \
-	critic-generalist-mined critic-select rl-baselines grasp-benchmark rl-throughput \
+	critic-generalist-mined critic-generalist-union critic-select rl-baselines grasp-benchmark rl-throughput \
 	rl-policies
 
 $(STAMP): pyproject.toml
@@ -191,6 +191,22 @@ critic-generalist-mined: install
 	$(VRG) dataset generate --preset diverse --workers 2 --out data/diverse
 	$(VRG) critic train-outcome $(filter-out --allow-incomplete,$(MINE_TUNE)) \
 		--extra-data data/mined/generalist-r2 --extra-fraction 0.25 --out runs/generalist-mined-full
+
+# Both stages retrained with the two mined rounds in them (issue 13), measured in December 2026
+# and not shipped: stage 1 as critic-generalist's, then stage 2 on critic-generalist's tableware
+# and diverse data with a quarter of each batch from data/mined/generalist-r2 and -r3 (critic-generalist-mined
+# makes them), from its own stage 1 (no fine-tune of the shipped weights). Its best.pt (step
+# 7000) held 277 of the 302 validation episodes and 1,408 of the grid's 1,512 (stage 2: 275 /
+# 1,413), so the selection rule kept stage 2 (`make critic-select
+# CRITIC=runs/generalist-union/best.pt NAME=union`; the README's "What the numbers say").
+# Measured on 2 idle cores: stage 1 21 min, stage 2 (8000 steps) 38 min.
+critic-generalist-union: install
+	$(VRG) critic train-shape --data $(GEN_DATA) --out runs/shape-generalist \
+		--steps $(GEN_SHAPE_STEPS) --seed $(GEN_SHAPE_SEED)
+	$(VRG) critic train-outcome --model geometry-aware --shape runs/shape-generalist/checkpoint.pt \
+		--fine-tune --data $(GEN_DATA) --extra-data data/mined/generalist-r2 \
+		data/mined/generalist-r3 --extra-fraction 0.25 --out runs/generalist-union \
+		--steps $(GEN_GA_STEPS)
 
 # The generalist's selection rule for a candidate critic (benchmarks/selection_rule.py):
 # `make critic-select CRITIC=runs/<run>/best.pt NAME=<name>` measures it as the rule says (CEM

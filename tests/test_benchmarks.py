@@ -360,10 +360,20 @@ def test_selection_rule_counts_the_committed_candidates(tmp_path):
     bench = _script("selection_rule")
     docs = BENCHMARKS.parent / "docs" / "benchmarks"
     objects = ("validation", "diverse-validation")
-    for name, validation, grid in (("a", 276, 1407), ("b", 273, 1378), ("full", 275, 1395)):
-        grids = [str(docs / f"mined_grid_{o}_{name}.json") for o in objects]
-        out = tmp_path / f"{name}.json"
-        args = ["--validation", str(docs / f"mined_validation_{name}.json"), "--grids", *grids]
+    for name, validation, grid in (
+        ("mined_{}_a", 276, 1407),
+        ("mined_{}_b", 273, 1378),
+        ("mined_{}_full", 275, 1395),
+        ("union_{}", 277, 1408),
+    ):
+        grids = [str(docs / (name.format(f"grid_{o}") + ".json")) for o in objects]
+        out = tmp_path / (name.format("rule") + ".json")
+        args = [
+            "--validation",
+            str(docs / (name.format("validation") + ".json")),
+            "--grids",
+            *grids,
+        ]
         assert bench.main([*args, "--out", str(out)]) == 0
         report = json.loads(out.read_text())
         assert (report["validation_total"], report["grid_total"]) == (validation, grid)
