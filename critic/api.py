@@ -78,13 +78,16 @@ def outcome_config(data: Mapping) -> OutcomeConfig:
     """The outcome network's config recorded in a checkpoint or weights file.
 
     Files written before configs recorded the gripper scored grasps of the default gripper,
-    the only one there was.
+    the only one there was; those written before the crop's side margin was a field used
+    1 mm.
 
     Raises:
         ValueError: if the recorded config is not an `OutcomeConfig`.
     """
     return config_from_dict(
-        OutcomeConfig, data["model_config"], defaults={"gripper": GripperConfig()}
+        OutcomeConfig,
+        data["model_config"],
+        defaults={"gripper": GripperConfig(), "crop_side_margin_m": 0.001},
     )
 
 

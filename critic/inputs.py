@@ -79,17 +79,21 @@ class CropBox:
     center_z_m: float
 
     @classmethod
-    def for_gripper(cls, gripper: GripperConfig) -> CropBox:
+    def for_gripper(cls, gripper: GripperConfig, side_margin_m: float = 0.001) -> CropBox:
         """The box around a gripper's closing region.
 
-        Across the fingers: the finger width and 1 mm either side. Along the closing axis:
-        the open jaws and 5 mm beyond each finger's inner face. Along the approach: from the
-        back of the palm to 1 cm beyond the fingertips, so the box sees what the palm would
-        touch and what lies just past the pads.
+        Across the fingers: the finger width and ``side_margin_m`` either side (1 mm by
+        default). Along the closing axis: the open jaws and 5 mm beyond each finger's inner
+        face. Along the approach: from the back of the palm to 1 cm beyond the fingertips, so
+        the box sees what the palm would touch and what lies just past the pads.
         """
         back = -(gripper.finger_length / 2.0 + gripper.palm_depth)
         front = gripper.finger_length / 2.0 + 0.01
-        extent = (gripper.finger_width + 0.002, gripper.max_opening + 0.01, front - back)
+        extent = (
+            gripper.finger_width + 2.0 * side_margin_m,
+            gripper.max_opening + 0.01,
+            front - back,
+        )
         return cls(
             extent_m=tuple(round(e, 6) for e in extent),
             center_z_m=round((front + back) / 2.0, 6),

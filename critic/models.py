@@ -110,6 +110,9 @@ class OutcomeConfig:
         shape: The shape network it reads (geometry-aware only).
         gripper: The gripper the network scores grasps of; the local crop's box derives from
             it (`crop`), and a critic used with another gripper says so (`critic.api`).
+        crop_side_margin_m: How far the local crop reaches past each side of the fingers,
+            across them (`CropBox.for_gripper`), metres in [0, 0.05]. Defaults to 0.001 (the
+            box of every shipped critic; the same 4 x 8 x 6 samples either way).
     """
 
     kind: str = "geometry-aware"
@@ -118,10 +121,14 @@ class OutcomeConfig:
     local_channels: int = 32
     shape: ShapeConfig = field(default_factory=ShapeConfig)
     gripper: GripperConfig = field(default_factory=GripperConfig)
+    crop_side_margin_m: float = 0.001
 
     def __post_init__(self) -> None:
         if self.kind not in OUTCOME_KINDS:
             raise ValueError(f"kind must be one of {OUTCOME_KINDS}, got {self.kind!r}")
+        margin = self.crop_side_margin_m
+        if not (isinstance(margin, (int, float)) and 0.0 <= margin <= 0.05):
+            raise ValueError(f"crop_side_margin_m must be metres in [0, 0.05], got {margin!r}")
         if not isinstance(self.gripper, GripperConfig):
             raise TypeError(f"gripper must be a GripperConfig, got {type(self.gripper).__name__}")
 
@@ -133,7 +140,7 @@ class OutcomeConfig:
     @property
     def crop(self) -> CropBox:
         """The local crop's box in the gripper frame (`CropBox.for_gripper`)."""
-        return CropBox.for_gripper(self.gripper)
+        return CropBox.for_gripper(self.gripper, self.crop_side_margin_m)
 
 
 class ImageEncoder(nn.Module):

@@ -2,6 +2,7 @@ import json
 
 import gymnasium as gym
 import numpy as np
+import pytest
 import trimesh
 
 from vrgrasp.cli import main
@@ -66,3 +67,20 @@ def test_planners_are_listed_and_evaluated_by_name(capsys):
     assert sum(report["outcomes"].values()) == 3 and "% held" in out
     assert main(["agents", "evaluate", "dexnet", "--episodes", "3"]) == 2
     assert "unknown planner 'dexnet'" in capsys.readouterr().err
+
+
+def test_train_outcome_takes_the_crop_side_margin(monkeypatch, capsys):
+    import critic.train
+
+    seen = {}
+
+    def fake_train(config, progress=True):
+        seen["config"] = config
+        return {"fake": True}
+
+    monkeypatch.setattr(critic.train, "train_outcome", fake_train)
+    argv = ["critic", "train-outcome", "--model", "geometry-aware", "--quiet"]
+    assert main([*argv, "--crop-side-margin", "0.013"]) == 0
+    assert seen["config"].model.crop.extent_m[0] == pytest.approx(0.048)
+    assert main(argv) == 0
+    assert seen["config"].model.crop_side_margin_m == 0.001  # the shipped critics' box

@@ -81,7 +81,7 @@ def _train_outcome(args: argparse.Namespace) -> int:
     kw.update(
         shape_checkpoint=args.shape,
         fine_tune=args.fine_tune,
-        model=OutcomeConfig(kind=args.model),
+        model=OutcomeConfig(kind=args.model, crop_side_margin_m=args.crop_side_margin),
         extra_data=tuple(args.extra_data),
     )
     result = train_outcome(OutcomeTrainConfig(**kw), progress=not args.quiet)
@@ -231,6 +231,13 @@ def add_critic(sub) -> None:
         type=float,
         default=None,
         help="with --depth-noise, the share of input views it corrupts, in (0, 1] (default 1)",
+    )
+    outcome.add_argument(
+        "--crop-side-margin",
+        type=float,
+        default=0.001,
+        help="metres the local shape crop reaches past each side of the fingers (geometry-aware; "
+        "default 0.001, every shipped critic's)",
     )
     outcome.set_defaults(func=_train_outcome)
 

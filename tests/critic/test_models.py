@@ -62,3 +62,19 @@ def test_the_crop_box_derives_from_the_gripper():
     small = CropBox.for_gripper(GripperConfig(max_opening=0.06, finger_width=0.015))
     assert small.extent_m[:2] == (0.017, 0.07)
     assert CROP_SHAPE == (4, 8, 6)
+    wide = OutcomeConfig(crop_side_margin_m=0.013).crop  # 48 mm across: the palm and beyond
+    assert wide == CropBox((0.048, 0.12, 0.08), -0.005)
+    for bad in (-0.001, 0.06, "0.01"):
+        with pytest.raises(ValueError, match=r"crop_side_margin_m must be metres in \[0, 0.05\]"):
+            OutcomeConfig(crop_side_margin_m=bad)
+
+
+def test_weights_from_before_the_crop_margin_load_with_the_old_box():
+    from critic.api import outcome_config
+    from critic.checkpoint import config_to_dict
+
+    recorded = config_to_dict(OutcomeConfig())
+    del recorded["crop_side_margin_m"]  # as every file written before the field existed
+    assert outcome_config({"model_config": recorded}) == OutcomeConfig()
+    wide = config_to_dict(OutcomeConfig(crop_side_margin_m=0.013))
+    assert outcome_config({"model_config": wide}).crop.extent_m[0] == pytest.approx(0.048)
