@@ -6,8 +6,8 @@ STAMP   = $(VENV)/.installed
 
 .PHONY: install demo test test-all bench lint assets clean critic-weights critic-eval \
 	critic-frozen grasp-prior critic-refined critic-generalist critic-generalist-cams \
-	critic-generalist-mined critic-generalist-union critic-select rl-baselines grasp-benchmark rl-throughput \
-	rl-policies
+	critic-generalist-mined critic-generalist-union critic-select rl-baselines grasp-benchmark \
+	rl-throughput rl-policies
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -194,10 +194,10 @@ critic-generalist-mined: install
 
 # Both stages retrained with the two mined rounds in them (issue 13), measured in December 2026
 # and not shipped: stage 1 as critic-generalist's, then stage 2 on critic-generalist's tableware
-# and diverse data with a quarter of each batch from data/mined/generalist-r2 and -r3 (critic-generalist-mined
-# makes them), from its own stage 1 (no fine-tune of the shipped weights). Its best.pt (step
-# 7000) held 277 of the 302 validation episodes and 1,408 of the grid's 1,512 (stage 2: 275 /
-# 1,413), so the selection rule kept stage 2 (`make critic-select
+# and diverse data with a quarter of each batch from data/mined/generalist-r2 and -r3
+# (critic-generalist-mined makes them), from its own stage 1, not from the shipped weights. Its
+# best.pt (step 7000) held 277 of the 302 validation episodes and 1,408 of the grid's 1,512
+# (stage 2: 275 / 1,413), so the selection rule kept stage 2 (`make critic-select
 # CRITIC=runs/generalist-union/best.pt NAME=union`; the README's "What the numbers say").
 # Measured on 2 idle cores: stage 1 21 min, stage 2 (8000 steps) 38 min.
 critic-generalist-union: install

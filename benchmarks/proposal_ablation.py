@@ -66,13 +66,12 @@ def make_planner(critic_obj, antipodal_weight: float, proposals: str, cem: dict 
     ``cem``: further `agents.cem.CEMConfig` fields changed (``--cem``).
     """
     from agents import AntipodalScorer, CEMConfig, CEMPlanner
+    from agents.cem import reconfigured
     from agents.scoring import ProductScorer
 
     target = critic_obj
     if antipodal_weight > 0:
         target = ProductScorer(critic_obj, AntipodalScorer(), (1.0, antipodal_weight))
-    from agents.cem import reconfigured
-
     return reconfigured(CEMPlanner(target, CEMConfig(**PROPOSALS[proposals])), cem or {})
 
 
