@@ -6,8 +6,8 @@ STAMP   = $(VENV)/.installed
 
 .PHONY: install demo test test-all bench lint assets clean critic-weights critic-eval \
 	critic-frozen grasp-prior critic-refined critic-generalist critic-generalist-cams \
-	critic-generalist-mined critic-generalist-union critic-select rl-baselines grasp-benchmark \
-	rl-throughput rl-policies
+	critic-generalist-mined critic-generalist-union critic-generalist-crop critic-select \
+	rl-baselines grasp-benchmark rl-throughput rl-policies
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -207,6 +207,17 @@ critic-generalist-union: install
 		--fine-tune --data $(GEN_DATA) --extra-data data/mined/generalist-r2 \
 		data/mined/generalist-r3 --extra-fraction 0.25 --out runs/generalist-union \
 		--steps $(GEN_GA_STEPS)
+
+# Stage 2 with a wider local crop (issue 13), measured in December 2026 and not shipped:
+# critic-generalist's stage 2 on the stage 1 above, the crop 48 mm across the fingers instead of
+# 24 (the palm is 30 mm wide; the same 4 x 8 x 6 samples, so plans cost the same). Its best.pt
+# (step 7000; validation balanced accuracy 84.9 % against stage 2's 84.3 %) held 270 of the 302
+# validation episodes and 1,415 of the grid's 1,512 (stage 2: 275 / 1,413): no pass, and no
+# fewer collisions (`docs/benchmarks/crop_*.json`). 45 minutes on 2 cores.
+critic-generalist-crop: install
+	$(VRG) critic train-outcome --model geometry-aware --shape runs/shape-generalist/checkpoint.pt \
+		--fine-tune --data $(GEN_DATA) --out runs/generalist-crop --steps $(GEN_GA_STEPS) \
+		--crop-side-margin 0.013
 
 # The generalist's selection rule for a candidate critic (benchmarks/selection_rule.py):
 # `make critic-select CRITIC=runs/<run>/best.pt NAME=<name>` measures it as the rule says (CEM

@@ -365,6 +365,7 @@ def test_selection_rule_counts_the_committed_candidates(tmp_path):
         ("mined_{}_b", 273, 1378),
         ("mined_{}_full", 275, 1395),
         ("union_{}", 277, 1408),
+        ("crop_{}", 270, 1415),
     ):
         grids = [str(docs / (name.format(f"grid_{o}") + ".json")) for o in objects]
         out = tmp_path / (name.format("rule") + ".json")
@@ -377,7 +378,8 @@ def test_selection_rule_counts_the_committed_candidates(tmp_path):
         assert bench.main([*args, "--out", str(out)]) == 0
         report = json.loads(out.read_text())
         assert (report["validation_total"], report["grid_total"]) == (validation, grid)
-        assert report["passes"] == {"validation": True, "grid": False}
+        passes = {"validation": validation >= 273, "grid": grid > 1413}
+        assert report["passes"] == passes and passes != {"validation": True, "grid": True}
         assert not report["replaces_shipped"]
     shipped = [docs / f"cams_grid_{o}_stage2.json" for o in objects]
     assert sum(bench.grid_held(path) for path in shipped) == bench.SHIPPED_GRID
