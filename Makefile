@@ -234,12 +234,15 @@ critic-select: install
 	$(PY) benchmarks/proposal_ablation.py --critic $(CRITIC) --sets validation \
 		diverse-validation --antipodal-weights 0 --proposals shipped --quiet \
 		--out $(SELECT)/validation_$(NAME).json > $(SELECT)/validation_$(NAME).log 2>&1 & \
+	jobs=$$!; \
 	for set in validation diverse-validation; do \
 		$(PY) benchmarks/camera_grid.py --planner cem:$(CRITIC) --aims view --objects $$set \
 			--quiet --out $(SELECT)/grid_$${set}_$(NAME).json \
 			> $(SELECT)/grid_$${set}_$(NAME).log 2>&1 & \
+		jobs="$$jobs $$!"; \
 	done; \
-	wait
+	for job in $$jobs; do wait $$job || { echo "a job failed: see $(SELECT)/*_$(NAME).log"; \
+		exit 1; }; done
 	$(PY) benchmarks/selection_rule.py --validation $(SELECT)/validation_$(NAME).json \
 		--grids $(SELECT)/grid_validation_$(NAME).json \
 		$(SELECT)/grid_diverse-validation_$(NAME).json --out $(SELECT)/rule_$(NAME).json

@@ -41,7 +41,7 @@ def offsets(set_name: str, episodes: int, camera: str) -> dict[str, np.ndarray]:
     """
     from agents.evaluation import episode_set, evaluation_objects
     from critic.grid import placement_from_view
-    from critic.views import aim_gap, content_placement
+    from critic.views import content_placement
     from grasp_env.camera import CameraConfig, cam2world_gl
 
     trained = CameraConfig()  # the shipped critics' camera
@@ -55,7 +55,7 @@ def offsets(set_name: str, episodes: int, camera: str) -> dict[str, np.ndarray]:
             view = placement_from_view(obs["view_matrix"], trained.target_height)
             offset = np.asarray(content_placement(obs) - view)[:2]
             forward = -cam2world_gl(obs["view_matrix"])[:2, 2]  # the camera looks down -z
-            rows["gap_m"].append(aim_gap(obs, trained))
+            rows["gap_m"].append(float(np.linalg.norm(offset)))  # = critic.views.aim_gap
             rows["along_m"].append(float(offset @ forward / np.linalg.norm(forward)))
             rows["object"].append(ep.object)
             rows["elevation_deg"].append(ep.elevation_deg)
@@ -82,7 +82,9 @@ def main(argv: list[str] | None = None) -> int:
             "p99_mm": round(float(np.percentile(mm, 99)), 1),
             "max_mm": round(float(mm.max()), 1),
             "median_abs_along_mm": round(float(np.median(np.abs(along))), 1),
-            "median_abs_across_mm": round(float(np.median(np.sqrt(mm**2 - along**2))), 1),
+            "median_abs_across_mm": round(
+                float(np.median(np.sqrt(np.maximum(mm**2 - along**2, 0.0)))), 1
+            ),
             "beyond_tolerance": int(beyond.sum()),
             "beyond_tolerance_episodes": [
                 {

@@ -72,7 +72,8 @@ def make_planner(critic_obj, antipodal_weight: float, proposals: str, cem: dict 
     target = critic_obj
     if antipodal_weight > 0:
         target = ProductScorer(critic_obj, AntipodalScorer(), (1.0, antipodal_weight))
-    return reconfigured(CEMPlanner(target, CEMConfig(**PROPOSALS[proposals])), cem or {})
+    planner = CEMPlanner(target, CEMConfig(**PROPOSALS[proposals]))
+    return reconfigured(planner, cem) if cem else planner
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -10,7 +10,9 @@ camera randomization"): a candidate replaces the shipped generalist only if
    grid on the validation objects (``camera_grid.py --planner cem:X --aims view --objects
    validation``, and ``diverse-validation``; 84 each).
 
-This reads those three JSONs and counts; it runs nothing.
+This reads those three JSONs and counts; it runs nothing. For the record it also counts every
+validation episode they hold, the grid's default camera included (1,982 episodes), which the
+rule does not use.
 
     python benchmarks/selection_rule.py --validation docs/benchmarks/mined_validation_a.json \
         --grids docs/benchmarks/mined_grid_validation_a.json \
@@ -47,10 +49,12 @@ def validation_held(path: str | pathlib.Path) -> dict[str, int]:
     return {name: held({name: row}) for name, row in sets.items()}
 
 
-def grid_held(path: str | pathlib.Path) -> int:
-    """Episodes held at a camera_grid JSON's cameras other than the default."""
+def grid_held(path: str | pathlib.Path, default_camera: bool = False) -> int:
+    """Episodes held at a camera_grid JSON's cameras other than the default (or at all)."""
     cameras = json.loads(pathlib.Path(path).read_text())["cameras"]
-    return held({k: v for k, v in cameras.items() if k.split("/")[0] != "default"})
+    return held(
+        {k: v for k, v in cameras.items() if default_camera or k.split("/")[0] != "default"}
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -61,6 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     validation = validation_held(args.validation)
     grid = {path: grid_held(path) for path in args.grids}
+    grid_all = {path: grid_held(path, default_camera=True) for path in args.grids}
     passes = {
         "validation": sum(validation.values()) >= MIN_VALIDATION,
         "grid": sum(grid.values()) > SHIPPED_GRID,
@@ -71,6 +76,8 @@ def main(argv: list[str] | None = None) -> int:
         "validation_total": sum(validation.values()),
         "grid_non_default_held": grid,
         "grid_total": sum(grid.values()),
+        "grid_all_cameras_held": grid_all,
+        "all_validation_episodes_held": sum(validation.values()) + sum(grid_all.values()),
         "thresholds": {"validation_at_least": MIN_VALIDATION, "grid_more_than": SHIPPED_GRID},
         "passes": passes,
         "replaces_shipped": all(passes.values()),
@@ -80,6 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         f"selection_rule: validation {report['validation_total']} (>= {MIN_VALIDATION}: "
         f"{passes['validation']}), grid {report['grid_total']} (> {SHIPPED_GRID}: "
         f"{passes['grid']}): {'replaces' if report['replaces_shipped'] else 'keeps'} the shipped"
+        f" (every validation episode: {report['all_validation_episodes_held']})"
     )
     return 0
 

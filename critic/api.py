@@ -38,7 +38,13 @@ import numpy as np
 import torch
 
 from critic.checkpoint import config_from_dict, config_to_dict, read_torch_dict, save_torch_atomic
-from critic.inputs import IMAGE_SIZE, pose_rotations, prepare_views, view_batch
+from critic.inputs import (
+    CROP_SIDE_MARGIN_M,
+    IMAGE_SIZE,
+    pose_rotations,
+    prepare_views,
+    view_batch,
+)
 from critic.models import OutcomeConfig, OutcomeNet, build_outcome
 from critic.shipped import RECOMMENDED, SHIPPED, card_path, read_card, weights_dir
 from critic.views import to_critic_camera
@@ -87,7 +93,7 @@ def outcome_config(data: Mapping) -> OutcomeConfig:
     return config_from_dict(
         OutcomeConfig,
         data["model_config"],
-        defaults={"gripper": GripperConfig(), "crop_side_margin_m": 0.001},
+        defaults={"gripper": GripperConfig(), "crop_side_margin_m": CROP_SIDE_MARGIN_M},
     )
 
 

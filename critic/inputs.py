@@ -63,6 +63,9 @@ CROP_SHAPE: tuple[int, int, int] = (4, 8, 6)
 """Sample points of the local crop along the gripper's x, y (closing) and z (approach)."""
 TRUNCATION_M: float = 0.02
 """Truncation of the lifted signed distance, metres."""
+CROP_SIDE_MARGIN_M: float = 0.001
+"""How far the local crop reaches past each side of the fingers in every shipped critic (and
+every file written before `critic.models.OutcomeConfig.crop_side_margin_m` existed), metres."""
 
 
 @dataclass(frozen=True)
@@ -79,7 +82,9 @@ class CropBox:
     center_z_m: float
 
     @classmethod
-    def for_gripper(cls, gripper: GripperConfig, side_margin_m: float = 0.001) -> CropBox:
+    def for_gripper(
+        cls, gripper: GripperConfig, side_margin_m: float = CROP_SIDE_MARGIN_M
+    ) -> CropBox:
         """The box around a gripper's closing region.
 
         Across the fingers: the finger width and ``side_margin_m`` either side (1 mm by

@@ -36,7 +36,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from critic.grid import RESOLUTION
-from critic.inputs import CROP_SHAPE, CropBox, crop_coords, pose_input
+from critic.inputs import CROP_SHAPE, CROP_SIDE_MARGIN_M, CropBox, crop_coords, pose_input
 from grasp_env.gripper import GripperConfig
 
 __all__ = [
@@ -111,8 +111,9 @@ class OutcomeConfig:
         gripper: The gripper the network scores grasps of; the local crop's box derives from
             it (`crop`), and a critic used with another gripper says so (`critic.api`).
         crop_side_margin_m: How far the local crop reaches past each side of the fingers,
-            across them (`CropBox.for_gripper`), metres in [0, 0.05]. Defaults to 0.001 (the
-            box of every shipped critic; the same 4 x 8 x 6 samples either way).
+            across them (`CropBox.for_gripper`), metres in [0, 0.05]. Defaults to
+            `critic.inputs.CROP_SIDE_MARGIN_M`, 1 mm (the box of every shipped critic; the
+            same 4 x 8 x 6 samples either way).
     """
 
     kind: str = "geometry-aware"
@@ -121,7 +122,7 @@ class OutcomeConfig:
     local_channels: int = 32
     shape: ShapeConfig = field(default_factory=ShapeConfig)
     gripper: GripperConfig = field(default_factory=GripperConfig)
-    crop_side_margin_m: float = 0.001
+    crop_side_margin_m: float = CROP_SIDE_MARGIN_M
 
     def __post_init__(self) -> None:
         if self.kind not in OUTCOME_KINDS:

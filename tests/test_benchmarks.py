@@ -360,12 +360,12 @@ def test_selection_rule_counts_the_committed_candidates(tmp_path):
     bench = _script("selection_rule")
     docs = BENCHMARKS.parent / "docs" / "benchmarks"
     objects = ("validation", "diverse-validation")
-    for name, validation, grid in (
-        ("mined_{}_a", 276, 1407),
-        ("mined_{}_b", 273, 1378),
-        ("mined_{}_full", 275, 1395),
-        ("union_{}", 277, 1408),
-        ("crop_{}", 270, 1415),
+    for name, validation, grid, passes in (
+        ("mined_{}_a", 276, 1407, (True, False)),
+        ("mined_{}_b", 273, 1378, (True, False)),
+        ("mined_{}_full", 275, 1395, (True, False)),
+        ("union_{}", 277, 1408, (True, False)),
+        ("crop_{}", 270, 1415, (False, True)),
     ):
         grids = [str(docs / (name.format(f"grid_{o}") + ".json")) for o in objects]
         out = tmp_path / (name.format("rule") + ".json")
@@ -378,11 +378,16 @@ def test_selection_rule_counts_the_committed_candidates(tmp_path):
         assert bench.main([*args, "--out", str(out)]) == 0
         report = json.loads(out.read_text())
         assert (report["validation_total"], report["grid_total"]) == (validation, grid)
-        passes = {"validation": validation >= 273, "grid": grid > 1413}
-        assert report["passes"] == passes and passes != {"validation": True, "grid": True}
+        assert report["passes"] == dict(zip(("validation", "grid"), passes, strict=True))
         assert not report["replaces_shipped"]
+        if name in ("union_{}", "crop_{}"):  # the README's totals over every validation episode
+            assert (
+                report["all_validation_episodes_held"] == {"union_{}": 1843, "crop_{}": 1841}[name]
+            )
     shipped = [docs / f"cams_grid_{o}_stage2.json" for o in objects]
     assert sum(bench.grid_held(path) for path in shipped) == bench.SHIPPED_GRID
+    shipped_all = sum(bench.grid_held(path, default_camera=True) for path in shipped)
+    assert shipped_all + 275 == 1848  # stage 2 over every validation episode
     assert (
         sum(bench.validation_held(docs / "refinement_validation_stage2_auto.json").values()) == 275
     )

@@ -78,10 +78,11 @@ def _train_outcome(args: argparse.Namespace) -> int:
 
     keys = ("grasps_per_scene", "init", "extra_fraction", "val_every", "depth_noise_share")
     kw = _overrides(args, (*_TRAIN_KEYS, *keys))
+    crop = {} if args.crop_side_margin is None else {"crop_side_margin_m": args.crop_side_margin}
     kw.update(
         shape_checkpoint=args.shape,
         fine_tune=args.fine_tune,
-        model=OutcomeConfig(kind=args.model, crop_side_margin_m=args.crop_side_margin),
+        model=OutcomeConfig(kind=args.model, **crop),
         extra_data=tuple(args.extra_data),
     )
     result = train_outcome(OutcomeTrainConfig(**kw), progress=not args.quiet)
@@ -235,9 +236,9 @@ def add_critic(sub) -> None:
     outcome.add_argument(
         "--crop-side-margin",
         type=float,
-        default=0.001,
+        default=None,
         help="metres the local shape crop reaches past each side of the fingers (geometry-aware; "
-        "default 0.001, every shipped critic's)",
+        "default: critic.inputs.CROP_SIDE_MARGIN_M, 0.001, every shipped critic's)",
     )
     outcome.set_defaults(func=_train_outcome)
 
