@@ -224,7 +224,10 @@ critic-generalist-crop: install
 # on the 302 validation episodes at the default camera; the grid's cameras on the validation
 # and diverse-validation objects, 1,512 episodes at the non-default ones), three jobs at once
 # on one thread each (about 5 minutes on 2 cores), writes the JSONs to runs/select/ and prints
-# whether the candidate replaces the shipped generalist.
+# whether the candidate replaces the shipped generalist. CRITIC may be an ensemble, critics joined
+# by '+' (agents.planners.build_scorer). PAIRED=<name> also judges it by the paired rule against
+# that name's measurements (benchmarks/selection_rule.py; measure stage 2 first with
+# `make critic-select CRITIC=generalist NAME=stage2`).
 SELECT = runs/select
 critic-select: install
 	@test -n "$(CRITIC)" -a -n "$(NAME)" || \
@@ -245,7 +248,10 @@ critic-select: install
 		exit 1; }; done
 	$(PY) benchmarks/selection_rule.py --validation $(SELECT)/validation_$(NAME).json \
 		--grids $(SELECT)/grid_validation_$(NAME).json \
-		$(SELECT)/grid_diverse-validation_$(NAME).json --out $(SELECT)/rule_$(NAME).json
+		$(SELECT)/grid_diverse-validation_$(NAME).json --out $(SELECT)/rule_$(NAME).json \
+		$(if $(PAIRED),--baseline-validation $(SELECT)/validation_$(PAIRED).json \
+		--baseline-grids $(SELECT)/grid_validation_$(PAIRED).json \
+		$(SELECT)/grid_diverse-validation_$(PAIRED).json)
 
 # The planners' grasp prior (agents/data/grasp_prior.npz) from data/full's training objects.
 grasp-prior: install

@@ -1,6 +1,9 @@
 """Grasp success in simulation: a seeded episode set, the loop that runs planners, the summary.
 
-The summary gives success with a 95 % Wilson interval, outcome reasons and planning time.
+The summary gives success with a 95 % Wilson interval, outcome reasons and planning time. An
+episode record (`episode_record`: one letter per episode) lets two planners be compared episode
+by episode on the same set (`paired_comparison`, an exact sign test), which tells apart
+differences that two success rates with overlapping intervals cannot.
 
 Every method in the benchmark (`benchmarks/grasp_success.py`), the demo and ``vrgrasp rl eval``
 run through `run_episodes`, so their numbers are comparable::
@@ -42,11 +45,14 @@ from grasp_env.validation import positive_int
 __all__ = [
     "EVALUATION_SETS",
     "OUTCOMES",
+    "RECORD_CODES",
     "UNSEEN",
     "Episode",
     "EpisodeResult",
+    "episode_record",
     "episode_set",
     "evaluation_objects",
+    "paired_comparison",
     "run_episodes",
     "summarize",
     "wilson_interval",
@@ -64,6 +70,16 @@ UNSEEN = "unseen"
 """The outcome of an episode whose observation showed the planner no object
 (`grasp_env.observation.ObjectNotInView`, e.g. a tiny object seen from far away): a failure,
 with no trial run; `summarize` lists it beside `OUTCOMES` where it happened."""
+
+
+RECORD_CODES: dict[str, str] = {
+    "success": "s",
+    "collision": "c",
+    "empty": "e",
+    "dropped": "d",
+    UNSEEN: "u",
+}
+"""The letter of each outcome in an episode record (`episode_record`)."""
 
 
 def evaluation_objects(name: str) -> str | list[str]:
@@ -305,6 +321,62 @@ def _rate(results: Sequence[EpisodeResult]) -> dict[str, float | int]:
     wins = sum(r.success for r in results)
     low, high = wilson_interval(wins, len(results))
     return {"episodes": len(results), "success": wins / len(results), "ci95": [low, high]}
+
+
+def episode_record(results: Sequence[EpisodeResult]) -> str:
+    """The outcomes of episodes as one letter each, in order (`RECORD_CODES`): ``"ssdsc..."``.
+
+    Two records of the same episode set, in the same order, compare episode by episode
+    (`paired_comparison`); a benchmark's JSON keeps the record beside the success rate.
+    """
+    return "".join(RECORD_CODES[r.outcome] for r in results)
+
+
+def paired_comparison(record: str, baseline: str) -> dict[str, Any]:
+    """Two planners on the same episodes, episode by episode: does the first hold more?
+
+    An exact one-sided sign test over the discordant episodes (held by one planner only):
+    under "neither is better" each is a fair coin, so the chance of at least ``wins`` of
+    ``wins + losses`` is the p-value. Episodes both hold or both fail say nothing about which
+    is better and are left out, which is why this tells apart planners that two success rates
+    with overlapping intervals cannot.
+
+    Args:
+        record: The candidate's `episode_record`.
+        baseline: The baseline's, of the same episodes in the same order.
+
+    Returns:
+        ``episodes``, ``held`` and ``baseline_held``, ``wins`` (held by the candidate only),
+        ``losses`` (by the baseline only) and ``p_one_sided`` (1.0 with no discordant episode).
+
+    Raises:
+        ValueError: If the records differ in length or hold letters not in `RECORD_CODES`.
+    """
+    if len(record) != len(baseline):
+        raise ValueError(
+            f"records of the same episodes have the same length; got {len(record)} and "
+            f"{len(baseline)}"
+        )
+    letters = set(RECORD_CODES.values())
+    for name, text in (("record", record), ("baseline", baseline)):
+        unknown = sorted(set(text) - letters)
+        if unknown:
+            raise ValueError(f"{name} holds {unknown}; expected letters of {sorted(letters)}")
+    success = RECORD_CODES["success"]
+    held = np.frombuffer(record.encode(), dtype=np.uint8) == ord(success)
+    held_baseline = np.frombuffer(baseline.encode(), dtype=np.uint8) == ord(success)
+    wins = int(np.sum(held & ~held_baseline))
+    losses = int(np.sum(~held & held_baseline))
+    n = wins + losses
+    tail = sum(math.comb(n, k) for k in range(wins, n + 1))
+    return {
+        "episodes": len(record),
+        "held": int(held.sum()),
+        "baseline_held": int(held_baseline.sum()),
+        "wins": wins,
+        "losses": losses,
+        "p_one_sided": float(tail / 2**n),
+    }
 
 
 def summarize(results: Sequence[EpisodeResult]) -> dict[str, Any]:

@@ -14,7 +14,8 @@ Names:
 - ``"cem-<scorer>"``: CEM (`agents.cem.CEMPlanner`, default knobs) over a registered scorer
   (`scorer_names`): the shipped critics (``"geometry-aware"``, ``"geometry-aware-refined"``,
   ``"baseline"``), ``"antipodal"``, or a user's own (`register_scorer`);
-- ``"cem:<path>"``: CEM over a critic file (`critic.load`);
+- ``"cem:<path>"``: CEM over a critic file (`critic.load`); ``"cem:<a>+<b>"``: over the mean of
+  several scorers or critic files (`build_scorer`, `agents.scoring.MeanScorer`);
 - ``"rl:<run folder>"``: a policy `agents.rl.train` saved (it acts rather than plans).
 
 A factory is called as ``factory(seed=..., device=...)``. Torch, a critic or stable-baselines3
@@ -140,19 +141,34 @@ def scorer_names() -> tuple[str, ...]:
 def _unknown(name: str) -> ValueError:
     return ValueError(
         f"unknown planner {name!r}; expected one of {list(names())}, 'cem-<scorer>' with a "
-        f"scorer in {list(scorer_names())}, 'cem:<critic file>' or 'rl:<run folder>'"
+        f"scorer in {list(scorer_names())}, 'cem:<critic file>', 'cem:<a>+<b>' (an ensemble) "
+        "or 'rl:<run folder>'"
     )
 
 
 def build_scorer(name: str, device: str = "cpu") -> Scorer:
-    """A registered scorer by name, or a critic file by path (``critic.load``)."""
+    """A registered scorer by name, a critic file by path (``critic.load``), or an ensemble.
+
+    ``"a+b"`` (two or more names or paths joined by ``+``) is the mean of their probabilities
+    (`agents.scoring.MeanScorer`), e.g. ``"generalist+runs/generalist-union/best.pt"``.
+    """
+    if "+" in name:
+        from agents.scoring import MeanScorer
+
+        parts = name.split("+")
+        if not all(parts):
+            raise ValueError(f"an ensemble is names or .pt paths joined by '+', got {name!r}")
+        return MeanScorer([build_scorer(part, device=device) for part in parts])
     if name in _SCORERS:
         return _SCORERS[name].factory(device=device)
     if pathlib.Path(name).suffix == ".pt":
         import critic
 
         return critic.load(name, device=device)
-    raise ValueError(f"unknown scorer {name!r}; expected one of {list(scorer_names())} or a .pt")
+    raise ValueError(
+        f"unknown scorer {name!r}; expected one of {list(scorer_names())}, a .pt path, or "
+        "several joined by '+'"
+    )
 
 
 def build(

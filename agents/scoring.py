@@ -4,6 +4,7 @@ Anything with ``score(observation, poses) -> probabilities`` is a `Scorer`: the 
 (`critic.GraspCritic`), the heuristics in `agents.heuristics`, a user's own. Anything with
 ``plan(observation) -> pose`` and ``reseed(seed)`` is a `Planner`: `agents.cem.CEMPlanner`, the
 heuristics, a user's own (`agents.planners.register_planner` makes it buildable by name).
+`ProductScorer` and `MeanScorer` combine scorers (a critic tempered by geometry; an ensemble).
 Planners never trust a scorer's output: `score_poses` calls it and checks the result (shape,
 finite, in [0, 1]), naming the scorer in the error. `PoseBumpScorer` is a toy scorer with a
 known optimum, for tests and for timing a planner's own overhead.
@@ -11,7 +12,7 @@ known optimum, for tests and for timing a planner's own overhead.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -21,6 +22,7 @@ from grasp_env.poses import nearest_finger_swap, validate_poses
 
 __all__ = [
     "Planner",
+    "MeanScorer",
     "PoseBumpScorer",
     "ProductScorer",
     "Scorer",
@@ -249,9 +251,80 @@ class ProductScorer:
 
     def check_env(self, env: object, strict: bool = False) -> list[str]:
         """What either scorer says of an env's gripper and camera (`critic.GraspCritic`)."""
-        found: list[str] = []
-        for scorer in (self.a, self.b):
-            check = getattr(scorer, "check_env", None)
-            if callable(check):
-                found += check(env, strict=strict)
-        return found
+        return _check_envs((self.a, self.b), env, strict)
+
+
+def _check_envs(scorers: Sequence[object], env: object, strict: bool) -> list[str]:
+    """What the scorers that know a rig (`critic.GraspCritic.check_env`) say of an env."""
+    found: list[str] = []
+    for scorer in scorers:
+        check = getattr(scorer, "check_env", None)
+        if callable(check):
+            found += check(env, strict=strict)
+    return found
+
+
+class MeanScorer:
+    """An ensemble: the weighted mean of several scorers' probabilities per pose.
+
+    Critics trained alike but apart (another seed, other batches) err on different poses, and a
+    planner exploits whichever error it finds; the mean keeps a pose only as good as the
+    members agree it is. Each member encodes the observation once (its own cache), so an
+    ensemble of k critics costs about k times one critic per plan.
+
+    Args:
+        scorers: Two or more scorers.
+        weights: One weight >= 0 per scorer, not all 0; normalized to sum to 1. Defaults to
+            equal weights.
+
+    Attributes:
+        scorers: The members, in order.
+        weights: (k,) the normalized weights.
+    """
+
+    def __init__(self, scorers: Sequence[Scorer], weights: Sequence[float] | None = None) -> None:
+        scorers = list(scorers)
+        if len(scorers) < 2:
+            raise ValueError(f"a MeanScorer needs at least 2 scorers, got {len(scorers)}")
+        for i, scorer in enumerate(scorers):
+            if not callable(getattr(scorer, "score", None)):
+                raise TypeError(
+                    f"scorers[{i}] ({_name(scorer)}) has no score(observation, poses) method"
+                )
+        w = np.ones(len(scorers)) if weights is None else np.asarray(weights, dtype=np.float64)
+        if w.shape != (len(scorers),) or not np.all(np.isfinite(w) & (w >= 0)) or w.sum() <= 0:
+            raise ValueError(
+                f"weights must be {len(scorers)} numbers >= 0, not all 0, got {weights!r}"
+            )
+        self.scorers = scorers
+        self.weights = w / w.sum()
+
+    def __repr__(self) -> str:
+        members = ", ".join(_name(s) for s in self.scorers)
+        return f"MeanScorer([{members}], weights={np.round(self.weights, 3).tolist()})"
+
+    @property
+    def aim(self) -> str | None:
+        """The members' common aim (`critic.views.AIMS`), None if they have none or differ.
+
+        Setting it sets every member that has an aim (`critic.GraspCritic.aim`).
+        """
+        aims = {s.aim for s in self.scorers if hasattr(s, "aim")}
+        return aims.pop() if len(aims) == 1 else None
+
+    @aim.setter
+    def aim(self, value: str) -> None:
+        for scorer in self.scorers:
+            if hasattr(scorer, "aim"):
+                scorer.aim = value
+
+    def score(self, observation: Mapping, poses: np.ndarray) -> np.ndarray:
+        """(N,) weighted mean of the members' probabilities of (N, 7) poses, in [0, 1]."""
+        total = np.zeros(len(poses))
+        for weight, scorer in zip(self.weights, self.scorers, strict=True):
+            total += weight * score_poses(scorer, observation, poses)
+        return np.clip(total, 0.0, 1.0)
+
+    def check_env(self, env: object, strict: bool = False) -> list[str]:
+        """What any member says of an env's gripper and camera (`critic.GraspCritic`)."""
+        return _check_envs(self.scorers, env, strict)

@@ -132,7 +132,7 @@ def run_camera(
     `GRID_SETS`); ``cem``: CEM knobs changed (`agents.planners.build`).
     """
     from agents import planners
-    from agents.evaluation import episode_set, run_episodes, summarize
+    from agents.evaluation import episode_record, episode_set, run_episodes, summarize
     from critic.views import content_placement
     from grasp_env.camera import backproject_depth
 
@@ -175,6 +175,7 @@ def run_camera(
         "ci95": summary["ci95"],
         "outcomes": summary["outcomes"],
         "by_category": {k: v["success"] for k, v in summary["by_category"].items()},
+        "record": episode_record(results),
         "wall_s": round(time.perf_counter() - start, 1),
     }
     if aim == "content":

@@ -78,7 +78,12 @@ def make_planner(critic_obj, antipodal_weight: float, proposals: str, cem: dict 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--critic", default="geometry-aware-refined")
+    parser.add_argument(
+        "--critic",
+        default="geometry-aware-refined",
+        help="a shipped critic's name, a critic file, or an ensemble of them joined by '+' "
+        "(agents.planners.build_scorer)",
+    )
     parser.add_argument("--novel", type=int, default=84, help="episodes on the novel objects")
     parser.add_argument("--kuka", type=int, default=100, help="episodes on Kuka's test objects")
     parser.add_argument("--extra", type=int, default=12, help="episodes on duck, teddy, mug")
@@ -110,10 +115,9 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(1)
-    import critic
     import grasp_env  # noqa: F401 - registers VRGrasp-v0
-    from agents import AntipodalPlanner
-    from agents.evaluation import episode_set, run_episodes, summarize
+    from agents import AntipodalPlanner, planners
+    from agents.evaluation import episode_record, episode_set, run_episodes, summarize
 
     sizes = {
         "novel": args.novel,
@@ -123,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
         "diverse-validation": args.diverse_validation,
     }
     sets = {name: episode_set(set_objects(name), sizes[name], seed=0) for name in args.sets}
-    loaded = critic.load(args.critic)
+    loaded = planners.build_scorer(args.critic)  # a critic's name or file, or "a+b"
     rows: dict = {"antipodal heuristic": {"planner": AntipodalPlanner(seed=0)}}
     for weight in args.antipodal_weights:
         scorer = "critic" if weight == 0 else f"critic x antipodal^{weight:g}"
@@ -151,6 +155,7 @@ def main(argv: list[str] | None = None) -> int:
                     k: s[k] for k in ("episodes", "success", "ci95", "outcomes")
                 }
                 out["sets"][set_name]["plan_ms_median"] = s["plan_ms"]["median"]
+                out["sets"][set_name]["record"] = episode_record(results)
                 print(f"  {name:40s} {set_name:9s} {s['success']:6.1%}", file=sys.stderr)
             report_rows[name] = out
     finally:

@@ -14,6 +14,24 @@ This reads those three JSONs and counts; it runs nothing. For the record it also
 validation episode they hold, the grid's default camera included (1,982 episodes), which the
 rule does not use.
 
+The paired rule (fixed on 2026-12-21 at 17:15 UTC, before any result of a candidate judged by
+it): rules 1 and 2 compare totals, and two candidates within a few episodes of each other
+pass or fail by chance. With ``--baseline-validation`` and ``--baseline-grids`` (the same three
+measurements of stage 2, whose JSONs carry per-episode records) a candidate replaces the
+recommended planner only if
+
+P1. over all 1,982 validation episodes, paired episode by episode with stage 2, it holds
+    episodes stage 2 drops more often than the reverse, with a one-sided exact sign test
+    (`agents.evaluation.paired_comparison`) below `PAIRED_ALPHA`;
+P2. rule 1 holds (at least `MIN_VALIDATION` of the 302 at the default camera); and
+P3. its median plan is at most 100 ms on an idle core (``grasp_success.py --methods ...``;
+    not read here, the report says so).
+
+    python benchmarks/selection_rule.py --validation runs/select/validation_X.json \
+        --grids runs/select/grid_validation_X.json runs/select/grid_diverse-validation_X.json \
+        --baseline-validation runs/select/validation_stage2.json --baseline-grids \
+        runs/select/grid_validation_stage2.json runs/select/grid_diverse-validation_stage2.json
+
     python benchmarks/selection_rule.py --validation docs/benchmarks/mined_validation_a.json \
         --grids docs/benchmarks/mined_grid_validation_a.json \
         docs/benchmarks/mined_grid_diverse-validation_a.json
@@ -36,6 +54,8 @@ SHIPPED_GRID = 1413
 """Rule 2: what the shipped generalist held at the grid's non-default cameras."""
 ROW = "critic / shipped"
 """The proposal ablation's row of CEM with the candidate and the shipped proposals."""
+PAIRED_ALPHA = 0.05
+"""Rule P1: the one-sided sign test's p-value must be below this."""
 
 
 def held(rows: dict) -> int:
@@ -57,12 +77,53 @@ def grid_held(path: str | pathlib.Path, default_camera: bool = False) -> int:
     )
 
 
+def records(validation: str | pathlib.Path, grids: list[str]) -> dict[str, str]:
+    """Every episode record of the three measurements, keyed by set and camera, in order.
+
+    Raises:
+        SystemExit: naming the file, for a JSON written before benchmarks kept records.
+    """
+    out: dict[str, str] = {}
+    for name, row in json.loads(pathlib.Path(validation).read_text())["rows"][ROW]["sets"].items():
+        out[f"validation/{name}"] = row.get("record")
+    for i, path in enumerate(grids):
+        for camera, row in json.loads(pathlib.Path(path).read_text())["cameras"].items():
+            out[f"grid{i}/{camera}"] = row.get("record")
+    missing = sorted(k for k, v in out.items() if v is None)
+    if missing:
+        raise SystemExit(
+            f"no per-episode record at {missing[:3]} of {validation} / {grids}: measure again "
+            "with this version's proposal_ablation.py and camera_grid.py"
+        )
+    return out
+
+
+def paired(candidate: dict[str, str], baseline: dict[str, str]) -> dict:
+    """`agents.evaluation.paired_comparison` of two `records` over all their episodes."""
+    from agents.evaluation import paired_comparison
+
+    if list(candidate) != list(baseline):
+        raise SystemExit(
+            "the candidate's and the baseline's measurements differ in sets or cameras: "
+            f"{list(candidate)} against {list(baseline)}"
+        )
+    return paired_comparison("".join(candidate.values()), "".join(baseline.values()))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--validation", required=True, help="the proposal_ablation JSON")
     parser.add_argument("--grids", nargs=2, required=True, help="the two camera_grid JSONs")
+    parser.add_argument(
+        "--baseline-validation", default=None, help="stage 2's proposal_ablation JSON (rule P)"
+    )
+    parser.add_argument(
+        "--baseline-grids", nargs=2, default=None, help="stage 2's two camera_grid JSONs (rule P)"
+    )
     parser.add_argument("--out", default=None, help="JSON path")
     args = parser.parse_args(argv)
+    if (args.baseline_validation is None) != (args.baseline_grids is None):
+        parser.error("the paired rule needs both --baseline-validation and --baseline-grids")
     validation = validation_held(args.validation)
     grid = {path: grid_held(path) for path in args.grids}
     grid_all = {path: grid_held(path, default_camera=True) for path in args.grids}
@@ -82,7 +143,30 @@ def main(argv: list[str] | None = None) -> int:
         "passes": passes,
         "replaces_shipped": all(passes.values()),
     }
+    if args.baseline_validation is not None:
+        comparison = paired(
+            records(args.validation, args.grids),
+            records(args.baseline_validation, args.baseline_grids),
+        )
+        report["paired"] = {
+            **comparison,
+            "alpha": PAIRED_ALPHA,
+            "passes": {
+                "P1_sign_test": comparison["p_one_sided"] < PAIRED_ALPHA,
+                "P2_validation": passes["validation"],
+            },
+            "also_needs": "P3: the median plan at most 100 ms on an idle core (grasp_success.py)",
+        }
+        report["paired"]["replaces_recommended"] = all(report["paired"]["passes"].values())
     emit(report, args.out)
+    if "paired" in report:
+        p = report["paired"]
+        print(
+            f"selection_rule, paired: {p['held']} against {p['baseline_held']} of "
+            f"{p['episodes']} episodes, {p['wins']} won / {p['losses']} lost, p = "
+            f"{p['p_one_sided']:.3g} (< {PAIRED_ALPHA}: {p['passes']['P1_sign_test']}); "
+            f"{'passes P1-P2' if p['replaces_recommended'] else 'fails'} (P3: plan time)"
+        )
     print(
         f"selection_rule: validation {report['validation_total']} (>= {MIN_VALIDATION}: "
         f"{passes['validation']}), grid {report['grid_total']} (> {SHIPPED_GRID}: "
