@@ -270,6 +270,9 @@ def test_proposal_ablation_draws_its_validation_sets_from_the_held_out_objects(t
     for row in report["rows"].values():
         for summary in row["sets"].values():
             assert sum(summary["outcomes"].values()) == summary["episodes"]
+            record = summary["record"]  # one letter per episode, in the set's order
+            assert len(record) == summary["episodes"]
+            assert record.count("s") == summary["outcomes"]["success"]
 
 
 def test_camera_grid_runs_under_depth_noise():
@@ -306,6 +309,7 @@ def test_camera_grid_runs_on_the_validation_objects():
     assert bench.set_objects("validation") == list(VALIDATION_OBJECTS)
     row = bench.run_camera("fov-60", "cem-baseline", "view", 2, False, objects="validation")
     assert row["objects"] == "validation" and row["episodes"] == 2
+    assert len(row["record"]) == 2 and row["record"].count("s") == row["outcomes"]["success"]
     assert set(row["by_category"]) <= {
         "bottle",
         "bowl",
@@ -391,3 +395,84 @@ def test_selection_rule_counts_the_committed_candidates(tmp_path):
     assert (
         sum(bench.validation_held(docs / "refinement_validation_stage2_auto.json").values()) == 275
     )
+
+
+def _rule_jsons(folder, name, records):
+    """A proposal_ablation and two camera_grid JSONs whose rows carry these records."""
+
+    def row(record):
+        return {
+            "episodes": len(record),
+            "success": record.count("s") / len(record),
+            "record": record,
+        }
+
+    validation = folder / f"validation_{name}.json"
+    sets = {"validation": row(records[0]), "diverse-validation": row(records[1])}
+    validation.write_text(json.dumps({"rows": {"critic / shipped": {"sets": sets}}}))
+    grids = []
+    for i, record in enumerate(records[2:]):
+        grids.append(folder / f"grid_{i}_{name}.json")
+        cameras = {"default/view": row(record[:4]), "fov-60/view": row(record[4:])}
+        grids[-1].write_text(json.dumps({"cameras": cameras}))
+    return ["--validation", str(validation), "--grids", *map(str, grids)]
+
+
+def test_selection_rule_pairs_a_candidate_with_the_baseline(tmp_path, monkeypatch):
+    bench = _script("selection_rule")
+    monkeypatch.setattr(bench, "MIN_VALIDATION", 5)
+    baseline = _rule_jsons(tmp_path, "base", ["s" * 6 + "dd", "sssd", "ssss" + "dddd", "ssssdsdd"])
+    # the candidate holds every episode the baseline holds, and 9 more
+    candidate = _rule_jsons(tmp_path, "cand", ["s" * 8, "ssss", "ssss" + "sssd", "sssssssd"])
+    paired = ["--baseline-validation", baseline[1], "--baseline-grids", *baseline[3:]]
+    out = tmp_path / "rule.json"
+    assert bench.main([*candidate, *paired, "--out", str(out)]) == 0
+    report = json.loads(out.read_text())["paired"]
+    assert (report["wins"], report["losses"], report["episodes"]) == (8, 0, 28)
+    assert report["p_one_sided"] == 2.0**-8 and report["replaces_recommended"]
+    assert report["held"] == json.loads(out.read_text())["all_validation_episodes_held"]
+    # the same measurements against themselves: nothing won, no pass
+    assert bench.main([*baseline, *paired, "--out", str(out)]) == 0
+    report = json.loads(out.read_text())["paired"]
+    assert (report["wins"], report["losses"], report["p_one_sided"]) == (0, 0, 1.0)
+    assert not report["passes"]["P1_sign_test"] and not report["replaces_recommended"]
+    with pytest.raises(SystemExit):  # a baseline needs both parts
+        bench.main([*candidate, "--baseline-validation", baseline[1]])
+    # a JSON measured before records were kept is refused, naming what to do
+    stale = json.loads(pathlib.Path(baseline[1]).read_text())
+    del stale["rows"]["critic / shipped"]["sets"]["validation"]["record"]
+    pathlib.Path(baseline[1]).write_text(json.dumps(stale))
+    with pytest.raises(SystemExit, match="measure again"):
+        bench.main([*candidate, *paired])
+
+
+def test_the_ensemble_of_two_generalists_fails_the_paired_rule(tmp_path):
+    bench = _script("selection_rule")
+    docs = BENCHMARKS.parent / "docs" / "benchmarks"
+    objects = ("validation", "diverse-validation")
+
+    def args(name):
+        return [
+            str(docs / f"{name}_validation.json"),
+            *[str(docs / f"{name}_grid_{o}.json") for o in objects],
+        ]
+
+    ensemble, stage2 = args("ensemble"), args("paired_stage2")
+    out = tmp_path / "rule.json"
+    argv = ["--validation", ensemble[0], "--grids", *ensemble[1:]]
+    argv += ["--baseline-validation", stage2[0], "--baseline-grids", *stage2[1:]]
+    assert bench.main([*argv, "--out", str(out)]) == 0
+    report = json.loads(out.read_text())
+    # the re-measured stage 2 is the recorded one, episode for episode in total
+    base = ["--validation", stage2[0], "--grids", *stage2[1:]]
+    assert bench.main([*base, "--out", str(tmp_path / "base.json")]) == 0
+    again = json.loads((tmp_path / "base.json").read_text())
+    assert (again["validation_total"], again["grid_total"]) == (275, bench.SHIPPED_GRID)
+    assert again["all_validation_episodes_held"] == 1848
+    paired = report["paired"]
+    assert (paired["held"], paired["baseline_held"], paired["episodes"]) == (1857, 1848, 1982)
+    assert (paired["wins"], paired["losses"]) == (56, 47)
+    assert 0.2 < paired["p_one_sided"] < 0.23  # 0.215: no pass at 0.05
+    assert not paired["passes"]["P1_sign_test"] and paired["passes"]["P2_validation"]
+    assert not paired["replaces_recommended"]
+    assert report["validation_total"] == 279 and report["grid_total"] == 1420

@@ -10,9 +10,12 @@ from agents import RandomPlanner
 from agents.evaluation import (
     EVALUATION_SETS,
     OUTCOMES,
+    RECORD_CODES,
     UNSEEN,
+    episode_record,
     episode_set,
     evaluation_objects,
+    paired_comparison,
     run_episodes,
     summarize,
     wilson_interval,
@@ -147,6 +150,37 @@ def test_an_episode_whose_planner_sees_no_object_fails_without_a_trial(env):
     summary = summarize(results)
     assert summary["outcomes"][UNSEEN] == 1 and sum(summary["outcomes"].values()) == 2
     assert summary["success"] == seen.success / 2
+    assert episode_record(results) == "u" + RECORD_CODES[seen.outcome]
+
+
+def test_every_outcome_has_its_own_letter():
+    assert set(RECORD_CODES) == {*OUTCOMES, UNSEEN}
+    assert len(set(RECORD_CODES.values())) == len(RECORD_CODES)
+
+
+def test_paired_comparison_is_an_exact_sign_test():
+    # 10 episodes: both hold 5, only the candidate 4, only the baseline 1, both fail 0
+    candidate, baseline = "sssss" + "ssss" + "d", "sssss" + "cdec" + "s"
+    result = paired_comparison(candidate, baseline)
+    assert result == {
+        "episodes": 10,
+        "held": 9,
+        "baseline_held": 6,
+        "wins": 4,
+        "losses": 1,
+        "p_one_sided": 6 / 32,  # P(at least 4 of 5 fair coins) = (5 + 1) / 32
+    }
+    assert paired_comparison(baseline, candidate)["p_one_sided"] == 31 / 32
+    assert paired_comparison("sd", "sd")["p_one_sided"] == 1.0  # no discordant episode
+    # 20 wins and no loss: 2 ** -20
+    assert paired_comparison("s" * 20, "d" * 20)["p_one_sided"] == 2.0**-20
+    # a large one stays a float in [0, 1]: 1,100 wins of 2,000 discordant episodes
+    big = paired_comparison("s" * 1100 + "d" * 900, "d" * 1100 + "s" * 900)
+    assert 0.0 < big["p_one_sided"] < 1e-5
+    with pytest.raises(ValueError, match="same length"):
+        paired_comparison("ss", "s")
+    with pytest.raises(ValueError, match="holds"):
+        paired_comparison("sx", "ss")
 
 
 def test_run_episodes_refuses_what_neither_plans_nor_acts():

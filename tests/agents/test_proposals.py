@@ -56,3 +56,53 @@ def test_the_product_of_two_scorers(bottle_obs):
     with pytest.raises(TypeError, match="score"):
         ProductScorer(a, object())
     assert ProductScorer(a, b).check_env(None) == []  # neither knows a rig
+
+
+class _Aimed(PoseBumpScorer):
+    """A bump with an aim and a rig check, as a critic has."""
+
+    aim = "auto"
+
+    def check_env(self, env, strict=False):
+        return [f"{self.aim} checked"]
+
+
+def test_the_mean_of_scorers(bottle_obs):
+    from agents.planners import build_scorer
+    from agents.scoring import MeanScorer
+
+    obs, placement = bottle_obs
+    a, b = _bump(placement), AntipodalScorer()
+    poses = np.concatenate(
+        [
+            placement + np.random.default_rng(1).normal(0, 0.03, (40, 3)) + [0, 0, 0.08],
+            np.tile([1.0, 0.0, 0.0, 0.0], (40, 1)),
+        ],
+        axis=1,
+    )
+    first, second = a.score(obs, poses), b.score(obs, poses)
+    np.testing.assert_allclose(MeanScorer([a, b]).score(obs, poses), (first + second) / 2)
+    weighted = MeanScorer([a, b], weights=(3.0, 1.0))
+    np.testing.assert_allclose(weighted.weights, [0.75, 0.25])
+    np.testing.assert_allclose(weighted.score(obs, poses), 0.75 * first + 0.25 * second)
+    for bad in ((1.0,), (1.0, -1.0), (0.0, 0.0), (1.0, float("nan"))):
+        with pytest.raises(ValueError, match="weights"):
+            MeanScorer([a, b], weights=bad)
+    with pytest.raises(ValueError, match="at least 2"):
+        MeanScorer([a])
+    with pytest.raises(TypeError, match=r"scorers\[1\]"):
+        MeanScorer([a, object()])
+    # the aim reaches every member that has one; the rig check asks each of them
+    pose = np.concatenate([placement + [0, 0, 0.1], [1.0, 0.0, 0.0, 0.0]])
+    aimed = MeanScorer([_Aimed(pose), _Aimed(pose), b])
+    assert aimed.aim == "auto"
+    aimed.aim = "view"
+    assert [s.aim for s in aimed.scorers[:2]] == ["view", "view"] and aimed.aim == "view"
+    assert aimed.check_env(None) == ["view checked", "view checked"]
+    # by name: members joined by '+'
+    built = build_scorer("antipodal+antipodal")
+    assert isinstance(built, MeanScorer) and len(built.scorers) == 2
+    np.testing.assert_allclose(built.score(obs, poses), second)
+    for bad in ("antipodal+", "+antipodal", "antipodal+nonsense"):
+        with pytest.raises(ValueError, match="ensemble|unknown scorer"):
+            build_scorer(bad)
