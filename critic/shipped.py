@@ -11,13 +11,14 @@ Which to use when:
   (``agents.planners.build("cem-generalist")``, or ``"cem-generalist-antipodal"`` with a fifth
   of the first round from the antipodal heuristic). It is the geometry-aware critic trained on
   the tableware and the 1,224 diverse-train objects (procedural families and Kuka's
-  random_urdfs not ending in 0; ``make critic-generalist``, stage 2: its mining round is not
-  run yet). On the grasp-success benchmark it holds 94.0 % of the novel tableware, 99.2 % of
-  Kuka's test objects and 79.2 % of the duck, teddy and mug (docs/grasp_success.md), and its
+  random_urdfs not ending in 0; ``make critic-generalist``, stage 2: no mining round, retrain
+  or ensemble tried since has passed its selection rule, README "The benchmark"). On the
+  grasp-success benchmark it holds 93.3 % of the novel tableware, 99.2 % of Kuka's test
+  objects and 79.2 % of the duck, teddy and mug (docs/grasp_success.md), and its
   Tables I/II accuracy (82.1-83.1 %) and its 85.6 % on the 162 scored diverse-test objects are
   the best of the four.
 - ``"geometry-aware-refined"``: the tableware critic fine-tuned on the poses CEM itself picked
-  (``make critic-refined``); 93.7 % of the novel tableware, 38.5 % of Kuka's test objects.
+  (``make critic-refined``); 94.0 % of the novel tableware, 38.5 % of Kuka's test objects.
   Where figures recorded before the generalist were made with it.
 - ``"geometry-aware"``: the paper's critic, tableware only. Wherever recorded figures were made
   with it: the critic reward (``VRGraspCritic-v0``, ``agents.rl.RLConfig.critic``), mining
