@@ -227,7 +227,7 @@ critic-generalist-crop: install
 # whether the candidate replaces the shipped generalist. CRITIC may be an ensemble, critics joined
 # by '+' (agents.planners.build_scorer). PAIRED=<name> also judges it by the paired rule against
 # that name's measurements (benchmarks/selection_rule.py; measure stage 2 first with
-# `make critic-select CRITIC=generalist NAME=stage2`).
+# `make critic-select CRITIC=generalist NAME=stage2-paired`).
 SELECT = runs/select
 critic-select: install
 	@test -n "$(CRITIC)" -a -n "$(NAME)" || \

@@ -25,7 +25,8 @@ The search:
 4. Robust selection (``robust_candidates`` > 0): the best ``robust_candidates`` poses of the
    whole search are each scored again at ``robust_samples`` small perturbations (Gaussian,
    ``robust_position_std`` metres, ``robust_rotation_std`` radians; the first is the pose
-   itself), and the pose whose neighbourhood scores best on average wins. With
+   itself), and the pose whose neighbourhood scores best on average (or at a low quantile,
+   ``robust_quantile``) wins. With
    ``robust_spacing`` set, the candidates are the best poses at least that far apart from
    each other (in position or in angle), not the best poses outright, which after CEM has
    converged are near-copies of one pose. A critic's
@@ -118,6 +119,10 @@ class CEMConfig:
             None (the default): the best ``robust_candidates`` poses outright. With the
             generalist, ``(0.01, 0.25)`` held 272 of the 302 validation episodes against the
             default's 275 (`docs/benchmarks/spread_validation.json`): no gain.
+        robust_quantile: None (the default): a candidate's neighbourhood scores its mean over
+            the perturbations; a number q in [0, 1]: their q-quantile instead (0.25: the
+            fourth-worst of 16), a pessimistic pick that shuns poses a few millimetres from
+            failing.
         proposals: Where the first round's proposals come from and the box every pose is
             kept in (near the object, above the table, not from below).
     """
@@ -137,6 +142,7 @@ class CEMConfig:
     robust_position_std: float = 0.005
     robust_rotation_std: float = 0.05
     robust_spacing: tuple[float, float] | None = None
+    robust_quantile: float | None = None
     proposals: ProposalConfig = field(default_factory=ProposalConfig)
 
     def __post_init__(self) -> None:
@@ -183,6 +189,13 @@ class CEMConfig:
             raise ValueError(
                 "CEMConfig.robust_spacing must be None or a (metres, radians) tuple of two "
                 f"numbers >= 0, got {self.robust_spacing!r}"
+            )
+        if self.robust_quantile is not None and not (
+            isinstance(self.robust_quantile, (int, float)) and 0.0 <= self.robust_quantile <= 1.0
+        ):
+            raise ValueError(
+                "CEMConfig.robust_quantile must be None or a number in [0, 1], got "
+                f"{self.robust_quantile!r}"
             )
         if not isinstance(self.proposals, ProposalConfig):
             raise TypeError(
@@ -231,11 +244,13 @@ class RobustPick:
         candidates: (K, 7) the search's best poses (`CEMConfig.robust_spacing`: the best ones
             apart), best single score first.
         scores: (K, M) their scores at the perturbations (column 0: the pose itself).
-        chosen: Index of the candidate returned (the best mean over its row).
+        values: (K,) each row's mean, or its quantile (`CEMConfig.robust_quantile`).
+        chosen: Index of the candidate returned (the best value).
     """
 
     candidates: np.ndarray
     scores: np.ndarray
+    values: np.ndarray
     chosen: int
 
 
@@ -432,7 +447,7 @@ class CEMPlanner:
             robust = self._robust_pick(observation, history, bounds)
             scorer_s += time.perf_counter() - tick
             best_pose = robust.candidates[robust.chosen]
-            best_score = float(robust.scores[robust.chosen].mean())
+            best_score = float(robust.values[robust.chosen])
         self.last_result = CEMResult(
             pose=best_pose,
             score=best_score,
@@ -497,7 +512,11 @@ class CEMPlanner:
         )
         poses[::m] = candidates  # the candidates themselves, exactly
         robust = self._score(observation, poses).reshape(k, m)
-        return RobustPick(candidates, robust, int(np.argmax(robust.mean(axis=1))))
+        if c.robust_quantile is None:
+            values = robust.mean(axis=1)
+        else:
+            values = np.quantile(robust, c.robust_quantile, axis=1)
+        return RobustPick(candidates, robust, values, int(np.argmax(values)))
 
     def _draw(
         self,

@@ -110,7 +110,7 @@ def _search_poses(planner: CEMPlanner, observation: dict, k: int) -> np.ndarray:
     """(k, 7) the search's best poses, the chosen one first."""
     result = planner.search(observation)
     if result.robust is not None:
-        order = np.argsort(-result.robust.scores.mean(axis=1), kind="stable")
+        order = np.argsort(-result.robust.values, kind="stable")
         return result.robust.candidates[order[:k]]
     samples = np.concatenate([it.samples for it in result.history])
     scores = np.concatenate([it.scores for it in result.history])

@@ -21,8 +21,8 @@ from scipy.spatial.transform import Rotation
 from grasp_env.poses import nearest_finger_swap, validate_poses
 
 __all__ = [
-    "Planner",
     "MeanScorer",
+    "Planner",
     "PoseBumpScorer",
     "ProductScorer",
     "Scorer",

@@ -27,10 +27,16 @@ P2. rule 1 holds (at least `MIN_VALIDATION` of the 302 at the default camera); a
 P3. its median plan is at most 100 ms on an idle core (``grasp_success.py --methods ...``;
     not read here, the report says so).
 
-    python benchmarks/selection_rule.py --validation runs/select/validation_X.json \
-        --grids runs/select/grid_validation_X.json runs/select/grid_diverse-validation_X.json \
-        --baseline-validation runs/select/validation_stage2.json --baseline-grids \
-        runs/select/grid_validation_stage2.json runs/select/grid_diverse-validation_stage2.json
+Stage 2's three measurements with their records are committed as
+``docs/benchmarks/paired_stage2_*.json``; ``make critic-select CRITIC=X NAME=x
+PAIRED=stage2-paired`` measures a candidate and judges it against them re-measured in
+runs/select (``make critic-select CRITIC=generalist NAME=stage2-paired`` first)::
+
+    python benchmarks/selection_rule.py --validation runs/select/validation_x.json \
+        --grids runs/select/grid_validation_x.json runs/select/grid_diverse-validation_x.json \
+        --baseline-validation docs/benchmarks/paired_stage2_validation.json --baseline-grids \
+        docs/benchmarks/paired_stage2_grid_validation.json \
+        docs/benchmarks/paired_stage2_grid_diverse-validation.json
 
     python benchmarks/selection_rule.py --validation docs/benchmarks/mined_validation_a.json \
         --grids docs/benchmarks/mined_grid_validation_a.json \
@@ -107,6 +113,9 @@ def paired(candidate: dict[str, str], baseline: dict[str, str]) -> dict:
             "the candidate's and the baseline's measurements differ in sets or cameras: "
             f"{list(candidate)} against {list(baseline)}"
         )
+    unequal = [k for k in candidate if len(candidate[k]) != len(baseline[k])]
+    if unequal:
+        raise SystemExit(f"the two measured different numbers of episodes at {unequal}")
     return paired_comparison("".join(candidate.values()), "".join(baseline.values()))
 
 
@@ -157,7 +166,7 @@ def main(argv: list[str] | None = None) -> int:
             },
             "also_needs": "P3: the median plan at most 100 ms on an idle core (grasp_success.py)",
         }
-        report["paired"]["replaces_recommended"] = all(report["paired"]["passes"].values())
+        report["paired"]["passes_P1_P2"] = all(report["paired"]["passes"].values())
     emit(report, args.out)
     if "paired" in report:
         p = report["paired"]
@@ -165,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
             f"selection_rule, paired: {p['held']} against {p['baseline_held']} of "
             f"{p['episodes']} episodes, {p['wins']} won / {p['losses']} lost, p = "
             f"{p['p_one_sided']:.3g} (< {PAIRED_ALPHA}: {p['passes']['P1_sign_test']}); "
-            f"{'passes P1-P2' if p['replaces_recommended'] else 'fails'} (P3: plan time)"
+            f"{'passes P1-P2' if p['passes_P1_P2'] else 'fails'} (P3: plan time)"
         )
     print(
         f"selection_rule: validation {report['validation_total']} (>= {MIN_VALIDATION}: "

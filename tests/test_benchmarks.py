@@ -429,13 +429,13 @@ def test_selection_rule_pairs_a_candidate_with_the_baseline(tmp_path, monkeypatc
     assert bench.main([*candidate, *paired, "--out", str(out)]) == 0
     report = json.loads(out.read_text())["paired"]
     assert (report["wins"], report["losses"], report["episodes"]) == (8, 0, 28)
-    assert report["p_one_sided"] == 2.0**-8 and report["replaces_recommended"]
+    assert report["p_one_sided"] == 2.0**-8 and report["passes_P1_P2"]
     assert report["held"] == json.loads(out.read_text())["all_validation_episodes_held"]
     # the same measurements against themselves: nothing won, no pass
     assert bench.main([*baseline, *paired, "--out", str(out)]) == 0
     report = json.loads(out.read_text())["paired"]
     assert (report["wins"], report["losses"], report["p_one_sided"]) == (0, 0, 1.0)
-    assert not report["passes"]["P1_sign_test"] and not report["replaces_recommended"]
+    assert not report["passes"]["P1_sign_test"] and not report["passes_P1_P2"]
     with pytest.raises(SystemExit):  # a baseline needs both parts
         bench.main([*candidate, "--baseline-validation", baseline[1]])
     # a JSON measured before records were kept is refused, naming what to do
@@ -474,5 +474,5 @@ def test_the_ensemble_of_two_generalists_fails_the_paired_rule(tmp_path):
     assert (paired["wins"], paired["losses"]) == (56, 47)
     assert 0.2 < paired["p_one_sided"] < 0.23  # 0.215: no pass at 0.05
     assert not paired["passes"]["P1_sign_test"] and paired["passes"]["P2_validation"]
-    assert not paired["replaces_recommended"]
+    assert not paired["passes_P1_P2"]
     assert report["validation_total"] == 279 and report["grid_total"] == 1420

@@ -152,7 +152,25 @@ def test_robust_pick_is_the_best_neighbourhood(bottle_obs):
     assert robust.chosen == int(np.argmax(means))
     np.testing.assert_array_equal(planner.last_result.pose, robust.candidates[robust.chosen])
     assert planner.last_score == pytest.approx(means[robust.chosen])
+    np.testing.assert_array_equal(robust.values, means)
     assert planner.last_result.scored == planner.config.total_samples == 1500 + 16 * 16
+
+
+def test_robust_pick_by_a_quantile_is_pessimistic(bottle_obs):
+    obs, placement = bottle_obs
+    config = CEMConfig(robust_quantile=0.25)
+    planner = CEMPlanner(PoseBumpScorer(_target(placement)), config, seed=0)
+    planner.plan(obs)
+    robust = planner.last_result.robust
+    quartile = np.quantile(robust.scores, 0.25, axis=1)
+    np.testing.assert_array_equal(robust.values, quartile)
+    assert robust.chosen == int(np.argmax(quartile))
+    assert planner.last_score == pytest.approx(quartile[robust.chosen])
+    by_mean = int(np.argmax(robust.scores.mean(axis=1)))
+    assert quartile[robust.chosen] >= quartile[by_mean]  # its worst quarter beats the mean's
+    for bad in (-0.1, 1.5, "low"):
+        with pytest.raises(ValueError, match="robust_quantile"):
+            CEMConfig(robust_quantile=bad)
 
 
 def test_poses_from_below_score_zero(bottle_obs):

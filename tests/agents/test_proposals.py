@@ -11,6 +11,12 @@ def _bump(placement):
     return PoseBumpScorer(np.concatenate([placement + [0.0, 0.0, 0.1], [1.0, 0.0, 0.0, 0.0]]))
 
 
+def _poses_above(placement, n, seed):
+    """(n, 7) poses a few cm around a point 8 cm above the placement, one orientation."""
+    positions = placement + np.random.default_rng(seed).normal(0, 0.03, (n, 3)) + [0, 0, 0.08]
+    return np.concatenate([positions, np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))], axis=1)
+
+
 def test_the_antipodal_share_is_the_heuristics_best_picks(bottle_obs):
     obs, placement = bottle_obs
     config = CEMConfig(prior_fraction=0.5, antipodal_fraction=0.25, iterations=0)
@@ -40,13 +46,7 @@ def test_shares_are_checked():
 def test_the_product_of_two_scorers(bottle_obs):
     obs, placement = bottle_obs
     a, b = _bump(placement), AntipodalScorer()
-    poses = np.concatenate(
-        [
-            placement + np.random.default_rng(0).normal(0, 0.03, (50, 3)) + [0, 0, 0.08],
-            np.tile([1.0, 0.0, 0.0, 0.0], (50, 1)),
-        ],
-        axis=1,
-    )
+    poses = _poses_above(placement, 50, seed=0)
     product = ProductScorer(a, b, weights=(1.0, 0.5)).score(obs, poses)
     expected = a.score(obs, poses) * np.sqrt(b.score(obs, poses))
     np.testing.assert_allclose(product, expected)
@@ -73,13 +73,7 @@ def test_the_mean_of_scorers(bottle_obs):
 
     obs, placement = bottle_obs
     a, b = _bump(placement), AntipodalScorer()
-    poses = np.concatenate(
-        [
-            placement + np.random.default_rng(1).normal(0, 0.03, (40, 3)) + [0, 0, 0.08],
-            np.tile([1.0, 0.0, 0.0, 0.0], (40, 1)),
-        ],
-        axis=1,
-    )
+    poses = _poses_above(placement, 40, seed=1)
     first, second = a.score(obs, poses), b.score(obs, poses)
     np.testing.assert_allclose(MeanScorer([a, b]).score(obs, poses), (first + second) / 2)
     weighted = MeanScorer([a, b], weights=(3.0, 1.0))
