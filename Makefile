@@ -227,20 +227,22 @@ critic-generalist-crop: install
 # whether the candidate replaces the shipped generalist. CRITIC may be an ensemble, critics joined
 # by '+' (agents.planners.build_scorer). PAIRED=<name> also judges it by the paired rule against
 # that name's measurements (benchmarks/selection_rule.py; measure stage 2 first with
-# `make critic-select CRITIC=generalist NAME=stage2-paired`).
+# `make critic-select CRITIC=generalist NAME=stage2-paired`). CEM='{"robust_quantile": 0.25}'
+# changes the planner's knobs in all three (their --cem).
 SELECT = runs/select
+CEM_ARG = $(if $(CEM),--cem '$(CEM)')
 critic-select: install
 	@test -n "$(CRITIC)" -a -n "$(NAME)" || \
 		{ echo "usage: make critic-select CRITIC=<critic .pt or name> NAME=<name>"; exit 2; }
 	mkdir -p $(SELECT)
 	export OMP_NUM_THREADS=1; \
 	$(PY) benchmarks/proposal_ablation.py --critic $(CRITIC) --sets validation \
-		diverse-validation --antipodal-weights 0 --proposals shipped --quiet \
+		diverse-validation --antipodal-weights 0 --proposals shipped --quiet $(CEM_ARG) \
 		--out $(SELECT)/validation_$(NAME).json > $(SELECT)/validation_$(NAME).log 2>&1 & \
 	jobs=$$!; \
 	for set in validation diverse-validation; do \
 		$(PY) benchmarks/camera_grid.py --planner cem:$(CRITIC) --aims view --objects $$set \
-			--quiet --out $(SELECT)/grid_$${set}_$(NAME).json \
+			--quiet $(CEM_ARG) --out $(SELECT)/grid_$${set}_$(NAME).json \
 			> $(SELECT)/grid_$${set}_$(NAME).log 2>&1 & \
 		jobs="$$jobs $$!"; \
 	done; \

@@ -122,7 +122,10 @@ class CEMConfig:
         robust_quantile: None (the default): a candidate's neighbourhood scores its mean over
             the perturbations; a number q in [0, 1]: their q-quantile instead (0.25: the
             fourth-worst of 16), a pessimistic pick that shuns poses a few millimetres from
-            failing.
+            failing. With the generalist, 0.25 held 1,837 of the 1,982 validation episodes
+            against the default's 1,848 (27 won, 38 lost;
+            `docs/benchmarks/robust_quantile_rule.json`), and perturbations twice as wide
+            (0.01 m, 0.1 rad) 1,823 (33 won, 58 lost, `robust_wide_rule.json`): no gain.
         proposals: Where the first round's proposals come from and the box every pose is
             kept in (near the object, above the table, not from below).
     """

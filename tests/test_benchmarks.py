@@ -446,20 +446,28 @@ def test_selection_rule_pairs_a_candidate_with_the_baseline(tmp_path, monkeypatc
         bench.main([*candidate, *paired])
 
 
-def test_the_ensemble_of_two_generalists_fails_the_paired_rule(tmp_path):
+@pytest.mark.parametrize(
+    ("name", "held", "wins", "losses", "totals"),
+    [
+        ("ensemble", 1857, 56, 47, (279, 1420)),  # the mean of stage 2 and the union candidate
+        ("robust_quantile", 1837, 27, 38, (273, 1404)),  # the robust pick by the 25th percentile
+        ("robust_wide", 1823, 33, 58, (272, 1392)),  # robust perturbations twice as wide
+    ],
+)
+def test_the_committed_candidates_fail_the_paired_rule(tmp_path, name, held, wins, losses, totals):
     bench = _script("selection_rule")
     docs = BENCHMARKS.parent / "docs" / "benchmarks"
     objects = ("validation", "diverse-validation")
 
-    def args(name):
+    def args(prefix):
         return [
-            str(docs / f"{name}_validation.json"),
-            *[str(docs / f"{name}_grid_{o}.json") for o in objects],
+            str(docs / f"{prefix}_validation.json"),
+            *[str(docs / f"{prefix}_grid_{o}.json") for o in objects],
         ]
 
-    ensemble, stage2 = args("ensemble"), args("paired_stage2")
+    candidate, stage2 = args(name), args("paired_stage2")
     out = tmp_path / "rule.json"
-    argv = ["--validation", ensemble[0], "--grids", *ensemble[1:]]
+    argv = ["--validation", candidate[0], "--grids", *candidate[1:]]
     argv += ["--baseline-validation", stage2[0], "--baseline-grids", *stage2[1:]]
     assert bench.main([*argv, "--out", str(out)]) == 0
     report = json.loads(out.read_text())
@@ -470,9 +478,8 @@ def test_the_ensemble_of_two_generalists_fails_the_paired_rule(tmp_path):
     assert (again["validation_total"], again["grid_total"]) == (275, bench.SHIPPED_GRID)
     assert again["all_validation_episodes_held"] == 1848
     paired = report["paired"]
-    assert (paired["held"], paired["baseline_held"], paired["episodes"]) == (1857, 1848, 1982)
-    assert (paired["wins"], paired["losses"]) == (56, 47)
-    assert 0.2 < paired["p_one_sided"] < 0.23  # 0.215: no pass at 0.05
-    assert not paired["passes"]["P1_sign_test"] and paired["passes"]["P2_validation"]
-    assert not paired["passes_P1_P2"]
-    assert report["validation_total"] == 279 and report["grid_total"] == 1420
+    assert (paired["held"], paired["baseline_held"], paired["episodes"]) == (held, 1848, 1982)
+    assert (paired["wins"], paired["losses"]) == (wins, losses)
+    assert paired["p_one_sided"] > 0.2  # the ensemble's 0.215 is the lowest: no pass at 0.05
+    assert not paired["passes"]["P1_sign_test"] and not paired["passes_P1_P2"]
+    assert (report["validation_total"], report["grid_total"]) == totals
