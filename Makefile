@@ -225,11 +225,11 @@ critic-generalist-crop: install
 # and diverse-validation objects, 1,512 episodes at the non-default ones), three jobs at once
 # on one thread each (about 5 minutes on 2 cores), writes the JSONs to runs/select/ and prints
 # whether the candidate replaces the shipped generalist. CRITIC may be an ensemble, critics joined
-# by '+' (agents.planners.build_scorer). PAIRED=<name> also judges it by the paired rule against
-# that name's measurements (benchmarks/selection_rule.py; measure stage 2 first with
-# `make critic-select CRITIC=generalist NAME=stage2-paired`). CEM='{"robust_quantile": 0.25}'
-# changes the planner's knobs in all three (their --cem).
+# by '+' (agents.planners.build_scorer). PAIRED=1 also judges it by the paired rule against stage
+# 2's committed per-episode records ($(PAIRED_WITH)_*.json, benchmarks/selection_rule.py).
+# CEM='{"robust_quantile": 0.25}' changes the planner's knobs in all three (their --cem).
 SELECT = runs/select
+PAIRED_WITH = docs/benchmarks/paired_stage2
 CEM_ARG = $(if $(CEM),--cem '$(CEM)')
 critic-select: install
 	@test -n "$(CRITIC)" -a -n "$(NAME)" || \
@@ -251,9 +251,9 @@ critic-select: install
 	$(PY) benchmarks/selection_rule.py --validation $(SELECT)/validation_$(NAME).json \
 		--grids $(SELECT)/grid_validation_$(NAME).json \
 		$(SELECT)/grid_diverse-validation_$(NAME).json --out $(SELECT)/rule_$(NAME).json \
-		$(if $(PAIRED),--baseline-validation $(SELECT)/validation_$(PAIRED).json \
-		--baseline-grids $(SELECT)/grid_validation_$(PAIRED).json \
-		$(SELECT)/grid_diverse-validation_$(PAIRED).json)
+		$(if $(PAIRED),--baseline-validation $(PAIRED_WITH)_validation.json \
+		--baseline-grids $(PAIRED_WITH)_grid_validation.json \
+		$(PAIRED_WITH)_grid_diverse-validation.json)
 
 # The planners' grasp prior (agents/data/grasp_prior.npz) from data/full's training objects.
 grasp-prior: install

@@ -34,14 +34,13 @@ def offsets(set_name: str, episodes: int, camera: str) -> dict[str, np.ndarray]:
     """Per episode, where the content aim's placement point lies from the view aim's.
 
     Returns:
-        {"gap_m": (N,) the horizontal distance (`critic.views.aim_gap`), "along_m": (N,) its
+        {"gap_m": (N,) the length of `critic.views.aim_offset` (= `aim_gap`), "along_m": (N,) its
         component along the camera's horizontal viewing direction (negative: the content's
         point lies nearer the camera, as the object's hidden far side pulls it), "object":
         (N,) names, "elevation_deg": (N,)}.
     """
     from agents.evaluation import episode_set, evaluation_objects
-    from critic.grid import placement_from_view
-    from critic.views import content_placement
+    from critic.views import aim_offset
     from grasp_env.camera import CameraConfig, cam2world_gl
 
     trained = CameraConfig()  # the shipped critics' camera
@@ -52,8 +51,7 @@ def offsets(set_name: str, episodes: int, camera: str) -> dict[str, np.ndarray]:
             obs, _ = env.reset(
                 seed=ep.seed, options={"object": ep.object, "elevation": ep.elevation_deg}
             )
-            view = placement_from_view(obs["view_matrix"], trained.target_height)
-            offset = np.asarray(content_placement(obs) - view)[:2]
+            offset = aim_offset(obs, trained)
             forward = -cam2world_gl(obs["view_matrix"])[:2, 2]  # the camera looks down -z
             rows["gap_m"].append(float(np.linalg.norm(offset)))  # = critic.views.aim_gap
             rows["along_m"].append(float(offset @ forward / np.linalg.norm(forward)))

@@ -28,9 +28,8 @@ P3. its median plan is at most 100 ms on an idle core (``grasp_success.py --meth
     not read here, the report says so).
 
 Stage 2's three measurements with their records are committed as
-``docs/benchmarks/paired_stage2_*.json``; ``make critic-select CRITIC=X NAME=x
-PAIRED=stage2-paired`` measures a candidate and judges it against them re-measured in
-runs/select (``make critic-select CRITIC=generalist NAME=stage2-paired`` first)::
+``docs/benchmarks/paired_stage2_*.json``; ``make critic-select CRITIC=X NAME=x PAIRED=1``
+measures a candidate and judges it against them::
 
     python benchmarks/selection_rule.py --validation runs/select/validation_x.json \
         --grids runs/select/grid_validation_x.json runs/select/grid_diverse-validation_x.json \
@@ -69,37 +68,54 @@ def held(rows: dict) -> int:
     return sum(round(r["success"] * r["episodes"]) for r in rows.values())
 
 
-def validation_held(path: str | pathlib.Path) -> dict[str, int]:
+Source = str | pathlib.Path | dict
+"""A benchmark's JSON: its path, or the report already read."""
+
+
+def _read(source: Source) -> dict:
+    return source if isinstance(source, dict) else json.loads(pathlib.Path(source).read_text())
+
+
+def validation_held(source: Source) -> dict[str, int]:
     """Per validation set, the episodes CEM with the candidate held (a proposal_ablation JSON)."""
-    sets = json.loads(pathlib.Path(path).read_text())["rows"][ROW]["sets"]
+    sets = _read(source)["rows"][ROW]["sets"]
     return {name: held({name: row}) for name, row in sets.items()}
 
 
-def grid_held(path: str | pathlib.Path, default_camera: bool = False) -> int:
+def grid_held(source: Source, default_camera: bool = False) -> int:
     """Episodes held at a camera_grid JSON's cameras other than the default (or at all)."""
-    cameras = json.loads(pathlib.Path(path).read_text())["cameras"]
+    cameras = _read(source)["cameras"]
     return held(
         {k: v for k, v in cameras.items() if default_camera or k.split("/")[0] != "default"}
     )
 
 
-def records(validation: str | pathlib.Path, grids: list[str]) -> dict[str, str]:
+def _grid_records(source: Source, prefix: str) -> dict[str, str | None]:
+    return {
+        f"{prefix}/{camera}": row.get("record") for camera, row in _read(source)["cameras"].items()
+    }
+
+
+def records(validation: Source, grids: list[Source], label: str = "") -> dict[str, str]:
     """Every episode record of the three measurements, keyed by set and camera, in order.
 
+    ``label`` names the measurements in the error (their paths, when given as paths).
+
     Raises:
-        SystemExit: naming the file, for a JSON written before benchmarks kept records.
+        SystemExit: for a JSON written before benchmarks kept records.
     """
-    out: dict[str, str] = {}
-    for name, row in json.loads(pathlib.Path(validation).read_text())["rows"][ROW]["sets"].items():
-        out[f"validation/{name}"] = row.get("record")
-    for i, path in enumerate(grids):
-        for camera, row in json.loads(pathlib.Path(path).read_text())["cameras"].items():
-            out[f"grid{i}/{camera}"] = row.get("record")
+    label = label or ", ".join(str(s) for s in (validation, *grids) if not isinstance(s, dict))
+    out = {
+        f"validation/{name}": row.get("record")
+        for name, row in _read(validation)["rows"][ROW]["sets"].items()
+    }
+    for i, grid in enumerate(grids):
+        out.update(_grid_records(grid, f"grid{i}"))
     missing = sorted(k for k, v in out.items() if v is None)
     if missing:
         raise SystemExit(
-            f"no per-episode record at {missing[:3]} of {validation} / {grids}: measure again "
-            "with this version's proposal_ablation.py and camera_grid.py"
+            f"no per-episode record at {missing[:3]} of {label}: measure again with this "
+            "version's proposal_ablation.py and camera_grid.py"
         )
     return out
 
@@ -129,13 +145,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--baseline-grids", nargs=2, default=None, help="stage 2's two camera_grid JSONs (rule P)"
     )
+    parser.add_argument(
+        "--novel",
+        nargs=2,
+        default=None,
+        metavar=("CANDIDATE", "BASELINE"),
+        help="two camera_grid JSONs of the novel objects: also report their paired comparison, "
+        "for the record (the rule never reads it)",
+    )
     parser.add_argument("--out", default=None, help="JSON path")
     args = parser.parse_args(argv)
     if (args.baseline_validation is None) != (args.baseline_grids is None):
         parser.error("the paired rule needs both --baseline-validation and --baseline-grids")
-    validation = validation_held(args.validation)
-    grid = {path: grid_held(path) for path in args.grids}
-    grid_all = {path: grid_held(path, default_camera=True) for path in args.grids}
+    read = {path: _read(path) for path in {args.validation, *args.grids}}  # each file once
+    validation = validation_held(read[args.validation])
+    grid = {path: grid_held(read[path]) for path in args.grids}
+    grid_all = {path: grid_held(read[path], default_camera=True) for path in args.grids}
     passes = {
         "validation": sum(validation.values()) >= MIN_VALIDATION,
         "grid": sum(grid.values()) > SHIPPED_GRID,
@@ -153,10 +178,10 @@ def main(argv: list[str] | None = None) -> int:
         "replaces_shipped": all(passes.values()),
     }
     if args.baseline_validation is not None:
-        comparison = paired(
-            records(args.validation, args.grids),
-            records(args.baseline_validation, args.baseline_grids),
+        candidate = records(
+            read[args.validation], [read[p] for p in args.grids], f"{args.validation}, {args.grids}"
         )
+        comparison = paired(candidate, records(args.baseline_validation, args.baseline_grids))
         report["paired"] = {
             **comparison,
             "alpha": PAIRED_ALPHA,
@@ -167,6 +192,10 @@ def main(argv: list[str] | None = None) -> int:
             "also_needs": "P3: the median plan at most 100 ms on an idle core (grasp_success.py)",
         }
         report["paired"]["passes_P1_P2"] = all(report["paired"]["passes"].values())
+    if args.novel:  # measured after the verdict, for the record: the rule never reads it
+        report["novel_for_the_record"] = paired(
+            _grid_records(args.novel[0], "novel"), _grid_records(args.novel[1], "novel")
+        )
     emit(report, args.out)
     if "paired" in report:
         p = report["paired"]
@@ -175,6 +204,12 @@ def main(argv: list[str] | None = None) -> int:
             f"{p['episodes']} episodes, {p['wins']} won / {p['losses']} lost, p = "
             f"{p['p_one_sided']:.3g} (< {PAIRED_ALPHA}: {p['passes']['P1_sign_test']}); "
             f"{'passes P1-P2' if p['passes_P1_P2'] else 'fails'} (P3: plan time)"
+        )
+    if "novel_for_the_record" in report:
+        n = report["novel_for_the_record"]
+        print(
+            f"selection_rule, novel (for the record): {n['held']} against {n['baseline_held']} "
+            f"of {n['episodes']}, {n['wins']} won / {n['losses']} lost, p = {n['p_one_sided']:.3g}"
         )
     print(
         f"selection_rule: validation {report['validation_total']} (>= {MIN_VALIDATION}: "

@@ -58,6 +58,7 @@ __all__ = [
     "AIMS",
     "AUTO_TOLERANCE_M",
     "aim_gap",
+    "aim_offset",
     "content_placement",
     "to_critic_camera",
     "virtual_camera",
@@ -95,17 +96,27 @@ def _horizontal_gap(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.linalg.norm((np.asarray(a) - np.asarray(b))[:2]))
 
 
-def aim_gap(observation: Mapping, camera: CameraConfig) -> float:
-    """How far apart the view aim's and the content aim's placement points lie, metres.
+def aim_offset(observation: Mapping, camera: CameraConfig) -> np.ndarray:
+    """Where the content aim's placement point lies from the view aim's: (2,) world x, y, metres.
 
-    What ``aim="auto"`` compares with `AUTO_TOLERANCE_M` (horizontally; `camera` is the
-    critic's trained one, whose aim height the view aim assumes).
+    ``camera`` is the critic's trained one, whose aim height the view aim assumes.
 
     Raises:
         ValueError: for a malformed observation or one that shows no object.
     """
     obs = check_observation(observation)
-    return _horizontal_gap(_view_placement(obs, camera), content_placement(obs))
+    return np.asarray(content_placement(obs) - _view_placement(obs, camera))[:2]
+
+
+def aim_gap(observation: Mapping, camera: CameraConfig) -> float:
+    """How far apart the view aim's and the content aim's placement points lie, metres.
+
+    What ``aim="auto"`` compares with `AUTO_TOLERANCE_M`: the length of `aim_offset`.
+
+    Raises:
+        ValueError: for a malformed observation or one that shows no object.
+    """
+    return float(np.linalg.norm(aim_offset(observation, camera)))
 
 
 def content_placement(observation: Mapping) -> np.ndarray:

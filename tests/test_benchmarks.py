@@ -446,6 +446,22 @@ def test_selection_rule_pairs_a_candidate_with_the_baseline(tmp_path, monkeypatc
         bench.main([*candidate, *paired])
 
 
+def _rule_args(docs, prefix):
+    """A measurement's three JSONs: the validation sets', then the two validation grids'."""
+    grids = [str(docs / f"{prefix}_grid_{o}.json") for o in ("validation", "diverse-validation")]
+    return [str(docs / f"{prefix}_validation.json"), *grids]
+
+
+def test_the_committed_stage_2_records_are_the_recorded_stage_2(tmp_path):
+    bench = _script("selection_rule")
+    stage2 = _rule_args(BENCHMARKS.parent / "docs" / "benchmarks", "paired_stage2")
+    out = tmp_path / "base.json"
+    assert bench.main(["--validation", stage2[0], "--grids", *stage2[1:], "--out", str(out)]) == 0
+    again = json.loads(out.read_text())  # re-measured with records: the same totals
+    assert (again["validation_total"], again["grid_total"]) == (275, bench.SHIPPED_GRID)
+    assert again["all_validation_episodes_held"] == 1848
+
+
 @pytest.mark.parametrize(
     ("name", "held", "wins", "losses", "totals"),
     [
@@ -457,26 +473,23 @@ def test_selection_rule_pairs_a_candidate_with_the_baseline(tmp_path, monkeypatc
 def test_the_committed_candidates_fail_the_paired_rule(tmp_path, name, held, wins, losses, totals):
     bench = _script("selection_rule")
     docs = BENCHMARKS.parent / "docs" / "benchmarks"
-    objects = ("validation", "diverse-validation")
-
-    def args(prefix):
-        return [
-            str(docs / f"{prefix}_validation.json"),
-            *[str(docs / f"{prefix}_grid_{o}.json") for o in objects],
-        ]
-
-    candidate, stage2 = args(name), args("paired_stage2")
+    candidate, stage2 = _rule_args(docs, name), _rule_args(docs, "paired_stage2")
     out = tmp_path / "rule.json"
     argv = ["--validation", candidate[0], "--grids", *candidate[1:]]
     argv += ["--baseline-validation", stage2[0], "--baseline-grids", *stage2[1:]]
+    if name == "ensemble":  # the only candidate measured on the novel set, for the record
+        argv += ["--novel", str(docs / "ensemble_novel.json")]
+        argv += [str(docs / "paired_stage2_novel.json")]
     assert bench.main([*argv, "--out", str(out)]) == 0
     report = json.loads(out.read_text())
-    # the re-measured stage 2 is the recorded one, episode for episode in total
-    base = ["--validation", stage2[0], "--grids", *stage2[1:]]
-    assert bench.main([*base, "--out", str(tmp_path / "base.json")]) == 0
-    again = json.loads((tmp_path / "base.json").read_text())
-    assert (again["validation_total"], again["grid_total"]) == (275, bench.SHIPPED_GRID)
-    assert again["all_validation_episodes_held"] == 1848
+    if name == "ensemble":
+        novel = report["novel_for_the_record"]
+        assert (novel["held"], novel["baseline_held"], novel["wins"], novel["losses"]) == (
+            243,
+            235,
+            15,
+            7,
+        )
     paired = report["paired"]
     assert (paired["held"], paired["baseline_held"], paired["episodes"]) == (held, 1848, 1982)
     assert (paired["wins"], paired["losses"]) == (wins, losses)

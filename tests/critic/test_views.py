@@ -5,7 +5,14 @@ import numpy as np
 import pytest
 import torch
 
-from critic.views import AUTO_TOLERANCE_M, aim_gap, to_critic_camera, virtual_camera
+from critic.views import (
+    AUTO_TOLERANCE_M,
+    aim_gap,
+    aim_offset,
+    content_placement,
+    to_critic_camera,
+    virtual_camera,
+)
 from grasp_env.camera import CameraConfig
 
 TRAINED = CameraConfig()
@@ -88,6 +95,9 @@ def test_auto_aim_keeps_the_view_where_it_holds_and_the_content_where_it_does_no
         view = placement_from_view(low["view_matrix"], TRAINED.target_height)
         assert np.linalg.norm(view[:2] - truth) > 0.1  # where the view aim would put it
         assert aim_gap(low, TRAINED) > AUTO_TOLERANCE_M  # what made auto take the content
+        offset = aim_offset(low, TRAINED)  # from the view's point to the content's
+        np.testing.assert_allclose(offset, (content_placement(low) - view)[:2])
+        assert np.linalg.norm(offset) == aim_gap(low, TRAINED)
     assert aim_gap(obs, TRAINED) <= AUTO_TOLERANCE_M
 
 
