@@ -30,12 +30,24 @@ def reference():
     return _observe(TRAINED)
 
 
+PASSED_THROUGH = ("rgb", "depth", "mask", "view_matrix", "projection_matrix")
+"""Every key `to_critic_camera` returns: at the trained camera, the input's values."""
+
+
+def _assert_passed_through(out: dict, obs: dict) -> None:
+    """Every returned key holds the input's values, the mask included (shapes may squeeze)."""
+    assert set(out) == set(PASSED_THROUGH)
+    assert obs["mask"].sum() > 100  # a blanked mask would differ
+    for key in PASSED_THROUGH:
+        got = np.asarray(out[key])
+        assert got.size == obs[key].size, key
+        assert np.array_equal(got.reshape(obs[key].shape), obs[key]), key
+
+
 def test_the_trained_camera_passes_through_untouched(reference):
     obs, _ = reference
     out = to_critic_camera(obs, TRAINED)
-    for key in ("rgb", "view_matrix", "projection_matrix"):
-        assert np.array_equal(out[key], obs[key])
-    assert np.array_equal(np.asarray(out["depth"]).reshape(128, 128), obs["depth"][..., 0])
+    _assert_passed_through(out, obs)
 
 
 @pytest.mark.parametrize(
@@ -82,8 +94,7 @@ def test_auto_aim_keeps_the_view_where_it_holds_and_the_content_where_it_does_no
 
     obs, info = reference
     out = to_critic_camera(obs, TRAINED, aim="auto")  # the trained camera: untouched
-    for key in ("rgb", "view_matrix", "projection_matrix"):
-        assert np.array_equal(out[key], obs[key])
+    _assert_passed_through(out, obs)
     for height in (0.03, 0.15):  # aimed off the trained height: the content's point wins
         low, info = _observe(CameraConfig(target_height=height), elevation=15)
         auto = to_critic_camera(low, TRAINED, aim="auto")
