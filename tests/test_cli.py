@@ -1,4 +1,5 @@
 import json
+import re
 
 import gymnasium as gym
 import numpy as np
@@ -21,20 +22,53 @@ def test_unknown_object_exits_2_with_a_message(capsys):
     assert "mug_99" in capsys.readouterr().err
 
 
+def _demo_table(out: str) -> tuple[list[str], dict[str, list[str]], str]:
+    """The demo's printed table: its elevations, its rows (category -> cells), the last line."""
+    lines = [line for line in out.splitlines() if line.strip()]
+    start = next((k for k, line in enumerate(lines) if line.startswith("category")), None)
+    assert start is not None, f"no table header in {out!r}"
+    elevations = re.findall(r"(\d+) deg", lines[start])
+    rows = {}
+    for line in lines[start + 1 :]:
+        if " grasps on " in line:
+            return elevations, rows, line
+        name, *cells = line.split()
+        rows[name] = cells
+    raise AssertionError(f"no summary line after the table in {out!r}")
+
+
 def test_demo_writes_figure_and_summary(tmp_path, capsys):
+    import critic
+
     assert main(["demo", "--out", str(tmp_path), "--objects", "mug_01", "bottle_06"]) == 0
     summary = json.loads((tmp_path / "demo.json").read_text())
+    assert summary["critic"] == critic.RECOMMENDED == "generalist"  # the default critic
     assert summary["episodes"] == 8  # each object at each of the 4 elevations
-    assert {r["object"] for r in summary["results"]} == {"mug_01", "bottle_06"}
-    assert {r["elevation_deg"] for r in summary["results"]} == {15.0, 30.0, 45.0, 60.0}
-    assert all(
-        r["outcome"] in ("success", "collision", "empty", "dropped") for r in summary["results"]
-    )
-    assert summary["success"] == sum(r["success"] for r in summary["results"]) / 8
-    assert all(0.0 <= r["score"] <= 1.0 for r in summary["results"])
+    results = summary["results"]
+    assert {r["object"] for r in results} == {"mug_01", "bottle_06"}
+    assert {r["elevation_deg"] for r in results} == {15.0, 30.0, 45.0, 60.0}
+    assert all(r["outcome"] in ("success", "collision", "empty", "dropped") for r in results)
+    assert summary["success"] == sum(r["success"] for r in results) / 8
+    assert all(0.0 <= r["score"] <= 1.0 for r in results)
     assert (tmp_path / "demo.png").stat().st_size > 50_000
-    out = capsys.readouterr().out
-    assert "grasps on 2 objects held" in out and "mug" in out
+
+    # Every cell of the printed table against the episodes in demo.json.
+    elevations, rows, last = _demo_table(capsys.readouterr().out)
+    assert elevations == ["15", "30", "45", "60"]
+    assert sorted(rows) == ["bottle", "mug"]
+    for category, cells in rows.items():
+        mine = [r for r in results if r["category"] == category]
+        assert len(cells) == len(elevations) + 1, (category, cells)
+        for elevation, cell in zip(elevations, cells, strict=False):
+            sub = [r for r in mine if r["elevation_deg"] == float(elevation)]
+            assert cell == f"{sum(r['success'] for r in sub)}/{len(sub)}", (category, elevation)
+        assert cells[-1] == f"{np.mean([r['success'] for r in mine]):.0%}", category
+    # The summary line against demo.json's summary.
+    low, high = summary["ci95"]
+    assert last.startswith(
+        f"{summary['success']:.1%} of 8 grasps on 2 objects held "
+        f"(95 % CI {low:.1%}-{high:.1%}), planning {summary['plan_ms']['median']:.0f} ms"
+    ), last
 
 
 def test_env_accepts_a_mesh_path_as_object(tmp_path):

@@ -221,6 +221,8 @@ def _add_dataset(sub) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the `vrgrasp` command."""
+    from critic.shipped import RECOMMENDED  # a name only: no torch
+
     parser = argparse.ArgumentParser(prog="vrgrasp", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -258,13 +260,16 @@ def build_parser() -> argparse.ArgumentParser:
     listing.set_defaults(func=_assets_list)
 
     demo = sub.add_parser(
-        "demo", help="CEM with the geometry-aware critic grasps the 21 novel objects"
+        "demo",
+        help=f"CEM with the recommended critic ({RECOMMENDED}) grasps the 21 novel objects",
     )
     demo.add_argument("--out", default="out/demo", help="output directory for demo.png/json")
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--objects", nargs="*", default=None, help="object names (default: novel)")
     demo.add_argument(
-        "--critic", default="geometry-aware-refined", help="shipped critic name or path"
+        "--critic",
+        default=RECOMMENDED,
+        help=f"shipped critic name or path (default: critic.RECOMMENDED, {RECOMMENDED})",
     )
     demo.set_defaults(func=_demo)
     _add_dataset(sub)

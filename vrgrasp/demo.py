@@ -1,15 +1,16 @@
-"""`make demo`: CEM with the shipped, refined geometry-aware critic grasps the 21 novel objects.
+"""`make demo`: CEM with the recommended shipped critic grasps the 21 novel objects.
 
 For each novel object at each of the four camera elevations (84 episodes by default), the
-planner sees one RGBD observation, searches 6-DoF grasps with the critic (`agents.CEMPlanner`,
-about 80 ms a plan on one core), and VRGrasp-v0 runs the chosen grasp. Prints a success
-table by category and elevation, and writes:
+planner sees one RGBD observation, searches 6-DoF grasps with the critic (`agents.CEMPlanner`
+over `critic.RECOMMENDED`, the generalist, unless another critic is named), and VRGrasp-v0 runs
+the chosen grasp. Prints a success table by category and elevation and a summary line, and
+writes:
 
 - ``demo.png``: for four episodes, the observation with the chosen grasp drawn on it, the scene
   after the lift, the critic's predicted shape (its occupancy grid) with the grasp, and the
   CEM search (every pose scored, coloured by round, over the image);
 - ``demo.json``: every episode (object, elevation, outcome, the critic's score, planning time)
-  and the summary.
+  and the summary the table and the line are printed from.
 
 Nothing is downloaded: the critic's weights ship with the package.
 """
@@ -21,6 +22,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from critic.shipped import RECOMMENDED  # a name only: no torch
 
 __all__ = ["run_demo"]
 
@@ -160,7 +163,7 @@ def run_demo(
     out_dir: str | Path = "out/demo",
     seed: int = 0,
     objects: list[str] | None = None,
-    critic_name: str = "geometry-aware-refined",
+    critic_name: str = RECOMMENDED,
     progress: bool = True,
 ) -> dict:
     """Run the demo and write its figure and JSON summary.
@@ -169,7 +172,8 @@ def run_demo(
         out_dir: Where ``demo.png`` and ``demo.json`` go.
         seed: Which episode set (`agents.evaluation.episode_set`).
         objects: Object names; defaults to the 21 novel objects (one episode per elevation).
-        critic_name: The critic CEM ranks with (a shipped name or a path).
+        critic_name: The critic CEM ranks with (a shipped name or a path). Defaults to
+            `critic.RECOMMENDED`.
         progress: Show a progress bar.
 
     Returns:
