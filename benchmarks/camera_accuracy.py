@@ -11,7 +11,7 @@ between the two columns is what camera variation costs the critic; rows at rando
 also split by the view's distance (eye to the point 10 cm above the placement point, metres)
 and field of view.
 
-``--aim view`` (this script's default, the aim the figures of December 2026 were measured with)
+``--aim view`` (this script's default, the aim its first records were measured with)
 places the critic's grid where the optical axis meets the trained aim height (9 cm), so a
 reshoot whose aim height varies (``reshoot``'s default 5-15 cm) puts the grid centimetres off
 the object, the more so the lower the camera (a median 9.4 cm at 15 degrees, 2.7 cm at 60, on
@@ -23,8 +23,11 @@ shipped critics' own default (`critic.api.scoring_aim`), takes the view's placem
 visible points put it more than 3 cm elsewhere; the aim applies to both columns (with ``view``
 the dataset's own views pass through untouched).
 
-    python benchmarks/camera_accuracy.py --critics generalist runs/generalist-cams/best.pt \
-        --out docs/benchmarks/camera_accuracy.json
+    python benchmarks/camera_accuracy.py --critics generalist --data data/full \
+        --cams data/full-cams --allow-incomplete --aim auto \
+        --out docs/benchmarks/camera_accuracy_auto.json
+    python benchmarks/camera_accuracy.py --cams data/full-cams --placement-only \
+        --out docs/benchmarks/camera_accuracy_placement.json
 
 Prints the JSON and a one-line summary.
 """

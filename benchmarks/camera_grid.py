@@ -8,7 +8,8 @@ camera's optical axis says (``aim="view"``) or at the object's visible points
 (``aim="content"``). Success carries its 95 % Wilson interval; success, unlike plan time, does
 not depend on what else runs on the machine (every plan is seeded).
 
-    python benchmarks/camera_grid.py --out docs/benchmarks/camera_grid.json   # ~10 minutes
+    python benchmarks/camera_grid.py --planner cem-generalist --aims auto --episodes 252 \
+        --out docs/benchmarks/camera_grid_generalist_252_auto.json   # the docs' grid, ~30 minutes
     python benchmarks/camera_grid.py --episodes 21 --cameras default fov-60   # a quick look
 
 ``--cameras aim-0.05 aim-0.15`` (`AIM_CAMERAS`, not in the default grid) aims the camera 5 or
@@ -23,8 +24,8 @@ conventions with depth in uint16 millimetres (`grasp_env.to_opencv`) and rebuilt
 `critic.observation_from_rgbd` without its mask (the object segmented above the fitted table
 plane), so a row measures the whole real-camera path against the renderer's own frames.
 
-    python benchmarks/camera_grid.py --cameras default --real-frames --out \
-        docs/benchmarks/camera_grid_real_frames.json
+    python benchmarks/camera_grid.py --planner cem-generalist --cameras default --aims auto \
+        --real-frames --out docs/benchmarks/camera_grid_real_frames_generalist_auto.json
 
 ``--depth-noise default`` (or ``giga``) corrupts every frame's depth with a real sensor's noise
 (`grasp_env.depth_noise.DepthNoise()`, RealSense-like, or `DepthNoise.giga()`): VRGrasp-v0's
@@ -44,7 +45,7 @@ import time
 
 import numpy as np
 from _report import CEM_HELP, cem_changes, emit  # the script's folder is on sys.path
-from proposal_ablation import set_objects
+from _sets import set_objects
 
 from critic.views import AIMS
 
@@ -69,7 +70,7 @@ AIM_CAMERAS: dict[str, dict] = {
 aim misplaces the grid (run by name with ``--cameras``, not in the default grid)."""
 ALL_CAMERAS: dict[str, dict] = {**CAMERAS, **AIM_CAMERAS}
 GRID_SETS: tuple[str, ...] = ("novel", "validation", "diverse-validation")
-"""Object sets a grid runs on (`proposal_ablation.set_objects`): the 21 novel tableware objects,
+"""Object sets a grid runs on (`_sets.set_objects`): the 21 novel tableware objects,
 or the 7 tableware and 67 diverse validation objects, held out of every critic's training, to
 choose between critics without looking at the novel set."""
 

@@ -11,8 +11,8 @@ and across the camera's horizontal viewing direction (the hidden far side of an 
 the content's point towards the camera, along it), and lists the episodes beyond the
 tolerance; no planning, no trial (about a minute on one core).
 
-    python benchmarks/aim_agreement.py --out docs/benchmarks/aim_agreement.json
-    python benchmarks/aim_agreement.py --camera aim-0.05   # a camera aimed 5 cm up instead of 9
+    python experiments/aim_agreement.py --out experiments/records/aim_agreement.json
+    python experiments/aim_agreement.py --camera aim-0.05   # a camera aimed 5 cm up instead of 9
 
 Prints the JSON and a one-line summary.
 """
@@ -20,11 +20,15 @@ Prints the JSON and a one-line summary.
 from __future__ import annotations
 
 import argparse
+import pathlib
 import sys
 
 import numpy as np
-from _report import emit  # benchmarks/ is the script's folder, first on sys.path
-from camera_grid import ALL_CAMERAS, make_env
+
+# benchmarks/ holds the helpers these studies share with the standing benchmarks.
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks"))
+from _report import emit  # noqa: E402
+from camera_grid import ALL_CAMERAS, make_env  # noqa: E402
 
 SETS: dict[str, int] = {"novel": 252, "train": 200, "kuka-test": 400, "extra": 24}
 """The grasp-success benchmark's sets and their episode counts."""
@@ -63,6 +67,7 @@ def offsets(set_name: str, episodes: int, camera: str) -> dict[str, np.ndarray]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the study with ``argv`` (default: the command line); returns the exit status."""
     from critic.views import AUTO_TOLERANCE_M
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -95,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
             ],
         }
     report = {
-        "command": "python benchmarks/aim_agreement.py " + " ".join(argv or sys.argv[1:]),
+        "command": "python experiments/aim_agreement.py " + " ".join(argv or sys.argv[1:]),
         "camera": args.camera,
         "auto_tolerance_mm": 1000.0 * AUTO_TOLERANCE_M,
         "sets": rows,

@@ -14,9 +14,9 @@ grasp prior and of mining: where the configuration was chosen) and on the 21 nov
   shipped ``geometry-aware-refined`` or a checkpoint of ``vrgrasp critic train-outcome --init
   geometry-aware --extra-data ...``).
 
-    python benchmarks/cem_ablation.py --refined geometry-aware-refined \
-        --out docs/benchmarks/cem_ablation.json
-    python benchmarks/cem_ablation.py --refined geometry-aware-refined --sets validation \
+    python experiments/cem_ablation.py --refined geometry-aware-refined \
+        --out experiments/records/cem_ablation.json
+    python experiments/cem_ablation.py --refined geometry-aware-refined --sets validation \
         --episodes 168          # how the shipped refined critic was chosen
 
 Prints the JSON and a one-line summary. Planning time is the business of
@@ -27,9 +27,12 @@ what else runs on the machine (every plan is seeded).
 from __future__ import annotations
 
 import argparse
+import pathlib
 import sys
 
-from _report import emit  # benchmarks/ is the script's folder, first on sys.path
+# benchmarks/ holds the helpers these studies share with the standing benchmarks.
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks"))
+from _report import emit  # noqa: E402
 
 VARIANTS = {
     "plain": {"prior_fraction": 0.0, "robust_candidates": 0},
@@ -40,6 +43,7 @@ VARIANTS = {
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the study with ``argv`` (default: the command line); returns the exit status."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=84, help="per set (default 84)")
     parser.add_argument("--refined", default=None, help="a refined critic's checkpoint")
@@ -86,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     env.close()
     report = {
         "benchmark": "cem_ablation",
-        "command": "python benchmarks/cem_ablation.py " + " ".join(argv or sys.argv[1:]),
+        "command": "python experiments/cem_ablation.py " + " ".join(argv or sys.argv[1:]),
         "sets": {k: sources[k] for k in args.sets},
         "rows": rows,
     }

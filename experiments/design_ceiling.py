@@ -7,7 +7,8 @@ the episode's seed). An episode that any try holds is one the design can grasp; 
 the share of such episodes bounds what a policy of the design can reach, and the per-try rate
 is the random policy's. The top-down design holds no plate this way (issue 15, docs/rl.md).
 
-    python benchmarks/design_ceiling.py --design top-down --out docs/benchmarks/design_ceiling.json
+    python experiments/design_ceiling.py --design top-down \
+        --out experiments/records/design_ceiling.json
 
 Prints the JSON and a one-line summary.
 """
@@ -15,12 +16,16 @@ Prints the JSON and a one-line summary.
 from __future__ import annotations
 
 import argparse
+import pathlib
 import sys
 from collections import defaultdict
 
 import numpy as np
-from _machine import recorded_command, stdout_to_stderr
-from _report import emit  # benchmarks/ is the script's folder, first on sys.path
+
+# benchmarks/ holds the helpers these studies share with the standing benchmarks.
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks"))
+from _machine import recorded_command, stdout_to_stderr  # noqa: E402
+from _report import emit  # noqa: E402
 
 
 def ceiling(design: str, tries: int, episodes: int, progress: bool) -> dict:
@@ -62,6 +67,7 @@ def _row(episodes: list[list[bool]]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the study with ``argv`` (default: the command line); returns the exit status."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--design", default="top-down", choices=["top-down", "object-centric"])
     parser.add_argument("--tries", type=int, default=60, help="random actions per episode")
@@ -74,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
         rows = ceiling(args.design, args.tries, args.episodes, not args.quiet)
     report = {
         "benchmark": "design_ceiling",
-        "command": recorded_command(["benchmarks/design_ceiling.py", *argv]),
+        "command": recorded_command(["experiments/design_ceiling.py", *argv]),
         "design": args.design,
         "tries_per_episode": args.tries,
         "categories": rows,

@@ -7,7 +7,7 @@
   hold and that fail in simulation, against the best score plain CEM (no prior) finds: is the
   critic wrong about plates, or does the search not find their grasps?
 
-    python benchmarks/planner_diagnostics.py --out docs/benchmarks/planner_diagnostics.json
+    python experiments/planner_diagnostics.py --out experiments/records/planner_diagnostics.json
 
 Prints the JSON and a one-line summary.
 """
@@ -15,10 +15,14 @@ Prints the JSON and a one-line summary.
 from __future__ import annotations
 
 import argparse
+import pathlib
 import sys
 
 import numpy as np
-from _report import emit
+
+# benchmarks/ holds the helpers these studies share with the standing benchmarks.
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks"))
+from _report import emit  # noqa: E402
 
 
 def training_grasps(data: str):
@@ -32,6 +36,7 @@ def training_grasps(data: str):
 
 
 def approach(poses: np.ndarray) -> dict:
+    """Approach polar angles (degrees) of ``poses`` (N, 7): median, 99th percentile, maximum."""
     from agents.sampling import approach_polar
 
     polar = np.degrees(approach_polar(poses[:, 3:]))
@@ -44,6 +49,7 @@ def approach(poses: np.ndarray) -> dict:
 
 
 def table_box(poses: np.ndarray, success: np.ndarray, category: np.ndarray) -> dict:
+    """Share of successful ``poses`` (N, 7) the table check rejects, by category."""
     from agents.geometry import clears_table
     from grasp_env.gripper import GripperConfig
     from grasp_env.planning import gripper_corners
@@ -56,6 +62,7 @@ def table_box(poses: np.ndarray, success: np.ndarray, category: np.ndarray) -> d
 
 
 def plates(episodes: int, candidates: int) -> dict:
+    """On three plates: the critic's mean score on held and failed mesh grasps, plain CEM's best."""
     import gymnasium as gym
 
     import critic
@@ -95,6 +102,7 @@ def plates(episodes: int, candidates: int) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the study with ``argv`` (default: the command line); returns the exit status."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", default="data/full", help="a generated dataset")
     parser.add_argument("--plate-episodes", type=int, default=12)
@@ -108,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
     poses, success, category = training_grasps(args.data)
     report = {
         "benchmark": "planner_diagnostics",
-        "command": "python benchmarks/planner_diagnostics.py " + " ".join(argv or sys.argv[1:]),
+        "command": "python experiments/planner_diagnostics.py " + " ".join(argv or sys.argv[1:]),
         "training_grasps": int(len(poses)),
         "approach": approach(poses),
         "table_box": table_box(poses, success, category),

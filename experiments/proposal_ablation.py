@@ -1,6 +1,6 @@
 """Where CEM's proposals come from, and what it ranks them by, on objects beyond tableware.
 
-CEM with the refined critic, varying two things (issue 13, section 3):
+CEM with a critic (default: the refined one), varying two things (issue 13, section 3):
 
 - the first round's proposals: the shipped mix (80 % from the grasp prior, 20 % geometric),
   or with a share replaced by the antipodal heuristic's picks from the depth cloud
@@ -18,10 +18,10 @@ reference row. Every set is a fixed seeded episode set
 (`agents.evaluation.episode_set`), the same for every row; success carries its 95 % Wilson
 interval and does not depend on what else runs on the machine.
 
-    python benchmarks/proposal_ablation.py --out docs/benchmarks/proposal_ablation.json
-    python benchmarks/proposal_ablation.py --critic generalist --sets validation \
+    python experiments/proposal_ablation.py --out experiments/records/proposal_ablation.json
+    python experiments/proposal_ablation.py --critic generalist --sets validation \
         diverse-validation --antipodal-weights 0 --proposals shipped antipodal-10 antipodal-20 \
-        antipodal-40 --out docs/benchmarks/proposal_validation_generalist.json
+        antipodal-40 --out experiments/records/proposal_validation_generalist.json
         # how the generalist's mix was checked on objects it was not chosen on
 
 Prints the JSON and a one-line summary.
@@ -30,9 +30,13 @@ Prints the JSON and a one-line summary.
 from __future__ import annotations
 
 import argparse
+import pathlib
 import sys
 
-from _report import CEM_HELP, cem_changes, emit  # the script's folder is on sys.path
+# benchmarks/ holds the helpers these studies share with the standing benchmarks.
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks"))
+from _report import CEM_HELP, cem_changes, emit  # noqa: E402
+from _sets import SETS, set_objects  # noqa: E402
 
 PROPOSALS: dict[str, dict] = {
     "shipped": {},
@@ -42,22 +46,6 @@ PROPOSALS: dict[str, dict] = {
     "antipodal-40": {"prior_fraction": 0.4, "antipodal_fraction": 0.4},
 }
 """First-round mixes: prior / antipodal / geometric shares (geometric: the rest, 20 %)."""
-
-SETS: tuple[str, ...] = ("novel", "kuka-test", "extra", "validation", "diverse-validation")
-"""The sets ``--sets`` takes: `agents.evaluation.EVALUATION_SETS`' test sets and the validation
-objects."""
-
-
-def set_objects(name: str):
-    """What `agents.evaluation.episode_set` draws the set ``name`` (one of `SETS`) from."""
-    from agents.evaluation import evaluation_objects
-    from grasp_env.objects import DIVERSE_VALIDATION_OBJECTS, VALIDATION_OBJECTS
-
-    if name == "validation":
-        return list(VALIDATION_OBJECTS)
-    if name == "diverse-validation":
-        return list(DIVERSE_VALIDATION_OBJECTS)
-    return evaluation_objects(name)
 
 
 def make_planner(critic_obj, antipodal_weight: float, proposals: str, cem: dict | None = None):
@@ -77,6 +65,7 @@ def make_planner(critic_obj, antipodal_weight: float, proposals: str, cem: dict 
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the study with ``argv`` (default: the command line); returns the exit status."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--critic",
@@ -162,7 +151,7 @@ def main(argv: list[str] | None = None) -> int:
         env.close()
     report = {
         "benchmark": "proposal_ablation",
-        "command": "python benchmarks/proposal_ablation.py " + " ".join(argv or sys.argv[1:]),
+        "command": "python experiments/proposal_ablation.py " + " ".join(argv or sys.argv[1:]),
         "critic": args.critic,
         "cem": cem,
         "episodes": {k: len(v) for k, v in sets.items()},

@@ -10,7 +10,7 @@ simulated trial, median over rounds, one process) for each design with the full 
 observation. ``--rl RUN ...`` adds trained runs (``vrgrasp rl train``), evaluated on the same
 episodes in their own design's env, with their budget and training wall time.
 
-    python benchmarks/rl_designs.py --out docs/benchmarks/rl_designs.json --rl RUN_FOLDER
+    python experiments/rl_designs.py --out experiments/records/rl_designs.json --rl RUN_FOLDER
 
 Prints the JSON and a one-line summary. The machine's load average at the start and the end is
 recorded: other jobs on the cores slow the timings.
@@ -25,9 +25,12 @@ import pathlib
 import sys
 
 import numpy as np
-from _machine import machine_info, recorded_command, stdout_to_stderr
-from _report import emit  # benchmarks/ is the script's folder, first on sys.path
-from reward_throughput import seconds_per_random_episode
+
+# benchmarks/ holds the helpers these studies share with the standing benchmarks.
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks"))
+from _machine import machine_info, recorded_command, stdout_to_stderr  # noqa: E402
+from _report import emit  # noqa: E402
+from reward_throughput import seconds_per_random_episode  # noqa: E402
 
 
 def _random_success(design: str, episodes, progress: bool) -> dict:
@@ -109,6 +112,7 @@ def _percent(row: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the study with ``argv`` (default: the command line); returns the exit status."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=84, help="novel episodes per design")
     parser.add_argument("--timing-episodes", type=int, default=100, help="per row and round")
@@ -133,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
         trained = {run: _trained(run, episodes, not args.quiet) for run in args.rl}
     report = {
         "benchmark": "rl_designs",
-        "command": recorded_command(["benchmarks/rl_designs.py", *argv]),
+        "command": recorded_command(["experiments/rl_designs.py", *argv]),
         "machine": machine_info(None),
         "load_average_1_5_15min": {
             "start": [round(x, 2) for x in load_start],

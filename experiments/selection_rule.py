@@ -1,7 +1,7 @@
 """Whether a candidate critic passes the generalist's selection rule, from its measured JSONs.
 
-The rule (fixed on 2026-12-19, before any candidate's result; the README's "Training under
-camera randomization"): a candidate replaces the shipped generalist only if
+The rule (fixed on 2026-12-19, before any candidate's result; experiments/README.md,
+"Camera randomization"): a candidate replaces the shipped generalist only if
 
 1. at the default camera CEM with it holds at least `MIN_VALIDATION` of the 302 validation
    episodes (``proposal_ablation.py --critic X --sets validation diverse-validation
@@ -28,18 +28,18 @@ P3. its median plan is at most 100 ms on an idle core (``grasp_success.py --meth
     not read here, the report says so).
 
 Stage 2's three measurements with their records are committed as
-``docs/benchmarks/paired_stage2_*.json``; ``make critic-select CRITIC=X NAME=x PAIRED=1``
-measures a candidate and judges it against them::
+``experiments/records/paired_stage2_*.json``; ``make -C experiments critic-select CRITIC=X
+NAME=x PAIRED=1`` measures a candidate and judges it against them::
 
-    python benchmarks/selection_rule.py --validation runs/select/validation_x.json \
+    python experiments/selection_rule.py --validation runs/select/validation_x.json \
         --grids runs/select/grid_validation_x.json runs/select/grid_diverse-validation_x.json \
-        --baseline-validation docs/benchmarks/paired_stage2_validation.json --baseline-grids \
-        docs/benchmarks/paired_stage2_grid_validation.json \
-        docs/benchmarks/paired_stage2_grid_diverse-validation.json
+        --baseline-validation experiments/records/paired_stage2_validation.json --baseline-grids \
+        experiments/records/paired_stage2_grid_validation.json \
+        experiments/records/paired_stage2_grid_diverse-validation.json
 
-    python benchmarks/selection_rule.py --validation docs/benchmarks/mined_validation_a.json \
-        --grids docs/benchmarks/mined_grid_validation_a.json \
-        docs/benchmarks/mined_grid_diverse-validation_a.json
+    python experiments/selection_rule.py --validation experiments/records/mined_validation_a.json \
+        --grids experiments/records/mined_grid_validation_a.json \
+        experiments/records/mined_grid_diverse-validation_a.json
 
 Prints the JSON and a one-line summary.
 """
@@ -51,7 +51,9 @@ import json
 import pathlib
 import sys
 
-from _report import emit  # benchmarks/ is the script's folder, first on sys.path
+# benchmarks/ holds the helpers these studies share with the standing benchmarks.
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks"))
+from _report import emit  # noqa: E402
 
 MIN_VALIDATION = 273
 """Rule 1: the shipped generalist's 275 validation episodes minus 2."""
@@ -136,6 +138,7 @@ def paired(candidate: dict[str, str], baseline: dict[str, str]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the study with ``argv`` (default: the command line); returns the exit status."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--validation", required=True, help="the proposal_ablation JSON")
     parser.add_argument("--grids", nargs=2, required=True, help="the two camera_grid JSONs")
@@ -166,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
         "grid": sum(grid.values()) > SHIPPED_GRID,
     }
     report = {
-        "command": "python benchmarks/selection_rule.py " + " ".join(argv or sys.argv[1:]),
+        "command": "python experiments/selection_rule.py " + " ".join(argv or sys.argv[1:]),
         "validation_held": validation,
         "validation_total": sum(validation.values()),
         "grid_non_default_held": grid,
