@@ -13,18 +13,21 @@ closes the loop as Dex-Net and 6-DOF GraspNet refine their evaluators::
     vrgrasp critic train-outcome --model geometry-aware --init geometry-aware --fine-tune \\
         --extra-data data/mined/geometry-aware --out runs/geometry-aware-refined
 
+The critic mined with is always named (`mine`'s ``critic_spec``); the command line's default is
+`MINING_CRITIC`, the critic the shipped refined critic was mined from, not
+`critic.RECOMMENDED`.
+
 Each mined scene is one VRGrasp-v0 episode on a training object (never a novel one, and
 never one of the critic's validation objects) seen from a training elevation; the training
-objects are the tableware's (``splits=("train",)``, the default) and, for the generalist
-critic, the diverse ones too (``splits=("train", "diverse-train")``, ``vrgrasp agents mine
+objects are the tableware's (``splits=("train",)``, the default) and, for a critic trained on
+the diverse objects too, those (``splits=("train", "diverse-train")``, ``vrgrasp agents mine
 --splits train diverse-train``; `grasp_env.objects.TRAINING_SPLITS`, never diverse-test or
-the evaluation-only objects). Its
-observation at the critic's 64 x 64 (`critic.inputs.prepare_views`) and the
-``grasps_per_scene`` best poses of the CEM search (the robust selection's candidates, the
-chosen pose among them), each labelled by its own simulated trial from the settled scene.
-Scenes are written in parts to a scene folder (`critic.data.add_scene_part`); a killed run
-resumes after its last finished part, and every scene is planned from its own seed, so the
-result does not depend on where a run was stopped.
+the evaluation-only objects). A scene holds its observation at the critic's 64 x 64
+(`critic.inputs.prepare_views`) and the ``grasps_per_scene`` best poses of the CEM search (the
+robust selection's candidates, the chosen pose among them), each labelled by its own simulated
+trial from the settled scene. Scenes are written in parts to a scene folder
+(`critic.data.add_scene_part`); a killed run resumes after its last finished part, and every
+scene is planned from its own seed, so the result does not depend on where a run was stopped.
 """
 
 from __future__ import annotations
@@ -44,7 +47,16 @@ from agents.evaluation import Episode, episode_set
 from grasp_env.objects import DIVERSE_VALIDATION_OBJECTS, TRAINING_SPLITS, VALIDATION_OBJECTS
 from grasp_env.validation import positive_int
 
-__all__ = ["MiningConfig", "mine", "mine_scene", "summarize_mining"]
+__all__ = ["MINING_CRITIC", "MiningConfig", "mine", "mine_scene", "summarize_mining"]
+
+MINING_CRITIC = "geometry-aware"
+"""The critic ``vrgrasp agents mine`` plans with when none is named: the paper's critic.
+
+Named explicitly rather than following `critic.RECOMMENDED`: the shipped
+``"geometry-aware-refined"`` critic was fine-tuned on rounds mined with CEM over this critic
+(``make critic-refined``), so the default reproduces those rounds. Mining refines the critic it
+plans with; to refine another, mine with it (``--critic generalist --splits train
+diverse-train``)."""
 
 
 @dataclass(frozen=True)

@@ -8,8 +8,14 @@ trial runs too and its label lands in ``info``, for measuring how far the two di
 `make_critic_env` is the entry point of the id ``VRGraspCritic-v0``, registered when this
 module is imported (``import agents`` imports it)::
 
-    env = gym.make("VRGraspCritic-v0", critic="geometry-aware")       # a name or a path
+    env = gym.make("VRGraspCritic-v0")                                 # REWARD_CRITIC
+    env = gym.make("VRGraspCritic-v0", critic="generalist")            # a name or a path
     env = gym.make("VRGraspCritic-v0", critic=my_critic, mode="both")  # or any scorer object
+
+Unlike `critic.load`, whose default is `critic.RECOMMENDED`, the reward env's default critic is
+`REWARD_CRITIC`, named here on purpose: the recorded critic-reward figures (throughput, the RL
+baselines trained against the critic) were made with it, and a default that followed the
+recommended critic would silently change what they measure.
 
 `DeferredCriticReward` is the same episode with the scoring left to whoever holds the critic:
 the env ends each episode without physics and hands out the observation (at `reset`) and the
@@ -37,6 +43,7 @@ __all__ = [
     "DEFERRED_POSE",
     "ENV_IDS",
     "MODES",
+    "REWARD_CRITIC",
     "CriticReward",
     "DeferredCriticReward",
     "check_rig",
@@ -45,6 +52,14 @@ __all__ = [
 
 ENV_IDS: tuple[str, ...] = ("VRGraspCritic-v0",)
 """The env ids this module registers."""
+
+REWARD_CRITIC = "geometry-aware"
+"""The critic ``VRGraspCritic-v0`` rewards with when none is named: the paper's critic.
+
+Named explicitly rather than following `critic.RECOMMENDED`: the recorded critic-reward
+throughput and the RL baselines trained with ``reward="critic"`` were made with this critic, so
+the env's default keeps reproducing them. Name another critic (``critic="generalist"``) to
+reward with it."""
 
 MODES: tuple[str, ...] = ("critic", "both")
 """``"critic"``: the critic's probability and no physics; ``"both"``: the trial runs too."""
@@ -212,7 +227,7 @@ class DeferredCriticReward(gym.Wrapper):
 
 
 def make_critic_env(
-    critic: Scorer | str | os.PathLike = "geometry-aware",
+    critic: Scorer | str | os.PathLike = REWARD_CRITIC,
     mode: str = "critic",
     device: str = "cpu",
     **env_kwargs: Any,
@@ -220,8 +235,9 @@ def make_critic_env(
     """Build VRGrasp-v0 wrapped in `CriticReward` (the entry point of ``VRGraspCritic-v0``).
 
     Args:
-        critic: A scorer object, or a shipped critic's name (``"geometry-aware"``,
-            ``"baseline"``) or a checkpoint path, loaded with `critic.load`.
+        critic: A scorer object, or a shipped critic's name (`critic.SHIPPED`) or a checkpoint
+            path, loaded with `critic.load`. Defaults to `REWARD_CRITIC` (``"geometry-aware"``,
+            the critic the recorded critic-reward figures used), not `critic.RECOMMENDED`.
         mode: ``"critic"`` or ``"both"``.
         device: Where a loaded critic runs (ignored for an object).
         **env_kwargs: Passed to ``gym.make("VRGrasp-v0", ...)`` (``render_mode``, ``split``,

@@ -118,3 +118,37 @@ def test_train_outcome_takes_the_crop_side_margin(monkeypatch, capsys):
     assert seen["config"].model.crop.extent_m[0] == pytest.approx(0.048)
     assert main(argv) == 0
     assert seen["config"].model.crop_side_margin_m == 0.001  # the shipped critics' box
+
+
+def test_critic_defaults_are_the_recommended_one_unless_a_recorded_figure_names_another(
+    monkeypatch, capsys
+):
+    import agents.mining
+    import critic
+    from agents.wrappers import REWARD_CRITIC
+    from vrgrasp.cli import build_parser
+    from vrgrasp.critic_cli import TABLE_CRITICS
+
+    parser = build_parser()
+    assert parser.parse_args(["demo"]).critic == critic.RECOMMENDED == "generalist"
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--help"])
+    listing = " ".join(capsys.readouterr().out.split())  # argparse wraps the help lines
+    assert f"CEM with the recommended critic ({critic.RECOMMENDED}) grasps" in listing
+    # The Tables I/II report compares the paper's pair; the reward env and mining name theirs.
+    assert parser.parse_args(["critic", "evaluate"]).critics == list(TABLE_CRITICS)
+    assert TABLE_CRITICS == ("baseline", "geometry-aware")
+    assert REWARD_CRITIC == agents.mining.MINING_CRITIC == "geometry-aware"
+
+    seen = {}
+
+    def fake_mine(critic_spec, out, config, workers=1, progress=True):
+        seen.update(critic=critic_spec, out=out)
+        return {"scenes": 0, "chosen_success": 0.0, "candidates": 0, "candidate_success": 0.0}
+
+    monkeypatch.setattr(agents.mining, "mine", fake_mine)
+    assert main(["agents", "mine", "--quiet"]) == 0
+    assert seen == {"critic": "geometry-aware", "out": "data/mined/geometry-aware"}
+    assert main(["agents", "mine", "--critic", "generalist", "--out", "x", "--quiet"]) == 0
+    assert seen == {"critic": "generalist", "out": "x"}
+    assert "mined 0 scenes into x" in capsys.readouterr().out

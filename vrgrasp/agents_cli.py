@@ -13,8 +13,10 @@ __all__ = ["add_agents"]
 
 def _mine(args: argparse.Namespace) -> int:
     from agents.cem import CEMConfig
-    from agents.mining import MiningConfig, mine
+    from agents.mining import MINING_CRITIC, MiningConfig, mine
 
+    critic = args.critic or MINING_CRITIC
+    out = args.out or f"data/mined/{MINING_CRITIC}"
     config = MiningConfig(
         cem=CEMConfig(prior_fraction=args.prior_fraction),
         scenes=args.scenes,
@@ -23,10 +25,10 @@ def _mine(args: argparse.Namespace) -> int:
         seed=args.seed,
         splits=tuple(args.splits),
     )
-    summary = mine(args.critic, args.out, config, workers=args.workers, progress=not args.quiet)
+    summary = mine(critic, out, config, workers=args.workers, progress=not args.quiet)
     print(json.dumps(summary, indent=1))
     print(
-        f"mined {summary['scenes']} scenes into {args.out}: the planner's chosen pose held "
+        f"mined {summary['scenes']} scenes into {out}: the planner's chosen pose held "
         f"{summary['chosen_success']:.1%}, its {summary['candidates']} labelled candidates "
         f"{summary['candidate_success']:.1%}"
     )
@@ -116,8 +118,15 @@ def add_agents(sub) -> None:
     mine = agents.add_parser(
         "mine", help="label the poses CEM with a critic picks on training objects (resumes)"
     )
-    mine.add_argument("--critic", default="geometry-aware", help="shipped name or path")
-    mine.add_argument("--out", default="data/mined/geometry-aware", help="scene folder")
+    mine.add_argument(
+        "--critic",
+        default=None,
+        help="shipped name or path (default: agents.mining.MINING_CRITIC, geometry-aware, the "
+        "critic the shipped refined critic was mined with)",
+    )
+    mine.add_argument(
+        "--out", default=None, help="scene folder (default: data/mined/geometry-aware)"
+    )
     mine.add_argument("--scenes", type=int, default=1200, help="episodes mined")
     mine.add_argument("--grasps-per-scene", type=int, default=16)
     mine.add_argument("--part-scenes", type=int, default=50, help="scenes per part file")

@@ -10,7 +10,15 @@ import json
 import shlex
 import sys
 
-__all__ = ["add_critic"]
+__all__ = ["TABLE_CRITICS", "add_critic"]
+
+TABLE_CRITICS: tuple[str, ...] = ("baseline", "geometry-aware")
+"""The critics ``critic evaluate`` and ``critic check`` compare when none are named.
+
+Not `critic.RECOMMENDED`: the report is the paper's Tables I/II, the baseline against the
+geometry-aware critic, and the recorded tables (``docs/critic_results.md``, ``make
+critic-eval``) and the two cards' check figures were made with this pair. Name other critics
+with ``--critics`` (``--critics generalist``)."""
 
 
 def _common(p: argparse.ArgumentParser, out_default: str) -> None:
@@ -247,8 +255,9 @@ def add_critic(sub) -> None:
     evaluate.add_argument(
         "--critics",
         nargs="+",
-        default=["baseline", "geometry-aware"],
-        help="shipped names or checkpoint paths",
+        default=list(TABLE_CRITICS),
+        help="shipped names or checkpoint paths (default: baseline geometry-aware, the paper's "
+        "Tables I/II pair)",
     )
     evaluate.add_argument("--out", default="docs", help="docs folder (default: docs)")
     evaluate.add_argument("--shape-scenes", type=int, default=84)
@@ -267,7 +276,12 @@ def add_critic(sub) -> None:
 
     check = critic.add_parser("check", help="accuracy on the small deterministic check set")
     check.add_argument("--data", default="out/critic_check", help="where the set is generated")
-    check.add_argument("--critics", nargs="+", default=["baseline", "geometry-aware"])
+    check.add_argument(
+        "--critics",
+        nargs="+",
+        default=list(TABLE_CRITICS),
+        help="shipped names or checkpoint paths (default: baseline geometry-aware)",
+    )
     check.add_argument("--workers", type=int, default=2)
     check.add_argument("--record", action="store_true", help="store it in the weights' cards")
     check.add_argument("--quiet", action="store_true")

@@ -166,7 +166,9 @@ def add_rl(sub) -> None:
     train.add_argument(
         "--critic",
         default=None,
-        help="critic for --reward critic: geometry-aware (default), baseline or a checkpoint path",
+        help="critic for --reward critic and --features critic-encoder: a shipped name or a "
+        "checkpoint path (default: agents.rl.RLConfig's, geometry-aware, the critic the "
+        "recorded RL figures were trained against; not critic.RECOMMENDED)",
     )
     train.add_argument("--n-envs", type=int, default=None, help="parallel envs (default 2)")
     train.add_argument("--vec", choices=["subproc", "dummy"], default=None)

@@ -120,3 +120,23 @@ def test_deferred_critic_reward_hands_out_the_observation_and_pose_and_runs_no_p
         DeferredCriticReward(gym.make("CartPole-v1"))
     deferred.close()
     scored.close()
+
+
+def test_the_registered_id_rewards_with_reward_critic_when_none_is_named(fresh_critic, monkeypatch):
+    import critic
+    from agents.wrappers import REWARD_CRITIC
+
+    loaded = []
+
+    def fake_load(name, device="cpu"):
+        loaded.append(name)
+        return fresh_critic
+
+    monkeypatch.setattr(critic, "load", fake_load)
+    env = gym.make("VRGraspCritic-v0")
+    # The recorded critic-reward figures used the paper's critic, not critic.RECOMMENDED.
+    assert loaded == [REWARD_CRITIC] == ["geometry-aware"] != [critic.RECOMMENDED]
+    assert env.get_wrapper_attr("critic") is fresh_critic
+    env.close()
+    gym.make("VRGraspCritic-v0", critic="generalist").close()
+    assert loaded[-1] == "generalist"
