@@ -20,7 +20,14 @@ from dataclasses import dataclass
 import h5py
 import numpy as np
 
-from grasp_env.dataset.storage import CorruptShardError, load_shard, read_manifest, shard_attrs
+from grasp_env.dataset.storage import (
+    CorruptShardError,
+    load_shard,
+    open_shard,
+    read_manifest,
+    shard_attrs,
+    shard_file,
+)
 from grasp_env.dataset.units import split_selection
 from grasp_env.validation import positive_int
 
@@ -101,7 +108,7 @@ def build_index(
             categories and entry["category"] not in categories
         ):
             continue
-        path = root / entry["file"]
+        path = root / shard_file(entry)
         if not path.is_file() or path.stat().st_size != entry["size"]:
             raise CorruptShardError(
                 f"shard {path} is missing or truncated (size differs from the manifest)"
@@ -109,13 +116,13 @@ def build_index(
         attrs = shard_attrs(path)
         if attrs["content_digest"] != entry["content_digest"]:
             raise CorruptShardError(f"shard {path} does not match the manifest")
-        try:
-            with h5py.File(path, "r") as f:
+        with open_shard(path) as f:
+            try:
                 grasp_scene = f["grasps/scene"][()]
                 view_scene = f["views/scene"][()]
                 view_elev = f["views/elevation_deg"][()]
-        except (OSError, KeyError) as err:
-            raise CorruptShardError(f"shard {path} is corrupt: {err}") from err
+            except (OSError, KeyError) as err:
+                raise CorruptShardError(f"shard {path} is corrupt: {err}") from err
         ok = (
             np.ones(len(view_scene), bool)
             if elev is None
@@ -198,13 +205,14 @@ def _make_class():
                 self._files, self._grasps, self._pid = {}, {}, os.getpid()
             if s not in self._files:
                 path = self.index.files[s]
+                f = open_shard(path)  # refuses data from other files before reading
                 try:
-                    f = h5py.File(path, "r")
                     self._grasps[s] = {
                         k: f["grasps"][k][()]
                         for k in ("pose", "success", "outcome", "scene", "perturb_scale")
                     }
                 except (OSError, KeyError) as err:
+                    f.close()
                     raise CorruptShardError(f"shard {path} is corrupt: {err}") from err
                 self._files[s] = f
             return self._files[s]

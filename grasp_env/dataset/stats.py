@@ -12,7 +12,7 @@ import pathlib
 import numpy as np
 
 from grasp_env.camera import projection_matrix_4x4, view_matrix_4x4
-from grasp_env.dataset.storage import load_shard, read_manifest
+from grasp_env.dataset.storage import load_shard, read_manifest, shard_file
 from grasp_env.outcomes import OUTCOMES
 
 __all__ = ["dataset_stats", "format_table", "project_points"]
@@ -93,7 +93,7 @@ def dataset_stats(
     }
     entries = [manifest["units"][k] for k in sorted(manifest["units"], key=int)]
     for entry in entries:
-        shard = load_shard(root / entry["file"], images=False)
+        shard = load_shard(root / shard_file(entry), images=False)
         g = shard["grasps"]
         cols["success"].append(g["success"])
         cols["outcome"].append(g["outcome"])
@@ -188,7 +188,7 @@ def _montage(fig, root: pathlib.Path, entries: list, rng, n: int) -> None:
     with_views = [e for e in entries if e["n_views"] > 0]
     for k in range(min(n, 4 * len(with_views))):
         entry = with_views[int(rng.integers(len(with_views)))]
-        shard = load_shard(root / entry["file"])
+        shard = load_shard(root / shard_file(entry))
         v, g = shard["views"], shard["grasps"]
         j = int(rng.integers(len(v["scene"])))
         h, w = v["rgb"].shape[1:3]

@@ -43,6 +43,16 @@ and their data was made with the default gripper and a `CameraConfig` at the pre
 size). Neither enters the dataset's digest, which is over the units' content digests only.
 Shards written before the switch from LZF read the same way (HDF5 filters are transparent to
 readers).
+
+A shard holds its own data and nothing else: every reader opens it through `open_shard`, which
+refuses, before any data is read, a dataset stored in another file (HDF5 external storage,
+``h5py``'s ``external=``), a virtual dataset (``h5py.VirtualLayout``: its bytes may come from
+any file) and a soft or external link (``h5py.SoftLink``, ``h5py.ExternalLink``), none of which
+this module writes. Otherwise a crafted shard would hand another file's bytes to a reader that
+skips the content digest (`load_shard` with ``images=False``, the torch reader's lazy views).
+The manifest names each unit's file as ``shards/<file name>`` (`shard_file`): a name that
+leaves the dataset's folder (``..``, an absolute path, a separator) is refused when the
+manifest is read.
 """
 
 from __future__ import annotations
@@ -69,7 +79,9 @@ __all__ = [
     "dataset_digest",
     "file_sha256",
     "load_shard",
+    "open_shard",
     "read_manifest",
+    "shard_file",
     "shard_attrs",
     "shard_image",
     "write_json_atomic",
@@ -81,6 +93,8 @@ GENERATOR_VERSION = "1.0"
 GROUPS: tuple[str, ...] = ("grasps", "scenes", "views")
 IMAGE_KEYS = ("rgb", "depth", "mask")
 MANIFEST = "manifest.json"
+SHARDS_DIR = "shards"
+"""The folder, inside a dataset's, that holds its shards (the manifest's ``file`` entries)."""
 # TMP_MARK and write_json_atomic are re-exported from grasp_env.files for this package's callers.
 
 
@@ -206,6 +220,100 @@ def write_shard(
     return attrs
 
 
+def _check_self_contained(group: h5py.Group, path: str | os.PathLike) -> None:
+    """Refuse links and datasets whose data lives outside the file (no data is read).
+
+    Raises:
+        CorruptShardError: naming the file and the object.
+    """
+    for name in group:
+        link = group.get(name, getlink=True)
+        where = f"{group.name.rstrip('/')}/{name}"
+        if isinstance(link, (h5py.SoftLink, h5py.ExternalLink)):
+            kind = "an external" if isinstance(link, h5py.ExternalLink) else "a soft"
+            raise CorruptShardError(
+                f"shard {path} is not a VRGrasp shard: {where} is {kind} link (a shard holds "
+                "its own data; links are refused before reading)"
+            )
+        item = group.get(name)
+        if isinstance(item, h5py.Group):
+            _check_self_contained(item, path)
+        elif isinstance(item, h5py.Dataset):
+            if item.is_virtual or item.external:
+                kind = "a virtual dataset" if item.is_virtual else "stored in an external file"
+                raise CorruptShardError(
+                    f"shard {path} is not a VRGrasp shard: {where} is {kind}, its data would "
+                    "come from another file (refused before reading)"
+                )
+
+
+def open_shard(path: str | os.PathLike) -> h5py.File:
+    """Open a shard for reading, checked to hold its own data only (the one way readers open one).
+
+    Walks the file's groups before anything is read: an external link, a soft link, a virtual
+    dataset or a dataset with external storage is refused (module doc). The file is a context
+    manager (``with open_shard(path) as f:``); a caller that keeps it open closes it.
+
+    Args:
+        path: The shard.
+
+    Returns:
+        h5py.File: The open file.
+
+    Raises:
+        CorruptShardError: naming the file, if it is missing, not HDF5, or reads other files.
+    """
+    try:
+        f = h5py.File(path, "r")
+    except (OSError, ValueError) as err:
+        raise CorruptShardError(f"shard {path} is missing or unreadable: {err}") from err
+    try:
+        _check_self_contained(f, path)
+    except CorruptShardError:
+        f.close()
+        raise
+    except (OSError, KeyError, ValueError) as err:
+        f.close()
+        raise CorruptShardError(f"shard {path} is corrupt: {err}") from err
+    return f
+
+
+def shard_file(entry: object, where: str | os.PathLike = MANIFEST) -> str:
+    """A manifest entry's shard file, checked to stay in the dataset's ``shards/`` folder.
+
+    Args:
+        entry: A unit's manifest entry (a dict with ``"file"``).
+        where: The manifest, for the message.
+
+    Returns:
+        The entry's ``"file"``: ``"shards/<file name>"``.
+
+    Raises:
+        CorruptShardError: If the entry has no file, or its file is not a plain file name in
+            ``shards/`` (an absolute path, ``..``, a further separator).
+    """
+    file = entry.get("file") if isinstance(entry, dict) else None
+    if not isinstance(file, str):
+        raise CorruptShardError(f"{where}: a unit entry without a file name: {entry!r}")
+    folder, sep, name = file.partition("/")
+    if folder != SHARDS_DIR or not sep or not _plain_name(name):
+        raise CorruptShardError(
+            f"{where}: unit file {file!r} is not 'shards/<file name>' (a plain name: no "
+            "separator, not '..', not absolute); a shard is read only from the dataset's folder"
+        )
+    return file
+
+
+def _plain_name(name: str) -> bool:
+    return (
+        bool(name)
+        and name not in (".", "..")
+        and not any(c in name for c in ("/", "\\", "\0"))
+        and not pathlib.PurePath(name).is_absolute()
+        and not pathlib.PureWindowsPath(name).drive
+    )
+
+
 def _attr(value):
     if isinstance(value, bytes):
         value = value.decode()
@@ -223,11 +331,11 @@ def shard_attrs(path: str | os.PathLike) -> dict:
     Raises:
         CorruptShardError: if the file is missing or not a readable shard.
     """
-    try:
-        with h5py.File(path, "r") as f:
+    with open_shard(path) as f:
+        try:
             attrs = {key: _attr(f.attrs[key]) for key in f.attrs}
-    except (OSError, KeyError, ValueError) as err:
-        raise CorruptShardError(f"shard {path} is missing or unreadable: {err}") from err
+        except (OSError, KeyError, ValueError) as err:
+            raise CorruptShardError(f"shard {path} is missing or unreadable: {err}") from err
     if attrs.get("format_version") != FORMAT_VERSION or "content_digest" not in attrs:
         raise CorruptShardError(f"shard {path} is incomplete or of another format version")
     return attrs
@@ -249,16 +357,16 @@ def load_shard(path: str | os.PathLike, images: bool = True) -> dict:
     """
     attrs = shard_attrs(path)
     out: dict = {"attrs": attrs}
-    try:
-        with h5py.File(path, "r") as f:
+    with open_shard(path) as f:
+        try:
             for group in GROUPS:
                 out[group] = {
                     name: f[group][name][()]
                     for name in f[group]
                     if images or name not in IMAGE_KEYS
                 }
-    except (OSError, KeyError, ValueError) as err:
-        raise CorruptShardError(f"shard {path} is corrupt: {err}") from err
+        except (OSError, KeyError, ValueError) as err:
+            raise CorruptShardError(f"shard {path} is corrupt: {err}") from err
     if images and content_digest(out) != attrs["content_digest"]:
         raise CorruptShardError(f"shard {path} is corrupt: its content digest does not match")
     return out
@@ -268,7 +376,8 @@ def read_manifest(root: str | os.PathLike) -> dict:
     """The dataset's manifest.
 
     Raises:
-        CorruptShardError: if it is missing or not valid JSON.
+        CorruptShardError: if it is missing, not valid JSON, or names a shard file outside
+            its ``shards/`` folder (`shard_file`).
     """
     path = pathlib.Path(root) / MANIFEST
     try:
@@ -279,4 +388,9 @@ def read_manifest(root: str | os.PathLike) -> dict:
         raise CorruptShardError(f"{path} is not valid JSON: {err}") from err
     if not isinstance(data, dict) or data.get("format_version") != FORMAT_VERSION:
         raise CorruptShardError(f"{path} is not a format-{FORMAT_VERSION} manifest")
+    units = data.get("units", {})
+    if not isinstance(units, dict):
+        raise CorruptShardError(f"{path}: its units are not a JSON object")
+    for entry in units.values():
+        shard_file(entry, path)  # every shard it names lies in its shards/ folder
     return data

@@ -15,6 +15,7 @@ from grasp_env.dataset.storage import (
     file_sha256,
     load_shard,
     read_manifest,
+    shard_file,
 )
 from grasp_env.dataset.units import plan_units, shard_name
 
@@ -74,7 +75,7 @@ def verify_dataset(root: str | os.PathLike) -> dict:
                 "generation is incomplete (run generate again to resume)"
             )
             continue
-        path = root / entry["file"]
+        path = root / shard_file(entry)
         listed.add(path.name)
         if not path.is_file():
             errors.append(f"{path}: missing")
