@@ -1,4 +1,9 @@
-"""The agents' benchmark scripts run end to end on tiny budgets and write what they promise."""
+"""The standing benchmarks run end to end on tiny budgets and write what they promise.
+
+These scripts back the README's and the docs' figures; their records are docs/benchmarks/.
+The studies (candidates, ablations, the selection rule) and their tests live in experiments/ and
+tests/experiments/: nothing here reads a study's record.
+"""
 
 import importlib.util
 import json
@@ -170,18 +175,6 @@ def _no_pybullet_sets() -> list[str]:
     return ["--kuka", "0", "--extra", "0"]
 
 
-def test_design_ceiling_bounds_the_random_policy(tmp_path, capsys):
-    bench = _script("design_ceiling")
-    out = tmp_path / "ceiling.json"
-    argv = ["--tries", "3", "--episodes", "2", "--quiet", "--out", str(out)]
-    assert bench.main(argv) == 0
-    rows = json.loads(out.read_text())["categories"]
-    assert rows["all"]["episodes"] == 2
-    for row in rows.values():
-        assert 0.0 <= row["per_try"] <= row["held_by_any_try"] <= 1.0
-    assert capsys.readouterr().out.strip().splitlines()[-1].startswith("design_ceiling (")
-
-
 def test_rl_learning_curves_evaluate_every_checkpoint_once(tmp_path, capsys):
     pytest.importorskip("stable_baselines3")
     from agents.rl import RLConfig, train
@@ -228,51 +221,6 @@ def test_rl_learning_curves_keep_features_apart():
     assert agent({"config": {**config, "features": "grasp"}}) == "ppo-sim-object-centric-full"
     encoder = {"config": {**config, "features": "critic-encoder"}}
     assert agent(encoder) == "ppo-sim-object-centric-full-critic-encoder"
-
-
-def test_proposal_ablation_draws_its_validation_sets_from_the_held_out_objects(tmp_path):
-    from grasp_env.objects import (
-        DIVERSE_VALIDATION_OBJECTS,
-        TRAINING_SPLITS,
-        VALIDATION_OBJECTS,
-        split_of,
-    )
-
-    bench = _script("proposal_ablation")
-    assert bench.set_objects("validation") == list(VALIDATION_OBJECTS)
-    assert bench.set_objects("diverse-validation") == list(DIVERSE_VALIDATION_OBJECTS)
-    for name in ("validation", "diverse-validation"):  # held out, but of training splits
-        assert {split_of(o) for o in bench.set_objects(name)} <= set(TRAINING_SPLITS)
-    argv = ["--critic", "baseline", "--sets", "validation", "diverse-validation"]
-    argv += ["--validation", "2", "--diverse-validation", "1", "--antipodal-weights", "0"]
-    argv += ["--proposals", "shipped", "antipodal-10", "--quiet"]
-    argv += ["--cem", '{"robust_spacing": [0.01, 0.25], "iterations": 1}']
-    out = tmp_path / "ablation.json"
-    assert bench.main([*argv, "--out", str(out)]) == 0
-    report = json.loads(out.read_text())
-    assert report["episodes"] == {"validation": 2, "diverse-validation": 1}
-    assert report["cem"] == {"robust_spacing": [0.01, 0.25], "iterations": 1}
-    from agents import PoseBumpScorer
-
-    bump = PoseBumpScorer(np.array([0.0, 0.0, 0.1, 0.0, 0.0, 0.0, 1.0]))
-    planner = bench.make_planner(bump, 0, "antipodal-10", report["cem"])
-    assert planner.config.robust_spacing == (0.01, 0.25) and planner.config.iterations == 1
-    assert planner.config.antipodal_fraction == 0.1  # the mix is kept
-    for bad in ("[0.01]", "{not json"):
-        with pytest.raises(SystemExit, match="--cem must be a JSON object"):
-            bench.cem_changes(bad)
-    assert set(report["rows"]) == {
-        "antipodal heuristic",
-        "critic / shipped",
-        "critic / antipodal-10",
-    }
-    assert report["rows"]["critic / antipodal-10"]["proposals"]["antipodal_fraction"] == 0.1
-    for row in report["rows"].values():
-        for summary in row["sets"].values():
-            assert sum(summary["outcomes"].values()) == summary["episodes"]
-            record = summary["record"]  # one letter per episode, in the set's order
-            assert len(record) == summary["episodes"]
-            assert record.count("s") == summary["outcomes"]["success"]
 
 
 def test_camera_grid_runs_under_depth_noise():
@@ -351,148 +299,47 @@ def test_camera_accuracy_scores_the_dataset_and_its_reshoot(critic_dataset, tmp_
     }
 
 
-def test_aim_agreement_measures_how_far_the_two_aims_lie_apart():
-    bench = _script("aim_agreement")
-    found = bench.offsets("novel", 2, "default")
-    trained = found["gap_m"]  # the view's point is exact there
-    assert trained.shape == (2,) and (trained < 0.06).all()
-    assert (np.abs(found["along_m"]) <= trained + 1e-9).all()  # a component of the gap
-    assert (bench.offsets("novel", 2, "aim-0.15")["gap_m"] > trained).all()  # aimed 6 cm high
+STANDING = BENCHMARKS.parent / "docs" / "benchmarks"
 
 
-def test_selection_rule_counts_the_committed_candidates(tmp_path):
-    bench = _script("selection_rule")
-    docs = BENCHMARKS.parent / "docs" / "benchmarks"
-    objects = ("validation", "diverse-validation")
-    for name, validation, grid, passes in (
-        ("mined_{}_a", 276, 1407, (True, False)),
-        ("mined_{}_b", 273, 1378, (True, False)),
-        ("mined_{}_full", 275, 1395, (True, False)),
-        ("union_{}", 277, 1408, (True, False)),
-        ("crop_{}", 270, 1415, (False, True)),
-    ):
-        grids = [str(docs / (name.format(f"grid_{o}") + ".json")) for o in objects]
-        out = tmp_path / (name.format("rule") + ".json")
-        args = [
-            "--validation",
-            str(docs / (name.format("validation") + ".json")),
-            "--grids",
-            *grids,
-        ]
-        assert bench.main([*args, "--out", str(out)]) == 0
-        report = json.loads(out.read_text())
-        assert (report["validation_total"], report["grid_total"]) == (validation, grid)
-        assert report["passes"] == dict(zip(("validation", "grid"), passes, strict=True))
-        assert not report["replaces_shipped"]
-        if name in ("union_{}", "crop_{}"):  # the README's totals over every validation episode
-            assert (
-                report["all_validation_episodes_held"] == {"union_{}": 1843, "crop_{}": 1841}[name]
-            )
-    shipped = [docs / f"cams_grid_{o}_stage2.json" for o in objects]
-    assert sum(bench.grid_held(path) for path in shipped) == bench.SHIPPED_GRID
-    shipped_all = sum(bench.grid_held(path, default_camera=True) for path in shipped)
-    assert shipped_all + 275 == 1848  # stage 2 over every validation episode
-    assert (
-        sum(bench.validation_held(docs / "refinement_validation_stage2_auto.json").values()) == 275
-    )
+def _standing_records():
+    folders = [STANDING, *BENCHMARKS.parent.glob("docs/*/benchmarks")]
+    return sorted(p for folder in folders for p in folder.glob("*.json"))
 
 
-def _rule_jsons(folder, name, records):
-    """A proposal_ablation and two camera_grid JSONs whose rows carry these records."""
+def test_standing_records_come_from_standing_benchmarks_and_shipped_critics():
+    import critic
 
-    def row(record):
-        return {
-            "episodes": len(record),
-            "success": record.count("s") / len(record),
-            "record": record,
-        }
-
-    validation = folder / f"validation_{name}.json"
-    sets = {"validation": row(records[0]), "diverse-validation": row(records[1])}
-    validation.write_text(json.dumps({"rows": {"critic / shipped": {"sets": sets}}}))
-    grids = []
-    for i, record in enumerate(records[2:]):
-        grids.append(folder / f"grid_{i}_{name}.json")
-        cameras = {"default/view": row(record[:4]), "fov-60/view": row(record[4:])}
-        grids[-1].write_text(json.dumps({"cameras": cameras}))
-    return ["--validation", str(validation), "--grids", *map(str, grids)]
-
-
-def test_selection_rule_pairs_a_candidate_with_the_baseline(tmp_path, monkeypatch):
-    bench = _script("selection_rule")
-    monkeypatch.setattr(bench, "MIN_VALIDATION", 5)
-    baseline = _rule_jsons(tmp_path, "base", ["s" * 6 + "dd", "sssd", "ssss" + "dddd", "ssssdsdd"])
-    # the candidate holds every episode the baseline holds, and 9 more
-    candidate = _rule_jsons(tmp_path, "cand", ["s" * 8, "ssss", "ssss" + "sssd", "sssssssd"])
-    paired = ["--baseline-validation", baseline[1], "--baseline-grids", *baseline[3:]]
-    out = tmp_path / "rule.json"
-    assert bench.main([*candidate, *paired, "--out", str(out)]) == 0
-    report = json.loads(out.read_text())["paired"]
-    assert (report["wins"], report["losses"], report["episodes"]) == (8, 0, 28)
-    assert report["p_one_sided"] == 2.0**-8 and report["passes_P1_P2"]
-    assert report["held"] == json.loads(out.read_text())["all_validation_episodes_held"]
-    # the same measurements against themselves: nothing won, no pass
-    assert bench.main([*baseline, *paired, "--out", str(out)]) == 0
-    report = json.loads(out.read_text())["paired"]
-    assert (report["wins"], report["losses"], report["p_one_sided"]) == (0, 0, 1.0)
-    assert not report["passes"]["P1_sign_test"] and not report["passes_P1_P2"]
-    with pytest.raises(SystemExit):  # a baseline needs both parts
-        bench.main([*candidate, "--baseline-validation", baseline[1]])
-    # a JSON measured before records were kept is refused, naming what to do
-    stale = json.loads(pathlib.Path(baseline[1]).read_text())
-    del stale["rows"]["critic / shipped"]["sets"]["validation"]["record"]
-    pathlib.Path(baseline[1]).write_text(json.dumps(stale))
-    with pytest.raises(SystemExit, match="measure again"):
-        bench.main([*candidate, *paired])
+    records = _standing_records()
+    assert len(records) >= 20
+    scripts = {p.name for p in BENCHMARKS.glob("*.py")}
+    for path in records:
+        report = json.loads(path.read_text())
+        commands = report.get("commands") or [report.get("command") or ""]
+        for command in commands:
+            # a figure users read is made by a standing script or the CLI, never by a study
+            assert "experiments/" not in command, (path.name, command)
+            words = command.replace(";", " ").split()
+            for word in words:
+                if word.startswith("benchmarks/"):
+                    assert word.removeprefix("benchmarks/") in scripts, (path.name, word)
+                # no candidate's weights: every critic named is a shipped one
+                assert not word.endswith((".pt", "/best.pt", "/export.pt")), (path.name, word)
+        for name in report.get("critics", {}):
+            assert name in critic.SHIPPED, (path.name, name)
 
 
-def _rule_args(docs, prefix):
-    """A measurement's three JSONs: the validation sets', then the two validation grids'."""
-    grids = [str(docs / f"{prefix}_grid_{o}.json") for o in ("validation", "diverse-validation")]
-    return [str(docs / f"{prefix}_validation.json"), *grids]
-
-
-def test_the_committed_stage_2_records_are_the_recorded_stage_2(tmp_path):
-    bench = _script("selection_rule")
-    stage2 = _rule_args(BENCHMARKS.parent / "docs" / "benchmarks", "paired_stage2")
-    out = tmp_path / "base.json"
-    assert bench.main(["--validation", stage2[0], "--grids", *stage2[1:], "--out", str(out)]) == 0
-    again = json.loads(out.read_text())  # re-measured with records: the same totals
-    assert (again["validation_total"], again["grid_total"]) == (275, bench.SHIPPED_GRID)
-    assert again["all_validation_episodes_held"] == 1848
-
-
-@pytest.mark.parametrize(
-    ("name", "held", "wins", "losses", "totals"),
-    [
-        ("ensemble", 1857, 56, 47, (279, 1420)),  # the mean of stage 2 and the union candidate
-        ("robust_quantile", 1837, 27, 38, (273, 1404)),  # the robust pick by the 25th percentile
-        ("robust_wide", 1823, 33, 58, (272, 1392)),  # robust perturbations twice as wide
-    ],
-)
-def test_the_committed_candidates_fail_the_paired_rule(tmp_path, name, held, wins, losses, totals):
-    bench = _script("selection_rule")
-    docs = BENCHMARKS.parent / "docs" / "benchmarks"
-    candidate, stage2 = _rule_args(docs, name), _rule_args(docs, "paired_stage2")
-    out = tmp_path / "rule.json"
-    argv = ["--validation", candidate[0], "--grids", *candidate[1:]]
-    argv += ["--baseline-validation", stage2[0], "--baseline-grids", *stage2[1:]]
-    if name == "ensemble":  # the only candidate measured on the novel set, for the record
-        argv += ["--novel", str(docs / "ensemble_novel.json")]
-        argv += [str(docs / "paired_stage2_novel.json")]
-    assert bench.main([*argv, "--out", str(out)]) == 0
-    report = json.loads(out.read_text())
-    if name == "ensemble":
-        novel = report["novel_for_the_record"]
-        assert (novel["held"], novel["baseline_held"], novel["wins"], novel["losses"]) == (
-            243,
-            235,
-            15,
-            7,
-        )
-    paired = report["paired"]
-    assert (paired["held"], paired["baseline_held"], paired["episodes"]) == (held, 1848, 1982)
-    assert (paired["wins"], paired["losses"]) == (wins, losses)
-    assert paired["p_one_sided"] > 0.2  # the ensemble's 0.215 is the lowest: no pass at 0.05
-    assert not paired["passes"]["P1_sign_test"] and not paired["passes_P1_P2"]
-    assert (report["validation_total"], report["grid_total"]) == totals
+def test_benchmarks_holds_only_the_standing_scripts():
+    assert sorted(p.stem for p in BENCHMARKS.glob("[!_]*.py")) == [
+        "camera_accuracy",
+        "camera_grid",
+        "critic_throughput",
+        "dataset_throughput",
+        "env_throughput",
+        "grasp_success",
+        "label_stability",
+        "projection_accuracy",
+        "reward_throughput",
+        "rl_learning_curves",
+        "rl_throughput",
+    ]
