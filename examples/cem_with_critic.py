@@ -1,4 +1,4 @@
-"""Grasp novel objects with CEM over a shipped critic (the refined geometry-aware one by default).
+"""Grasp novel objects with CEM over a shipped critic (`critic.RECOMMENDED` by default).
 
 Run: `python examples/cem_with_critic.py [--objects mug_01 teapot_12] [--critic baseline]`
 
@@ -18,7 +18,11 @@ import grasp_env  # noqa: F401  (registers VRGrasp-v0)
 def main(argv: list[str] | None = None) -> list[dict]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--objects", nargs="+", default=["mug_01", "bowl_08", "teapot_12"])
-    parser.add_argument("--critic", default="geometry-aware-refined", help="name or path")
+    parser.add_argument(
+        "--critic",
+        default=critic.RECOMMENDED,
+        help=f"a shipped name or a path (default: {critic.RECOMMENDED})",
+    )
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
 
@@ -30,7 +34,14 @@ def main(argv: list[str] | None = None) -> list[dict]:
         result = planner.search(obs)  # .pose (7,) world xyz + quaternion xyzw, .history
         pose = result.pose
         _, reward, _, _, step = env.step(env.unwrapped.pose_to_action(pose[:3], pose[3:]))
-        rows.append({"object": name, "score": result.score, "outcome": step["outcome"]})
+        rows.append(
+            {
+                "object": name,
+                "critic": args.critic,
+                "score": result.score,
+                "outcome": step["outcome"],
+            }
+        )
         print(
             f"{name:12s} critic {result.score:.2f} after {result.scored} poses in "
             f"{1000 * result.elapsed_s:.0f} ms -> {step['outcome']}"

@@ -4,14 +4,12 @@ Run: `python examples/own_object.py [--mesh path/to/object.obj]`
 
 Without `--mesh` this writes a tin (a 6 cm cylinder with a lid rim, made with trimesh) to a
 temporary folder. Meshes are in metres with +z up; VRGrasp builds the collision hulls the
-first time and caches them. CEM with the refined geometry-aware critic then plans on what the camera
-sees, as it would for the built-in objects.
+first time and caches them. CEM with the recommended shipped critic (`critic.load()`,
+`critic.RECOMMENDED`) then plans on what the camera sees, as it would for the built-in objects.
 
-The critic learned from seven categories of round tableware; how well it transfers depends on
-how close your object is to them. Measured with this script (`--episodes 12`, and `--mesh` for
-the others): the tin 12/12, a 5 x 7 x 10 cm carton 4/12 (the rest collided, although a
-top-down grasp across it holds), a 7 cm watering can with a spout 5/12.
-`benchmarks/grasp_success.py` reports pybullet_data's objects the same way.
+How well the critic transfers depends on how close your object is to what it was trained on;
+`benchmarks/grasp_success.py` measures it on objects nobody here made (pybullet_data's) the
+same way, and `docs/own_objects.md` says what to check when a mesh's grasps keep colliding.
 """
 
 import argparse
@@ -44,7 +42,7 @@ def main(argv: list[str] | None = None) -> list[str]:
     args = parser.parse_args(argv)
 
     path = pathlib.Path(args.mesh) if args.mesh else tin(pathlib.Path(tempfile.mkdtemp()))
-    planner = agents.CEMPlanner(critic.load("geometry-aware-refined"))
+    planner = agents.CEMPlanner(critic.load())  # critic.RECOMMENDED
     env = gym.make("VRGrasp-v0")
     outcomes = []
     for episode in range(args.episodes):

@@ -26,7 +26,11 @@ from grasp_env.camera import CameraConfig
 def main(argv: list[str] | None = None) -> list[dict]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--objects", nargs="+", default=["mug_01", "bowl_08"])
-    parser.add_argument("--planner", default="cem-geometry-aware-refined")
+    parser.add_argument(
+        "--planner",
+        default=f"cem-{critic.RECOMMENDED}",
+        help=f"a planner name, agents.planners (default: cem-{critic.RECOMMENDED})",
+    )
     parser.add_argument("--fov", type=float, default=55.0, help="vertical field of view, deg")
     parser.add_argument("--distance", type=float, default=0.6, help="eye to aim point, metres")
     parser.add_argument("--elevation", type=float, default=40.0, help="degrees")

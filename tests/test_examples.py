@@ -1,9 +1,13 @@
 """Every example in examples/ runs, with small budgets, and returns what it printed."""
 
 import importlib.util
+import json
 import pathlib
 
 import pytest
+
+import critic
+from agents.wrappers import REWARD_CRITIC
 
 EXAMPLES = pathlib.Path(__file__).resolve().parents[1] / "examples"
 OUTCOMES = {"success", "collision", "empty", "dropped"}
@@ -26,6 +30,7 @@ def test_cem_with_critic():
     rows = _example("cem_with_critic").main(["--objects", "bottle_06", "mug_01"])
     assert [r["object"] for r in rows] == ["bottle_06", "mug_01"]
     assert all(r["outcome"] in OUTCOMES and 0.0 <= r["score"] <= 1.0 for r in rows)
+    assert {r["critic"] for r in rows} == {critic.RECOMMENDED}  # the one default
 
 
 def test_ppo_critic_reward(tmp_path):
@@ -36,6 +41,8 @@ def test_ppo_critic_reward(tmp_path):
     )
     assert summary["episodes"] == 2 and sum(summary["outcomes"].values()) == 2
     assert (out / "model.zip").is_file() and (out / "config.json").is_file()
+    run = json.loads((out / "config.json").read_text())
+    assert run["config"]["critic"] == REWARD_CRITIC == "geometry-aware"  # named, not the default
 
 
 def test_own_object(tmp_path, capsys):
