@@ -31,11 +31,12 @@ from critic.inputs import IMAGE_SIZE, PIXEL_OFFSET, PIXEL_STRIDE, prepare_views
 from critic.views import AIMS, to_critic_camera
 from grasp_env.camera import CameraConfig
 from grasp_env.dataset import load_shard
-from grasp_env.dataset.storage import dataset_digest, read_manifest
+from grasp_env.dataset.storage import dataset_digest, read_manifest, shard_file
 from grasp_env.dataset.units import split_selection
 from grasp_env.files import atomic_path, write_json_atomic
 from grasp_env.gripper import GripperConfig
 from grasp_env.objects import ALL_CATEGORIES, category_index
+from grasp_env.validation import is_plain_name, plain_name
 
 __all__ = [
     "ALL_CATEGORIES",
@@ -371,7 +372,7 @@ def _pack(
     n_scenes = 0
     width = height = 0
     for key in tqdm(sorted(entries), desc="packing scenes", disable=not progress, unit="shard"):
-        shard = load_shard(root / entries[key]["file"])
+        shard = load_shard(root / shard_file(entries[key]))
         name = shard["attrs"]["object"]
         if name not in objects:
             objects.append(name)
@@ -563,8 +564,19 @@ def _folder_manifest(folder: pathlib.Path) -> dict:
         manifest = json.loads(path.read_text())
     except ValueError as err:
         raise ValueError(f"{path} is corrupt: {err}") from err
-    if manifest.get("format") != "vrgrasp-scenes":
+    if not isinstance(manifest, dict) or manifest.get("format") != "vrgrasp-scenes":
         raise ValueError(f"{path} is not a VRGrasp scene-folder manifest")
+    parts = manifest.get("parts")
+    if not isinstance(parts, dict) or not isinstance(manifest.get("meta", {}), dict):
+        raise ValueError(f"{path} is corrupt: its parts and meta must be JSON objects")
+    for name, part in parts.items():
+        file = part.get("file") if isinstance(part, dict) else None
+        if not is_plain_name(name) or not is_plain_name(file):
+            raise ValueError(
+                f"{path} lists part {name!r} with file {file!r}; a part's name and file must be "
+                "plain file names in the folder (no separator, not '..', not absolute)"
+            )
+    manifest.setdefault("meta", {})
     return manifest
 
 
@@ -580,13 +592,18 @@ def add_scene_part(
 
     Args:
         folder: The folder (created if needed).
-        name: The part's name (its file is ``name.pt``).
+        name: The part's name (its file is ``name.pt``): a plain file name, no separator, not
+            ``..``, not absolute, so the part stays in the folder.
         scenes: The part's scenes.
         meta: Folder metadata to record (merged into the manifest's ``meta``).
 
     Returns:
         The part file's sha256.
+
+    Raises:
+        ValueError: If ``name`` is not a plain file name, or the folder's manifest is corrupt.
     """
+    plain_name("add_scene_part's name", name)
     folder = pathlib.Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     manifest = _folder_manifest(folder)
@@ -612,7 +629,8 @@ def load_scene_folder(folder: str | os.PathLike) -> SceneSet:
 
     Raises:
         FileNotFoundError: for a folder without a manifest.
-        ValueError: naming the part, if one is missing, corrupt or of another version.
+        ValueError: naming the part, if one is missing, corrupt or of another version, or
+            the manifest names a part file outside the folder.
     """
     folder = pathlib.Path(folder)
     if not (folder / SCENE_FOLDER_MANIFEST).is_file():

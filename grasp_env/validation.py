@@ -2,17 +2,20 @@
 
 Configs and functions across the package validate their integer arguments here, so every
 message reads the same way and a ``bool`` (which Python counts as an int) is refused
-everywhere alike; flat config dataclasses are rebuilt from JSON objects here too.
+everywhere alike; flat config dataclasses are rebuilt from JSON objects here too, and names
+that become files inside a folder (a scene part, a manifest's shard) are checked to stay in it
+(`plain_name`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import numbers
+import pathlib
 from collections.abc import Mapping
 from typing import Any, TypeVar
 
-__all__ = ["config_from_mapping", "positive_int"]
+__all__ = ["config_from_mapping", "is_plain_name", "plain_name", "positive_int"]
 
 T = TypeVar("T")
 
@@ -57,3 +60,40 @@ def config_from_mapping(cls: type[T], data: Any) -> T:
     if unknown:
         raise ValueError(f"unknown {cls.__name__} key(s) {unknown}; known: {known}")
     return cls(**data)
+
+
+def is_plain_name(name: object) -> bool:
+    r"""Whether `name` is a plain file name: it names a file inside a folder, never outside it.
+
+    A plain name is a non-empty string without ``/``, ``\`` or NUL, is not ``.`` or ``..``,
+    and is neither absolute nor a Windows drive (``C:x``).
+    """
+    return (
+        isinstance(name, str)
+        and bool(name)
+        and name not in (".", "..")
+        and not any(c in name for c in ("/", "\\", "\0"))
+        and not pathlib.PurePosixPath(name).is_absolute()
+        and not pathlib.PureWindowsPath(name).drive
+    )
+
+
+def plain_name(what: str, name: object) -> str:
+    """Check that `name` is a plain file name (`is_plain_name`).
+
+    Args:
+        what: What the name is, for the message (``"add_scene_part's name"``).
+        name: The name to check.
+
+    Returns:
+        str: The name.
+
+    Raises:
+        ValueError: Naming `what`, if `name` is not a plain file name.
+    """
+    if not is_plain_name(name):
+        raise ValueError(
+            f"{what} must be a plain file name (no '/' or '\\\\', not '.' or '..', not "
+            f"absolute), got {name!r}"
+        )
+    return name

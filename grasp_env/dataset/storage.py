@@ -68,6 +68,7 @@ import h5py
 import numpy as np
 
 from grasp_env.files import TMP_MARK, write_bytes_atomic, write_json_atomic
+from grasp_env.validation import is_plain_name
 
 __all__ = [
     "FORMAT_VERSION",
@@ -296,22 +297,12 @@ def shard_file(entry: object, where: str | os.PathLike = MANIFEST) -> str:
     if not isinstance(file, str):
         raise CorruptShardError(f"{where}: a unit entry without a file name: {entry!r}")
     folder, sep, name = file.partition("/")
-    if folder != SHARDS_DIR or not sep or not _plain_name(name):
+    if folder != SHARDS_DIR or not sep or not is_plain_name(name):
         raise CorruptShardError(
             f"{where}: unit file {file!r} is not 'shards/<file name>' (a plain name: no "
             "separator, not '..', not absolute); a shard is read only from the dataset's folder"
         )
     return file
-
-
-def _plain_name(name: str) -> bool:
-    return (
-        bool(name)
-        and name not in (".", "..")
-        and not any(c in name for c in ("/", "\\", "\0"))
-        and not pathlib.PurePath(name).is_absolute()
-        and not pathlib.PureWindowsPath(name).drive
-    )
 
 
 def _attr(value):
