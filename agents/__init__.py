@@ -1,9 +1,15 @@
 """Agents that use the critic: the CEM grasp planner, heuristic baselines, the critic as a reward.
 
-    import agents
-    planner = agents.CEMPlanner(critic, seed=0)      # any scorer: critic, heuristic, your own
-    pose = planner.plan(obs)                          # (7,) world pose; planner.last_history
-    env = gym.make("VRGraspCritic-v0", critic="geometry-aware")   # reward = critic probability
+    import agents, critic
+    planner = agents.planners.build("cem-generalist", seed=0)   # by name
+    planner = agents.CEMPlanner(critic.load(), seed=0)          # over any scorer
+    pose = planner.plan(obs)                                    # (7,) world pose
+    env = gym.make("VRGraspCritic-v0")                          # reward = critic probability
+
+Where no critic is named (``critic.load()``, the demo, the examples, the command line), the
+critic is `critic.RECOMMENDED`. The two defaults whose recorded figures were made with the
+paper's ``"geometry-aware"`` critic name it instead, and say why: the critic reward
+(`agents.wrappers.REWARD_CRITIC`) and mining (`agents.mining.MINING_CRITIC`).
 
 The modules: `scoring` (the `Scorer` and `Planner` protocols), `planners` (every planner by
 name: ``agents.planners.build("cem-antipodal")``), `cem` (the planner), `prior` and `sampling`

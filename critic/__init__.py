@@ -7,9 +7,15 @@
     p = c.score(obs, poses)                     # (N, 7) world poses -> (N,) probabilities
     occupancy, lower = c.predict_shape(obs)     # (32, 32, 32) in the world-aligned grid
     c.check_env(env)                            # warns if env's gripper or camera differ
+    obs = critic.observation_from_rgbd(rgb, depth, K, cam_to_world)   # a real camera's frame
+
+One default: wherever no critic is named, ``critic.RECOMMENDED`` (the generalist) is used, as
+the critic that plans best; `critic.shipped` says which shipped critic to use when, and why a
+few recorded figures name the paper's ``"geometry-aware"`` critic instead.
 
 This package imports torch and never pybullet; it reads data through `grasp_env.dataset` and
-cameras through `grasp_env.camera`.
+cameras through `grasp_env.camera`. ``critic.RECOMMENDED`` and ``critic.SHIPPED`` (names and
+cards) and ``critic.observation_from_rgbd`` (numpy) are available without importing torch.
 """
 
 from grasp_env import __version__

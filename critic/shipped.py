@@ -10,22 +10,23 @@ Which to use when:
 - ``"generalist"`` (`RECOMMENDED`): to plan grasps on any object, with CEM
   (``agents.planners.build("cem-generalist")``, or ``"cem-generalist-antipodal"`` with a fifth
   of the first round from the antipodal heuristic). It is the geometry-aware critic trained on
-  the tableware and the 1,224 diverse-train objects (procedural families and Kuka's
-  random_urdfs not ending in 0; ``make critic-generalist``, stage 2: no mining round, retrain
-  or ensemble tried since has passed its selection rule, README "The benchmark"). On the
-  grasp-success benchmark it holds 93.3 % of the novel tableware, 99.2 % of Kuka's test
-  objects and 79.2 % of the duck, teddy and mug (docs/grasp_success.md), and its
-  Tables I/II accuracy (82.1-83.1 %) and its 85.6 % on the 162 scored diverse-test objects are
-  the best of the four.
+  the tableware and on the diverse training objects (the procedural families and Kuka's
+  random_urdfs not ending in 0; ``make critic-generalist``), so it is the one that plans well
+  beyond the seven tableware categories as well as on them. Every user-facing default (the
+  demo, the examples, the command line) uses it.
 - ``"geometry-aware-refined"``: the tableware critic fine-tuned on the poses CEM itself picked
-  (``make critic-refined``); 94.0 % of the novel tableware, 38.5 % of Kuka's test objects.
-  Where figures recorded before the generalist were made with it.
-- ``"geometry-aware"``: the paper's critic, tableware only. Wherever recorded figures were made
-  with it: the critic reward (``VRGraspCritic-v0``, ``agents.rl.RLConfig.critic``), mining
-  rounds, the throughput benchmarks. Name it explicitly there; ``critic.load()`` does not mean
-  it.
+  (``make critic-refined``, `agents.mining`): for planning on tableware only; it does not carry
+  over to objects unlike tableware.
+- ``"geometry-aware"``: the paper's critic, tableware only: its shape network, its Tables I/II.
+  Figures recorded with it stay reproducible because the code that made them names it rather
+  than `RECOMMENDED`: the critic reward (``VRGraspCritic-v0``,
+  `agents.wrappers.REWARD_CRITIC`), mining (`agents.mining.MINING_CRITIC`), the Tables I/II
+  report and the throughput benchmarks. ``critic.load()`` does not mean it.
 - ``"baseline"``: the paper's baseline (image and pose, no shape): the fastest scorer, for
   comparisons and for scoring very many poses.
+
+What each one measures is in its card (``SHIPPED[name]["metrics"]``, the command that
+measured it included) and on the docs' results pages; the docstrings here carry no figures.
 
 A card is the JSON file beside the weights (``critic/weights/<name>.json``, written by
 `critic.api.export_weights` and `critic.api.record_metrics`), read afresh on every access.
@@ -115,7 +116,8 @@ class ShippedCritics(Mapping[str, dict]):
 
 
 RECOMMENDED = "generalist"
-"""The critic `critic.load` loads when given no name: the best at planning (see above)."""
+"""The critic `critic.load` loads when given no name, and every user-facing default plans with:
+the best at planning, on tableware and beyond (see the module docstring)."""
 SHIPPED = ShippedCritics(
     ("geometry-aware", "baseline", "geometry-aware-refined", "generalist"), RECOMMENDED
 )
