@@ -22,6 +22,7 @@ import pathlib
 import re
 import shutil
 import tempfile
+import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
@@ -70,8 +71,18 @@ def _mesh_library_versions() -> tuple[tuple[str, str], ...]:
     return tuple(versions.items())
 
 
-_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+_NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")  # the whole name (re.fullmatch)
+MAX_NAME_LENGTH = 100
+"""Longest registered object name, in characters. A name becomes cache file names
+(``objects/<name>/``, ``urdf/<name>-<digest>.urdf``) and file systems allow 255 bytes."""
+COLLISION_WARN_MM = 5.0
+"""A registered URDF whose collision hulls stray more than this many millimetres from its visual
+surface (`grasp_env.objects.external.collision_report`'s ``max_mm``) is warned about once, when
+it is first registered in a process (`CollisionMismatchWarning`). A few millimetres is what a
+convex decomposition of a smooth surface costs; pybullet_data's mug strays 30.7 mm (its body
+hull closes the cup) and its duck 12.4 mm."""
 _REGISTRY: dict[str, ObjectAsset] = {}
+_COLLISION_CHECKED: set[tuple[pathlib.Path, str]] = set()  # (URDF, its sha256) reported on
 _URDF_MESH_SCALE: dict[str, np.ndarray] = {}
 _URDF_SOURCE: dict[str, pathlib.Path] = {}  # a registered URDF's own file, when a copy is loaded
 
@@ -476,12 +487,15 @@ def register_object(
 ) -> ObjectAsset:
     """Register a user object (in this process) from a URDF or a mesh file.
 
-    A ``.urdf`` is referenced in place. A mesh (``.obj/.stl/.glb/.gltf/.ply``,
+    A ``.urdf`` is referenced in place; one whose collision hulls stray more than
+    `COLLISION_WARN_MM` from its visual surface is warned about (`CollisionMismatchWarning`,
+    once per file and process). A mesh (``.obj/.stl/.glb/.gltf/.ply``,
     metres) is scaled, placed (base on z = 0, xy centre on the axis), decomposed
     with CoACD and written to the cache (keyed by the file's sha256 and scale).
 
     Args:
-        name: new object name (letters, digits, ``_.-``); must not be a built-in.
+        name: new object name (letters, digits, ``_.-``, at most `MAX_NAME_LENGTH`
+            characters); must not be a built-in.
         path: the file.
         category: category reported for it.
         mass: kg (meshes only); default 1000 kg/m^3 times the volume.
@@ -493,8 +507,15 @@ def register_object(
     Raises:
         ValueError: bad name, missing file, unsupported extension, bad mesh.
     """
-    if not isinstance(name, str) or not _NAME_RE.match(name):
-        raise ValueError(f"object name must match {_NAME_RE.pattern}, got {name!r}")
+    if not isinstance(name, str) or not _NAME_RE.fullmatch(name):
+        raise ValueError(
+            f"object name must be letters, digits and _.- (starting with a letter or digit; "
+            f"the pattern {_NAME_RE.pattern}), got {name!r}"
+        )
+    if len(name) > MAX_NAME_LENGTH:
+        raise ValueError(
+            f"object name must be at most {MAX_NAME_LENGTH} characters, got {len(name)}"
+        )
     if _known(name):
         raise ValueError(f"{name!r} is a built-in object; choose another name")
     path = pathlib.Path(path).expanduser().resolve()
@@ -556,6 +577,7 @@ def _urdf_asset(name: str, path: pathlib.Path, category: str) -> ObjectAsset:
     origin = None if inertial is None else inertial.find("origin")
     xyz = origin.get("xyz", "0 0 0") if origin is not None else "0 0 0"
     com = [float(c) for c in xyz.split()]
+    _warn_collision_mismatch(path)
     _URDF_MESH_SCALE[name] = scale
     _URDF_SOURCE[name] = path
     return ObjectAsset(
@@ -569,6 +591,36 @@ def _urdf_asset(name: str, path: pathlib.Path, category: str) -> ObjectAsset:
         height=float(mesh.bounds[1, 2] - mesh.bounds[0, 2]),
         radius=float(np.linalg.norm(mesh.vertices[:, :2], axis=1).max()),
     )
+
+
+class CollisionMismatchWarning(UserWarning):
+    """A registered URDF's collision model strays from its visual mesh (`COLLISION_WARN_MM`)."""
+
+
+def _warn_collision_mismatch(path: pathlib.Path) -> None:
+    """Warn once per file and process when its hulls stray over `COLLISION_WARN_MM`.
+
+    A URDF that `external.collision_report` cannot read (several links, offset geometry) is
+    not judged.
+    """
+    key = (path, hashlib.sha256(path.read_bytes()).hexdigest())
+    if key in _COLLISION_CHECKED:
+        return
+    _COLLISION_CHECKED.add(key)
+    try:
+        report = external.collision_report(path)
+    except (ValueError, OSError, KeyError, IndexError):
+        return
+    if report["max_mm"] > COLLISION_WARN_MM:
+        warnings.warn(
+            f"{path}: its collision hulls stray up to {report['max_mm']:.1f} mm from its visual "
+            f"surface (more than {COLLISION_WARN_MM:g} mm), so the camera sees one object and the "
+            "simulator collides with another: grasps where they differ end in 'collision'. "
+            "grasp_env.objects.external.collision_report(path) gives each hull's distances; "
+            "docs/own_objects.md says how to give the object a faithful collision model.",
+            CollisionMismatchWarning,
+            stacklevel=4,  # register_object's caller
+        )
 
 
 def _with_sensible_inertia(name: str, path: pathlib.Path) -> pathlib.Path:

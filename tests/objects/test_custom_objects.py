@@ -92,3 +92,47 @@ def test_resolve_builtin_and_unknown():
     assert resolve_object("bowl_00").name == "bowl_00"
     with pytest.raises(KeyError):
         resolve_object("/no/such/file.obj")
+
+
+@pytest.mark.parametrize("name", ["kettle\n", "kettle\nmug", "_kettle", "ket tle", "a/b", "..", ""])
+def test_object_names_are_matched_whole(box_obj, name):
+    with pytest.raises(ValueError, match="letters, digits and _.-"):
+        register_object(name, box_obj)
+    assert name not in catalog._REGISTRY
+
+
+def test_object_names_have_a_maximum_length(box_obj):
+    from grasp_env.objects import MAX_NAME_LENGTH
+
+    with pytest.raises(ValueError, match=f"at most {MAX_NAME_LENGTH} characters, got 300"):
+        register_object("k" * 300, box_obj)
+    name = "k" * MAX_NAME_LENGTH  # the longest name still makes cache files
+    assert register_object(name, box_obj).name == name
+
+
+def test_a_urdf_whose_hulls_stray_from_its_surface_warns_once(tmp_path, box_obj):
+    import pathlib
+    import warnings
+
+    import pybullet_data
+
+    from grasp_env.objects import COLLISION_WARN_MM, CollisionMismatchWarning
+
+    mug = pathlib.Path(pybullet_data.getDataPath()) / "objects" / "mug.urdf"
+    with pytest.warns(CollisionMismatchWarning) as caught:
+        register_object("pb_mug_copy", mug)
+    (message,) = [str(w.message) for w in caught]
+    assert "30.7 mm" in message and f"more than {COLLISION_WARN_MM:g} mm" in message
+    assert "collision_report" in message and "docs/own_objects.md" in message
+    assert caught[0].filename == __file__  # pointed at the caller of register_object
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # once per file and process: no second warning
+        register_object("pb_mug_again", mug)
+        # A URDF whose collision model is its visual mesh says nothing.
+        obj = box_obj
+        (tmp_path / "box.urdf").write_text(f"""<robot name="box"><link name="base">
+  <inertial><mass value="0.2"/><inertia ixx="8e-5" iyy="9e-5" izz="6e-5"/></inertial>
+  <visual><geometry><mesh filename="{obj}"/></geometry></visual>
+  <collision><geometry><mesh filename="{obj}"/></geometry></collision>
+</link></robot>""")
+        register_object("quiet_box", tmp_path / "box.urdf")
