@@ -61,6 +61,7 @@ from agents.sampling import (
     sample_proposals,
 )
 from agents.scoring import Scorer, score_poses
+from grasp_env.observation import CheckedObservation
 from grasp_env.poses import nearest_finger_swap
 from grasp_env.validation import positive_int
 
@@ -401,7 +402,8 @@ class CEMPlanner:
         """The best grasp pose found for an observation.
 
         Args:
-            observation: VRGrasp-v0's observation dict.
+            observation: VRGrasp-v0's observation dict (or a
+                `grasp_env.observation.CheckedObservation` of one).
 
         Returns:
             (7,) float64 world pose, xyz metres + quaternion xyzw.
@@ -413,9 +415,15 @@ class CEMPlanner:
         return self.search(observation).pose
 
     def search(self, observation: Mapping) -> CEMResult:
-        """Run the search; returns the best pose, its score and the history (`CEMResult`)."""
+        """Run the search; returns the best pose, its score and the history (`CEMResult`).
+
+        The observation is checked once (`grasp_env.observation.CheckedObservation`) and the
+        checked one is what the cloud, the proposals and the scorer get in every round, so
+        none of them checks or hashes it again.
+        """
         start = time.perf_counter()
         config = self.config
+        observation = CheckedObservation.of(observation)
         cloud = self._clouds.get(observation)
         bounds = position_bounds(cloud, config.proposals)
         samples = self._proposals(observation, cloud, bounds)

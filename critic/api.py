@@ -3,18 +3,21 @@
     import critic
     c = critic.load()                            # the recommended critic (critic.RECOMMENDED)
     c = critic.load("geometry-aware")            # a shipped name (critic.SHIPPED), or a path
+    c = critic.load(aim="content")               # where its camera aims (critic.views.AIMS)
     p = c.score(obs, poses)                      # obs from VRGrasp-v0; poses (N, 7) -> (N,)
     occupancy, lower = c.predict_shape(obs)      # (32, 32, 32) and the grid's lower corner
     c.check_env(env)                             # warns if env's gripper or camera differ
     e = c.encode_many([obs_a, obs_b])            # B observations in one network call
     p = c.score_encoded(e, poses)                # poses (B, N, 7) -> (B, N), N per observation
 
-An observation's way through `score` is one line: checked (`grasp_env.observation`), reduced
-to the networks' 64 x 64 and turned into per-view inputs once (`critic.inputs.view_batch`),
-encoded once (`OutcomeNet.encode`; the last observation's encoding is remembered, so a planner
-that scores the same observation many times pays for it once), then the poses are scored in
-batches (`OutcomeNet.score`). Inputs are checked: an observation must be VRGrasp-v0's (128 x
-128 RGBD with its camera matrices), poses (N, 7) finite with unit quaternions (xyzw).
+An observation's way through `score` is one line: checked once
+(`grasp_env.observation.CheckedObservation`; a planner that made one hands it in and nothing is
+checked again), reduced to the networks' 64 x 64 and turned into per-view inputs once
+(`critic.inputs.view_batch`), encoded once (`OutcomeNet.encode`; the last observation's
+encoding is remembered by its digest, so a planner that scores the same observation many
+times pays for it once), then the poses are scored in batches (`OutcomeNet.score`). Inputs are
+checked: an observation must be VRGrasp-v0's (128 x 128 RGBD with its camera matrices), poses
+(N, 7) finite with unit quaternions (xyzw).
 
 A critic knows the gripper it scores grasps of (its model config) and the camera its data was
 rendered with (recorded at training); `check_env` / `check_compatible` say when an env differs,
@@ -47,12 +50,17 @@ from critic.inputs import (
 )
 from critic.models import OutcomeConfig, OutcomeNet, build_outcome
 from critic.shipped import RECOMMENDED, SHIPPED, card_path, read_card, weights_dir
-from critic.views import to_critic_camera
+from critic.views import AIMS, to_critic_camera
 from grasp_env import __version__
 from grasp_env.camera import CameraConfig
 from grasp_env.files import write_json_atomic
 from grasp_env.gripper import GripperConfig
-from grasp_env.observation import check_observation, observation_key, require_object
+from grasp_env.observation import (
+    OBSERVATION_KEYS,
+    CheckedObservation,
+    check_observation,
+    require_object,
+)
 from grasp_env.poses import validate_poses
 from grasp_env.validation import positive_int
 
@@ -61,6 +69,7 @@ __all__ = [
     "SHIPPED",
     "CriticMismatchWarning",
     "GraspCritic",
+    "check_aim",
     "export_weights",
     "load",
     "outcome_config",
@@ -101,12 +110,12 @@ def scoring_aim(meta: Mapping) -> str:
     """The aim (`critic.views.AIMS`) a critic scores with unless told otherwise.
 
     A critic trained on views aimed like its camera (``train_config.aim == "view"``, every
-    shipped one) scores with ``"auto"``: at such views it is ``"view"`` (it overrides 2 of the
-    grasp-success benchmark's 876 episodes, `python benchmarks/aim_agreement.py`), and for a
-    camera aimed elsewhere it falls back to the object's visible points (94.0 % against the
-    view aim's 50.0 % with the camera aimed 5 cm above the placement point instead of 9,
-    `docs/benchmarks/camera_grid_aim_generalist.json`). A critic trained with another aim
-    scores with that aim.
+    shipped one) scores with ``"auto"``: at views aimed like the trained camera it keeps the
+    view's placement point, which is exact there, and for a camera aimed elsewhere it falls
+    back to the object's visible points, which the view's point would miss by centimetres. A
+    critic trained with another aim scores with that aim, the one its inputs were made with.
+    What each aim costs in grasp success: ``python benchmarks/camera_grid.py`` and the results
+    pages.
 
     Args:
         meta: A weights card (`read_card`) or checkpoint metadata.
@@ -115,8 +124,22 @@ def scoring_aim(meta: Mapping) -> str:
     return "auto" if trained == "view" else trained
 
 
+def check_aim(aim: object) -> str:
+    """`aim` if it is one of `critic.views.AIMS`.
+
+    Raises:
+        ValueError: listing `critic.views.AIMS`, for anything else.
+    """
+    if not isinstance(aim, str) or aim not in AIMS:
+        raise ValueError(f"aim must be one of {AIMS}, got {aim!r}")
+    return aim
+
+
 def _critic_arrays(observation: Mapping) -> dict[str, np.ndarray]:
-    """An observation in the critic's camera as the arrays its inputs read (float32 matrices)."""
+    """An observation in the critic's camera as the arrays its inputs read (float32 matrices).
+
+    A `CheckedObservation` (the critic's own camera passes it through) is not checked again.
+    """
     obs = check_observation(observation)
     side = 2 * IMAGE_SIZE
     if obs["rgb"].shape != (side, side, 3):  # `to_critic_camera` makes it so; a guard
@@ -138,24 +161,46 @@ class GraspCritic:
         meta: What the weights carry: kind, model config, recipe, metrics, version, digest,
             and the camera their data was rendered with (``meta["camera"]``, if recorded).
         device: ``"cpu"`` (default) or a CUDA device.
+        aim: Where the critic's camera aims (`critic.views.AIMS`); None (the default): the
+            one the weights were trained for (`scoring_aim`).
+
+    Raises:
+        ValueError: for an `aim` not in `critic.views.AIMS`.
     """
 
-    def __init__(self, model: OutcomeNet, meta: dict, device: str | torch.device = "cpu"):
+    def __init__(
+        self,
+        model: OutcomeNet,
+        meta: dict,
+        device: str | torch.device = "cpu",
+        aim: str | None = None,
+    ):
+        self._aim = scoring_aim(meta) if aim is None else check_aim(aim)
         self.device = torch.device(device)
         self.model = model.to(self.device).eval()
         self.meta = meta
         self.kind: str = meta["kind"]
         self._cache_key: bytes | None = None
         self._cache: tuple[dict, dict] | None = None
-        self.aim = scoring_aim(meta)
-        """Where the critic's camera aims (`critic.views.AIMS`; `scoring_aim` picks the default):
+
+    @property
+    def aim(self) -> str:
+        """Where the critic's camera aims (`critic.views.AIMS`), set at load (``load(aim=...)``).
+
         ``"auto"``, the view's placement unless the object's visible points put it more than
         `critic.views.AUTO_TOLERANCE_M` elsewhere; ``"view"``, always the view's (exact for
-        cameras aimed like the trained one, 9 cm above the placement point); ``"content"``,
-        always the visible points'."""
+        cameras aimed like the trained one); ``"content"``, always the visible points'.
+        Assigning it is still accepted and checked like `load`'s argument (the aim is part of
+        the encoding cache's key, so the next `score` encodes anew).
+        """
+        return self._aim
+
+    @aim.setter
+    def aim(self, value: str) -> None:
+        self._aim = check_aim(value)
 
     def __repr__(self) -> str:
-        return f"GraspCritic(kind={self.kind!r}, device={str(self.device)!r})"
+        return f"GraspCritic(kind={self.kind!r}, device={str(self.device)!r}, aim={self.aim!r})"
 
     @property
     def metrics(self) -> dict:
@@ -261,8 +306,8 @@ class GraspCritic:
         return [*found, note]
 
     # -- per observation --------------------------------------------------------------------
-    def _critic_view(self, raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """A checked observation (`check_observation`) in the critic's camera, as its inputs read.
+    def _critic_view(self, raw: CheckedObservation) -> dict[str, np.ndarray]:
+        """A checked observation in the critic's camera, as its inputs read.
 
         The observation is resampled into the critic's own camera (`critic.views.to_critic_camera`,
         aiming as `aim` says); at that camera it passes through unchanged. An observation that
@@ -277,8 +322,9 @@ class GraspCritic:
                 "critic's camera looks "
                 + (
                     "where the camera's optical axis meets the plane of its aim height, "
-                    "and the object is not there; for a camera not aimed at the object set "
-                    "critic.aim = 'content' (or 'auto', the default)"
+                    "and the object is not there; for a camera not aimed at the object load "
+                    "the critic with aim='content' (critic.load(name, aim='content'); or set "
+                    "critic.aim = 'content'), or 'auto', the default"
                     if self.aim == "view"
                     else "at the object's visible points and sees none of them"
                 )
@@ -309,11 +355,16 @@ class GraspCritic:
         return batch, encoded
 
     def _encode(self, observation: Mapping) -> tuple[dict, dict]:
-        """The observation's per-view inputs and their encoding, computed once per observation."""
-        raw = check_observation(observation)
-        key = observation_key(raw) + self.aim.encode()
+        """The observation's per-view inputs and their encoding, computed once per observation.
+
+        The observation is checked once here (a `CheckedObservation` handed in is not checked
+        again) and what is handed down is the checked one; the cache is keyed by its digest
+        (computed once per `CheckedObservation`) and the aim.
+        """
+        checked = CheckedObservation.of(observation, OBSERVATION_KEYS)
+        key = checked.key(OBSERVATION_KEYS) + self.aim.encode()
         if key != self._cache_key or self._cache is None:
-            self._cache_key, self._cache = key, self._encode_views([self._critic_view(raw)])
+            self._cache_key, self._cache = key, self._encode_views([self._critic_view(checked)])
         return self._cache
 
     def score(self, observation: Mapping, poses, batch_size: int = 8192) -> np.ndarray:
@@ -321,7 +372,8 @@ class GraspCritic:
 
         Args:
             observation: VRGrasp-v0's observation dict (rgb (128, 128, 3) uint8, depth
-                (128, 128, 1) float32 metres, mask, view_matrix (16,), projection_matrix (16,)).
+                (128, 128, 1) float32 metres, mask, view_matrix (16,), projection_matrix (16,)),
+                or a `grasp_env.observation.CheckedObservation` of one (not checked again).
             poses: (N, 7) world-frame gripper poses, xyz metres + quaternion xyzw.
             batch_size: Poses per network call.
 
@@ -378,7 +430,8 @@ class GraspCritic:
         views = []
         for index, observation in enumerate(observations):
             try:
-                views.append(self._critic_view(check_observation(observation)))
+                checked = CheckedObservation.of(observation, OBSERVATION_KEYS)
+                views.append(self._critic_view(checked))
             except ValueError as err:
                 raise ValueError(f"observation {index}: {err}") from err
         return self._encode_views(views)[1]
@@ -473,7 +526,9 @@ def resolve_weights(name_or_path: str | os.PathLike) -> tuple[pathlib.Path, dict
     return path, _read_weights(path)
 
 
-def load(name_or_path: str | os.PathLike = RECOMMENDED, device: str = "cpu") -> GraspCritic:
+def load(
+    name_or_path: str | os.PathLike = RECOMMENDED, device: str = "cpu", aim: str | None = None
+) -> GraspCritic:
     """Load a shipped critic by name or a checkpoint / weights file by path.
 
     With no name it loads the recommended critic (`RECOMMENDED`, ``"generalist"``: the one to
@@ -482,10 +537,13 @@ def load(name_or_path: str | os.PathLike = RECOMMENDED, device: str = "cpu") -> 
     which to use when).
 
     Args:
-        name_or_path: A shipped name (`SHIPPED`: ``"geometry-aware-refined"``,
-            ``"geometry-aware"``, ``"baseline"``), or a path to a file written by
+        name_or_path: A shipped name (`SHIPPED`: ``"generalist"``,
+            ``"geometry-aware-refined"``, ``"geometry-aware"``, ``"baseline"``), or a path to a file written by
             `critic.train` or `export_weights`. Defaults to `RECOMMENDED`.
         device: ``"cpu"`` (default) or e.g. ``"cuda"``.
+        aim: Where the critic's camera aims (`critic.views.AIMS`: ``"view"``, ``"content"``,
+            ``"auto"``; `GraspCritic.aim`). None (the default): the aim the weights were
+            trained for (`scoring_aim`: ``"auto"`` for every shipped critic).
 
     Returns:
         The critic, in evaluation mode.
@@ -493,8 +551,11 @@ def load(name_or_path: str | os.PathLike = RECOMMENDED, device: str = "cpu") -> 
     Raises:
         FileNotFoundError: if the file does not exist.
         ValueError: naming the file, if it is corrupt, of another configuration, or written
-            by an incompatible version.
+            by an incompatible version; for an `aim` not in `critic.views.AIMS` (before any
+            file is read).
     """
+    if aim is not None:
+        check_aim(aim)
     path, data = resolve_weights(name_or_path)
     card = read_card(path)
     major = str(data.get("version", "")).split(".")[:2]
@@ -516,7 +577,7 @@ def load(name_or_path: str | os.PathLike = RECOMMENDED, device: str = "cpu") -> 
         meta.setdefault("camera", card.get("camera"))
     if meta.get("camera") is None:
         meta.pop("camera", None)
-    return GraspCritic(model, meta, device)
+    return GraspCritic(model, meta, device, aim=aim)
 
 
 def export_weights(

@@ -52,7 +52,7 @@ from grasp_env.camera import (
     near_far,
     perspective_projection_matrix,
 )
-from grasp_env.observation import check_observation, require_object
+from grasp_env.observation import CheckedObservation, check_observation, require_object
 
 __all__ = [
     "AIMS",
@@ -80,11 +80,12 @@ _MATRIX_TOLERANCE = 1e-6  # matrices this close count as the trained camera's
 
 
 def _placement(obs: dict[str, np.ndarray], camera: CameraConfig, aim: str) -> np.ndarray:
+    """The placement point an aim finds, from checked arrays (`check_observation`'s)."""
     if aim == "content":
-        return content_placement(obs)
+        return _content_placement(obs)
     if aim == "view":
         return _view_placement(obs, camera)
-    view, content = _view_placement(obs, camera), content_placement(obs)  # "auto"
+    view, content = _view_placement(obs, camera), _content_placement(obs)  # "auto"
     return view if _horizontal_gap(view, content) <= AUTO_TOLERANCE_M else content
 
 
@@ -105,7 +106,7 @@ def aim_offset(observation: Mapping, camera: CameraConfig) -> np.ndarray:
         ValueError: for a malformed observation or one that shows no object.
     """
     obs = check_observation(observation)
-    return np.asarray(content_placement(obs) - _view_placement(obs, camera))[:2]
+    return np.asarray(_content_placement(obs) - _view_placement(obs, camera))[:2]
 
 
 def aim_gap(observation: Mapping, camera: CameraConfig) -> float:
@@ -132,7 +133,11 @@ def content_placement(observation: Mapping) -> np.ndarray:
     Raises:
         ValueError: for a malformed observation or one that shows no object.
     """
-    obs = check_observation(observation)
+    return _content_placement(check_observation(observation))
+
+
+def _content_placement(obs: dict[str, np.ndarray]) -> np.ndarray:
+    """`content_placement` of checked arrays (`check_observation`'s), not checked again."""
     points = backproject_depth(
         obs["depth"], obs["view_matrix"], obs["projection_matrix"], obs["mask"]
     )
@@ -191,7 +196,7 @@ def _sample_rgb(rgb: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def to_critic_camera(
     observation: Mapping, camera: CameraConfig, aim: str = "view"
-) -> dict[str, np.ndarray]:
+) -> Mapping[str, np.ndarray]:
     """Resample an observation from any camera into the critic's trained camera.
 
     Args:
@@ -203,7 +208,8 @@ def to_critic_camera(
         The observation as the trained camera sees it: rgb (H, W, 3) uint8, depth (H, W, 1)
         float32 metres, mask (H, W, 1) uint8, view_matrix and projection_matrix (16,)
         float32, with H, W the trained camera's. At the trained camera with ``aim="view"``:
-        the input's arrays, unchanged.
+        the input's arrays, unchanged (a `grasp_env.observation.CheckedObservation` is
+        returned as it is, checked).
 
     Raises:
         ValueError: for a malformed observation, an unknown `aim`, an observation that shows
@@ -223,6 +229,8 @@ def to_critic_camera(
         and np.allclose(projection, obs["projection_matrix"], atol=_MATRIX_TOLERANCE, rtol=0.0)
     )
     if same:
+        if isinstance(observation, CheckedObservation):
+            return observation
         return {k: np.asarray(observation[k]) for k in obs}
     return _resample(obs, view, projection, camera)
 

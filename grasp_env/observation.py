@@ -6,12 +6,17 @@ error wherever it is passed, and they cache per observation by the same digest
 (`observation_key`): a planner asks its scorer about one observation many times. Whatever
 reads the object from an observation asks `require_object` why it sees none, so a camera that
 shows no object (turned away, or all background) is named the same way everywhere.
+
+A planner that hands one observation to many functions checks it once: `CheckedObservation`
+reads as the dict it was made from, and `check_observation` and `observation_key` given one
+return its checked arrays and its digest without checking or hashing again.
 """
 
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -20,6 +25,7 @@ from grasp_env.camera import intrinsic_cv, near_far
 __all__ = [
     "GEOMETRY_KEYS",
     "OBSERVATION_KEYS",
+    "CheckedObservation",
     "ObjectNotInView",
     "check_observation",
     "observation_key",
@@ -30,6 +36,7 @@ GEOMETRY_KEYS: tuple[str, ...] = ("depth", "mask", "view_matrix", "projection_ma
 """What the observed geometry depends on (the back-projected points)."""
 OBSERVATION_KEYS: tuple[str, ...] = ("rgb", *GEOMETRY_KEYS)
 """Every image and matrix key of VRGrasp-v0's observation."""
+_CHECK_ORDER = ("depth", "mask", "rgb", "view_matrix", "projection_matrix")  # as checked
 
 
 def _image(observation: Mapping, key: str) -> np.ndarray:
@@ -64,6 +71,8 @@ def check_observation(
             different sizes, or non-finite depth or matrices.
     """
     keys = tuple(keys)
+    if isinstance(observation, CheckedObservation) and set(keys) <= observation.arrays.keys():
+        return {key: observation.arrays[key] for key in _CHECK_ORDER if key in keys}
     if not isinstance(observation, Mapping):
         raise TypeError(
             f"observation must be VRGrasp-v0's observation dict, got {type(observation).__name__}"
@@ -112,12 +121,97 @@ def observation_key(observation: Mapping, keys: Iterable[str] = OBSERVATION_KEYS
         keys: The keys the cached result depends on.
 
     Returns:
-        The BLAKE2b digest of the keys' array bytes, in order.
+        The BLAKE2b digest of the keys' array bytes, in order; for a `CheckedObservation`, the
+        digest of its checked arrays, computed once per ``keys``.
     """
+    if isinstance(observation, CheckedObservation):
+        return observation.key(keys)
     h = hashlib.blake2b(digest_size=16)
     for key in keys:
         h.update(np.ascontiguousarray(np.asarray(observation[key])).tobytes())
     return h.digest()
+
+
+class CheckedObservation(Mapping):
+    """An observation checked once (`check_observation`), to hand down instead of the raw dict.
+
+    It reads as the dict it was made from (the same keys and the caller's own arrays, so any
+    scorer takes it), and carries what every checker returns: its checked arrays (`arrays`,
+    read-only copies, so later changes to the caller's arrays cannot make them stale) and their
+    digest (`key`, computed once per set of keys). `check_observation` and `observation_key`
+    given one return those without checking or hashing again; that is how `critic.GraspCritic`
+    and `agents.CEMPlanner` check an observation once per call and once per plan.
+
+    Args:
+        observation: VRGrasp-v0's observation dict, or a `CheckedObservation` (`of` returns it
+            as it is).
+        keys: The keys to check (`OBSERVATION_KEYS` or `GEOMETRY_KEYS`); every other key
+            present of `OBSERVATION_KEYS` is checked too. Defaults to `GEOMETRY_KEYS`.
+
+    Attributes:
+        arrays: The checked arrays (`check_observation`'s output), read-only.
+
+    Raises:
+        TypeError: If `observation` is not a mapping.
+        ValueError: As `check_observation`, naming the key.
+    """
+
+    __slots__ = ("_items", "_keys", "arrays")
+
+    def __init__(self, observation: Mapping, keys: Iterable[str] = GEOMETRY_KEYS) -> None:
+        if not isinstance(observation, Mapping):
+            raise TypeError(
+                "observation must be VRGrasp-v0's observation dict, got "
+                f"{type(observation).__name__}"
+            )
+        wanted = set(keys) | {key for key in OBSERVATION_KEYS if key in observation}
+        checked = check_observation(observation, [k for k in OBSERVATION_KEYS if k in wanted])
+        arrays = {}
+        for key, array in checked.items():
+            own = np.array(array, copy=True) if _shares(array, observation[key]) else array
+            own.flags.writeable = False
+            arrays[key] = own
+        object.__setattr__(self, "_items", dict(observation))
+        object.__setattr__(self, "_keys", {})
+        object.__setattr__(self, "arrays", arrays)
+
+    @classmethod
+    def of(cls, observation: Mapping, keys: Iterable[str] = GEOMETRY_KEYS) -> CheckedObservation:
+        """`observation` itself if it is already checked for `keys`, else it checked."""
+        if isinstance(observation, cls) and set(keys) <= observation.arrays.keys():
+            return observation
+        return cls(observation, keys)
+
+    def key(self, keys: Iterable[str] = OBSERVATION_KEYS) -> bytes:
+        """`observation_key` of the checked arrays (16 bytes), computed once per ``keys``."""
+        keys = tuple(keys)
+        if keys not in self._keys:
+            self._keys[keys] = observation_key(check_observation(self, keys), keys)
+        return self._keys[keys]
+
+    def __getitem__(self, key: str) -> Any:
+        return self._items[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._items)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError(f"a CheckedObservation is read-only; cannot set {name!r}")
+
+    def __reduce__(self) -> tuple:
+        return (type(self), (self._items, tuple(self.arrays)))
+
+    def __repr__(self) -> str:
+        shapes = ", ".join(f"{k}: {tuple(v.shape)}" for k, v in self.arrays.items())
+        return f"CheckedObservation({shapes})"
+
+
+def _shares(array: np.ndarray, given: Any) -> bool:
+    """Whether a checked array may be the caller's own (so it must be copied)."""
+    return not isinstance(given, np.ndarray) or np.shares_memory(array, given)
 
 
 # Relative margin below `far` under which a depth counts as a reading (as grasp_env.camera).
