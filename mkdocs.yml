@@ -13,7 +13,7 @@ exclude_docs: |
   *.py
 
 validation:
-  omitted_files: info
+  omitted_files: warn
   absolute_links: warn
   unrecognized_links: warn
   anchors: warn
@@ -82,8 +82,30 @@ plugins:
 
 nav:
   - Home: index.md
+  - Guides:
+      - The environment: env.md
+      - Objects: objects.md
+      - Your own objects: own_objects.md
+      - The dataset: dataset.md
+      - The critic: critic.md
+      - Planning grasps: planning.md
+      - Reinforcement learning: rl.md
+      - Cameras and real frames: cameras.md
+      - Extending VRGrasp: extending.md
+  - Results:
+      - Grasp success: grasp_success.md
+      - "Critic: Tables I/II": critic_results.md
+      - "Critic: the generalist": generalist/critic_results.md
+      - "Critic: the refined critic": refined/critic_results.md
+      - Cameras: cameras_results.md
+      - RL: rl_results.md
+      - Throughput: throughput.md
+  - Background:
+      - The critic's design: critic_design.md
+      - What pybullet does: physics_notes.md
   - API reference:
       - grasp_env: api/grasp_env.md
       - critic: api/critic.md
       - agents: api/agents.md
       - agents.rl: api/agents_rl.md
+  - Changelog: changelog.md
