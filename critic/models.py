@@ -379,6 +379,11 @@ class GeometryAwareNet(OutcomeNet):
         """Per-image part: image code, shape code, the feature volume and the views' geometry."""
         shape_code, volume = self.shape(views["image"], views["camera"], views["lifted"])
         features = torch.cat([torch.sigmoid(volume[:, :1]), volume[:, 1:]], dim=1)
+        if not self.training:
+            # `score` samples the volume per pose (`grid_sample`, which reads a voxel's
+            # channels one after another); stored channels-last they lie side by side. The
+            # same values in another memory order: the same samples, bit for bit, sooner.
+            features = features.contiguous(memory_format=torch.channels_last_3d)
         return {
             "image_code": self.encoder(views["image"], views["camera"]),
             "shape_code": shape_code,
