@@ -20,19 +20,17 @@ The search:
 3. ``iterations`` times: ``samples_per_iteration`` poses drawn from the Gaussian (positions
    clipped to the box around the object and above the table), scored, elites refitted.
    Poses approaching more steeply from below than ``proposals.max_polar`` score 0 whatever
-   the scorer says (`agents.sampling.feasible`): fewer than 1 % of the training grasps come
-   from there, so a critic's opinion of them is a guess.
+   the scorer says (`agents.sampling.feasible`): the training data holds almost no grasps from
+   there, so a critic's opinion of them is a guess.
 4. Robust selection (``robust_candidates`` > 0): the best ``robust_candidates`` poses of the
    whole search are each scored again at ``robust_samples`` small perturbations (Gaussian,
    ``robust_position_std`` metres, ``robust_rotation_std`` radians; the first is the pose
-   itself), and the pose whose neighbourhood scores best on average (or at a low quantile,
-   ``robust_quantile``) wins. With
-   ``robust_spacing`` set, the candidates are the best poses at least that far apart from
-   each other (in position or in angle), not the best poses outright, which after CEM has
-   converged are near-copies of one pose. A critic's
+   itself), and the pose whose neighbourhood scores best on average wins. A critic's
    single-pose maximum is often a narrow spike where it is wrong (a planner exploits its
    scorer's errors); a grasp whose neighbours also score well is one the critic is sure of,
-   and it tolerates the few millimetres a real arm misses by.
+   and it tolerates the few millimetres a real arm misses by. (Two variants stay as knobs for
+   the studies that measured them, ``robust_quantile`` and ``robust_spacing``; neither is
+   used by a shipped planner.)
 
 The returned pose is the best one scored in any round (or the robust pick). Every draw comes
 from the planner's `numpy.random.Generator` (seeded), so two planners with one seed plan alike.
@@ -117,16 +115,17 @@ class CEMConfig:
             apart in position or in angle (up to the finger swap); the candidates are then the
             best poses picked greedily by score, each skipping poses within both distances of
             one already picked (filled up with the best of the rest if too few are apart).
-            None (the default): the best ``robust_candidates`` poses outright. With the
-            generalist, ``(0.01, 0.25)`` held 272 of the 302 validation episodes against the
-            default's 275 (`docs/benchmarks/spread_validation.json`): no gain.
+            None (the default): the best ``robust_candidates`` poses outright, which after CEM
+            has converged are near-copies of one pose. Measured and not adopted: every setting
+            tried held no more grasps than the default (the experiments index,
+            ``experiments/README.md``, has the figures and commands); kept so those studies
+            can be rerun (``make -C experiments critic-select CEM='{"robust_spacing": ...}'``).
         robust_quantile: None (the default): a candidate's neighbourhood scores its mean over
             the perturbations; a number q in [0, 1]: their q-quantile instead (0.25: the
             fourth-worst of 16), a pessimistic pick that shuns poses a few millimetres from
-            failing. With the generalist, 0.25 held 1,837 of the 1,982 validation episodes
-            against the default's 1,848 (27 won, 38 lost;
-            `docs/benchmarks/robust_quantile_rule.json`), and perturbations twice as wide
-            (0.01 m, 0.1 rad) 1,823 (33 won, 58 lost, `robust_wide_rule.json`): no gain.
+            failing. Measured and not adopted, like `robust_spacing`: every setting tried lost
+            to the mean by the paired rule (``experiments/README.md``); kept so the study can
+            be rerun.
         proposals: Where the first round's proposals come from and the box every pose is
             kept in (near the object, above the table, not from below).
     """

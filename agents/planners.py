@@ -3,7 +3,7 @@
 The grasp-success benchmark, the demo, the CLI and the tests build planners by name here::
 
     from agents import planners
-    planner = planners.build("cem-geometry-aware-refined", seed=0)   # CEM over a shipped critic
+    planner = planners.build("cem-generalist", seed=0)               # CEM over a shipped critic
     planner = planners.build("cem-antipodal")                        # CEM over any scorer
     planners.names()                                                 # what can be named
 
@@ -12,8 +12,9 @@ Names:
 - a registered planner (`names`): ``"random"``, ``"antipodal"`` and whatever a user adds with
   `register_planner`;
 - ``"cem-<scorer>"``: CEM (`agents.cem.CEMPlanner`, default knobs) over a registered scorer
-  (`scorer_names`): the shipped critics (``"geometry-aware"``, ``"geometry-aware-refined"``,
-  ``"baseline"``), ``"antipodal"``, or a user's own (`register_scorer`);
+  (`scorer_names`): the shipped critics (`critic.SHIPPED`: ``"generalist"``, the recommended
+  one, ``"geometry-aware-refined"``, ``"geometry-aware"``, ``"baseline"``), ``"antipodal"``,
+  or a user's own (`register_scorer`); ``"cem-generalist"`` is the planner to use;
 - ``"cem:<path>"``: CEM over a critic file (`critic.load`); ``"cem:<a>+<b>"``: over the mean of
   several scorers or critic files (`build_scorer`, `agents.scoring.MeanScorer`);
 - ``"rl:<run folder>"``: a policy `agents.rl.train` saved (it acts rather than plans).
@@ -293,15 +294,14 @@ def _antipodal(seed: int = 0, device: str = "cpu") -> Planner:
 
 
 GENERALIST_PROPOSALS = {"prior_fraction": 0.6, "antipodal_fraction": 0.2}
-"""CEM's first round for the generalist critic: 60 % from the grasp prior, 20 % the antipodal
-heuristic's picks from the depth cloud, 20 % geometric (`agents.cem.CEMConfig`). Chosen in
-`benchmarks/proposal_ablation.py --critic generalist` (84 novel / 100 Kuka-test / 12
-duck-teddy-mug episodes, seed 0): 95.2 / 100 / 83.3 % against 92.9 / 98.0 / 66.7 % with the
-default mix (80 / 0 / 20). Those episodes share the benchmark's objects. On the validation
-objects, held out of training, the prior and mining (`--sets validation diverse-validation`,
-168 + 134 episodes, `docs/benchmarks/proposal_validation_generalist.json`), the shares 0, 10,
-20 and 40 % held 276, 278, 276 and 277 of 302 episodes: the antipodal share is within noise
-there, so `cem-generalist` (the faster default mix) stays the recommended planner."""
+"""CEM's first-round mix for ``"cem-generalist-antipodal"``: 60 % from the grasp prior, 20 % the
+antipodal heuristic's picks from the depth cloud, 20 % geometric (`agents.cem.CEMConfig`),
+against the default 80 / 0 / 20. The heuristic adds proposals where the depth shows two
+parallel faces the prior has no grasp for (objects unlike the training tableware), at the
+cost of ranking a pool of geometric proposals per plan. On the validation objects the
+antipodal share made no difference beyond noise, so ``"cem-generalist"`` (the default mix,
+faster) stays the recommended planner; the measurements and their commands are in the
+experiments index (``experiments/README.md``, the proposal ablation)."""
 
 
 def _cem_generalist_antipodal(seed: int = 0, device: str = "cpu") -> Planner:

@@ -538,8 +538,8 @@ def load(
 
     Args:
         name_or_path: A shipped name (`SHIPPED`: ``"generalist"``,
-            ``"geometry-aware-refined"``, ``"geometry-aware"``, ``"baseline"``), or a path to a file written by
-            `critic.train` or `export_weights`. Defaults to `RECOMMENDED`.
+            ``"geometry-aware-refined"``, ``"geometry-aware"``, ``"baseline"``), or a path to
+            a file written by `critic.train` or `export_weights`. Defaults to `RECOMMENDED`.
         device: ``"cpu"`` (default) or e.g. ``"cuda"``.
         aim: Where the critic's camera aims (`critic.views.AIMS`: ``"view"``, ``"content"``,
             ``"auto"``; `GraspCritic.aim`). None (the default): the aim the weights were

@@ -1,8 +1,8 @@
 """The critic's view room: an observation from any camera, as the critic's own camera sees it.
 
-The critic was trained on one camera (its card records it: 128 x 128, a 45-degree field of
-view, 0.5 m from a point 9 cm above the object's placement point). An observation from another
-camera is resampled into that camera before anything else reads it (numpy, learning-free):
+The critic was trained on one camera (its card records it: resolution, field of view, distance,
+and how far above the object's placement point it aims). An observation from another camera is
+resampled into that camera before anything else reads it (numpy, learning-free):
 
 - a **virtual camera** at the real camera's eye, turned to look at the aim point (the
   placement point raised by the trained camera's aim height) and zoomed so that the object
@@ -26,11 +26,12 @@ unless it lies more than `AUTO_TOLERANCE_M` from the content's, then the content
 the camera is aimed like the trained one, robust where it is not; the critics' default,
 `critic.api.scoring_aim`). (The bounding box, not the centroid: the visible points lie on the
 side facing the camera, and their centroid is pulled towards it; the bounding box still misses
-the hidden far side, so the content's point lies up to about 5 cm nearer the camera for a large
-object seen from low down.) ``python benchmarks/camera_grid.py`` measures what each aim costs.
-At the trained camera with ``aim="view"`` (and with ``"auto"`` wherever it keeps the view's
-point, all but 2 of the grasp-success benchmark's 876 episodes) the virtual camera is the real
-one and the observation passes through untouched (bit for bit).
+the hidden far side, so the content's point lies nearer the camera than the true one, most for
+a large object seen from low down.) ``python benchmarks/camera_grid.py`` measures what each aim
+costs. At the trained camera with ``aim="view"`` (and with ``"auto"`` wherever it keeps the
+view's point, nearly every observation from a camera aimed like the trained one:
+``python experiments/aim_agreement.py`` counts them) the virtual camera is the real one and the
+observation passes through untouched (bit for bit).
 
 The rest of the critic then reads the virtual observation as it reads a training view.
 """
@@ -68,13 +69,14 @@ AIMS: tuple[str, ...] = ("view", "content", "auto")
 """Where the virtual camera aims (see the module doc)."""
 AUTO_TOLERANCE_M = 0.03
 """``aim="auto"`` keeps the view's placement point while it lies within this far of the
-content's (horizontally, metres). At the trained camera the view's point is exact and the
-content's is off by a median of a few millimetres (p99 23 mm, at most 52 mm over the
-benchmark's 876 episodes: 2 of them beyond 3 cm, `python benchmarks/aim_agreement.py`); a
-camera aimed 4 cm off the trained height moves the view's point 15 cm at 15 degrees of
-elevation, 7 cm at 30 and 4 cm at 45. (A 6 cm tolerance overrides no benchmark episode at the
-trained camera but keeps the 4 cm misplacements: 81.0 % with the camera aimed 5 cm up, against
-94.0 % at 3 cm; `docs/benchmarks/camera_grid_aim_auto6cm_generalist.json`.)"""
+content's (horizontally, metres). Why this size: at the trained camera the view's point is
+exact and the content's is off by a few millimetres, rarely by more than this (the content's
+bounding box misses the object's hidden side), so ``"auto"`` almost never leaves the exact
+point there; while a camera aimed a few centimetres off the trained height moves the view's
+point by that offset over the tangent of the elevation (about 15 cm for 4 cm at 15 degrees),
+well past it. A tolerance twice as large keeps more of those misplacements; the measurements
+of both and their commands are in the experiments index (``experiments/README.md``) and
+``python experiments/aim_agreement.py``."""
 _FAR_MARGIN = 1e-4  # depth within this fraction of the far plane is background
 _MATRIX_TOLERANCE = 1e-6  # matrices this close count as the trained camera's
 
