@@ -8,9 +8,8 @@ site_description: >-
 docs_dir: docs
 site_dir: site
 strict: true
-# docs/benchmarks/ holds the standing figures' JSON records; they are linked, not pages.
-exclude_docs: |
-  *.py
+# docs/benchmarks/ holds the standing figures' JSON records: pages link them, and they are
+# copied into the site as they are.
 
 validation:
   omitted_files: warn

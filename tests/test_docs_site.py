@@ -48,7 +48,7 @@ API_ANCHORS = {
 def _mkdocs_missing() -> bool:
     return any(
         importlib.util.find_spec(name) is None
-        for name in ("mkdocs", "material", "mkdocstrings", "mkdocstrings_handlers.python")
+        for name in ("mkdocs", "material", "mkdocstrings", "mkdocstrings_handlers")
     )
 
 
