@@ -20,22 +20,26 @@ __all__ = ["config_from_mapping", "is_plain_name", "plain_name", "positive_int"]
 T = TypeVar("T")
 
 
-def positive_int(name: str, value: object, minimum: int = 1) -> int:
-    """Check that `value` is an integer of at least `minimum` (not a bool).
+def positive_int(name: str, value: object, minimum: int = 1, maximum: int | None = None) -> int:
+    """Check that `value` is an integer of at least `minimum` (not a bool), and at most `maximum`.
 
     Args:
         name: What the value is, for the message (``"CEMConfig.iterations"``).
         value: The value to check; Python and NumPy integers are accepted.
         minimum: The smallest value allowed. Defaults to 1.
+        maximum: The largest value allowed, or None for no bound. Defaults to None.
 
     Returns:
         int: The value as a Python int.
 
     Raises:
-        ValueError: Naming `name`, if `value` is not an integer or is below `minimum`.
+        ValueError: Naming `name`, if `value` is not an integer or lies outside the bounds.
     """
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
-        raise ValueError(f"{name} must be an int >= {minimum}, got {value!r}")
+        bound = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum:_}]"
+        raise ValueError(f"{name} must be an int {bound}, got {value!r}")
+    if maximum is not None and value > maximum:
+        raise ValueError(f"{name} must be an int in [{minimum}, {maximum:_}], got {value!r}")
     return int(value)
 
 

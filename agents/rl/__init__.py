@@ -76,7 +76,18 @@ from agents.rl.algorithms import (
     register_algorithm,
 )
 from agents.rl.buffers import OneStepReplayBuffer
-from agents.rl.config import DESIGNS, FEATURES, OBSERVATIONS, REWARDS, SPLITS, VECS, RLConfig
+from agents.rl.config import (
+    DESIGNS,
+    FEATURES,
+    MAX_N_ENVS,
+    MAX_STEPS,
+    OBSERVATIONS,
+    REWARD_CRITIC,
+    REWARDS,
+    SPLITS,
+    VECS,
+    RLConfig,
+)
 from agents.rl.episodes import RandomPolicy
 from agents.rl.features import (
     DEPTH_CENTER_M,
@@ -97,7 +108,10 @@ __all__ = [
     "DESIGNS",
     "FEATURES",
     "FORMAT",
+    "MAX_N_ENVS",
+    "MAX_STEPS",
     "OBSERVATIONS",
+    "REWARD_CRITIC",
     "REWARDS",
     "SPLITS",
     "START_METHOD",

@@ -28,6 +28,8 @@ from typing import Any
 
 from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.buffers import ReplayBuffer, RolloutBuffer
+from stable_baselines3.common.noise import ActionNoise
 
 from agents.rl.buffers import OneStepReplayBuffer
 from agents.rl.qtopt import ACTION_SIZES, QTOpt
@@ -35,6 +37,10 @@ from grasp_env.validation import positive_int
 
 __all__ = [
     "COMMON_KWARGS",
+    "MAX_BATCH_SIZE",
+    "MAX_BUFFER_SIZE",
+    "MAX_LAYER_WIDTH",
+    "MAX_UPDATES",
     "RESERVED_KWARGS",
     "Algorithm",
     "algorithm_names",
@@ -53,6 +59,21 @@ POLICY_KWARGS_RESERVED: frozenset[str] = frozenset(
     {"features_extractor_class", "features_extractor_kwargs", "normalize_images"}
 )
 """``policy_kwargs`` keys the run sets itself (`GraspFeatures` with ``RLConfig.features_dim``)."""
+
+MAX_BUFFER_SIZE = 1_000_000
+"""Most transitions a buffer may hold: an off-policy ``buffer_size``, and PPO's rollout
+``n_steps * n_envs``. SB3's own default; at VRGrasp-v0's 128 x 128 observation a transition
+takes about 131 kB, so a full buffer would need 131 GB: the bound stops a typo or a crafted
+``config.json`` before it allocates, it does not promise that what it lets through fits."""
+MAX_BATCH_SIZE = 65_536
+"""Largest ``batch_size`` (the runs here use 64)."""
+MAX_UPDATES = 10_000
+"""Largest ``n_epochs`` and ``gradient_steps`` (updates per rollout or per step)."""
+MAX_LAYER_WIDTH = 4_096
+"""Widest layer ``policy_kwargs`` may ask for (``net_arch`` entries, QT-Opt's ``hidden``), and
+most ``cem_samples``; at most `MAX_LAYERS` layers per network."""
+MAX_LAYERS = 16
+"""Most layers per network in ``policy_kwargs["net_arch"]``."""
 
 Check = Callable[[Mapping[str, Any], int], None]
 """An algorithm's own check of its effective settings and ``n_envs``; raises ValueError."""
@@ -79,12 +100,53 @@ def _ent_coef(name: str, value: Any) -> None:
     _number(name, value, 0.0, math.inf)
 
 
+def _widths(name: str, value: Any) -> None:
+    """A ``net_arch``: a list of layer widths, or a dict of such lists (``pi``, ``vf``, ``qf``)."""
+    nets = value.items() if isinstance(value, Mapping) else [("", value)]
+    for key, widths in nets:
+        where = f"{name}[{key!r}]" if key else name
+        if not isinstance(widths, (list, tuple)) or len(widths) > MAX_LAYERS:
+            raise ValueError(
+                f"{where} must be a list of at most {MAX_LAYERS} layer widths, got {widths!r}"
+            )
+        for width in widths:
+            positive_int(f"{where} layer width", width, 1, MAX_LAYER_WIDTH)
+
+
 def _policy_kwargs(name: str, value: Any) -> None:
     if not isinstance(value, Mapping):
         raise ValueError(f"{name} must be a dict, got {value!r}")
     taken = sorted(POLICY_KWARGS_RESERVED & set(value))
     if taken:
         raise ValueError(f"{name} may not set {taken}: the run sets them (RLConfig.features_dim)")
+    if "net_arch" in value:
+        _widths(f"{name} net_arch", value["net_arch"])
+    for key in ("hidden", "cem_samples"):  # QT-Opt's network width and CEM's samples
+        if key in value:
+            positive_int(f"{name} {key}", value[key], 1, MAX_LAYER_WIDTH)
+
+
+def _subclass(base: type) -> Callable[[str, Any], None]:
+    """A check that a setting is None (SB3's default) or a class deriving from ``base``."""
+
+    def check(name: str, value: Any) -> None:
+        if value is not None and not (isinstance(value, type) and issubclass(value, base)):
+            raise ValueError(
+                f"{name} must be None or a subclass of SB3's {base.__name__} (a class given in "
+                f"Python: a config.json cannot name one), got {value!r}"
+            )
+
+    return check
+
+
+def _action_noise(name: str, value: Any) -> None:
+    if value is not None and not isinstance(value, ActionNoise):
+        raise ValueError(f"{name} must be None or an SB3 ActionNoise, got {value!r}")
+
+
+def _mapping(name: str, value: Any) -> None:
+    if value is not None and not isinstance(value, Mapping):
+        raise ValueError(f"{name} must be a dict, got {value!r}")
 
 
 _CHECKS: Mapping[str, Callable[[str, Any], None]] = MappingProxyType(
@@ -95,14 +157,19 @@ _CHECKS: Mapping[str, Callable[[str, Any], None]] = MappingProxyType(
         "tau": lambda n, v: _number(n, v, 0.0, 1.0),
         "clip_range": lambda n, v: _number(n, v, 0.0, math.inf, low_open=True),
         "ent_coef": _ent_coef,
-        "n_steps": positive_int,
-        "batch_size": positive_int,
-        "n_epochs": positive_int,
-        "buffer_size": positive_int,
-        "gradient_steps": positive_int,
+        "n_steps": lambda n, v: positive_int(n, v, 1, MAX_BUFFER_SIZE),
+        "batch_size": lambda n, v: positive_int(n, v, 1, MAX_BATCH_SIZE),
+        "n_epochs": lambda n, v: positive_int(n, v, 1, MAX_UPDATES),
+        "buffer_size": lambda n, v: positive_int(n, v, 1, MAX_BUFFER_SIZE),
+        "gradient_steps": lambda n, v: positive_int(n, v, 1, MAX_UPDATES),
         "learning_starts": lambda n, v: positive_int(n, v, 0),
         "train_freq": _train_freq,
         "policy_kwargs": _policy_kwargs,
+        "replay_buffer_class": _subclass(ReplayBuffer),
+        "rollout_buffer_class": _subclass(RolloutBuffer),
+        "replay_buffer_kwargs": _mapping,
+        "rollout_buffer_kwargs": _mapping,
+        "action_noise": _action_noise,
     }
 )
 """Checks of the settings SB3 algorithms share, applied wherever the key is set."""
@@ -196,6 +263,11 @@ def _check_ppo(settings: Mapping[str, Any], n_envs: int) -> None:
     n_steps = settings.get("n_steps", 2048)
     if n_steps * n_envs < 2:
         raise ValueError(f"ppo needs n_steps * n_envs > 1, got {n_steps} * {n_envs}")
+    if n_steps * n_envs > MAX_BUFFER_SIZE:
+        raise ValueError(
+            f"ppo's rollout n_steps * n_envs must be at most MAX_BUFFER_SIZE = "
+            f"{MAX_BUFFER_SIZE:_} transitions, got {n_steps} * {n_envs}"
+        )
 
 
 def _check_qtopt(settings: Mapping[str, Any], n_envs: int) -> None:

@@ -16,13 +16,48 @@ from agents.rl.algorithms import Algorithm, get_algorithm
 from grasp_env.envs.designs import DESIGN_IDS, DESIGNS, OBSERVATIONS
 from grasp_env.validation import positive_int
 
-__all__ = ["DESIGNS", "FEATURES", "OBSERVATIONS", "REWARDS", "SPLITS", "VECS", "RLConfig"]
+__all__ = [
+    "DESIGNS",
+    "FEATURES",
+    "MAX_FEATURES_DIM",
+    "MAX_N_ENVS",
+    "MAX_STEPS",
+    "MAX_TORCH_THREADS",
+    "OBSERVATIONS",
+    "REWARDS",
+    "REWARD_CRITIC",
+    "SPLITS",
+    "VECS",
+    "RLConfig",
+]
 
 REWARDS: tuple[str, ...] = ("sim", "critic")
 VECS: tuple[str, ...] = ("subproc", "dummy")
 SPLITS: tuple[str, ...] = ("train", "test", "all")
 FEATURES: tuple[str, ...] = ("grasp", "critic-encoder")
 """The features extractors a policy can read its observation through (`RLConfig.features`)."""
+REWARD_CRITIC = "geometry-aware"
+"""The critic an RL run uses when it names none (`RLConfig.critic`): the paper's geometry-aware
+critic, not `critic.RECOMMENDED`. The recorded RL curves and the shipped policies' records were
+made with it (their ``config.json`` name it), so a run with the defaults repeats them; a run
+that wants the recommended critic's reward or encoder names it (``critic="generalist"``)."""
+MAX_STEPS = 100_000_000
+"""Most environment steps a run may ask for (`RLConfig.steps`, ``checkpoint_every``,
+``learning_starts``); the recorded runs took 50 000 to 300 000."""
+MAX_N_ENVS = 64
+"""Most parallel envs (`RLConfig.n_envs`): each is a process with its own simulator, and SB3's
+buffers hold ``n_envs`` slots per step."""
+MAX_FEATURES_DIM = 4_096
+"""Largest features extractor output (`RLConfig.features_dim`; the runs here use 256)."""
+MAX_TORCH_THREADS = 256
+"""Most torch threads per process (`RLConfig.torch_threads`)."""
+_BOUNDS = (
+    ("steps", 1, MAX_STEPS),
+    ("n_envs", 1, MAX_N_ENVS),
+    ("features_dim", 1, MAX_FEATURES_DIM),
+    ("checkpoint_every", 1, MAX_STEPS),
+    ("torch_threads", 1, MAX_TORCH_THREADS),
+)
 _LEGACY_PREFIXES = ("ppo_", "sac_")
 
 
@@ -42,11 +77,13 @@ class RLConfig:
         critic (str): The critic for ``reward="critic"`` and ``features="critic-encoder"``:
             ``"geometry-aware"``, ``"baseline"``, another shipped name or a checkpoint path;
             for the reward the training process loads it once and scores all envs' episodes
-            in one batched call per step (`agents.rl.make_vec_env`). Defaults to
-            ``"geometry-aware"``.
-        steps (int): Environment steps (= episodes) to train; on-policy algorithms round up to
-            whole rollouts of ``n_steps * n_envs``. Defaults to 50 000.
-        n_envs (int): Parallel envs. Defaults to 2.
+            in one batched call per step (`agents.rl.make_vec_env`). A run's record names it
+            as given; `load_policy` reads a path relative to the run folder, inside it.
+            Defaults to `REWARD_CRITIC` (``"geometry-aware"``: the recorded RL figures'
+            critic, not `critic.RECOMMENDED`).
+        steps (int): Environment steps (= episodes) to train, at most `MAX_STEPS`; on-policy
+            algorithms round up to whole rollouts of ``n_steps * n_envs``. Defaults to 50 000.
+        n_envs (int): Parallel envs, at most `MAX_N_ENVS`. Defaults to 2.
         vec (str): ``"subproc"`` (one process per env) or ``"dummy"`` (in this process).
             Defaults to ``"subproc"``.
         seed (int): Seeds everything (see `agents.rl`). Defaults to 0.
@@ -58,14 +95,17 @@ class RLConfig:
             image encoder, frozen, under one trained layer (``observation="full"`` only).
             Ignored by algorithms with their own network (``"qtopt"``). Defaults to
             ``"grasp"``; config files written before this field read as it.
-        features_dim (int): The features extractor's output size. Defaults to 256.
-        checkpoint_every (int): Env steps between checkpoints. Defaults to 5 000.
-        torch_threads (int): Torch threads in this process and in every env process.
-            Defaults to 1.
+        features_dim (int): The features extractor's output size, at most
+            `MAX_FEATURES_DIM`. Defaults to 256.
+        checkpoint_every (int): Env steps between checkpoints (at most `MAX_STEPS`).
+            Defaults to 5 000.
+        torch_threads (int): Torch threads in this process and in every env process, at
+            most `MAX_TORCH_THREADS`. Defaults to 1.
         algo_kwargs (Mapping[str, Any]): SB3 keyword arguments overriding the algorithm's
             settings, JSON values only (``{"n_steps": 128, "ent_coef": 0.01}``,
             ``{"policy_kwargs": {"net_arch": [16]}}``); unknown keys raise ValueError listing
-            the allowed ones. Defaults to none.
+            the allowed ones; sizes are bounded (`agents.rl.algorithms.MAX_BUFFER_SIZE`,
+            ``MAX_BATCH_SIZE``, ``MAX_UPDATES``, ``MAX_LAYER_WIDTH``). Defaults to none.
         design (str): The action design (`grasp_env.envs.designs`): ``"full"`` (VRGrasp-v0's
             6-DoF box), ``"object-centric"`` or ``"top-down"``. Defaults to ``"full"``.
         observation (str): ``"full"`` (VRGrasp-v0's images and matrices), ``"compact"`` (a
@@ -78,7 +118,7 @@ class RLConfig:
 
     algo: str = "ppo"
     reward: str = "sim"
-    critic: str = "geometry-aware"
+    critic: str = REWARD_CRITIC
     steps: int = 50_000
     n_envs: int = 2
     vec: str = "subproc"
@@ -126,11 +166,15 @@ class RLConfig:
             )
         if not isinstance(self.critic, str) or not self.critic:
             raise ValueError(f"RLConfig.critic must be a critic name or path, got {self.critic!r}")
-        for name in ("steps", "n_envs", "features_dim", "checkpoint_every", "torch_threads"):
-            positive_int(f"RLConfig.{name}", getattr(self, name))
+        for name, low, high in _BOUNDS:  # before anything is sized by them
+            positive_int(f"RLConfig.{name}", getattr(self, name), low, high)
         positive_int("RLConfig.seed", self.seed, 0)
         object.__setattr__(self, "algo_kwargs", MappingProxyType(_json_dict(self.algo_kwargs)))
-        self.settings()  # every override known and valid
+        settings = self.settings()  # every override known and valid
+        if "learning_starts" in settings:
+            positive_int(
+                f"{self.algo} setting learning_starts", settings["learning_starts"], 0, MAX_STEPS
+            )
 
     def __reduce__(self) -> tuple[Any, ...]:
         return (type(self).from_dict, (self.to_dict(),))  # the mapping proxy does not pickle

@@ -17,7 +17,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 
 from agents.rl.config import RLConfig
 from agents.rl.models import build_model, load_weights, model_settings
-from agents.rl.records import check_recorded_settings, read_record, space_from_json
+from agents.rl.records import check_recorded_settings, read_record, run_critic, space_from_json
 from agents.rl.shipped import SHIPPED, shipped_path
 from agents.rl.training import env_spaces, make_env
 
@@ -146,22 +146,38 @@ def load_policy(
         The policy, on the CPU.
 
     Raises:
-        FileNotFoundError: If there is no model file.
-        ValueError: If the algorithm is not known (a bare file without ``algo`` or ``config``),
-            disagrees with ``config.json``, or the file's weights do not fit it.
+        FileNotFoundError: If there is no model file (the message lists the shipped names).
+        ValueError: If ``path`` is empty, the algorithm is not known (a bare file without
+            ``algo`` or ``config``), disagrees with ``config.json`` or ``config.json`` lacks its
+            algorithm record, the run's critic (``features="critic-encoder"``) is neither
+            shipped nor a file inside the run folder (`agents.rl.records.run_critic`), or the
+            file's weights do not fit it.
     """
+    if not isinstance(path, (str, os.PathLike)) or not os.fspath(path):
+        raise ValueError(
+            f"load_policy takes a shipped policy's name ({', '.join(SHIPPED)}) or a run "
+            f"folder or model file, got {path!r}"
+        )
     if isinstance(path, str) and path in SHIPPED and not pathlib.Path(path).exists():
         path = shipped_path(path)
+    if not pathlib.Path(path).exists():
+        raise FileNotFoundError(
+            f"no run folder or model file at {path}, and {os.fspath(path)!r} is not a shipped "
+            f"policy (shipped: {', '.join(SHIPPED)})"
+        )
     run_dir, model_path = _locate(pathlib.Path(path))
     run = None
     if (run_dir / "config.json").is_file():
         where = run_dir / "config.json"
         run = read_record(where)
-        config_now = RLConfig.from_dict(run.get("config", {}))
+        if not isinstance(run.get("config"), Mapping):
+            raise ValueError(f"{where} has no config record (the run's RLConfig)")
+        config_now = RLConfig.from_dict(run["config"])
         told = algo if algo is not None else getattr(config, "algo", None)
         if told is not None and told != config_now.algo:
             raise ValueError(f"{where} says algo {config_now.algo!r}, not {told!r}")
         check_recorded_settings(run, config_now, model_settings(config_now), str(where))
+        config_now = run_critic(config_now, run_dir)  # a path: inside the run folder
         recorded = run.get("spaces")
         if recorded is not None:
             observation, action = (space_from_json(recorded[k]) for k in ("observation", "action"))

@@ -9,6 +9,7 @@ checkpoint before a resume. Writes only ``config.json`` and the Monitor logs; no
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -27,6 +28,7 @@ from grasp_env.files import write_bytes_atomic, write_json_atomic
 
 __all__ = [
     "FORMAT",
+    "MAX_SPACE_SIZE",
     "check_recorded_settings",
     "episode_clock",
     "jsonable",
@@ -35,6 +37,7 @@ __all__ = [
     "new_record",
     "read_record",
     "run_checkpoints",
+    "run_critic",
     "seconds_at",
     "space_from_json",
     "space_to_json",
@@ -44,6 +47,10 @@ __all__ = [
 ]
 
 FORMAT = "vrgrasp-rl"
+MAX_SPACE_SIZE = 1_000_000
+"""Most elements of one recorded Box (`space_from_json`): VRGrasp-v0's largest, ``rgb`` at
+128 x 128, has 49 152; a 512 x 512 camera's 786 432. A record asking for more is refused
+before its bounds are allocated."""
 COUNTERS: tuple[str, ...] = ("num_timesteps", "_n_updates", "_episode_num")
 """The training counters read back from a model zip's ``data`` JSON (non-negative ints)."""
 
@@ -127,6 +134,13 @@ def space_from_json(data: Mapping[str, Any]) -> spaces.Space:
             return spaces.Dict({k: space_from_json(s) for k, s in data["spaces"].items()})
         if data["type"] == "Box":
             shape, dtype = tuple(int(n) for n in data["shape"]), np.dtype(data["dtype"])
+            if any(n < 1 for n in shape) or math.prod(shape) > MAX_SPACE_SIZE:
+                raise ValueError(
+                    f"a Box of shape {shape} (at most MAX_SPACE_SIZE = {MAX_SPACE_SIZE:_} "
+                    "elements, each axis >= 1)"
+                )
+            if dtype.kind not in "biuf":
+                raise ValueError(f"a Box of dtype {dtype} (numbers only)")
             low, high = (_unbound(data[k], shape, dtype) for k in ("low", "high"))
             return spaces.Box(low, high, shape, dtype)
     except (KeyError, TypeError, ValueError, AttributeError) as err:
@@ -213,14 +227,19 @@ def check_recorded_settings(
 ) -> None:
     """Refuse a run whose recorded algorithm or settings differ from what ``config`` builds now.
 
-    A record written before algorithms were recorded (no ``"algorithm"``) passes.
+    A record without its algorithm (``"algorithm"``: name, class, effective settings) is
+    refused too: without it nothing says what the weights were trained with.
 
     Raises:
-        ValueError: Naming the algorithm or the settings that differ.
+        ValueError: Naming the algorithm or the settings that differ, or the missing record.
     """
     recorded = record.get("algorithm")
-    if recorded is None:
-        return
+    if not isinstance(recorded, Mapping) or not isinstance(recorded.get("kwargs"), Mapping):
+        raise ValueError(
+            f"{where} has no algorithm record (its name, class and effective settings, which "
+            "agents.rl.train writes): it cannot be checked against what its config builds. "
+            "Retrain it, or load its model file alone with load_policy(path, config=RLConfig(...))"
+        )
     if recorded.get("name") != config.algo:
         raise ValueError(
             f"{where} records algorithm {recorded.get('name')!r} but its config says "
@@ -234,6 +253,42 @@ def check_recorded_settings(
             f"{where} was trained with other {config.algo} settings than its config gives today "
             f"(they differ in {changed}); rebuild it with the recorded ones as algo_kwargs"
         )
+
+
+def run_critic(config: RLConfig, run_dir: str | os.PathLike) -> RLConfig:
+    """``config`` with its critic as a run folder's policy reads it (``features="critic-encoder"``).
+
+    The policy of such a run reads ``config.critic``'s encoder when it is built (`train`,
+    `load_policy`): a shipped critic's name stays as it is; any other name is a checkpoint path
+    relative to the run folder (an absolute one too) that must lie inside it, so a run's record
+    never makes a loader read a file elsewhere. Runs of other features never read the critic
+    when loaded and are returned unchanged.
+
+    Args:
+        config: The run.
+        run_dir: Its folder.
+
+    Returns:
+        The config, its ``critic`` a shipped name or an absolute path inside ``run_dir``.
+
+    Raises:
+        ValueError: If the critic is neither shipped nor a path inside the run folder.
+    """
+    if config.features != "critic-encoder":
+        return config
+    from critic.shipped import SHIPPED as CRITICS  # names and cards only: no torch
+
+    if config.critic in CRITICS:
+        return config
+    folder = pathlib.Path(run_dir).resolve()
+    path = (folder / config.critic).resolve()
+    if not path.is_relative_to(folder):
+        raise ValueError(
+            f"the run in {run_dir} reads critic {config.critic!r}, which is neither a shipped "
+            f"critic ({', '.join(CRITICS)}) nor a file inside the run folder: copy the "
+            "checkpoint into the run folder and name it relative to the folder"
+        )
+    return dataclasses.replace(config, critic=str(path))
 
 
 def model_counters(data: Any) -> dict[str, int]:

@@ -34,6 +34,7 @@ from agents.rl.records import (
     new_record,
     read_record,
     run_checkpoints,
+    run_critic,
     trim_monitor_logs,
     versions,
     write_record,
@@ -331,9 +332,13 @@ def train(
 
     Raises:
         FileExistsError: If ``out_dir`` holds a run and ``resume`` is false.
-        ValueError: If the run to resume has another config or settings.
+        ValueError: If the run to resume has another config or settings, or a run reading a
+            critic's encoder (``features="critic-encoder"``) names a critic that is neither
+            shipped nor a checkpoint inside ``out_dir`` (relative to it;
+            `agents.rl.records.run_critic`), so that `load_policy` can read it back.
     """
     out = pathlib.Path(out_dir)
+    built = run_critic(config, out)  # the encoder's critic: shipped, or a file in the run folder
     done, start_from = _resume_point(config, out, resume)
     model_path, config_path = out / "model.zip", out / "config.json"
     if start_from == model_path and done >= config.steps:
@@ -351,7 +356,7 @@ def train(
         trim_monitor_logs(out / "monitor", config.n_envs, done)
     venv = make_vec_env(config, monitor_dir=out / "monitor", resumed_from=done)
     try:
-        model = build_model(config, env=venv, tensorboard_log=str(out / "tb"))
+        model = build_model(built, env=venv, tensorboard_log=str(out / "tb"))
         if start_from is not None:
             load_weights(model, start_from)
             venv.seed(config.seed + done)  # fresh episodes, not a replay of the first ones

@@ -79,7 +79,7 @@ def test_an_unknown_setting_is_named_with_the_allowed_ones():
         ({"vec": "fork"}, "RLConfig.vec"),
         ({"split": "val"}, "RLConfig.split"),
         ({"critic": ""}, "RLConfig.critic"),
-        ({"steps": 0}, "RLConfig.steps must be an int >= 1, got 0"),
+        ({"steps": 0}, "RLConfig.steps must be an int in \\[1, 100_000_000\\], got 0"),
         ({"steps": True}, "RLConfig.steps"),
         ({"n_envs": 0}, "RLConfig.n_envs"),
         ({"seed": -1}, "RLConfig.seed must be an int >= 0"),
@@ -183,3 +183,78 @@ def test_cli_settings_parse_as_json_else_text():
     assert parse_settings(None) == {}
     with pytest.raises(ValueError, match="KEY=VALUE"):
         parse_settings(["n_steps"])
+
+
+@pytest.mark.parametrize(
+    "fields, match",
+    [
+        ({"n_envs": 10**9}, "RLConfig.n_envs must be an int in \\[1, 64\\], got 1000000000"),
+        ({"steps": 10**12}, "RLConfig.steps must be an int in \\[1, 100_000_000\\]"),
+        ({"features_dim": 10**6}, "RLConfig.features_dim must be an int in \\[1, 4_096\\]"),
+        ({"torch_threads": 10**4}, "RLConfig.torch_threads"),
+        ({"checkpoint_every": 10**12}, "RLConfig.checkpoint_every"),
+        ({"algo": "sac", "algo_kwargs": {"buffer_size": 10**9}}, "buffer_size must be an int in"),
+        (
+            {
+                "algo": "qtopt",
+                "design": "top-down",
+                "observation": "heightmap",
+                "algo_kwargs": {"buffer_size": 10**9},
+            },
+            "qtopt setting buffer_size",
+        ),
+        ({"algo_kwargs": {"batch_size": 10**9}}, "batch_size must be an int in \\[1, 65_536\\]"),
+        ({"algo_kwargs": {"n_steps": 10**9}}, "n_steps must be an int in \\[1, 1_000_000\\]"),
+        ({"algo_kwargs": {"n_steps": 100_000}, "n_envs": 64}, "n_steps \\* n_envs must be at most"),
+        ({"algo_kwargs": {"n_epochs": 10**9}}, "n_epochs"),
+        ({"algo": "sac", "algo_kwargs": {"gradient_steps": 10**9}}, "gradient_steps"),
+        ({"algo": "sac", "algo_kwargs": {"learning_starts": 10**12}}, "learning_starts"),
+        ({"algo_kwargs": {"policy_kwargs": {"net_arch": [10**9]}}}, "layer width"),
+        ({"algo_kwargs": {"policy_kwargs": {"net_arch": {"pi": [16] * 100}}}}, "at most 16"),
+        ({"algo_kwargs": {"policy_kwargs": {"net_arch": "big"}}}, "list of at most"),
+        (
+            {"algo": "sac", "algo_kwargs": {"replay_buffer_class": "agents.rl.buffers.X"}},
+            "replay_buffer_class must be None or a subclass of SB3's ReplayBuffer",
+        ),
+        ({"algo_kwargs": {"rollout_buffer_class": "x"}}, "rollout_buffer_class"),
+        ({"algo": "sac", "algo_kwargs": {"action_noise": 0.1}}, "ActionNoise"),
+        ({"algo": "sac", "algo_kwargs": {"replay_buffer_kwargs": [1]}}, "must be a dict"),
+    ],
+)
+def test_config_sizes_are_bounded_before_anything_is_allocated(fields, match):
+    with pytest.raises(ValueError, match=match):
+        RLConfig(**fields)
+    with pytest.raises(ValueError, match=match):  # a config.json's config reads the same way
+        RLConfig.from_dict({**RLConfig().to_dict(), **fields})
+
+
+def test_the_bounds_are_named_constants_and_the_largest_values_pass():
+    from agents.rl.algorithms import MAX_BATCH_SIZE, MAX_BUFFER_SIZE
+    from agents.rl.config import MAX_N_ENVS, MAX_STEPS
+
+    assert (MAX_N_ENVS, MAX_STEPS, MAX_BUFFER_SIZE, MAX_BATCH_SIZE) == (
+        64,
+        100_000_000,
+        1_000_000,
+        65_536,
+    )
+    config = RLConfig(
+        algo="sac",
+        n_envs=MAX_N_ENVS,
+        steps=MAX_STEPS,
+        algo_kwargs={"buffer_size": MAX_BUFFER_SIZE, "batch_size": MAX_BATCH_SIZE},
+    )
+    assert config.settings()["buffer_size"] == MAX_BUFFER_SIZE
+
+
+def test_the_rl_default_critic_is_the_named_reward_critic():
+    import critic
+    from agents.rl import REWARD_CRITIC
+
+    assert RLConfig().critic == REWARD_CRITIC == "geometry-aware"
+    assert REWARD_CRITIC in critic.SHIPPED
+    for name in ("ppo-object-centric", "qtopt-object-centric", "qtopt-top-down"):
+        from agents.rl.shipped import shipped_path
+
+        record = json.loads((shipped_path(name) / "config.json").read_text())
+        assert record["config"]["critic"] == REWARD_CRITIC  # what the records were made with

@@ -139,3 +139,94 @@ def test_load_errors_are_clear(run, tmp_path, env):
         policy.act({"rgb": obs["rgb"]})
     with pytest.raises(RuntimeError, match="no env"):
         policy.model.env.reset()
+
+
+def _crafted(run, tmp_path, edit):
+    """A copy of the run whose config.json ``edit(record)`` changed."""
+    other = tmp_path / "crafted"
+    shutil.copytree(run, other)
+    record = json.loads((other / "config.json").read_text())
+    edit(record)
+    (other / "config.json").write_text(json.dumps(record))
+    return other
+
+
+def test_a_record_without_its_algorithm_or_config_is_refused(run, tmp_path):
+    crafted = _crafted(run, tmp_path, lambda r: r.pop("algorithm"))
+    with pytest.raises(ValueError, match="has no algorithm record"):
+        load_policy(crafted)
+    with pytest.raises(ValueError, match="has no algorithm record"):
+        train(CONFIG, crafted, progress=False, resume=True)
+    shutil.rmtree(crafted)
+    crafted = _crafted(run, tmp_path, lambda r: r.pop("config"))
+    with pytest.raises(ValueError, match="has no config record"):
+        load_policy(crafted)
+
+
+def test_an_unbounded_record_is_refused_before_anything_is_allocated(run, tmp_path):
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    crafted = _crafted(run, tmp_path, lambda r: r["config"].update(n_envs=10**9))
+    with pytest.raises(ValueError, match="RLConfig.n_envs must be an int in \\[1, 64\\]"):
+        load_policy(crafted)
+    shutil.rmtree(crafted)
+
+    def huge_space(record):
+        record["spaces"]["observation"]["spaces"]["depth"]["shape"] = [10**6, 10**6, 1]
+
+    crafted = _crafted(run, tmp_path, huge_space)
+    with pytest.raises(ValueError, match="at most MAX_SPACE_SIZE"):
+        load_policy(crafted)
+    grown_mb = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1024
+    assert grown_mb < 200  # kilobytes on Linux: nothing near a buffer of 10**9 envs was made
+
+
+def test_load_policy_names_the_shipped_policies_when_it_finds_nothing():
+    from agents.rl import SHIPPED
+
+    with pytest.raises(FileNotFoundError, match="not a shipped policy") as err:
+        load_policy("no-such")
+    assert all(name in str(err.value) for name in SHIPPED)
+    for empty in ("", None):
+        with pytest.raises(ValueError, match="takes a shipped policy's name"):
+            load_policy(empty)
+
+
+def test_a_runs_critic_is_a_shipped_name_or_a_file_inside_the_run(tmp_path):
+    import dataclasses
+
+    from agents.rl.records import run_critic
+
+    encoder = dataclasses.replace(CONFIG, features="critic-encoder")
+    run_dir = tmp_path / "run"
+    (run_dir / "critics").mkdir(parents=True)
+    assert run_critic(encoder, run_dir) == encoder  # "geometry-aware": shipped
+    inside = dataclasses.replace(encoder, critic="critics/mine.pt")
+    assert run_critic(inside, run_dir).critic == str((run_dir / "critics/mine.pt").resolve())
+    absolute = dataclasses.replace(encoder, critic=str(run_dir / "critics" / "mine.pt"))
+    assert run_critic(absolute, run_dir).critic == str((run_dir / "critics/mine.pt").resolve())
+    for outside in ("../mine.pt", "critics/../../mine.pt", "/etc/passwd", str(tmp_path / "x.pt")):
+        with pytest.raises(ValueError, match="neither a shipped critic .* nor a file inside"):
+            run_critic(dataclasses.replace(encoder, critic=outside), run_dir)
+        # Features that never read the critic at load leave it as recorded.
+        plain = dataclasses.replace(CONFIG, reward="critic", critic=outside)
+        assert run_critic(plain, run_dir) is plain
+    with pytest.raises(ValueError, match="nor a file inside"):  # train refuses it up front
+        train(dataclasses.replace(encoder, critic="../mine.pt"), run_dir / "new", progress=False)
+    assert not (run_dir / "new").exists()
+
+
+def test_load_policy_refuses_a_recorded_critic_outside_the_run(run, tmp_path):
+    from agents.rl.models import model_settings
+    from agents.rl.records import jsonable
+
+    def point_outside(record):
+        config = RLConfig.from_dict(
+            {**record["config"], "features": "critic-encoder", "critic": "../../elsewhere.pt"}
+        )
+        record["config"] = config.to_dict()
+        record["algorithm"]["kwargs"] = json.loads(json.dumps(jsonable(model_settings(config))))
+
+    with pytest.raises(ValueError, match="'../../elsewhere.pt', which is neither a shipped"):
+        load_policy(_crafted(run, tmp_path, point_outside))
