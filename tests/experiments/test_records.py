@@ -2,12 +2,16 @@
 
 import fnmatch
 import json
+import pathlib
 import re
 import shutil
 import subprocess
 
 import pytest
-from conftest import EXPERIMENTS, RECORDS, ROOT
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+EXPERIMENTS = ROOT / "experiments"
+RECORDS = EXPERIMENTS / "records"
 
 ABSOLUTE = re.compile(r"(?<![\w.\-/~])/(?:work|home|tmp|root|Users|mnt|private|var/folders)/")
 
