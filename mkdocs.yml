@@ -19,6 +19,7 @@ validation:
 
 theme:
   name: material
+  font: false  # the system's fonts: the built site makes no request to a font server
   features:
     - navigation.sections
     - navigation.top
