@@ -259,10 +259,8 @@ def build_parser() -> argparse.ArgumentParser:
     listing.add_argument("--json", action="store_true")
     listing.set_defaults(func=_assets_list)
 
-    demo = sub.add_parser(
-        "demo",
-        help=f"CEM with the recommended critic ({RECOMMENDED}) grasps the 21 novel objects",
-    )
+    demo_line = f"CEM with the recommended critic ({RECOMMENDED}) grasps the 21 novel objects"
+    demo = sub.add_parser("demo", help=demo_line, description=demo_line)
     demo.add_argument("--out", default="out/demo", help="output directory for demo.png/json")
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--objects", nargs="*", default=None, help="object names (default: novel)")
