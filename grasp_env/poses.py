@@ -47,15 +47,22 @@ def validate_poses(poses, unit_tolerance: float | None = None) -> np.ndarray:
         (N, 7) float64 (a fresh array), quaternions of unit norm.
 
     Raises:
-        TypeError: If `poses` is not numeric.
-        ValueError: For the wrong shape, non-finite values, a zero quaternion, or (with
-            `unit_tolerance`) a quaternion that is not unit, naming the first bad row.
+        ValueError: For poses that are not numbers (a string, text entries, objects), the
+            wrong shape, non-finite values, a zero quaternion, or (with `unit_tolerance`) a
+            quaternion that is not unit, naming the first bad row. Every bad pose raises
+            ValueError, as every bad pose of the env does (`grasp_env.envs.action`).
     """
+    if isinstance(poses, (str, bytes)):
+        raise ValueError(
+            f"poses must be a numeric (N, 7) array (xyz metres + quaternion xyzw), got a "
+            f"{type(poses).__name__}: {poses[:40]!r}"
+        )
     try:
         arr = np.array(poses, dtype=np.float64)
     except (TypeError, ValueError) as err:
-        raise TypeError(
-            f"poses must be a numeric (N, 7) array, got {type(poses).__name__}"
+        raise ValueError(
+            f"poses must be a numeric (N, 7) array (xyz metres + quaternion xyzw), got "
+            f"{type(poses).__name__}: {err}"
         ) from err
     if arr.shape == (7,):
         arr = arr[None]

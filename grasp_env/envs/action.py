@@ -33,12 +33,17 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 __all__ = [
+    "QUATERNION_TOLERANCE",
     "Workspace",
     "action_to_pose",
     "pose_to_action",
     "validate_action",
     "validate_pose",
 ]
+
+QUATERNION_TOLERANCE = 1e-3
+"""How far from 1 a pose's quaternion norm may be (`validate_pose`): within it the quaternion is
+normalized silently, beyond it refused. The critic's ``score`` uses the same tolerance."""
 
 
 @dataclass(frozen=True)
@@ -93,21 +98,36 @@ def validate_action(action: np.ndarray) -> np.ndarray:
     return np.clip(arr, -1.0, 1.0)
 
 
+def _numbers(name: str, value: object, size: int) -> np.ndarray:
+    """``value`` as float64, or a ValueError saying what was expected (strings included)."""
+    if isinstance(value, (str, bytes)):
+        raise ValueError(f"{name} must be {size} finite numbers, got a string {value!r}")
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{name} must be {size} finite numbers, got {value!r}: {err}") from err
+
+
 def validate_pose(position: np.ndarray, quaternion: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Check a pose and return it as float64 arrays with a unit quaternion.
 
+    A quaternion whose norm is within `QUATERNION_TOLERANCE` of 1 (float32 rounding, a
+    quaternion typed to a few digits) is normalized silently; any other is refused rather than
+    guessed at: a x5 quaternion is a bug upstream (the critic's ``score`` refuses it alike).
+
     Args:
         position: (3,) metres.
-        quaternion: (4,) xyzw, any non-zero length.
+        quaternion: (4,) xyzw, of norm 1 within `QUATERNION_TOLERANCE`.
 
     Returns:
         position (3,) and the normalized quaternion (4,).
 
     Raises:
-        ValueError: If either is malformed, not finite, or the quaternion is zero.
+        ValueError: If either is not numbers (a string too), malformed, not finite, or the
+            quaternion's norm is not 1 within `QUATERNION_TOLERANCE`.
     """
-    position = np.asarray(position, dtype=np.float64)
-    quaternion = np.asarray(quaternion, dtype=np.float64)
+    position = _numbers("position", position, 3)
+    quaternion = _numbers("quaternion (xyzw)", quaternion, 4)
     if position.shape != (3,) or not np.all(np.isfinite(position)):
         raise ValueError(f"position must be 3 finite numbers, got {position!r}")
     if quaternion.shape != (4,) or not np.all(np.isfinite(quaternion)):
@@ -115,6 +135,11 @@ def validate_pose(position: np.ndarray, quaternion: np.ndarray) -> tuple[np.ndar
     norm = np.linalg.norm(quaternion)
     if norm < 1e-9:
         raise ValueError("quaternion must not be zero")
+    if abs(norm - 1.0) > QUATERNION_TOLERANCE:
+        raise ValueError(
+            f"quaternion (xyzw) must be unit within {QUATERNION_TOLERANCE:g}, got norm "
+            f"{norm:.4g}: normalize it first (scipy's Rotation.as_quat() gives unit ones)"
+        )
     return position, quaternion / norm
 
 

@@ -1,0 +1,40 @@
+"""Every bad pose raises ValueError (strings too); a far-from-unit quaternion is refused."""
+
+import numpy as np
+import pytest
+
+from grasp_env.envs.action import QUATERNION_TOLERANCE, validate_pose
+from grasp_env.poses import validate_poses
+
+UNIT = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+@pytest.mark.parametrize(
+    ("position", "quaternion", "match"),
+    [
+        ("0 0 0.1", UNIT, "position must be 3 finite numbers, got a string"),
+        ([0, 0, 0.1], "0 0 0 1", "quaternion \\(xyzw\\) must be 4 finite numbers, got a string"),
+        ([0, 0, 0.1], ["a", "b", "c", "d"], "quaternion \\(xyzw\\) must be 4 finite numbers"),
+        ([0, 0, 0.1], [{}, 0, 0, 1], "must be 4 finite numbers"),
+        ([0, 0, 0.1], 5 * UNIT, "must be unit within 0.001, got norm 5"),
+        ([0, 0, 0.1], 0.99 * UNIT, "got norm 0.99"),
+    ],
+)
+def test_bad_poses_raise_value_errors(position, quaternion, match):
+    with pytest.raises(ValueError, match=match):
+        validate_pose(position, quaternion)
+
+
+def test_a_nearly_unit_quaternion_is_normalized_silently():
+    tilt = np.array([0.0, 0.6, 0.0, 0.8])
+    for scale in (1.0, 1 + 0.9 * QUATERNION_TOLERANCE, 1 - 0.9 * QUATERNION_TOLERANCE):
+        _, q = validate_pose([0, 0, 0.1], scale * tilt)
+        np.testing.assert_allclose(q, tilt, atol=1e-12)
+    _, q = validate_pose([0, 0, 0.1], tilt.astype(np.float32))  # float32 rounding passes
+    assert abs(np.linalg.norm(q) - 1.0) < 1e-12
+
+
+@pytest.mark.parametrize("poses", ["0 0 0 0 0 0 1", b"0000000", [["a"] * 7], [[{}] * 7]])
+def test_pose_batches_that_are_not_numbers_raise_value_errors(poses):
+    with pytest.raises(ValueError, match="poses must be a numeric \\(N, 7\\) array"):
+        validate_poses(poses)
