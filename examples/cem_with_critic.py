@@ -2,8 +2,8 @@
 
 Run: `python examples/cem_with_critic.py [--objects mug_01 teapot_12] [--critic baseline]`
 
-The planner sees only the observation (one RGBD image and the camera matrices), searches about
-1,750 6-DoF poses ranked by the critic, and the environment tries the best one.
+The planner sees only the observation (one RGBD image and the camera matrices), searches 6-DoF
+poses ranked by the critic (each line prints how many), and the environment tries the best one.
 """
 
 import argparse
