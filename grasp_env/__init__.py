@@ -36,7 +36,7 @@ from grasp_env.rgbd import observation_from_rgbd, to_opencv
 
 __version__ = "0.1.0"
 
-ENV_IDS = ("VRGrasp-v0", "VRGraspObjectCentric-v0", "VRGraspTopDown-v0")
+ENV_IDS = ("VRGrasp-v0", "VRGraspObjectCentric-v0", "VRGraspTopDown-v0", "VRGraspClutter-v0")
 
 __all__ = [
     "CATEGORIES",
@@ -91,3 +91,4 @@ _register(
     {"design": "object-centric"},
 )
 _register("VRGraspTopDown-v0", "grasp_env.envs.designs:make_design_env", {"design": "top-down"})
+_register("VRGraspClutter-v0", "grasp_env.envs.clutter_v0:VRGraspClutterEnv")

@@ -26,7 +26,13 @@ class TrialScene(Protocol):
     gripper: Gripper
 
     def object_com(self) -> tuple[float, float, float]:
-        """The object's centre of mass, world, metres."""
+        """The centre of mass of the object the trial is about, world, metres."""
+
+    def lift_start(self) -> object:
+        """What `lift_since` measures the lift from (taken before the gripper moves)."""
+
+    def lift_since(self, start: object) -> float:
+        """How far the object the fingers hold rose since `lift_start`, metres."""
 
     def preshape(
         self, position: np.ndarray, quaternion: np.ndarray, protocol: TrialProtocol | None = None
@@ -55,10 +61,10 @@ def run_trial(
         The outcome and its measurements.
     """
     gripper = world.gripper
-    com_start = world.object_com()[2]
+    start = world.lift_start()
     preshape, min_distance = world.preshape(position, quaternion, protocol)
     if preshape is None:
-        return _result(world, "collision", com_start, 0.0, 0.0, 0, min_distance)
+        return _result(world, "collision", start, 0.0, 0.0, 0, min_distance)
     gripper.teleport(position, quaternion, preshape)
 
     steps = 0
@@ -87,7 +93,7 @@ def run_trial(
     opening_closed = gripper.opening()
     left, right = world.finger_contacts()
     if protocol.early_exit and (opening_closed <= shut or min(left, right) == 0):
-        return _result(world, "empty", com_start, preshape, opening_closed, steps, min_distance)
+        return _result(world, "empty", start, preshape, opening_closed, steps, min_distance)
 
     # 2. Lift, 3. shake, 4. hold -- the palm follows a target the constraint pulls it to.
     lift_steps = protocol.steps(protocol.lift_time)
@@ -113,26 +119,25 @@ def run_trial(
                 lost_checks += 1
                 if lost_checks >= 2:
                     return _result(
-                        world, "dropped", com_start, preshape, opening_closed, steps, min_distance
+                        world, "dropped", start, preshape, opening_closed, steps, min_distance
                     )
             else:
                 lost_checks = 0
     left, right = world.finger_contacts()
-    com = world.object_com()
-    held = min(left, right) > 0 and com[2] - com_start >= protocol.success_lift
+    held = min(left, right) > 0 and world.lift_since(start) >= protocol.success_lift
     if held:
         outcome = "success"
     elif opening_closed <= shut:
         outcome = "empty"
     else:
         outcome = "dropped"
-    return _result(world, outcome, com_start, preshape, opening_closed, steps, min_distance)
+    return _result(world, outcome, start, preshape, opening_closed, steps, min_distance)
 
 
 def _result(
     world: TrialScene,
     outcome: str,
-    com_start: float,
+    start: object,
     preshape: float,
     opening: float,
     steps: int,
@@ -143,7 +148,7 @@ def _result(
     return TrialResult(
         outcome=outcome,
         preshape_opening=float(preshape),
-        lift=float(com[2] - com_start),
+        lift=float(world.lift_since(start)),
         opening_closed=float(opening),
         contacts_left=int(left),
         contacts_right=int(right),

@@ -68,6 +68,20 @@ def _silenced_stdout():
         os.close(saved)
 
 
+def _held_still(pose, anchor, position_tolerance: float, angle_tolerance: float) -> bool:
+    """Whether a (position, quaternion) pose lies within the tolerances of an anchor pose."""
+    (pos, quat), (anchor_pos, anchor_quat) = pose, anchor
+    moved = math.dist(pos, anchor_pos)
+    dot = abs(sum(a * b for a, b in zip(quat, anchor_quat, strict=True)))
+    turned = 2.0 * math.acos(min(1.0, dot))
+    return moved < position_tolerance and turned < angle_tolerance
+
+
+def _on_table(com) -> bool:
+    """Whether a centre of mass lies above the table top and within its edges."""
+    return com[2] > 0.0 and max(abs(com[0]), abs(com[1])) < TABLE_HALF_EXTENT
+
+
 @dataclass(frozen=True)
 class ObjectState:
     """Where the object is.
@@ -285,33 +299,37 @@ class World:
         self._require_object()
         self._set_physics(self.protocol)
         self.gripper.park()
+        bodies = self._object_bodies()
         dt = self.protocol.time_step
         every = 4  # steps between checks: a check costs more Python than a resting step
         quiet_needed = max(1, int(round(window / (dt * every))))
         quiet = 0
         at_rest = False
-        anchor_pos, anchor_quat = self._base_pose(self.object_id)
+        anchors = [self._base_pose(body) for body in bodies]
         for k in range(max(1, int(round(max_time / dt)))):
             self._step()
             if (k + 1) % every:
                 continue
-            pos, quat = self._base_pose(self.object_id)
-            moved = math.dist(pos, anchor_pos)
-            dot = abs(sum(a * b for a, b in zip(quat, anchor_quat, strict=True)))
-            turned = 2.0 * math.acos(min(1.0, dot))
-            if moved < position_tolerance and turned < angle_tolerance:
+            poses = [self._base_pose(body) for body in bodies]
+            if all(
+                _held_still(pose, anchor, position_tolerance, angle_tolerance)
+                for pose, anchor in zip(poses, anchors, strict=True)
+            ):
                 quiet += 1
                 if quiet >= quiet_needed:
                     at_rest = True
                     break
             else:
                 quiet = 0
-                anchor_pos, anchor_quat = pos, quat
-        com = self._base_pose(self.object_id)[0]
-        on_table = com[2] > 0.0 and max(abs(com[0]), abs(com[1])) < TABLE_HALF_EXTENT
+                anchors = poses
+        on_table = all(_on_table(self._base_pose(body)[0]) for body in bodies)
         self._drop_snapshot()
         self._snapshot = self._p.saveState()
         return at_rest and on_table
+
+    def _object_bodies(self) -> list[int]:
+        """The bodies `settle` waits for and trials must not collide with: the object."""
+        return [self.object_id]
 
     def restore(self) -> None:
         """Return the world to the state saved by the last `settle` (object at rest)."""
@@ -333,7 +351,7 @@ class World:
     def pregrasp_distance(self) -> float:
         """Smallest signed distance between the gripper and the object or table, metres."""
         best = math.inf
-        for other in (self.object_id, self.table):
+        for other in (*self._object_bodies(), self.table):
             for point in self._closest(self.gripper.body, other, 0.002):
                 best = min(best, point[8])
         return best
@@ -418,6 +436,14 @@ class World:
     def object_com(self) -> tuple[float, float, float]:
         """The object's centre of mass, world, metres."""
         return self._base_pose(self.object_id)[0]
+
+    def lift_start(self) -> float:
+        """The object's centre-of-mass height before a trial, metres (for `lift_since`)."""
+        return self.object_com()[2]
+
+    def lift_since(self, start: float) -> float:
+        """How far the object's centre of mass rose since `lift_start` returned `start`, metres."""
+        return self.object_com()[2] - start
 
     def run_trial(
         self,
