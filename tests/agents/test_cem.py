@@ -6,6 +6,7 @@ from scipy.spatial.transform import Rotation
 
 from agents import CEMConfig, CEMPlanner, PoseBumpScorer
 from agents.geometry import ObjectCloud
+from agents.sampling import feasible
 from agents.scoring import check_scores, symmetric_angle
 
 
@@ -240,3 +241,69 @@ def test_robust_spacing_spreads_the_candidates(bottle_obs):
     scores = np.concatenate([it.scores for it in planner.last_history])
     order = np.argsort(-scores, kind="stable")
     np.testing.assert_array_equal(candidates, samples[spread_out(samples, order, 16, 0.01, 0.25)])
+
+
+def test_a_plan_checks_and_hashes_its_observation_once(bottle_obs, fresh_critic, monkeypatch):
+    """One check and one digest per key set per plan, not one per function and per round."""
+    import types
+
+    import grasp_env.observation as observation
+
+    obs, _ = bottle_obs
+    checked, digests = [], []
+    image, blake2b = observation._image, observation.hashlib.blake2b
+
+    def counting_image(o, key):
+        checked.append(key)
+        return image(o, key)
+
+    def counting_blake2b(**kwargs):
+        digests.append(kwargs)
+        return blake2b(**kwargs)
+
+    monkeypatch.setattr(observation, "_image", counting_image)
+    monkeypatch.setattr(observation, "hashlib", types.SimpleNamespace(blake2b=counting_blake2b))
+    planner = CEMPlanner(fresh_critic, seed=0)
+    pose = planner.plan(obs)
+    assert len(planner.last_history) == planner.config.iterations + 1  # 5 scorer calls
+    assert checked == ["depth", "mask"]  # one full check of the observation's images
+    assert len(digests) == 2  # the cloud's (geometry keys) and the critic's (every key)
+    monkeypatch.undo()
+    again = CEMPlanner(fresh_critic, seed=0).plan(observation.CheckedObservation(obs))
+    assert again.tobytes() == pose.tobytes()
+
+
+def test_handing_the_checked_observation_down_changes_no_score(bottle_obs):
+    """cem-generalist scores and plans exactly as the public API scores one call at a time.
+
+    Every round's scores equal a freshly loaded critic's `score` of the same poses on the plain
+    observation dict (nothing cached, nothing handed down), and the plan equals the one the code
+    made before the observation was checked once (recorded from it, commit 71ca133).
+    """
+    pytest.importorskip("torch")
+    import critic
+    from agents import planners
+    from critic.shipped import weights_dir
+
+    if not (weights_dir() / "generalist.pt").is_file():
+        pytest.skip("the shipped generalist's weights are not in this checkout")
+    obs, _ = bottle_obs
+    planner = planners.build("cem-generalist", seed=0)
+    planner.reseed(0)
+    result = planner.search(obs)
+    fresh = critic.load("generalist")
+    for it in result.history:
+        expected = np.where(feasible(it.samples, planner.config.proposals), 1.0, 0.0)
+        expected *= fresh.score(dict(obs), it.samples)
+        assert it.scores.tobytes() == expected.tobytes()
+    recorded = [
+        -0.011140752478615581,
+        -0.028178435444471725,
+        0.19324985233357955,
+        0.9375382718910598,
+        -0.3046900282657101,
+        -0.14584190980669076,
+        -0.08316316948567587,
+    ]
+    assert result.pose.tolist() == recorded
+    assert result.score == 0.998762988361839

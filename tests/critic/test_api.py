@@ -309,3 +309,46 @@ def test_encode_many_and_score_encoded_refuse_bad_input(loaded, observation):
     bad[0, 1, 3:] *= 2.0  # not a unit quaternion
     with pytest.raises(ValueError, match="unit"):
         loaded.score_encoded(encoding, bad)
+
+
+def test_the_aim_is_set_at_load_and_checked(trained_runs, observation):
+    from critic.api import scoring_aim
+    from critic.views import AIMS
+
+    default = critic.load(trained_runs["ga"])
+    assert default.aim == scoring_aim(default.meta) == "auto"
+    poses = _poses(32)
+    scores = {}
+    for aim in AIMS:
+        aimed = critic.load(trained_runs["ga"], aim=aim)
+        assert aimed.aim == aim and repr(aimed).endswith(f"aim={aim!r})")
+        scores[aim] = aimed.score(observation, poses)
+        mutated = critic.load(trained_runs["ga"])
+        mutated.aim = aim  # the old way still works, and agrees
+        assert np.array_equal(mutated.score(observation, poses), scores[aim])
+    # at the trained camera "auto" keeps the exact view placement; "content" moves it a little
+    assert np.array_equal(scores["auto"], scores["view"])
+    assert np.array_equal(scores["auto"], default.score(observation, poses))
+    assert not np.array_equal(scores["content"], scores["view"])
+    for bad in ("centre", "", 3):
+        with pytest.raises(ValueError, match=r"aim must be one of \('view', 'content', 'auto'\)"):
+            critic.load(trained_runs["ga"], aim=bad)
+    with pytest.raises(ValueError, match="aim must be one of"):
+        default.aim = "everywhere"
+    assert default.aim == "auto"  # a refused aim leaves the old one
+
+
+def test_a_checked_observation_scores_as_the_dict_it_was_made_from(loaded, observation):
+    from grasp_env.observation import OBSERVATION_KEYS, CheckedObservation, check_observation
+
+    checked = CheckedObservation(observation, OBSERVATION_KEYS)
+    assert set(checked) == set(observation) and checked["rgb"] is observation["rgb"]
+    assert check_observation(checked)["depth"] is checked.arrays["depth"]  # not checked again
+    with pytest.raises(ValueError, match="read-only"):
+        checked.arrays["depth"][0, 0] = 0.0
+    poses = _poses(50)
+    plain = loaded.score(dict(observation), poses)
+    assert np.array_equal(loaded.score(checked, poses), plain)
+    changed = dict(observation, depth=observation["depth"] + 0.05)  # the cache follows content
+    assert not np.array_equal(loaded.score(CheckedObservation(changed), poses), plain)
+    assert np.array_equal(loaded.score(checked, poses), plain)
