@@ -44,13 +44,13 @@ from grasp_env.envs.clutter_scenes import (
     packed_poses,
     pile_poses,
 )
-from grasp_env.envs.vr_grasp_v0 import (
-    VIEWER_CAMERA,
-    _copy_obs,
-    _option_angle,
-    _projection_matrix_space,
-    _view_matrix_space,
+from grasp_env.envs.common import (
+    copy_observation,
+    option_angle,
+    projection_matrix_space,
+    view_matrix_space,
 )
+from grasp_env.envs.vr_grasp_v0 import VIEWER_CAMERA
 from grasp_env.gripper import GripperConfig
 from grasp_env.objects import ObjectAsset, load_mesh, resolve_object
 from grasp_env.sim import FAST, TrialProtocol, get_protocol, require_display
@@ -254,8 +254,8 @@ class VRGraspClutterEnv(gym.Env, EzPickle):
                 "depth": spaces.Box(0.0, self.camera.far, shape=(h, w, 1), dtype=np.float32),
                 "mask": spaces.Box(0, 1, shape=(h, w, 1), dtype=np.uint8),
                 "segmentation": spaces.Box(0, MAX_OBJECTS, shape=(h, w, 1), dtype=np.int32),
-                "view_matrix": _view_matrix_space(self.camera, 0.0, camera_ranges),
-                "projection_matrix": _projection_matrix_space(self.camera, camera_ranges),
+                "view_matrix": view_matrix_space(self.camera, 0.0, camera_ranges),
+                "projection_matrix": projection_matrix_space(self.camera, camera_ranges),
             }
         )
         self._origin = np.zeros(3)
@@ -387,8 +387,8 @@ class VRGraspClutterEnv(gym.Env, EzPickle):
         camera, offset = self.camera, np.zeros(2)
         if self.camera_ranges is not None:
             camera, elevation_draw, azimuth_draw, offset = self.camera_ranges.draw(rng, self.camera)
-        elevation = _option_angle(options, "elevation", elevation_draw, -89.0, 89.9)
-        azimuth = _option_angle(options, "azimuth", azimuth_draw, -720.0, 720.0)
+        elevation = option_angle(options, "elevation", elevation_draw, -89.0, 89.9)
+        azimuth = option_angle(options, "azimuth", azimuth_draw, -720.0, 720.0)
 
         bodies = self.world.load_objects(
             [str(a.urdf_path) for a in assets], poses.positions, poses.quaternions
@@ -419,7 +419,7 @@ class VRGraspClutterEnv(gym.Env, EzPickle):
         }
         self._observation = self._observe()
         self._needs_reset = False
-        return _copy_obs(self._observation), self._info()
+        return copy_observation(self._observation), self._info()
 
     def step(
         self, action: np.ndarray
@@ -461,7 +461,7 @@ class VRGraspClutterEnv(gym.Env, EzPickle):
         reward = 1.0 if result["outcome"] == "success" else 0.0
         if self.render_mode == "human":
             self.render()
-        return _copy_obs(self._observation), reward, terminated, truncated, info
+        return copy_observation(self._observation), reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         """The scene (objects, table and the gripper where it is now) from a viewer camera."""

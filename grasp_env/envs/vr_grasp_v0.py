@@ -23,7 +23,6 @@ from grasp_env.camera import (
     camera_matrices,
     linearize_depth,
     make_viewpoint,
-    perspective_projection_matrix,
     render_projection_matrix,
     segmentation_mask,
 )
@@ -34,6 +33,12 @@ from grasp_env.envs.action import (
     pose_to_action,
     validate_action,
     validate_pose,
+)
+from grasp_env.envs.common import (
+    copy_observation,
+    option_angle,
+    projection_matrix_space,
+    view_matrix_space,
 )
 from grasp_env.gripper import GripperConfig
 from grasp_env.objects import OBJECT_SPLITS, ObjectAsset, list_objects, resolve_object
@@ -231,10 +236,10 @@ class VRGraspEnv(gym.Env, EzPickle):
                 "rgb": spaces.Box(0, 255, shape=(h, w, 3), dtype=np.uint8),
                 "depth": spaces.Box(0.0, self.camera.far, shape=(h, w, 1), dtype=np.float32),
                 "mask": spaces.Box(0, 1, shape=(h, w, 1), dtype=np.uint8),
-                "view_matrix": _view_matrix_space(
+                "view_matrix": view_matrix_space(
                     self.camera, self.placement_jitter, camera_ranges
                 ),
-                "projection_matrix": _projection_matrix_space(self.camera, camera_ranges),
+                "projection_matrix": projection_matrix_space(self.camera, camera_ranges),
             }
         )
         self._asset: ObjectAsset | None = None
@@ -335,7 +340,7 @@ class VRGraspEnv(gym.Env, EzPickle):
         if self._needs_reset:
             raise RuntimeError("the episode is over (or never started): call reset() first")
         self._needs_reset = True
-        return _copy_obs(self._observation), self._info()
+        return copy_observation(self._observation), self._info()
 
     # -- gymnasium API ----------------------------------------------------------------------
     def reset(
@@ -375,8 +380,8 @@ class VRGraspEnv(gym.Env, EzPickle):
         if self.camera_ranges is not None:  # new draws only with ranges, after all the others
             camera, elevation_draw, azimuth_draw, offset = self.camera_ranges.draw(rng, self.camera)
         camera = camera_option or camera
-        elevation = _option_angle(options, "elevation", elevation_draw, -89.0, 89.9)
-        azimuth = _option_angle(options, "azimuth", azimuth_draw, -720.0, 720.0)
+        elevation = option_angle(options, "elevation", elevation_draw, -89.0, 89.9)
+        azimuth = option_angle(options, "azimuth", azimuth_draw, -720.0, 720.0)
 
         self._origin = np.array([jitter[0], jitter[1], 0.0])
         quaternion = (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
@@ -402,7 +407,7 @@ class VRGraspEnv(gym.Env, EzPickle):
             "aim_point": np.asarray(self._viewpoint.target, dtype=np.float64),
         }
         self._needs_reset = False
-        return _copy_obs(self._observation), self._info()
+        return copy_observation(self._observation), self._info()
 
     def step(
         self, action: np.ndarray
@@ -424,7 +429,7 @@ class VRGraspEnv(gym.Env, EzPickle):
         reward = 1.0 if result.success else 0.0
         if self.render_mode == "human":
             self.render()
-        return _copy_obs(self._observation), reward, True, False, info
+        return copy_observation(self._observation), reward, True, False, info
 
     def render(self) -> np.ndarray | None:
         """The scene (object, table and the gripper where it is now) from a viewer camera."""
@@ -521,70 +526,6 @@ class VRGraspEnv(gym.Env, EzPickle):
         }
 
 
-def _view_matrix_space(
-    camera: CameraConfig, jitter: float, ranges: CameraRanges | None = None
-) -> spaces.Box:
-    """Bounds of a look-at view matrix.
-
-    Rotation entries lie in [-1, 1]; the translation column is no longer than the eye's
-    distance from the world origin (camera distance + aim point), with `ranges` the largest
-    distance, aim height and aim offset they allow.
-    """
-    if ranges is None:
-        reach = camera.distance + camera.target_height + math.sqrt(2.0) * jitter + 1e-3
-    else:
-        height = max(abs(h) for h in ranges.target_height)
-        horizontal = math.sqrt(2.0) * (jitter + ranges.aim_offset)
-        reach = ranges.distance[1] + math.hypot(height, horizontal) + 1e-3
-    high = np.ones(16, dtype=np.float32)
-    high[12:15] = reach  # column-major: the translation is entries 12, 13, 14
-    low = -high
-    # The last row is (0, 0, 0, 1); a little slack keeps gymnasium from flagging equal bounds.
-    for index, value in ((3, 0.0), (7, 0.0), (11, 0.0), (15, 1.0)):
-        low[index], high[index] = value - 1e-3, value + 1e-3
-    return spaces.Box(low, high, dtype=np.float32)
-
-
-def _projection_matrix_space(
-    camera: CameraConfig, ranges: CameraRanges | None = None
-) -> spaces.Box:
-    """A Box tightly around the projection matrices of the camera (or of its fov range).
-
-    Only the two focal entries (0 and 5, column-major) depend on the field of view; they
-    shrink as it widens.
-    """
-    fovs = (camera.fov_deg,) if ranges is None else ranges.fov_deg
-    projs = [
-        np.asarray(
-            perspective_projection_matrix(fov, camera.aspect, camera.near, camera.far),
-            dtype=np.float32,
-        )
-        for fov in fovs
-    ]
-    low, high = np.minimum.reduce(projs), np.maximum.reduce(projs)
-    return spaces.Box(
-        low - 1e-3 * (np.abs(low) + 1.0), high + 1e-3 * (np.abs(high) + 1.0), dtype=np.float32
-    )
-
-
 def _check_split(split: str) -> None:
     if split not in SPLITS:
         raise ValueError(f"split must be one of {list(SPLITS)}, got {split!r}")
-
-
-def _option_angle(options: dict, key: str, default: float, low: float, high: float) -> float:
-    if options.get(key) is None:
-        return float(default)
-    try:
-        value = float(options[key])
-    except (TypeError, ValueError) as err:
-        raise ValueError(
-            f"option {key!r} must be a number of degrees, got {options[key]!r}"
-        ) from err
-    if not (math.isfinite(value) and low <= value <= high):
-        raise ValueError(f"option {key!r} must be degrees in [{low}, {high}], got {value}")
-    return value
-
-
-def _copy_obs(obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    return {key: value.copy() for key, value in obs.items()}

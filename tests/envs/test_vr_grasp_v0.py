@@ -43,7 +43,12 @@ def _rollout_in_child(seed, queue):
 
 def test_registered_and_spaces():
     assert "VRGrasp-v0" in gym.registry
-    assert grasp_env.ENV_IDS == ("VRGrasp-v0", "VRGraspObjectCentric-v0", "VRGraspTopDown-v0")
+    assert grasp_env.ENV_IDS == (
+        "VRGrasp-v0",
+        "VRGraspObjectCentric-v0",
+        "VRGraspTopDown-v0",
+        "VRGraspClutter-v0",
+    )
     assert all(env_id in gym.registry for env_id in grasp_env.ENV_IDS)
     env = gym.make("VRGrasp-v0")
     assert env.action_space.shape == (6,)
