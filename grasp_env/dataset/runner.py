@@ -20,6 +20,7 @@ import logging
 import multiprocessing
 import os
 import pathlib
+import signal
 import tempfile
 import time
 from collections.abc import Iterator
@@ -50,6 +51,7 @@ from grasp_env.validation import positive_int
 
 __all__ = [
     "BACKENDS",
+    "KILL_HOOK_ENV",
     "MANIFEST_DUTY",
     "generate_dataset",
     "preset_digest",
@@ -61,6 +63,13 @@ logger = logging.getLogger(__name__)
 BACKENDS: tuple[str, ...] = ("local", "ray")
 MANIFEST_DUTY = 0.05
 """Most share of the time between units the driver spends rewriting the manifest."""
+KILL_HOOK_ENV = "VRGRASP_TEST_KILL_AFTER_UNIT"
+"""A test hook, off unless this environment variable is set: the driver kills itself (SIGKILL,
+nothing cleaned up) after the N-th unit this call finishes, so a kill/resume test interrupts
+generation at a point it chooses rather than after a sleep. ``"N"``: right after the N-th
+shard is renamed into place, before the manifest lists it; ``"N:listed"``: right after the
+manifest that lists it is written. Workers still running carry on until their pool notices;
+the test ends them (their process group)."""
 _ENTRY_KEYS = (
     "n_grasps",
     "n_scenes",
@@ -241,6 +250,21 @@ def _accept_existing(
     return entries
 
 
+def _kill_hook() -> tuple[int, bool] | None:
+    """`KILL_HOOK_ENV`'s (unit count, after the manifest write), or None when it is unset."""
+    value = os.environ.get(KILL_HOOK_ENV, "")
+    if not value:
+        return None
+    count, _, when = value.partition(":")
+    if not count.isdigit() or int(count) < 1 or when not in ("", "listed"):
+        raise ValueError(f"{KILL_HOOK_ENV} must be 'N' or 'N:listed' with N >= 1, got {value!r}")
+    return int(count), when == "listed"
+
+
+def _kill_self() -> None:
+    os.kill(os.getpid(), getattr(signal, "SIGKILL", signal.SIGTERM))
+
+
 def _manifest(
     preset: DatasetPreset,
     units: list[WorkUnit],
@@ -418,15 +442,21 @@ def _drive(
         else:
             stream = _run_ray(preset, todo, shards, workers, address)
         written, cost = time.perf_counter(), 0.0  # when the last write ended, what it took
+        hook = _kill_hook()
         for unit_id, took in stream:
             path = shards / shard_name(by_id[unit_id])
+            kill_now = hook is not None and len(seconds) + 1 == hook[0]
+            if kill_now and not hook[1]:
+                _kill_self()  # the shard is in place, the manifest does not list it
             entries[unit_id] = _entry(root, path, shard_attrs(path))
             seconds[unit_id] = took
             start = time.perf_counter()
-            if start - written >= cost / MANIFEST_DUTY:
+            if start - written >= cost / MANIFEST_DUTY or kill_now:
                 write_json_atomic(root / MANIFEST, manifest_now())
                 written = time.perf_counter()
                 cost = written - start
+            if kill_now:
+                _kill_self()
             bar.update(expected_grasps(preset, by_id[unit_id]))
             bar.set_postfix(units=f"{len(entries)}/{len(units)}")
     finally:

@@ -1,11 +1,11 @@
 """The diverse presets: diverse-train objects only, the antipodal style, resume, readers."""
 
+import contextlib
 import json
 import os
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -252,34 +252,36 @@ def test_stats_count_the_diverse_categories(diverse_small_dataset, tmp_path):
     assert stats["grasps"] == 162 and stats["demos"]["n"] == 18
 
 
-def _cli_generate(out, workers=1):
+def _cli_generate(out, workers=1, kill_after=None):
+    from grasp_env.dataset.runner import KILL_HOOK_ENV
+
     cmd = [sys.executable, "-m", "vrgrasp.cli", "dataset", "generate", "--preset"]
     cmd += ["diverse-small", "--out", str(out), "--workers", str(workers), "--quiet"]
+    env = {k: v for k, v in os.environ.items() if k != KILL_HOOK_ENV}
+    if kill_after is not None:  # the generator kills itself there (KILL_HOOK_ENV)
+        env[KILL_HOOK_ENV] = kill_after
     return subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, start_new_session=True, text=True
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+        text=True,
+        env=env,
     )
 
 
 def test_cli_generates_diverse_small_and_resumes_after_a_kill(diverse_small_dataset, tmp_path):
     out = tmp_path / "killed"
-    proc = _cli_generate(out)
-    start = time.monotonic()
-    while time.monotonic() - start < 120 and proc.poll() is None:
-        try:
-            if len(read_manifest(out)["units"]) >= 2:
-                break
-        except Exception:  # not written yet
-            pass
-        time.sleep(0.05)
-    assert proc.poll() is None, "finished before it could be killed"
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
-    done = len(read_manifest(out)["units"])
-    assert 2 <= done < 9
+    proc = _cli_generate(out, kill_after="2:listed")  # killed once the manifest lists 2 units
+    proc.communicate(timeout=300)
+    assert proc.returncode == -signal.SIGKILL
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, signal.SIGKILL)
+    assert len(read_manifest(out)["units"]) == 2
     proc = _cli_generate(out)
     stdout, _ = proc.communicate(timeout=300)
     assert proc.returncode == 0
-    assert "complete, 9/9 units" in stdout and f"({9 - done} units generated now)" in stdout
+    assert "complete, 9/9 units" in stdout and "(7 units generated now)" in stdout
     assert DIVERSE_SMALL_DIGEST in stdout
     reference = {p.name: p.read_bytes() for p in (diverse_small_dataset / "shards").glob("*.h5")}
     assert {p.name: p.read_bytes() for p in (out / "shards").glob("*.h5")} == reference
