@@ -21,7 +21,9 @@ Conventions (the env's are in `grasp_env.camera`):
   is float32 metres along the optical axis, with every pixel without a reading in ``[near,
   far)`` set to ``far``: that is how the env's background reads, and what the critic and
   `agents.geometry` treat as "nothing seen here".
-- Without a mask, the object is what stands above the table (`segment_above_table`).
+- Without a mask, the object is what stands above the table (`segment_above_table`); in scene
+  mode (``mode="scene"``) every region standing above it is a segment (`segment_scene`) and the
+  frame becomes VRGraspClutter-v0's observation, with its ``segmentation``.
 """
 
 from __future__ import annotations
@@ -45,6 +47,8 @@ from grasp_env.validation import positive_int
 
 __all__ = [
     "MAX_FLOAT_DEPTH",
+    "MAX_SEGMENTS",
+    "SEGMENTATION_MODES",
     "TablePlane",
     "TableSegmentation",
     "check_cam_to_world",
@@ -52,11 +56,19 @@ __all__ = [
     "fit_table_plane",
     "observation_from_rgbd",
     "segment_above_table",
+    "segment_scene",
     "to_opencv",
 ]
 
 MAX_FLOAT_DEPTH: float = 20.0
 """Float depth is metres; one whose median reading exceeds this (metres) is refused as mm."""
+SEGMENTATION_MODES: tuple[str, ...] = ("object", "scene")
+"""`observation_from_rgbd`'s modes: one object (VRGrasp-v0's observation) or every object on the
+table (VRGraspClutter-v0's, with ``segmentation``)."""
+MAX_SEGMENTS: int = 10
+"""The most segments a scene-mode observation holds: VRGraspClutter-v0's object ids are 1..10
+(``grasp_env.envs.clutter_rounds.MAX_OBJECTS``, not imported here: that package loads the
+simulator)."""
 
 # How far a rotation may be from orthonormal (max |R^T R - I|) and still count as rigid: it
 # admits matrices stored with 6 decimals or computed in float32, not a scale or a shear.
@@ -355,6 +367,34 @@ def fit_table_plane(
     return TablePlane(normal.copy(), float(offset), fraction, rms)
 
 
+@dataclass(frozen=True)
+class _Regions:
+    """The 8-connected regions of pixels above a fitted table plane."""
+
+    labels: np.ndarray  # (H, W) int, scipy.ndimage.label's numbering, 0 off the regions
+    kept: list[int]  # labels of the regions of min_pixels or more, largest first
+    sizes: np.ndarray  # (count,) pixels of region 1, 2, ...
+    min_pixels: int
+    above: int  # pixels above the plane, specks included
+    plane: TablePlane
+
+
+def _regions_above_table(
+    points: np.ndarray, valid: np.ndarray, eye: np.ndarray, seg: TableSegmentation
+) -> _Regions:
+    plane = fit_table_plane(points[valid], eye, seg)
+    above = np.zeros(valid.shape, dtype=bool)
+    above[valid] = plane.height(points[valid]) > seg.min_height
+    labels, count = ndimage.label(above, structure=np.ones((3, 3), dtype=bool))
+    sizes = np.bincount(labels.ravel(), minlength=count + 1)[1:]
+    min_pixels = max(1, int(np.ceil(seg.min_blob_fraction * valid.size)))
+    # scipy numbers regions in raster order of their first pixel, so a stable sort by size
+    # breaks ties by the first pixel (top row first, then leftmost).
+    order = np.argsort(-sizes, kind="stable")
+    kept = [int(label) + 1 for label in order if sizes[label] >= min_pixels]
+    return _Regions(labels, kept, sizes, min_pixels, int(above.sum()), plane)
+
+
 def segment_above_table(
     points: np.ndarray,
     valid: np.ndarray,
@@ -379,33 +419,131 @@ def segment_above_table(
     Raises:
         ValueError: If no plane can be fitted, no object stands above it ("no object above
             the table plane: ..."), or several do ("found N objects above the table plane
-            ...: crop the frame or pass mask=").
+            ...: crop the frame, pass mask= or mode='scene'").
     """
     seg = segmentation or TableSegmentation()
-    plane = fit_table_plane(points[valid], eye, seg)
-    above = np.zeros(valid.shape, dtype=bool)
-    above[valid] = plane.height(points[valid]) > seg.min_height
-    labels, count = ndimage.label(above, structure=np.ones((3, 3), dtype=bool))
-    sizes = np.bincount(labels.ravel(), minlength=count + 1)[1:]
-    min_pixels = max(1, int(np.ceil(seg.min_blob_fraction * valid.size)))
-    blobs = [label + 1 for label in np.argsort(-sizes) if sizes[label] >= min_pixels]
+    regions = _regions_above_table(points, valid, eye, seg)
+    blobs, sizes = regions.kept, regions.sizes
     if not blobs:
         raise ValueError(
-            f"no object above the table plane: {int(above.sum())} pixels stand more than "
-            f"{1000 * seg.min_height:g} mm above it, in no region of {min_pixels} pixels or "
-            "more; is the object in view?"
+            f"no object above the table plane: {regions.above} pixels stand more than "
+            f"{1000 * seg.min_height:g} mm above it, in no region of {regions.min_pixels} "
+            "pixels or more; is the object in view?"
         )
     if len(blobs) > 1:
         listed = ", ".join(str(int(sizes[b - 1])) for b in blobs[:6])
         raise ValueError(
             f"found {len(blobs)} objects above the table plane (regions of {listed} pixels): "
-            "crop the frame or pass mask="
+            "crop the frame, pass mask= or mode='scene'"
         )
-    return labels == blobs[0], plane
+    return regions.labels == blobs[0], regions.plane
+
+
+def segment_scene(
+    points: np.ndarray,
+    valid: np.ndarray,
+    eye: np.ndarray,
+    segmentation: TableSegmentation | None = None,
+) -> tuple[np.ndarray, TablePlane]:
+    """Every object on the table: one segment per connected region above the table plane.
+
+    Fits the table (`fit_table_plane`) on the valid pixels, keeps those more than
+    ``min_height`` above it and labels them into 8-connected regions of the image grid. A
+    region is one segment, whatever it holds: objects that touch, or that overlap in the image
+    (one in front of another, seen from this camera), are one region and so one segment; a
+    segment is "one or more objects", not an instance. Regions smaller than
+    ``min_blob_fraction`` of the image (16 pixels at 128 x 128) are noise (specks, flying
+    pixels) and dropped. An empty table gives no segment (all 0), not an error.
+
+    Args:
+        points: (H, W, 3) world points of every pixel, metres (any value where not valid).
+        valid: (H, W) bool, pixels with a depth reading.
+        eye: (3,) the camera position, world, metres.
+        segmentation: Tolerances. Defaults to ``TableSegmentation()``.
+
+    Returns:
+        ``(labels, plane)``: (H, W) int32 segment ids 1..K, 0 on the table, the background
+        and pixels without a reading, numbered by size (1 the largest in pixels; equal sizes
+        in raster order of their first pixel: top row first, then leftmost); and the plane.
+
+    Raises:
+        ValueError: If no plane can be fitted, or more than `MAX_SEGMENTS` regions remain
+            ("found N regions above the table plane ...").
+    """
+    regions = _regions_above_table(points, valid, eye, segmentation or TableSegmentation())
+    if len(regions.kept) > MAX_SEGMENTS:
+        listed = ", ".join(str(int(regions.sizes[b - 1])) for b in regions.kept[:12])
+        raise ValueError(
+            f"found {len(regions.kept)} regions above the table plane (of {listed} pixels), "
+            f"more than VRGraspClutter-v0's {MAX_SEGMENTS} object ids: crop the frame, or "
+            "raise TableSegmentation.min_blob_fraction if the small ones are noise"
+        )
+    relabel = np.zeros(len(regions.sizes) + 1, dtype=np.int32)
+    relabel[regions.kept] = np.arange(1, len(regions.kept) + 1, dtype=np.int32)
+    return relabel[regions.labels], regions.plane
 
 
 def _touches_every_border(mask: np.ndarray) -> bool:
     return bool(mask[0].any() and mask[-1].any() and mask[:, 0].any() and mask[:, -1].any())
+
+
+def _object_mask(
+    mask: np.ndarray | None,
+    points: np.ndarray,
+    valid: np.ndarray,
+    eye: np.ndarray,
+    segmentation: TableSegmentation | None,
+) -> np.ndarray:
+    """Object mode: (H, W) bool, the given mask or the one object above the table."""
+    if mask is None:
+        object_mask, _ = segment_above_table(points, valid, eye, segmentation)
+    else:
+        object_mask = mask != 0
+        if not object_mask.any():
+            raise ValueError("mask is empty: the object is out of view")
+        if not (object_mask & valid).any():
+            raise ValueError("no pixel under the mask has a depth reading in [near, far)")
+    if _touches_every_border(object_mask):
+        raise ValueError(
+            "the object fills the frame (its mask touches all four image borders): move the "
+            "camera back or widen the view"
+        )
+    return object_mask
+
+
+def _scene_labels(
+    labels: np.ndarray | None,
+    points: np.ndarray,
+    valid: np.ndarray,
+    eye: np.ndarray,
+    segmentation: TableSegmentation | None,
+) -> np.ndarray:
+    """Scene mode: (H, W) int32 segment ids, the given label image or `segment_scene`'s."""
+    if labels is None:
+        ids, _ = segment_scene(points, valid, eye, segmentation)
+    else:
+        if labels.dtype != np.bool_ and not np.issubdtype(labels.dtype, np.integer):
+            raise ValueError(
+                "in mode='scene', mask is a label image: integer segment ids, 0 for table and "
+                f"background, got dtype {labels.dtype}"
+            )
+        low, high = int(labels.min()), int(labels.max())
+        if low < 0 or high > MAX_SEGMENTS:
+            raise ValueError(
+                f"in mode='scene', mask's segment ids must be in 0..{MAX_SEGMENTS} "
+                f"(VRGraspClutter-v0's object ids), got {low}..{high}"
+            )
+        ids = labels.astype(np.int32)
+        blind = [int(i) for i in np.unique(ids[ids > 0]) if not (valid & (ids == i)).any()]
+        if blind:
+            raise ValueError(f"no pixel of segment(s) {blind} has a depth reading in [near, far)")
+    for i in np.unique(ids[ids > 0]):
+        if _touches_every_border(ids == i):
+            raise ValueError(
+                f"segment {int(i)} fills the frame (it touches all four image borders): move "
+                "the camera back or widen the view"
+            )
+    return ids
 
 
 def observation_from_rgbd(
@@ -418,8 +556,35 @@ def observation_from_rgbd(
     near: float = 0.1,
     far: float = 2.5,
     segmentation: TableSegmentation | None = None,
+    mode: str = "object",
 ) -> dict[str, np.ndarray]:
-    """Build VRGrasp-v0's observation dict from a frame in OpenCV conventions.
+    """Build VRGrasp-v0's (or VRGraspClutter-v0's) observation dict from an OpenCV frame.
+
+    Object mode (``mode="object"``, the default) expects one object on the table and returns
+    VRGrasp-v0's observation: its ``mask`` is the one connected region standing above the
+    fitted table plane (`segment_above_table`), and a frame with several raises.
+
+    Scene mode (``mode="scene"``) returns VRGraspClutter-v0's observation, for a table with any
+    number of objects: ``segmentation`` holds one segment per connected region of pixels
+    above the table plane (`segment_scene`) and ``mask`` is 1 on any segment. What a segment
+    is, exactly:
+
+    - A segment is a connected region (8-connected on the image grid) of pixels more than
+      ``segmentation.min_height`` (5 mm) above the table plane. It is not an instance: objects
+      that touch merge into one segment, and so do objects that overlap in the image (one in
+      front of another, seen from this camera) even if apart on the table. A planner that
+      picks a segment may thus get several objects.
+    - Regions smaller than ``segmentation.min_blob_fraction`` of the image (0.1 %: 16 pixels
+      at 128 x 128, 307 at 640 x 480) are noise (specks, flying pixels) and dropped; their
+      pixels read 0 in ``segmentation`` and ``mask``.
+    - Segment ids are 1..K by size, 1 the largest in pixels (equal sizes in raster order of
+      their first pixel: top row first, then leftmost); 0 is the table, the background and
+      every pixel without a reading. The ids are this frame's: unlike the env's, they do not
+      follow an object from one frame to the next.
+    - At most `MAX_SEGMENTS` (10, the env's object ids) segments; more raise. An empty table
+      gives an all-zero ``segmentation`` (the env's observation once a round is cleared).
+    - ``mask=`` in scene mode is a label image of your own (integer ids 0..10, 0 for table and
+      background), kept as it is: pass an instance segmentation to split what touches.
 
     Args:
         rgb: (H, W, 3) uint8 colour image, RGB order (convert OpenCV's BGR first).
@@ -431,27 +596,34 @@ def observation_from_rgbd(
         cam_to_world: (4, 4) rigid pose of the OpenCV camera frame (x right, y down, z forward)
             in the world, metres.
         depth_scale: Metres per unit of integer depth. Defaults to 0.001 (millimetres).
-        mask: (H, W) or (H, W, 1), nonzero on the object. Defaults to None: the object is
-            segmented as the one thing standing above the table plane (`segment_above_table`).
+        mask: (H, W) or (H, W, 1). Object mode: nonzero on the object. Scene mode: integer
+            segment ids 0..`MAX_SEGMENTS`. Defaults to None: segmented above the table plane.
         near: Near clipping plane of the observation's projection matrix, metres; readings
             closer count as no reading. Defaults to 0.1 (the env's).
         far: Far clipping plane, metres; readings at or beyond it, and pixels without a
             reading, read ``far``. Defaults to 2.5 (the env's).
         segmentation: Tolerances of the mask-free segmentation. Defaults to
             ``TableSegmentation()``.
+        mode: One of `SEGMENTATION_MODES`: ``"object"`` or ``"scene"``. Defaults to
+            ``"object"``.
 
     Returns:
         The observation: ``rgb`` (H, W, 3) uint8, ``depth`` (H, W, 1) float32 metres,
         ``mask`` (H, W, 1) uint8 0/1, ``view_matrix`` and ``projection_matrix`` (16,) float32,
-        pybullet/OpenGL column-major.
+        pybullet/OpenGL column-major; in scene mode also ``segmentation`` (H, W, 1) int32
+        segment ids, 0 for table and background.
 
     Raises:
-        ValueError: If an input is malformed (shapes, dtypes, sizes that differ), ``K`` or
+        ValueError: If an input is malformed (shapes, dtypes, sizes that differ, an unknown
+            mode, a scene-mode label image that is not integer ids 0..10), ``K`` or
             ``cam_to_world`` is degenerate, no pixel has a depth reading in ``[near, far)``,
-            the mask is empty or has no depth under it, the object fills the frame (its mask
-            touches all four borders), or the segmentation finds no table, no object or
-            several.
+            the mask (or a segment) is empty of depth readings, the object (or a segment)
+            fills the frame (touches all four borders), or the segmentation finds no table;
+            in object mode also if the mask is empty or the segmentation finds no object or
+            several; in scene mode if it finds more than `MAX_SEGMENTS` regions.
     """
+    if not isinstance(mode, str) or mode not in SEGMENTATION_MODES:
+        raise ValueError(f"mode must be one of {SEGMENTATION_MODES}, got {mode!r}")
     rgb = np.asarray(rgb)
     if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
         raise ValueError(f"rgb must be (H, W, 3) uint8, got {rgb.shape} {rgb.dtype}")
@@ -485,23 +657,18 @@ def observation_from_rgbd(
     intrinsic[1, 2] += 0.5
     points = depth_to_points_cam(np.where(valid, metres, 0.0), intrinsic)
     points = points @ pose[:3, :3].T + pose[:3, 3]
-    if mask is None:
-        object_mask, _ = segment_above_table(points, valid, pose[:3, 3], segmentation)
+    extra: dict[str, np.ndarray] = {}
+    if mode == "object":
+        object_mask = _object_mask(mask, points, valid, pose[:3, 3], segmentation)
     else:
-        object_mask = mask != 0
-        if not object_mask.any():
-            raise ValueError("mask is empty: the object is out of view")
-        if not (object_mask & valid).any():
-            raise ValueError("no pixel under the mask has a depth reading in [near, far)")
-    if _touches_every_border(object_mask):
-        raise ValueError(
-            "the object fills the frame (its mask touches all four image borders): move the "
-            "camera back or widen the view"
-        )
+        ids = _scene_labels(mask, points, valid, pose[:3, 3], segmentation)
+        object_mask = ids > 0
+        extra["segmentation"] = ids[:, :, None]
     return {
         "rgb": rgb.copy(),
         "depth": np.where(valid, metres, far).astype(np.float32)[:, :, None],
         "mask": object_mask.astype(np.uint8)[:, :, None],
+        **extra,
         "view_matrix": view_matrix_from_cam2world_cv(pose),
         "projection_matrix": projection_matrix_from_intrinsic(intrinsic, width, height, near, far),
     }
