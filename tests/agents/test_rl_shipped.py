@@ -6,13 +6,20 @@ import pytest
 pytest.importorskip("torch")
 pytest.importorskip("stable_baselines3")
 
+from scipy.stats import fisher_exact  # noqa: E402
+
 from agents.evaluation import episode_set, run_episodes, summarize  # noqa: E402
 from agents.rl import SHIPPED, RLConfig, load_policy, shipped_card  # noqa: E402
 from agents.rl.shipped import CARD_FORMAT, MAX_BYTES, POLICIES_DIR, shipped_path  # noqa: E402
+from grasp_env import list_objects  # noqa: E402
 
-TOLERANCE = 0.2
-"""A policy's success on 42 new episodes may fall at most 0.2 below its card's (252 episodes):
-three standard errors of a 42-episode rate near 0.8 (sqrt(0.8 * 0.2 / 42) = 0.062)."""
+EPISODES = 84
+"""New episodes per policy: each of the 21 novel objects at its 4 elevations (about 5 s)."""
+ALPHA = 0.01
+"""A policy fails when its success on `EPISODES` new episodes is lower than its card's (252
+episodes) by a one-sided Fisher exact test at this level: only a drop that chance would give
+less than once in a hundred times. On 84 episodes that allows a policy carded at 95.2 % down
+to 73 successes (86.9 %), at 79.8 % down to 56 (66.7 %), at 75.0 % down to 52 (61.9 %)."""
 
 
 def test_the_folder_holds_exactly_the_shipped_policies():
@@ -45,9 +52,26 @@ def test_a_shipped_policy_acts_in_its_env_and_holds_its_recorded_success(name):
     env = policy.make_env(split="test")
     try:
         # Episodes no run was chosen or carded on: seed 2 of the novel objects.
-        results = run_episodes(env, policy, episode_set("test", 42, seed=2), progress=False)
+        episodes = episode_set("test", EPISODES, seed=2)
+        results = run_episodes(env, policy, episodes, progress=False)
+        workspace, jitter = env.unwrapped.workspace, env.unwrapped.placement_jitter
     finally:
         env.close()
-    success = summarize(results)["success"]
-    assert success >= card["evaluation"]["success"] - TOLERANCE, (success, card["evaluation"])
-    assert all(np.all(np.abs(r.pose[3:]) <= 1.0) for r in results)
+    assert len(results) == EPISODES and {r.episode.object for r in results} == set(
+        list_objects(split="test")
+    )
+    held = sum(r.success for r in results)
+    assert summarize(results)["success"] == held / EPISODES
+    carded = round(card["evaluation"]["success"] * card["evaluation"]["episodes"])
+    table = [[held, EPISODES - held], [carded, card["evaluation"]["episodes"] - carded]]
+    p_value = fisher_exact(table, alternative="less").pvalue
+    assert p_value >= ALPHA, (name, held, EPISODES, card["evaluation"]["success"], p_value)
+    # Every episode tried a real pose: finite, a unit quaternion, inside the workspace box
+    # around the placement point (which lies within the jitter of the table's centre).
+    poses = np.stack([r.pose for r in results])
+    assert all(r.outcome != "unseen" for r in results) and np.isfinite(poses).all()
+    np.testing.assert_allclose(np.linalg.norm(poses[:, 3:], axis=1), 1.0, atol=1e-6)
+    reach = workspace.half_extent_xy + jitter + 1e-6
+    assert np.all(np.abs(poses[:, :2]) <= reach), poses[:, :2].max(axis=0)
+    assert np.all(poses[:, 2] >= workspace.z_min - 1e-6)
+    assert np.all(poses[:, 2] <= workspace.z_max + 1e-6)
