@@ -34,6 +34,7 @@ from scipy.spatial.transform import Rotation
 
 __all__ = [
     "QUATERNION_TOLERANCE",
+    "QuaternionNormWarning",
     "Workspace",
     "action_to_pose",
     "pose_to_action",
@@ -43,7 +44,12 @@ __all__ = [
 
 QUATERNION_TOLERANCE = 1e-3
 """How far from 1 a pose's quaternion norm may be (`validate_pose`): within it the quaternion is
-normalized silently, beyond it refused. The critic's ``score`` uses the same tolerance."""
+normalized silently, beyond it normalized with a `QuaternionNormWarning`. The critic's
+``score`` uses the same tolerance (and refuses)."""
+
+
+class QuaternionNormWarning(UserWarning):
+    """A pose's quaternion was far from unit and was normalized (`validate_pose`)."""
 
 
 @dataclass(frozen=True)
@@ -112,19 +118,21 @@ def validate_pose(position: np.ndarray, quaternion: np.ndarray) -> tuple[np.ndar
     """Check a pose and return it as float64 arrays with a unit quaternion.
 
     A quaternion whose norm is within `QUATERNION_TOLERANCE` of 1 (float32 rounding, a
-    quaternion typed to a few digits) is normalized silently; any other is refused rather than
-    guessed at: a x5 quaternion is a bug upstream (the critic's ``score`` refuses it alike).
+    quaternion typed to a few digits) is normalized silently; any other non-zero one is
+    normalized with a `QuaternionNormWarning`: a x5 quaternion is most likely a bug upstream
+    (the critic's ``score`` refuses one), but a random draw normalized on purpose stays valid.
 
     Args:
         position: (3,) metres.
-        quaternion: (4,) xyzw, of norm 1 within `QUATERNION_TOLERANCE`.
+        quaternion: (4,) xyzw, any non-zero length (unit within `QUATERNION_TOLERANCE` to
+            pass without a word).
 
     Returns:
         position (3,) and the normalized quaternion (4,).
 
     Raises:
         ValueError: If either is not numbers (a string too), malformed, not finite, or the
-            quaternion's norm is not 1 within `QUATERNION_TOLERANCE`.
+            quaternion is zero.
     """
     position = _numbers("position", position, 3)
     quaternion = _numbers("quaternion (xyzw)", quaternion, 4)
@@ -136,9 +144,12 @@ def validate_pose(position: np.ndarray, quaternion: np.ndarray) -> tuple[np.ndar
     if norm < 1e-9:
         raise ValueError("quaternion must not be zero")
     if abs(norm - 1.0) > QUATERNION_TOLERANCE:
-        raise ValueError(
-            f"quaternion (xyzw) must be unit within {QUATERNION_TOLERANCE:g}, got norm "
-            f"{norm:.4g}: normalize it first (scipy's Rotation.as_quat() gives unit ones)"
+        warnings.warn(
+            f"a pose's quaternion (xyzw) of norm off 1 by more than {QUATERNION_TOLERANCE:g} "
+            "was normalized; pass unit quaternions (scipy's Rotation.as_quat() gives them) or "
+            "normalize on purpose",
+            QuaternionNormWarning,
+            stacklevel=3,
         )
     return position, quaternion / norm
 
