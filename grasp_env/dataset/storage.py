@@ -382,6 +382,8 @@ def read_manifest(root: str | os.PathLike) -> dict:
     units = data.get("units", {})
     if not isinstance(units, dict):
         raise CorruptShardError(f"{path}: its units are not a JSON object")
-    for entry in units.values():
+    for key, entry in units.items():
+        if not key.isdigit():
+            raise CorruptShardError(f"{path}: unit id {key!r} is not a whole number")
         shard_file(entry, path)  # every shard it names lies in its shards/ folder
     return data

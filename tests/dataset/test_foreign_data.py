@@ -168,3 +168,12 @@ def test_a_manifest_naming_a_file_outside_its_shards_folder_is_refused(dataset_c
 def test_shard_file_accepts_the_names_the_generator_writes(reference_dataset):
     for entry in read_manifest(reference_dataset)["units"].values():
         assert shard_file(entry) == entry["file"] and entry["file"].startswith("shards/unit_")
+
+
+def test_a_manifest_with_a_unit_id_that_is_not_a_number_is_refused(dataset_copy):
+    path = dataset_copy / "manifest.json"
+    manifest = json.loads(path.read_text())
+    manifest["units"]["x"] = manifest["units"].pop(min(manifest["units"], key=int))
+    path.write_text(json.dumps(manifest))
+    with pytest.raises(CorruptShardError, match="unit id 'x' is not a whole number"):
+        build_index(dataset_copy)
