@@ -192,14 +192,15 @@ def test_benchmark_reports_every_design_and_a_trained_run(top_down_run, tmp_path
     import pathlib
     import sys
 
-    folder = pathlib.Path(__file__).resolve().parents[2] / "benchmarks"
-    sys.path.insert(0, str(folder))  # the script imports its siblings _report and _machine
-    try:
+    root = pathlib.Path(__file__).resolve().parents[2]
+    folder = root / "experiments"  # a study's driver (experiments/MOVED.md)
+    paths = list(sys.path)
+    try:  # the script puts benchmarks/ on sys.path for its shared helpers
         spec = importlib.util.spec_from_file_location("bench_rl_designs", folder / "rl_designs.py")
         bench = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(bench)
     finally:
-        sys.path.remove(str(folder))
+        sys.path[:] = paths
     out = tmp_path / "rl_designs.json"
     argv = ["--episodes", "2", "--timing-episodes", "2", "--rounds", "1", "--quiet"]
     assert bench.main([*argv, "--rl", str(top_down_run), "--out", str(out)]) == 0
