@@ -245,6 +245,11 @@ def run_unit(preset: DatasetPreset, unit: WorkUnit, master_seed: int) -> UnitDat
     Returns:
         The unit's arrays (deterministic in the arguments).
     """
+    if preset.clutter is not None:  # packed and pile scenes: their own room
+        from grasp_env.dataset.clutter import clutter_unit_arrays
+
+        groups, info = clutter_unit_arrays(preset, unit, master_seed)
+        return UnitData(groups["views"], groups["scenes"], groups["grasps"], info)
     camera = preset.camera
     asset = get_object(unit.object)
     target = preset.test_demos_per_unit if unit.is_test else preset.demos_per_unit
@@ -326,7 +331,12 @@ def reshoot_unit(preset: DatasetPreset, unit: WorkUnit, source: dict, views_seed
 
     Returns:
         The unit's arrays (deterministic in the arguments).
+
+    Raises:
+        ValueError: For a clutter preset (its scenes are not reshot yet).
     """
+    if preset.clutter is not None:
+        raise ValueError("a clutter dataset cannot be reshot (reshoot_unit renders one object)")
     scenes, old = source["scenes"], source["views"]
     info = {**source["attrs"].get("info", {}), "reshot_from": source["attrs"]["content_digest"]}
     rows = []

@@ -44,7 +44,7 @@ from grasp_env.dataset.storage import (
     write_json_atomic,
     write_shard,
 )
-from grasp_env.dataset.units import WorkUnit, expected_grasps, plan_units, shard_name
+from grasp_env.dataset.units import WorkUnit, expected_grasps, plan_units, shard_name, unit_objects
 from grasp_env.files import write_bytes_atomic
 from grasp_env.gripper import GripperConfig
 from grasp_env.validation import positive_int
@@ -96,6 +96,8 @@ def preset_digest(preset: DatasetPreset) -> str:
         del data["gripper"]
     if preset.camera_ranges is None:  # as the gripper: presets had no ranges before
         del data["camera_ranges"]
+    if preset.clutter is None:  # as the ranges: single-object presets had no clutter field
+        del data["clutter"]
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
@@ -425,7 +427,7 @@ def _drive(
     if todo:  # build the objects once, here: workers sharing a cache must not race to build
         from grasp_env.objects import build_all
 
-        build_all(sorted({u.object for u in todo}), workers=min(workers, 2), progress=False)
+        build_all(unit_objects(preset, todo), workers=min(workers, 2), progress=False)
     seconds: dict[int, float] = {}
     bar = tqdm(
         total=sum(expected_grasps(preset, u) for u in todo),
