@@ -42,6 +42,9 @@ to one CPU core (`OMP_NUM_THREADS=1`):
   rendering, everything else: Python, loading the URDF, saving/restoring state, contact
   queries), measured by timing wrappers around `World._step`, `World.render`,
   `World.load_object` in a separate pass.
+* **Clutter** (`benchmarks/_clutter_pieces.py`): VRGraspClutter-v0's 5-object resets (packed
+  and pile, Kuka's test objects and the novel tableware) and its attempts with a grasp that
+  holds, against the single-object trial above (`clutter`).
 * **Physics floor**: the physics steps a full successful FAST trial takes (the trial's
   `steps`) times the measured cost of one `stepSimulation` inside trials
   (`physics_floor_ms`), and, more conservatively, times the cost of one bare step with the
@@ -63,6 +66,12 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")  # before numpy is first imported 
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import _kuka_shim  # noqa: E402
+from _clutter_pieces import (  # noqa: E402
+    clutter_line,
+    clutter_section,
+    time_clutter_attempts,
+    time_clutter_resets,
+)
 from _kuka_peer import (  # noqa: E402
     kuka_profile,
     kuka_totals,
@@ -286,6 +295,8 @@ def summary_text(report: dict) -> str:
         f"{r['steps_per_trial']:.0f} steps x {r['trial_step_us']:.0f} us), "
         f"render {r['render_ms']:.1f} ms, reset {r['reset_ms']:.1f} ms\n" + peer_line(r["peer"])
     )
+    if r.get("clutter"):
+        text += "\n" + clutter_line(r["clutter"])
     if memory:
         text += (
             f"\nmemory: {memory['growth_per_episode_kb']:.2f} kB per episode after warm-up "
@@ -338,6 +349,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="passes over every object measuring memory per episode, after two of "
         "warm-up (default 5; 0 skips)",
     )
+    add(
+        "--clutter-rounds",
+        type=int,
+        default=20,
+        help="VRGraspClutter-v0 rounds per set and scene for the clutter row (default 20; 0 "
+        "skips)",
+    )
     add("--seed", type=int, default=0)
     add("--cpu", type=int, default=None, help="CPU to pin to (default: first)")
     add("--out", default=None, help="also write the JSON to this path")
@@ -352,6 +370,7 @@ def apply_quick(args: argparse.Namespace) -> None:
         args.episodes, args.random_episodes, args.kuka_episodes, args.rounds = 14, 14, 2, 1
         args.kuka_one_object_episodes = 2
         args.memory_passes = min(args.memory_passes, 1)
+        args.clutter_rounds = min(args.clutter_rounds, 2)
 
 
 def measure(args: argparse.Namespace) -> tuple[dict, str]:
@@ -373,6 +392,13 @@ def measure(args: argparse.Namespace) -> tuple[dict, str]:
     pieces = time_pieces(env, kuka_env, good, args)
     env.close()
     kuka_env.close()
+    clutter = None
+    if args.clutter_rounds > 0:
+        clutter = clutter_section(
+            time_clutter_resets(args.clutter_rounds, args.seed),
+            time_clutter_attempts(args.clutter_rounds, args.seed),
+            piece_figures(pieces)["trial_ms"],
+        )
     vr, kuka = vrgrasp_totals(runs["vrgrasp_good"]), kuka_totals(runs["kuka_defaults"])
     report = {
         **headline_figures(vr, kuka),
@@ -380,6 +406,7 @@ def measure(args: argparse.Namespace) -> tuple[dict, str]:
         "breakdown": breakdown_section(pieces["split"]),
         "peer": peer_summary(runs),
         "memory": pieces["memory"],
+        "clutter": clutter,
         "render": pieces["render"],
         "trials_per_object": pieces["trials"],
         "kuka": kuka_section(kuka, pieces["kuka_profile"]),

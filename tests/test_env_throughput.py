@@ -41,6 +41,7 @@ TOP_LEVEL = {
     "breakdown",
     "peer",
     "memory",
+    "clutter",
     "render",
     "trials_per_object",
     "kuka",
@@ -55,6 +56,7 @@ POSITIVE = TOP_LEVEL - {
     "breakdown",
     "peer",
     "memory",
+    "clutter",
     "render",
     "trials_per_object",
     "kuka",
@@ -90,6 +92,19 @@ def test_env_throughput_quick_writes_and_prints_the_report(tmp_path):
     assert report["peer"]["rounds"] == 1 and report["peer"]["vrgrasp"]["mixed"]["episodes"] == 14
     assert set(report["trials_per_object"]) == set(config["objects"])
     assert report["memory"] is None and config["memory_passes"] == 0
+
+    # The clutter row: both sets' resets per scene, held attempts against the single trial.
+    clutter = report["clutter"]
+    assert set(clutter["resets"]) == {
+        f"{split}/{scene}" for split in ("kuka-test", "test") for scene in ("packed", "pile")
+    }
+    for row in clutter["resets"].values():
+        assert row["n"] == 2 and 0 < row["median_ms"] <= row["max_ms"] and row["placed_mean"] >= 1
+    assert clutter["single_object_trial_ms"] == report["trial_ms"]
+    for split, ratio in clutter["attempt_over_single_trial"].items():
+        attempt = clutter["attempts"][split]["attempt"]
+        assert ratio is None or ratio == attempt["median_ms"] / report["trial_ms"]
+    assert "\nclutter: 5-object pile reset" in stdout
 
     # The breakdown's parts add up to the instrumented episode.
     split = report["breakdown"]

@@ -23,11 +23,12 @@ MAX_OBJECTS = 10
 CLUTTER_OUTCOMES: tuple[str, ...] = (*OUTCOMES, "multiple")
 """A clutter attempt's outcomes: the trial's (`grasp_env.OUTCOMES`) and ``"multiple"``, a held
 grasp that carried two or more objects out together (a double pick; not a success)."""
-CLUTTER_SPLITS: tuple[str, ...] = (*OBJECT_SPLITS, "kuka-test")
+CLUTTER_SPLITS: tuple[str, ...] = (*OBJECT_SPLITS, "kuka-test", "families-test")
 """The object pools a round draws from: the tableware's ``"train"`` and ``"test"`` (novel)
 objects, ``"diverse-train"`` / ``"diverse-test"`` (procedural families and Kuka's
-random_urdfs), ``"eval-only"`` (pybullet_data's duck, teddy and mug) and ``"kuka-test"``:
-Kuka's test objects alone (random_urdfs whose number ends in 0)."""
+random_urdfs), ``"eval-only"`` (pybullet_data's duck, teddy and mug), ``"kuka-test"``:
+Kuka's test objects alone (random_urdfs whose number ends in 0), and ``"families-test"``: the
+procedural families' test objects alone (``"diverse-test"`` without Kuka's)."""
 
 
 def clutter_pool(split: str | Sequence[str]) -> list[str]:
@@ -44,8 +45,9 @@ def clutter_pool(split: str | Sequence[str]) -> list[str]:
         ValueError: An unknown split, or an empty or malformed list.
     """
     if isinstance(split, str):
-        if split == "kuka-test":
-            return [n for n in list_objects("diverse-test") if n.startswith("kuka_")]
+        if split in ("kuka-test", "families-test"):
+            kuka = split == "kuka-test"
+            return [n for n in list_objects("diverse-test") if n.startswith("kuka_") == kuka]
         if split not in OBJECT_SPLITS:
             raise ValueError(
                 f"split must be one of {list(CLUTTER_SPLITS)} or a list of object names, "

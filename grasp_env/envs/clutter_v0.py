@@ -56,9 +56,10 @@ from grasp_env.objects import ObjectAsset, load_mesh, resolve_object
 from grasp_env.sim import FAST, TrialProtocol, get_protocol, require_display
 from grasp_env.sim.clutter import ClutterWorld
 
-__all__ = ["VRGraspClutterEnv", "WORKSPACE_HALF_SIDE"]
+__all__ = ["CLUTTER_ACTION_BOX", "VRGraspClutterEnv", "WORKSPACE_HALF_SIDE"]
 
 WORKSPACE_HALF_SIDE = 0.15  # metres: VGN's 30 x 30 cm workspace, centred on the world origin
+CLUTTER_ACTION_BOX = Workspace(half_extent_xy=0.25)  # the gripper positions an action reaches
 RESET_OPTIONS = (
     "scene",
     "num_objects",
@@ -88,9 +89,11 @@ class VRGraspClutterEnv(gym.Env, EzPickle):
     scene for the next step.
 
     ## Action Space
-    VRGrasp-v0's: `Box(-1, 1, (6,), float32)`, a position in the box around the workspace
-    centre (x, y within +-18 cm, z from the table up to 34 cm) and the approach azimuth, polar
-    angle and roll (`grasp_env.envs.action`). `env.unwrapped.pose_to_action(position,
+    VRGrasp-v0's parametrization: `Box(-1, 1, (6,), float32)`, a position in the box around the
+    workspace centre and the approach azimuth, polar angle and roll (`grasp_env.envs.action`).
+    The box is `CLUTTER_ACTION_BOX` (x, y within +-25 cm, z from the table up to 34 cm): wider
+    than VRGrasp-v0's +-18 cm, since objects lie anywhere in the 30 cm workspace and a grasp
+    of one at its edge reaches beyond it. `env.unwrapped.pose_to_action(position,
     quaternion_xyzw)` encodes a world-frame pose; `env.unwrapped.grasp(position, quaternion)`
     tries one without ending the step (the scene is restored afterwards).
 
@@ -159,8 +162,10 @@ class VRGraspClutterEnv(gym.Env, EzPickle):
     - `scene`: default scene, `"packed"` or `"pile"`.
     - `num_objects`: default number of objects, 1-10 (VGN evaluates 5).
     - `split`: default pool, one of `CLUTTER_SPLITS` (`"test"`, the novel tableware, by default).
-    - `camera`, `camera_ranges`, `depth_noise`, `protocol`, `gripper`, `workspace`,
-      `elevations_deg`: as VRGrasp-v0.
+    - `camera`, `camera_ranges`, `depth_noise`, `protocol`, `gripper`, `elevations_deg`: as
+      VRGrasp-v0.
+    - `workspace`: the `Workspace` box of gripper positions an action reaches, about the
+      workspace centre (default `CLUTTER_ACTION_BOX`).
     - `max_consecutive_failures`: attempts in a row without a success that end a round.
     - `max_attempts`: attempts after which a round is truncated, or None for
       `2 * num_objects + 2`.
@@ -239,7 +244,7 @@ class VRGraspClutterEnv(gym.Env, EzPickle):
         self.depth_noise = depth_noise
         self.protocol = get_protocol(protocol)
         self.elevations_deg = tuple(float(e) for e in elevations_deg)
-        self.workspace = workspace or Workspace()
+        self.workspace = workspace or CLUTTER_ACTION_BOX
         self._viewer_camera = dataclasses.replace(VIEWER_CAMERA, renderer=self.camera.renderer)
         self.world = ClutterWorld(
             self.protocol, gripper, gui=render_mode == "human", renderer=self.camera.renderer
@@ -399,7 +404,7 @@ class VRGraspClutterEnv(gym.Env, EzPickle):
         self._ids = {body: k + 1 for k, body in enumerate(bodies)}
         self._assets = {k + 1: asset for k, asset in enumerate(assets)}
         spilled = self._remove_strays()
-        if spilled:
+        if spilled and self._ids:
             settled = self.world.settle(max_time=SETTLE_TIME) and settled
         self._tally = RoundTally(placed=len(self._ids))
         self._depth_noise = depth_noise
@@ -438,7 +443,7 @@ class VRGraspClutterEnv(gym.Env, EzPickle):
         if self._ids:
             self.world.settle(max_time=SETTLE_TIME)
             lost = self._remove_strays()
-            if lost:
+            if lost and self._ids:
                 self.world.settle(max_time=SETTLE_TIME)
         self._tally = self._tally.after(result["outcome"], len(lifted))
         remaining = len(self._ids)
@@ -492,6 +497,7 @@ class VRGraspClutterEnv(gym.Env, EzPickle):
         if fixed is not None:
             assets = list(fixed)
         else:
+            pool = _fitting(tuple(pool))
             draws = count if scene == "pile" else packed_draws(count)
             assets = [resolve_object(pool[int(k)]) for k in rng.integers(len(pool), size=draws)]
         try:
@@ -589,6 +595,20 @@ class VRGraspClutterEnv(gym.Env, EzPickle):
 
 
 _FOOTPRINTS: dict[tuple[str, int], np.ndarray] = {}
+_FITTING: dict[tuple[str, ...], list[str]] = {}
+
+
+def _fitting(pool: tuple[str, ...]) -> list[str]:
+    """The pool's objects whose footprint radius fits the workspace (a draw picks only those)."""
+    if pool not in _FITTING:
+        fits = [n for n in pool if resolve_object(n).radius < WORKSPACE_HALF_SIDE - 1e-3]
+        if not fits:
+            raise ValueError(
+                f"no object of {list(pool)[:5]}... fits the {2 * WORKSPACE_HALF_SIDE:.2f} m "
+                "workspace"
+            )
+        _FITTING[pool] = fits
+    return _FITTING[pool]
 
 
 def _footprint(asset: ObjectAsset) -> np.ndarray:

@@ -1,0 +1,412 @@
+"""Planning in clutter, and the clutter-removal benchmark's rounds, records and summaries.
+
+A single-object planner (`agents.planners.build`) plans on one observation of one object. In a
+`VRGraspClutter-v0` round the observation shows several; this module turns it into what such a
+planner expects:
+
+- `ScenePlanner` plans on the whole scene: the mask is every object's (the antipodal heuristic
+  then sees the neighbours its fingers may hit, as "the antipodal heuristic on the scene's
+  points" asks).
+- `TargetedPlanner` picks one visible object and plans on it alone: the mask is that object's
+  segment, so a critic's grid is placed on it (`critic.views`'s content aim finds it from its
+  points). The target is the visible object whose points' centroid lies nearest the workspace
+  centre (`TARGETS`): one plan per attempt, at the single-object planner's cost. The neighbours
+  are unseen by such a planner; they show up as collisions.
+
+`run_rounds` plays seeded rounds and keeps each one's record (one letter per attempt, as
+`agents.evaluation.RECORD_CODES`, plus ``m`` for a `"multiple"` pick), so two methods pair
+round by round (`paired_rounds`). `summarize_rounds` gives GSR and DR pooled and per round,
+with 95 % intervals over rounds.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import Counter
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from agents.evaluation import RECORD_CODES, UNSEEN
+from agents.geometry import ObjectCloud
+from grasp_env.envs.clutter_rounds import CLUTTER_OUTCOMES
+from grasp_env.observation import ObjectNotInView
+from grasp_env.poses import validate_poses
+
+__all__ = [
+    "CLUTTER_RECORD_CODES",
+    "MIN_SEGMENT_PIXELS",
+    "Round",
+    "RoundResult",
+    "ScenePlanner",
+    "TargetedPlanner",
+    "object_observation",
+    "paired_rounds",
+    "round_set",
+    "run_rounds",
+    "summarize_rounds",
+    "visible_objects",
+]
+
+MIN_SEGMENT_PIXELS = 20
+"""A segment smaller than this many pixels is not planned on (a sliver behind a neighbour)."""
+CLUTTER_RECORD_CODES: dict[str, str] = {**RECORD_CODES, "multiple": "m"}
+"""One letter per clutter attempt outcome (`CLUTTER_OUTCOMES` and ``"unseen"``)."""
+
+
+def visible_objects(observation: Mapping, min_pixels: int = MIN_SEGMENT_PIXELS) -> list[int]:
+    """The scene ids with at least `min_pixels` pixels in the segmentation, ascending.
+
+    Args:
+        observation: A `VRGraspClutter-v0` observation (``segmentation`` (H, W, 1) int).
+        min_pixels: Smallest segment planned on.
+
+    Returns:
+        The ids.
+    """
+    if "segmentation" not in observation:
+        raise ValueError(
+            "a clutter observation needs 'segmentation' (VRGraspClutter-v0's, or "
+            "observation_from_rgbd(..., mode='scene') for a real frame)"
+        )
+    ids, counts = np.unique(np.asarray(observation["segmentation"]), return_counts=True)
+    return [int(i) for i, c in zip(ids, counts, strict=True) if i > 0 and c >= min_pixels]
+
+
+def object_observation(observation: Mapping, scene_id: int) -> dict[str, np.ndarray]:
+    """The observation of one object of a clutter scene: its segment becomes the mask.
+
+    Args:
+        observation: A `VRGraspClutter-v0` observation.
+        scene_id: The object's id in ``segmentation``.
+
+    Returns:
+        A new dict with VRGrasp-v0's keys (rgb, depth, mask, matrices); the depth and colour
+        image still show the whole scene.
+    """
+    segmentation = np.asarray(observation["segmentation"])
+    out = {k: np.asarray(v) for k, v in observation.items() if k != "segmentation"}
+    out["mask"] = (segmentation == scene_id).astype(np.uint8).reshape(segmentation.shape)
+    return out
+
+
+def scene_observation(observation: Mapping) -> dict[str, np.ndarray]:
+    """The observation with every object under the mask (VRGrasp-v0's keys)."""
+    segmentation = np.asarray(observation["segmentation"])
+    out = {k: np.asarray(v) for k, v in observation.items() if k != "segmentation"}
+    out["mask"] = (segmentation > 0).astype(np.uint8).reshape(segmentation.shape)
+    return out
+
+
+class ScenePlanner:
+    """A single-object planner run on the whole scene (every object under the mask).
+
+    Args:
+        planner: ``plan(observation) -> (7,) pose``, e.g. `agents.planners.build("antipodal")`.
+    """
+
+    def __init__(self, planner: Any) -> None:
+        self.planner = planner
+        self.last_target: int | None = None
+
+    def reseed(self, seed: int) -> None:
+        """Reseed the wrapped planner, if it can be."""
+        if callable(getattr(self.planner, "reseed", None)):
+            self.planner.reseed(seed)
+
+    @property
+    def last_score(self) -> float | None:
+        """The wrapped planner's score of its last pose, if it keeps one."""
+        return getattr(self.planner, "last_score", None)
+
+    def plan(self, observation: Mapping) -> np.ndarray:
+        """The pose the planner picks on the whole scene, (7,) world xyz + quaternion xyzw."""
+        if not visible_objects(observation):
+            raise ObjectNotInView("no object segment is large enough to plan on")
+        return self.planner.plan(scene_observation(observation))
+
+
+TARGETS = ("centre",)
+
+
+class TargetedPlanner(ScenePlanner):
+    """A single-object planner run on one visible object, the one nearest the workspace centre.
+
+    Args:
+        planner: ``plan(observation) -> (7,) pose`` of a single object (its mask).
+        target: How the object is chosen: ``"centre"``, the visible object whose points'
+            centroid lies nearest the workspace centre (the world z axis), horizontally.
+    """
+
+    def __init__(self, planner: Any, target: str = "centre") -> None:
+        if target not in TARGETS:
+            raise ValueError(f"target must be one of {TARGETS}, got {target!r}")
+        super().__init__(planner)
+        self.target = target
+
+    def choose(self, observation: Mapping) -> int:
+        """The scene id planned on (see the class docstring)."""
+        ids = visible_objects(observation)
+        if not ids:
+            raise ObjectNotInView("no object segment is large enough to plan on")
+        distances = []
+        for sid in ids:
+            points = ObjectCloud.from_observation(object_observation(observation, sid)).points
+            distances.append(float(np.hypot(*points[:, :2].mean(axis=0))))
+        return ids[int(np.argmin(distances))]
+
+    def plan(self, observation: Mapping) -> np.ndarray:
+        """The pose the planner picks on the chosen object, (7,) world xyz + quaternion xyzw."""
+        self.last_target = self.choose(observation)
+        return self.planner.plan(object_observation(observation, self.last_target))
+
+
+@dataclass(frozen=True)
+class Round:
+    """One benchmark round.
+
+    Attributes:
+        scene: ``"packed"`` or ``"pile"``.
+        split: The object pool (`grasp_env.envs.clutter_rounds.CLUTTER_SPLITS`).
+        num_objects: Objects asked for.
+        seed: The env's reset seed (scene, camera, noise) and the planner's seed.
+    """
+
+    scene: str
+    split: str
+    num_objects: int
+    seed: int
+
+
+@dataclass(frozen=True)
+class RoundResult:
+    """What happened in one round.
+
+    Attributes:
+        round: The round.
+        placed: Objects the scene started with.
+        cleared: Objects carried out by held grasps.
+        attempts: Grasp attempts.
+        successes: Attempts that carried exactly one object out.
+        record: One letter per attempt (`CLUTTER_RECORD_CODES`).
+        ended: ``"clear"``, ``"failures"`` (too many in a row), ``"cap"`` (the attempt cap)
+            or ``"unseen"`` (no object left in view to plan on).
+        plan_s: Wall time of each plan, seconds.
+    """
+
+    round: Round
+    placed: int
+    cleared: int
+    attempts: int
+    successes: int
+    record: str
+    ended: str
+    plan_s: tuple[float, ...]
+
+    @property
+    def gsr(self) -> float:
+        """Successes / attempts (0 without an attempt)."""
+        return self.successes / self.attempts if self.attempts else 0.0
+
+    @property
+    def dr(self) -> float:
+        """Cleared / placed."""
+        return self.cleared / self.placed if self.placed else 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict."""
+        row = asdict(self.round)
+        row.update(
+            placed=self.placed,
+            cleared=self.cleared,
+            attempts=self.attempts,
+            successes=self.successes,
+            record=self.record,
+            ended=self.ended,
+            plan_ms=[round(1000 * s, 2) for s in self.plan_s],
+        )
+        return row
+
+
+def round_set(
+    scenes: Sequence[str], split: str, rounds: int, num_objects: int = 5, seed: int = 0
+) -> list[Round]:
+    """The benchmark's seeded rounds: `rounds` per scene type, seeds ``seed + k``.
+
+    Every method gets these same rounds, so their records pair round by round.
+    """
+    return [
+        Round(scene=scene, split=split, num_objects=num_objects, seed=seed + k)
+        for scene in scenes
+        for k in range(rounds)
+    ]
+
+
+def run_rounds(
+    env: Any,
+    planner: Any,
+    rounds: Iterable[Round],
+    progress: bool = True,
+    desc: str = "rounds",
+) -> list[RoundResult]:
+    """Play a planner through clutter-removal rounds in simulation.
+
+    Args:
+        env: A ``gym.make("VRGraspClutter-v0")`` env (its depth noise, camera and gripper are
+            the measurement's).
+        planner: ``plan(observation) -> (7,) world pose`` on a clutter observation
+            (`ScenePlanner`, `TargetedPlanner`), reseeded per round with the round's seed if it
+            has ``reseed(seed)``. A plan that raises `ObjectNotInView` ends the round
+            (``"unseen"``): nothing left to plan on. A pose beyond the env's action box is
+            tried at the nearest position inside it.
+        rounds: From `round_set`.
+        progress: Show a progress bar with the running GSR and DR.
+        desc: The progress bar's label.
+
+    Returns:
+        One `RoundResult` per round, in order.
+    """
+    from tqdm import tqdm
+
+    results: list[RoundResult] = []
+    rounds = list(rounds)
+    bar = tqdm(rounds, desc=desc, disable=not progress, leave=False, dynamic_ncols=True)
+    for spec in bar:
+        obs, info = env.reset(
+            seed=spec.seed,
+            options={"scene": spec.scene, "split": spec.split, "num_objects": spec.num_objects},
+        )
+        if callable(getattr(planner, "reseed", None)):
+            planner.reseed(spec.seed)
+        letters, plan_s, ended = [], [], "clear"
+        terminated = truncated = info["remaining"] == 0
+        while not (terminated or truncated):
+            start = time.perf_counter()
+            try:
+                pose = validate_poses(np.asarray(planner.plan(obs), dtype=np.float64))[0]
+            except ObjectNotInView:
+                ended = UNSEEN
+                break
+            plan_s.append(time.perf_counter() - start)
+            action = env.unwrapped.pose_to_action(_reachable(env, pose[:3]), pose[3:])
+            obs, _, terminated, truncated, info = env.step(action)
+            letters.append(CLUTTER_RECORD_CODES[str(info["outcome"])])
+        if truncated:
+            in_a_row = info["failures_in_a_row"] >= env.unwrapped.max_consecutive_failures
+            ended = "failures" if in_a_row else "cap"
+        results.append(
+            RoundResult(
+                round=spec,
+                placed=int(info["placed"]),
+                cleared=int(info["cleared"]),
+                attempts=int(info["attempts"]),
+                successes=int(info["successes"]),
+                record="".join(letters),
+                ended=ended,
+                plan_s=tuple(plan_s),
+            )
+        )
+        pooled = summarize_rounds(results)
+        bar.set_postfix(gsr=f"{pooled['gsr']:.0%}", dr=f"{pooled['dr']:.0%}")
+    return results
+
+
+def _reachable(env: Any, position: np.ndarray) -> np.ndarray:
+    """The position clipped into the env's action box (a robot's reach stops at its limits)."""
+    low, high = env.unwrapped.workspace.bounds(env.unwrapped.placement_point)
+    return np.clip(position, low, high)
+
+
+def _mean_interval(values: Sequence[float]) -> dict[str, Any]:
+    """Mean and its 95 % normal interval over rounds (the mean itself with one round)."""
+    values = np.asarray(values, dtype=np.float64)
+    mean = float(values.mean())
+    half = 0.0
+    if values.size > 1:
+        half = 1.959964 * float(values.std(ddof=1)) / math.sqrt(values.size)
+    return {"mean": mean, "ci95": [max(0.0, mean - half), min(1.0, mean + half)]}
+
+
+def summarize_rounds(results: Sequence[RoundResult]) -> dict[str, Any]:
+    """GSR and DR pooled and per round, outcome counts, how rounds ended, plan times.
+
+    Returns:
+        A JSON-ready dict: ``rounds``; ``gsr`` (pooled successes / attempts) and ``dr``
+        (pooled cleared / placed); ``per_round`` with the mean of each round's GSR and DR and
+        95 % intervals over rounds; ``attempts``, ``placed``, ``cleared``; ``outcomes`` (count
+        per `CLUTTER_OUTCOMES`); ``ended``; ``plan_ms`` (median, mean, p95).
+    """
+    if not results:
+        raise ValueError("no round results to summarize")
+    attempts = sum(r.attempts for r in results)
+    placed = sum(r.placed for r in results)
+    letters = Counter("".join(r.record for r in results))
+    plan_ms = 1000.0 * np.array([s for r in results for s in r.plan_s] or [math.nan])
+    return {
+        "rounds": len(results),
+        "gsr": sum(r.successes for r in results) / attempts if attempts else 0.0,
+        "dr": sum(r.cleared for r in results) / placed if placed else 0.0,
+        "per_round": {
+            "gsr": _mean_interval([r.gsr for r in results]),
+            "dr": _mean_interval([r.dr for r in results]),
+        },
+        "attempts": attempts,
+        "placed": placed,
+        "cleared": sum(r.cleared for r in results),
+        "outcomes": {name: letters[CLUTTER_RECORD_CODES[name]] for name in CLUTTER_OUTCOMES},
+        "ended": dict(Counter(r.ended for r in results)),
+        "plan_ms": {
+            "median": float(np.nanmedian(plan_ms)),
+            "mean": float(np.nanmean(plan_ms)),
+            "p95": float(np.nanpercentile(plan_ms, 95)),
+        },
+    }
+
+
+def paired_rounds(
+    results: Sequence[Mapping[str, Any]], baseline: Sequence[Mapping[str, Any]]
+) -> dict[str, Any]:
+    """Two methods on the same rounds, round by round: does the first clear more?
+
+    An exact one-sided sign test over the rounds where the two methods' DR differ (ties say
+    nothing about which is better), and the same on GSR.
+
+    Args:
+        results: The candidate's rounds (`RoundResult.to_dict` rows).
+        baseline: The baseline's, of the same rounds in the same order.
+
+    Returns:
+        For ``dr`` and ``gsr``: ``wins``, ``losses``, ``ties`` and ``p_one_sided``.
+
+    Raises:
+        ValueError: If the rounds differ (scene, split, objects or seed).
+    """
+    keys = ("scene", "split", "num_objects", "seed")
+    if len(results) != len(baseline) or any(
+        tuple(a[k] for k in keys) != tuple(b[k] for k in keys)
+        for a, b in zip(results, baseline, strict=False)
+    ):
+        raise ValueError("paired rounds must be the same rounds in the same order")
+    out = {}
+    for rate in ("dr", "gsr"):
+        a = np.array([_round_rate(r, rate) for r in results])
+        b = np.array([_round_rate(r, rate) for r in baseline])
+        wins, losses = int(np.sum(a > b)), int(np.sum(a < b))
+        n = wins + losses
+        tail = sum(math.comb(n, k) for k in range(wins, n + 1))
+        out[rate] = {
+            "wins": wins,
+            "losses": losses,
+            "ties": int(len(a) - n),
+            "p_one_sided": float(tail / 2**n),
+        }
+    return out
+
+
+def _round_rate(row: Mapping[str, Any], rate: str) -> float:
+    if rate == "dr":
+        return row["cleared"] / row["placed"] if row["placed"] else 0.0
+    return row["successes"] / row["attempts"] if row["attempts"] else 0.0

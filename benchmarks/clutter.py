@@ -1,0 +1,327 @@
+"""The clutter-removal benchmark: GSR and DR of every method on the same seeded rounds.
+
+Each method plays the same rounds of `VRGraspClutter-v0` (`agents.clutter.round_set`: for each
+object set, `--rounds` rounds of 5 objects per scene type, seeds 0, 1, ...), on clean frames
+and with the default depth noise (`grasp_env.depth_noise.DepthNoise()`, as GIGA measures on
+noisy depth). A round ends when the table is clear, after 2 failed attempts in a row (VGN's
+rule), or at the attempt cap. Reported per cell (method x set x noise x scene): GSR (successes
+/ attempts) and DR (cleared / placed), pooled and as a mean over rounds with a 95 % interval,
+outcomes by kind, how rounds ended, plan time; and round-by-round sign tests between methods
+(`agents.clutter.paired_rounds`). Every round's record is kept in the JSON.
+
+Methods (`METHODS`):
+- ``random``: random poses near the scene's visible points (`agents.planners` "random").
+- ``antipodal``: the antipodal heuristic on the scene's points (every object under the mask).
+- ``cem-generalist``: CEM with the shipped generalist critic as it is, its grid placed on the
+  visible object nearest the workspace centre (`agents.clutter.TargetedPlanner`).
+
+    python benchmarks/clutter.py --out docs --workers 2           # the full measurement
+    python benchmarks/clutter.py --quick                         # a smoke run, ~1 min
+
+Each (method, set, noise) cell is checkpointed under ``--work`` (default ``runs/clutter``) as it
+finishes, so a stopped run resumes where it was. Writes ``docs/benchmarks/clutter.json`` and
+``docs/clutter_results.md``; prints the JSON and a one-line summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import sys
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _machine import machine_info, recorded_command  # noqa: E402
+from _report import emit  # noqa: E402
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+SETS = {"novel": "test", "kuka-test": "kuka-test", "families-test": "families-test"}
+SET_TITLES = {
+    "novel": "the 21 novel tableware objects",
+    "kuka-test": "Kuka's 100 test objects",
+    "families-test": "the diverse-test families' 85 objects",
+}
+SCENES = ("packed", "pile")
+NOISES = ("clean", "noisy")
+METHODS = ("random", "antipodal", "cem-generalist")
+PAIRS = (("cem-generalist", "antipodal"), ("antipodal", "random"))
+
+
+def make_planner(method: str, seed: int):
+    """The clutter planner of a method (see the module docstring)."""
+    from agents import planners
+    from agents.clutter import ScenePlanner, TargetedPlanner
+
+    if method == "random":
+        return ScenePlanner(planners.build("random", seed=seed))
+    if method == "antipodal":
+        return ScenePlanner(planners.build("antipodal", seed=seed))
+    if method == "cem-generalist":
+        return TargetedPlanner(planners.build("cem-generalist", seed=seed))
+    raise ValueError(f"unknown method {method!r}; expected one of {METHODS}")
+
+
+def run_cell(task: tuple) -> dict:
+    """Play one (method, set, noise) cell's rounds; returns its JSON-ready rows."""
+    method, set_name, noise, rounds, num_objects, seed = task
+    import gymnasium as gym
+
+    import grasp_env  # noqa: F401  registers the envs
+    from agents.clutter import round_set, run_rounds
+    from grasp_env.depth_noise import DepthNoise
+
+    env = gym.make("VRGraspClutter-v0", depth_noise=DepthNoise() if noise == "noisy" else None)
+    start = time.perf_counter()
+    results = run_rounds(
+        env,
+        make_planner(method, seed),
+        round_set(SCENES, SETS[set_name], rounds, num_objects=num_objects, seed=seed),
+        progress=False,
+    )
+    env.close()
+    return {
+        "method": method,
+        "set": set_name,
+        "noise": noise,
+        "seconds": time.perf_counter() - start,
+        "rounds": [r.to_dict() for r in results],
+    }
+
+
+def _cell_path(work: pathlib.Path, method: str, set_name: str, noise: str) -> pathlib.Path:
+    return work / f"{method}__{set_name}__{noise}.json"
+
+
+def run_all(args: argparse.Namespace) -> list[dict]:
+    """Every cell, from its checkpoint where one matches the run's settings, else measured."""
+    from multiprocessing import get_context
+
+    from tqdm import tqdm
+
+    work = pathlib.Path(args.work)
+    work.mkdir(parents=True, exist_ok=True)
+    settings = {"rounds": args.rounds, "num_objects": args.num_objects, "seed": args.seed}
+    cells, todo = {}, []
+    for noise in args.noise:  # clean cells first, then noisy ones
+        for set_name in args.sets:
+            for method in args.methods:
+                path = _cell_path(work, method, set_name, noise)
+                if path.is_file():
+                    saved = json.loads(path.read_text())
+                    if saved.get("settings") == settings:
+                        cells[(method, set_name, noise)] = saved
+                        continue
+                if args.collect:
+                    continue
+                todo.append((method, set_name, noise, args.rounds, args.num_objects, args.seed))
+    bar = tqdm(total=len(todo), desc="clutter cells", disable=args.quiet, dynamic_ncols=True)
+
+    def keep(cell: dict) -> None:
+        cell["settings"] = settings
+        path = _cell_path(work, cell["method"], cell["set"], cell["noise"])
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(cell))
+        tmp.replace(path)
+        cells[(cell["method"], cell["set"], cell["noise"])] = cell
+        bar.update(1)
+
+    if args.workers > 1 and len(todo) > 1:
+        with get_context("spawn").Pool(args.workers) as pool:
+            for cell in pool.imap_unordered(run_cell, todo):
+                keep(cell)
+    else:
+        for task in todo:
+            keep(run_cell(task))
+    bar.close()
+    return [cells[key] for key in sorted(cells)]
+
+
+def build_report(cells: list[dict], args: argparse.Namespace) -> dict:
+    """Summaries per cell and scene, paired comparisons, settings and the machine."""
+    from agents.clutter import RoundResult, paired_rounds, summarize_rounds
+
+    def results_of(rows):
+        return [_result(RoundResult, row) for row in rows]
+
+    results: dict = {}
+    for cell in cells:
+        by_scene = {scene: [r for r in cell["rounds"] if r["scene"] == scene] for scene in SCENES}
+        entry = {"all": summarize_rounds(results_of(cell["rounds"])), "seconds": cell["seconds"]}
+        for scene, rows in by_scene.items():
+            if rows:
+                entry[scene] = summarize_rounds(results_of(rows))
+        entry["rounds"] = cell["rounds"]
+        results.setdefault(cell["method"], {}).setdefault(cell["set"], {})[cell["noise"]] = entry
+    paired = {}
+    for a, b in PAIRS:
+        if a not in results or b not in results:
+            continue
+        for set_name in results[a]:
+            for noise in results[a][set_name]:
+                if noise not in results[b].get(set_name, {}):
+                    continue
+                rows_a, rows_b = results[a][set_name][noise], results[b][set_name][noise]
+                for scene in SCENES:
+                    ra = [r for r in rows_a["rounds"] if r["scene"] == scene]
+                    rb = [r for r in rows_b["rounds"] if r["scene"] == scene]
+                    if ra:
+                        key = f"{a} vs {b}"
+                        paired.setdefault(key, {}).setdefault(set_name, {}).setdefault(noise, {})[
+                            scene
+                        ] = paired_rounds(ra, rb)
+    return {
+        "results": results,
+        "paired": paired,
+        "settings": {
+            "rounds_per_scene": args.rounds,
+            "num_objects": args.num_objects,
+            "seed": args.seed,
+            "sets": {name: SETS[name] for name in args.sets},
+            "scenes": list(SCENES),
+            "noise": list(args.noise),
+            "methods": list(args.methods),
+            "rule": "a round ends when clear, after 2 failures in a row, or at 2 x objects + 2 "
+            "attempts",
+        },
+        "machine": machine_info(None),
+    }
+
+
+def _result(cls, row: dict):
+    from agents.clutter import Round
+
+    spec = Round(row["scene"], row["split"], row["num_objects"], row["seed"])
+    return cls(
+        round=spec,
+        placed=row["placed"],
+        cleared=row["cleared"],
+        attempts=row["attempts"],
+        successes=row["successes"],
+        record=row["record"],
+        ended=row["ended"],
+        plan_s=tuple(ms / 1000.0 for ms in row["plan_ms"]),
+    )
+
+
+def _cell(summary: dict) -> str:
+    gsr, dr = summary["per_round"]["gsr"], summary["per_round"]["dr"]
+    return (
+        f"{100 * summary['gsr']:.1f} / {100 * summary['dr']:.1f} "
+        f"({100 * gsr['ci95'][0]:.0f}-{100 * gsr['ci95'][1]:.0f} / "
+        f"{100 * dr['ci95'][0]:.0f}-{100 * dr['ci95'][1]:.0f})"
+    )
+
+
+def results_page(report: dict, command: str) -> str:
+    """The results page (Markdown): one table per object set, then the paired tests."""
+    settings = report["settings"]
+    lines = [
+        "# Clutter removal: results",
+        "",
+        f"Written by `{command}`; the records are `docs/benchmarks/clutter.json`.",
+        "",
+        f"{settings['rounds_per_scene']} rounds of {settings['num_objects']} objects per scene "
+        "type and object set, the same seeded rounds for every method, on clean frames and with "
+        "`DepthNoise()`. Each cell: pooled GSR / DR in %, then in brackets the 95 % intervals "
+        "of the per-round means. The protocol and what differs from VGN and GIGA: "
+        "[the clutter guide](clutter.md).",
+        "",
+    ]
+    methods = report["results"]
+    for set_name in settings["sets"]:
+        lines += [f"## {SET_TITLES.get(set_name, set_name)}", ""]
+        lines += ["| method | frames | packed GSR / DR | pile GSR / DR | outcomes (s/c/e/d/m) |"]
+        lines += ["|---|---|---|---|---|"]
+        for method in settings["methods"]:
+            for noise in settings["noise"]:
+                entry = methods.get(method, {}).get(set_name, {}).get(noise)
+                if entry is None:
+                    continue
+                outcomes = "/".join(str(v) for v in entry["all"]["outcomes"].values())
+                cells = [_cell(entry[s]) if s in entry else "-" for s in SCENES]
+                lines.append(f"| {method} | {noise} | {cells[0]} | {cells[1]} | {outcomes} |")
+        lines.append("")
+    if report["paired"]:
+        lines += ["## Round by round", "", "One-sided sign tests over the rounds whose DR differ:"]
+        lines += ["", "| comparison | set | frames | scene | DR wins / losses / ties | p |"]
+        lines += ["|---|---|---|---|---|---|"]
+        for key, by_set in report["paired"].items():
+            for set_name, by_noise in by_set.items():
+                for noise, by_scene in by_noise.items():
+                    for scene, test in by_scene.items():
+                        dr = test["dr"]
+                        lines.append(
+                            f"| {key} | {set_name} | {noise} | {scene} | {dr['wins']} / "
+                            f"{dr['losses']} / {dr['ties']} | {dr['p_one_sided']:.3g} |"
+                        )
+        lines.append("")
+    return "\n".join(lines)
+
+
+def summary_line(report: dict) -> str:
+    """One line: each method's pooled GSR / DR over every set, clean and noisy."""
+    parts = []
+    for method, by_set in report["results"].items():
+        for noise in report["settings"]["noise"]:
+            rows = [e[noise]["all"] for e in by_set.values() if noise in e]
+            attempts = sum(r["attempts"] for r in rows)
+            successes = sum(round(r["gsr"] * r["attempts"]) for r in rows)
+            placed = sum(r["placed"] for r in rows)
+            cleared = sum(r["cleared"] for r in rows)
+            if attempts and placed:
+                parts.append(
+                    f"{method} {noise} GSR {100 * successes / attempts:.1f} % DR "
+                    f"{100 * cleared / placed:.1f} %"
+                )
+    return "clutter: " + "; ".join(parts)
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    """The command line (see `--help`)."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    add = parser.add_argument
+    add("--rounds", type=int, default=100, help="rounds per scene type and set (default 100)")
+    add("--num-objects", type=int, default=5, help="objects per round (default 5, VGN's)")
+    add("--sets", nargs="+", default=list(SETS), choices=list(SETS))
+    add("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
+    add("--noise", nargs="+", default=list(NOISES), choices=list(NOISES))
+    add("--seed", type=int, default=0, help="the first round's seed (default 0)")
+    add("--workers", type=int, default=1, help="processes, one cell each (default 1)")
+    add("--work", default=str(ROOT / "runs" / "clutter"), help="checkpoint folder")
+    add("--out", default=None, help="a docs folder: writes benchmarks/clutter.json and the page")
+    add("--quick", action="store_true", help="2 rounds per scene on Kuka's objects, clean only")
+    add("--quiet", action="store_true", help="no progress bar")
+    add(
+        "--collect",
+        action="store_true",
+        help="measure nothing: report the cells already checkpointed under --work",
+    )
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.rounds, args.sets, args.noise = 2, ["kuka-test"], ["clean"]
+        args.work = str(pathlib.Path(args.work) / "quick")
+    return args
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """Measure (or resume), then write the JSON and the page, print the JSON and a summary."""
+    args = parse_args(argv)
+    command = recorded_command(sys.argv[:1] + (sys.argv[1:] if argv is None else argv))
+    cells = run_all(args)
+    report = build_report(cells, args)
+    report["command"] = command
+    out = None
+    if args.out:
+        out = pathlib.Path(args.out) / "benchmarks" / "clutter.json"
+        (pathlib.Path(args.out) / "clutter_results.md").write_text(results_page(report, command))
+    emit(report, out)
+    print(summary_line(report))
+    return report
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,143 @@
+"""agents.clutter: planning on one object of a scene, playing rounds, GSR/DR and paired rounds."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import grasp_env  # noqa: F401  registers the envs
+from agents.clutter import (
+    CLUTTER_RECORD_CODES,
+    Round,
+    RoundResult,
+    ScenePlanner,
+    TargetedPlanner,
+    object_observation,
+    paired_rounds,
+    round_set,
+    run_rounds,
+    summarize_rounds,
+    visible_objects,
+)
+from grasp_env.observation import ObjectNotInView
+
+
+@pytest.fixture(scope="module")
+def scene():
+    env = gym.make("VRGraspClutter-v0", split="kuka-test", num_objects=3)
+    obs, info = env.reset(seed=1, options={"scene": "packed"})
+    yield env, obs, info
+    env.close()
+
+
+class _Recorder:
+    """A planner that records the masks it was given and returns a fixed pose."""
+
+    def __init__(self, pose):
+        self.pose = np.asarray(pose, dtype=np.float64)
+        self.masks = []
+        self.seeds = []
+
+    def reseed(self, seed):
+        self.seeds.append(seed)
+
+    def plan(self, observation):
+        assert "segmentation" not in observation
+        self.masks.append(np.asarray(observation["mask"]).copy())
+        return self.pose
+
+
+def test_visible_objects_and_object_masks(scene):
+    _, obs, info = scene
+    ids = visible_objects(obs)
+    assert ids and set(ids) <= set(info["objects"])
+    for sid in ids:
+        one = object_observation(obs, sid)
+        assert np.array_equal(one["mask"][..., 0], obs["segmentation"][..., 0] == sid)
+        assert np.array_equal(one["depth"], obs["depth"])
+    assert visible_objects(obs, min_pixels=10**6) == []
+    with pytest.raises(ValueError, match="segmentation"):
+        visible_objects({"mask": obs["mask"]})
+
+
+def test_targeted_planner_plans_on_the_object_nearest_the_centre(scene):
+    env, obs, _ = scene
+    poses = env.unwrapped.object_poses()
+    nearest = min(poses, key=lambda sid: float(np.hypot(*poses[sid][0][:2])))
+    planner = TargetedPlanner(_Recorder(np.r_[0.0, 0.0, 0.1, 0.0, 0.0, 0.0, 1.0]))
+    planner.plan(obs)
+    assert planner.last_target == nearest
+    assert np.array_equal(planner.planner.masks[0][..., 0], obs["segmentation"][..., 0] == nearest)
+    scene_planner = ScenePlanner(_Recorder(np.r_[0.0, 0.0, 0.1, 0.0, 0.0, 0.0, 1.0]))
+    scene_planner.plan(obs)
+    assert np.array_equal(scene_planner.planner.masks[0], obs["mask"])
+    empty = {**obs, "segmentation": np.zeros_like(obs["segmentation"])}
+    with pytest.raises(ObjectNotInView):
+        planner.plan(empty)
+    with pytest.raises(ValueError, match="target"):
+        TargetedPlanner(planner.planner, target="largest")
+
+
+def test_run_rounds_records_every_attempt():
+    env = gym.make("VRGraspClutter-v0", split="kuka-test", num_objects=2)
+    down = Rotation.from_euler("x", 180, degrees=True).as_quat()
+    recorder = _Recorder(np.r_[0.24, 0.24, 0.3, down])  # over an empty corner: closes on air
+    rounds = round_set(["packed", "pile"], "kuka-test", rounds=2, num_objects=2, seed=5)
+    assert [r.seed for r in rounds] == [5, 6, 5, 6]
+    results = run_rounds(env, ScenePlanner(recorder), rounds, progress=False)
+    assert recorder.seeds == [5, 6, 5, 6]
+    for result in results:
+        assert result.record == "ee" and result.ended == "failures"
+        assert result.attempts == 2 and result.successes == 0 and result.cleared == 0
+        assert result.placed >= 1 and len(result.plan_s) == 2
+    row = results[0].to_dict()
+    assert row["record"] == "ee" and row["seed"] == 5 and len(row["plan_ms"]) == 2
+    env.close()
+
+
+def _result(seed, placed, cleared, record):
+    successes = record.count(CLUTTER_RECORD_CODES["success"])
+    return RoundResult(
+        round=Round("pile", "test", 5, seed),
+        placed=placed,
+        cleared=cleared,
+        attempts=len(record),
+        successes=successes,
+        record=record,
+        ended="clear" if cleared == placed else "failures",
+        plan_s=tuple(0.1 for _ in record),
+    )
+
+
+def test_summaries_pool_and_average_rounds():
+    results = [_result(0, 5, 5, "sssss"), _result(1, 4, 2, "scsee"), _result(2, 5, 3, "smcc")]
+    summary = summarize_rounds(results)
+    assert summary["rounds"] == 3 and summary["attempts"] == 14 and summary["placed"] == 14
+    assert summary["gsr"] == pytest.approx(8 / 14) and summary["dr"] == pytest.approx(10 / 14)
+    per_round = summary["per_round"]
+    assert per_round["gsr"]["mean"] == pytest.approx(np.mean([1.0, 2 / 5, 1 / 4]))
+    assert per_round["dr"]["mean"] == pytest.approx(np.mean([1.0, 0.5, 0.6]))
+    low, high = per_round["dr"]["ci95"]
+    assert low < per_round["dr"]["mean"] < high
+    assert summary["outcomes"] == {
+        "success": 8,
+        "collision": 3,
+        "empty": 2,
+        "dropped": 0,
+        "multiple": 1,
+    }
+    assert summary["ended"] == {"clear": 1, "failures": 2}
+    assert summary["plan_ms"]["median"] == pytest.approx(100.0)
+    with pytest.raises(ValueError):
+        summarize_rounds([])
+
+
+def test_paired_rounds_sign_test():
+    better = [_result(k, 5, 5, "sssss").to_dict() for k in range(6)]
+    worse = [_result(k, 5, 2, "ssee").to_dict() for k in range(5)]
+    worse.append(_result(5, 5, 5, "sssss").to_dict())
+    test = paired_rounds(better, worse)
+    assert test["dr"] == {"wins": 5, "losses": 0, "ties": 1, "p_one_sided": pytest.approx(1 / 32)}
+    assert paired_rounds(worse, better)["dr"]["p_one_sided"] == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="same rounds"):
+        paired_rounds(better, worse[::-1])
