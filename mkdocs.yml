@@ -91,9 +91,11 @@ nav:
       - Planning grasps: planning.md
       - Reinforcement learning: rl.md
       - Cameras and real frames: cameras.md
+      - Clutter removal: clutter.md
       - Extending VRGrasp: extending.md
   - Results:
       - Grasp success: grasp_success.md
+      - Clutter removal: clutter_results.md
       - "Critic: Tables I/II": critic_results.md
       - "Critic: the generalist": generalist/critic_results.md
       - "Critic: the refined critic": refined/critic_results.md

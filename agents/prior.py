@@ -6,7 +6,7 @@ proposals from it, so they search where the critic's training data lives.
 Why: proposals built from geometry alone (straight down or from the side) miss narrow modes
 such as a plate's rim pinch from part-way off vertical, which a critic rates well but a search
 never reaches unless it is proposed; the training set's successes hold them (the figures behind
-this: ``python benchmarks/planner_diagnostics.py``).
+this: ``python experiments/planner_diagnostics.py``).
 
 How: for every successful training grasp, its *anchor* is the visible object point nearest to
 the gripper's origin in one view of its scene (the observation a planner would see). The

@@ -113,7 +113,7 @@ def feasible(poses: np.ndarray, config: ProposalConfig) -> np.ndarray:
     A box check of the open gripper against the table is not used here: the open gripper
     spans 13 cm, and such a check rejects 98 % of the training dataset's successful plate
     grasps (their fingers slide along the table as they close;
-    ``python benchmarks/planner_diagnostics.py``).
+    ``python experiments/planner_diagnostics.py``).
 
     Args:
         poses: (N, 7) world poses, xyz metres + quaternion xyzw.

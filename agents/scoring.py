@@ -93,8 +93,8 @@ def check_poses(poses: np.ndarray) -> np.ndarray:
         (N, 7) float64, quaternions normalized.
 
     Raises:
-        TypeError: If `poses` is not numeric.
-        ValueError: For the wrong shape, non-finite values or a zero quaternion.
+        ValueError: If `poses` is not numeric, for the wrong shape, non-finite values or a zero
+            quaternion.
     """
     return validate_poses(poses)
 

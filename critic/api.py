@@ -80,6 +80,10 @@ __all__ = [
     "weights_dir",
 ]
 
+READS_WEIGHTS_OF: tuple[str, ...] = ("0.1", "0.2")
+"""The vrgrasp versions (major.minor) whose weight files this version loads: the file's layout
+has not changed since 0.1, so the shipped weights (written by 0.1) load as they are."""
+
 WEIGHTS_FORMAT = "vrgrasp-critic-weights"
 UNIT_TOLERANCE = 1e-3
 _CAMERA_IGNORED = ("renderer",)  # how an image is rendered, not what it shows
@@ -558,11 +562,12 @@ def load(
         check_aim(aim)
     path, data = resolve_weights(name_or_path)
     card = read_card(path)
-    major = str(data.get("version", "")).split(".")[:2]
-    if major != __version__.split(".")[:2]:
+    written_by = ".".join(str(data.get("version", "")).split(".")[:2])
+    if written_by not in READS_WEIGHTS_OF:
         raise ValueError(
             f"{path} was written by vrgrasp {data.get('version')!r}; this is "
-            f"{__version__} (retrain, or use the matching version)"
+            f"{__version__}, which reads weights of vrgrasp {list(READS_WEIGHTS_OF)} (retrain, "
+            "or use the matching version)"
         )
     try:
         model = build_outcome(outcome_config(data))

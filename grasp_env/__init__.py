@@ -34,7 +34,7 @@ from grasp_env.objects import (
 from grasp_env.outcomes import OUTCOMES
 from grasp_env.rgbd import observation_from_rgbd, to_opencv
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 ENV_IDS = ("VRGrasp-v0", "VRGraspObjectCentric-v0", "VRGraspTopDown-v0", "VRGraspClutter-v0")
 

@@ -13,6 +13,7 @@ from types import MappingProxyType
 from typing import Any
 
 from agents.rl.algorithms import Algorithm, get_algorithm
+from agents.wrappers import REWARD_CRITIC
 from grasp_env.envs.designs import DESIGN_IDS, DESIGNS, OBSERVATIONS
 from grasp_env.validation import positive_int
 
@@ -36,11 +37,10 @@ VECS: tuple[str, ...] = ("subproc", "dummy")
 SPLITS: tuple[str, ...] = ("train", "test", "all")
 FEATURES: tuple[str, ...] = ("grasp", "critic-encoder")
 """The features extractors a policy can read its observation through (`RLConfig.features`)."""
-REWARD_CRITIC = "geometry-aware"
-"""The critic an RL run uses when it names none (`RLConfig.critic`): the paper's geometry-aware
-critic, not `critic.RECOMMENDED`. The recorded RL curves and the shipped policies' records were
-made with it (their ``config.json`` name it), so a run with the defaults repeats them; a run
-that wants the recommended critic's reward or encoder names it (``critic="generalist"``)."""
+# `REWARD_CRITIC` (agents.wrappers) is the critic an RL run uses when it names none
+# (`RLConfig.critic`), not `critic.RECOMMENDED`: the recorded RL curves and the shipped
+# policies' records were made with it (their config.json name it), so a run with the defaults
+# repeats them; a run that wants the recommended critic names it (critic="generalist").
 MAX_STEPS = 100_000_000
 """Most environment steps a run may ask for (`RLConfig.steps`, ``checkpoint_every``,
 ``learning_starts``); the recorded runs took 50 000 to 300 000."""

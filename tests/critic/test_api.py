@@ -141,6 +141,9 @@ def test_bad_files_are_refused_with_their_name(trained_runs, tmp_path):
     torch.save(old, tmp_path / "old.pt")
     with pytest.raises(ValueError, match="0.0.1"):
         critic.load(tmp_path / "old.pt")
+    for version in ("0.1.0", "0.2.0"):  # the layout has not changed since 0.1: both load
+        torch.save(dict(ckpt, version=version), tmp_path / f"v{version}.pt")
+        assert critic.load(tmp_path / f"v{version}.pt").meta["version"] == version
 
 
 def test_damaged_weights_fail_their_checksum(trained_runs, tmp_path):
