@@ -109,8 +109,10 @@ from grasp_env.sim.clutter import ClutterWorld
 __all__ = [
     "DEMO_SCALE",
     "NAME_DTYPE",
+    "ClutterScene",
     "ClutterTrial",
     "candidates_rng",
+    "clutter_scene",
     "clutter_trial",
     "clutter_unit_arrays",
 ]
@@ -253,9 +255,11 @@ class _Unit:
         rng = unit_rng(master_seed, unit.unit_id)  # each object's style in this unit
         self.styles = {n: preset.styles[int(rng.integers(len(preset.styles)))] for n in pool}
         # An object wider than the workspace would make every scene that draws it not fit.
-        self.too_wide = [n for n in pool if self.asset(n).radius > WORKSPACE_HALF_SIDE - FIT_MARGIN]
+        self.too_wide = [
+            n for n in pool if self.asset(n).radius >= WORKSPACE_HALF_SIDE - FIT_MARGIN
+        ]
         self.pool = [n for n in pool if n not in self.too_wide]
-        self.world = ClutterWorld(preset.protocol, preset.gripper)
+        self.world: ClutterWorld | None = None  # the current scene's (`build_scene`)
         self.footprints: dict[str, np.ndarray] = {}
         self.candidates: dict[tuple[str, str], StyleCandidates | None] = {}
         self.grasps = _Grasps()
@@ -299,10 +303,13 @@ class _Unit:
     def build_scene(self, scene_type: str, names: list[str], poses):
         """Load, drop, settle, take strays away: ({body: scene id}, spilled, settled) or None.
 
-        As a VRGraspClutter-v0 reset, a scene that is not at rest within `SETTLE_TIME` is kept
-        (trials start from its saved state all the same) and said so; an empty one is not.
+        Each scene gets a fresh world (`self.world`), so that any scene can be rebuilt alone
+        (`clutter_scene`). As a VRGraspClutter-v0 reset, a scene that is not at rest within
+        `SETTLE_TIME` is kept (trials start from its saved state all the same) and said so; an
+        empty one is not.
         """
-        world = self.world
+        self.close()
+        world = self.world = ClutterWorld(self.preset.protocol, self.preset.gripper)
         urdfs = [str(self.asset(n).urdf_path) for n in names]
         bodies = world.load_objects(urdfs, poses.positions, poses.quaternions)
         if scene_type == "pile":
@@ -324,6 +331,23 @@ class _Unit:
                 return None
             settled = world.settle(max_time=SETTLE_TIME)
         return ids, len(strays), settled
+
+    def close(self) -> None:
+        if self.world is not None:
+            self.world.close()
+            self.world = None
+
+    def scene(self, attempt: int) -> tuple[np.random.Generator, tuple | None]:
+        """Scene attempt `attempt`: its generator and (ids, spilled, settled), or None."""
+        scene_type = self.unit.style
+        rng = scene_rng(self.master_seed, self.unit.unit_id, attempt)
+        drawn = self.draw_scene(scene_type, rng)
+        if drawn is None:
+            self.skipped["does_not_fit"] += 1
+            return rng, None
+        names, poses = drawn
+        self.names = {k + 1: name for k, name in enumerate(names)}
+        return rng, self.build_scene(scene_type, names, poses)
 
     # -- demonstrations and labels ----------------------------------------------------------
     def style_candidates(self, name: str, style: str) -> StyleCandidates | None:
@@ -445,18 +469,11 @@ class _Unit:
             len(self.scenes) < spec.scenes_per_unit
             and attempt < spec.scenes_per_unit * self.preset.max_scenes_per_demo
         ):
-            rng = scene_rng(self.master_seed, self.unit.unit_id, attempt)
+            rng, built = self.scene(attempt)
             attempt += 1
-            drawn = self.draw_scene(scene_type, rng)
-            if drawn is None:
-                self.skipped["does_not_fit"] += 1
-                continue
-            names, poses = drawn
-            built = self.build_scene(scene_type, names, poses)
             if built is None:
                 continue
             ids, spilled, settled = built
-            self.names = {k + 1: name for k, name in enumerate(names)}
             scene = len(self.scenes)
             self.label_objects(scene, ids, rng)
             self.render_views(scene, ids, rng)
@@ -489,7 +506,7 @@ def clutter_unit_arrays(
     try:
         attempts = work.run()
     finally:
-        work.world.close()
+        work.close()
     info = {
         "scene_attempts": attempts,
         "skipped": work.skipped,
@@ -502,6 +519,70 @@ def clutter_unit_arrays(
         "grasps": work.grasps.arrays(),
     }
     return groups, info
+
+
+@dataclass
+class ClutterScene:
+    """One scene of a clutter unit, rebuilt and settled, to run trials on (`clutter_scene`).
+
+    Attributes:
+        world: The settled world (close it, or use the scene as a context manager).
+        ids: {body id: scene id} of the objects in it.
+        names: {scene id: object name}.
+        settled: Whether every object came to rest.
+    """
+
+    world: ClutterWorld
+    ids: dict[int, int]
+    names: dict[int, str]
+    settled: bool
+
+    def trial(self, pose: np.ndarray) -> ClutterTrial:
+        """A trial of a (7,) pose (world xyz + quaternion xyzw) from the settled scene."""
+        pose = np.asarray(pose, dtype=np.float64)
+        return clutter_trial(self.world, self.ids, pose[:3], pose[3:])
+
+    def close(self) -> None:
+        """Release the world."""
+        self.world.close()
+
+    def __enter__(self) -> ClutterScene:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def clutter_scene(
+    preset: DatasetPreset, unit: WorkUnit, master_seed: int, attempt: int
+) -> ClutterScene | None:
+    """Rebuild one scene attempt of a clutter unit exactly as `clutter_unit_arrays` built it.
+
+    A shard's ``/scenes/attempt`` names the attempt of each scene; every stored grasp of it
+    can then be tried again (`ClutterScene.trial`), e.g. to check its label.
+
+    Args:
+        preset: The clutter preset.
+        unit: The unit.
+        master_seed: The dataset's master seed.
+        attempt: The scene attempt (0, 1, ...).
+
+    Returns:
+        The settled scene, or None for an attempt the unit skipped.
+    """
+    if preset.clutter is None:
+        raise ValueError(f"preset {preset.name!r} is not a clutter preset (its clutter is None)")
+    work = _Unit(preset, unit, master_seed)
+    try:
+        _, built = work.scene(int(attempt))
+    except BaseException:
+        work.close()
+        raise
+    if built is None:
+        work.close()
+        return None
+    ids, _, settled = built
+    return ClutterScene(work.world, ids, {sid: work.names[sid] for sid in ids.values()}, settled)
 
 
 def _view_arrays(views: list, camera: CameraConfig) -> dict[str, np.ndarray]:
