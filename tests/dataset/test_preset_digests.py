@@ -1,4 +1,4 @@
-"""The shipped tableware presets still make the data they made: pinned digests."""
+"""The shipped presets still make the data they made: pinned digests (tableware, clutter)."""
 
 import pytest
 
@@ -13,6 +13,14 @@ SMALL_UNIT_3 = {
     "n_grasps": 155,
     "n_success": 111,
 }
+# `clutter-small`'s whole digest is pinned in test_clutter_dataset.py (its session dataset).
+# unit 1 of `clutter-small`: a pile of 3 objects (1 scene, 2 demonstrations, 10 grasps).
+CLUTTER_SMALL_UNIT_1 = {
+    "content_digest": "950dfef6a52684654a3eaaa87f4c8cf762740a52f8d35aaa800eb6583c9bd95d",
+    "sha256": "da95890a7727bb16d042b79ac2368a0269b3d816e155aa05a1d11b737ff157f8",
+    "n_grasps": 10,
+    "n_success": 8,
+}
 
 
 def test_a_unit_of_the_small_preset_is_byte_identical(tmp_path):
@@ -26,3 +34,9 @@ def test_the_small_preset_keeps_its_digest(tmp_path):
     result = generate_dataset("small", tmp_path / "small", workers=2, progress=False)
     assert result["complete"] and result["digest"] == SMALL_DIGEST
     assert read_manifest(tmp_path / "small")["digest"] == SMALL_DIGEST
+
+
+def test_a_unit_of_the_clutter_small_preset_is_byte_identical(tmp_path):
+    result = generate_dataset("clutter-small", tmp_path / "cs", unit_ids=[1], progress=False)
+    entry = result["units"]["1"]
+    assert {k: entry[k] for k in CLUTTER_SMALL_UNIT_1} == CLUTTER_SMALL_UNIT_1
