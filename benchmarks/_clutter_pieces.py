@@ -135,11 +135,13 @@ def clutter_line(section: dict) -> str:
     """One summary line of the clutter row."""
     resets = section["resets"]
     piles = ", ".join(
-        f"{key.split('/')[0]} {row['median_ms']:.0f} ms" for key, row in resets.items()
+        f"{key.split('/')[0]} {row['median_ms']:.0f} ms"
+        for key, row in resets.items()
         if key.endswith("/pile")
     )
     ratios = ", ".join(
-        f"{split} {ratio:.1f}x" for split, ratio in section["attempt_over_single_trial"].items()
+        f"{split} {ratio:.1f}x"
+        for split, ratio in section["attempt_over_single_trial"].items()
         if ratio is not None
     )
     return (

@@ -23,19 +23,16 @@ from grasp_env.camera import (
     CameraConfig,
     CameraRanges,
     Viewpoint,
-    camera_matrices,
     linearize_depth,
     make_viewpoint,
-    render_projection_matrix,
 )
 from grasp_env.depth_noise import DepthNoise, noisy_observation
 from grasp_env.envs.action import (
     Workspace,
-    action_to_pose,
-    pose_to_action,
     validate_action,
     validate_pose,
 )
+from grasp_env.envs.base import GraspEnvBase
 from grasp_env.envs.clutter_rounds import MAX_OBJECTS, RoundTally, clutter_pool
 from grasp_env.envs.clutter_scenes import (
     SCENES,
@@ -75,7 +72,7 @@ PILE_DROP_TIME = 1.0  # simulated seconds a pile may fall inside its box
 FELL_BELOW = -0.02  # metres: a centre of mass this far under the table top fell off it
 
 
-class VRGraspClutterEnv(gym.Env, EzPickle):
+class VRGraspClutterEnv(GraspEnvBase, gym.Env, EzPickle):
     r"""Clear a table of 1-10 objects in packed or pile clutter, one grasp attempt per step.
 
     ## Description
@@ -178,6 +175,7 @@ class VRGraspClutterEnv(gym.Env, EzPickle):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 4}
+    env_id = "VRGraspClutter-v0"
 
     def __init__(
         self,
@@ -277,35 +275,6 @@ class VRGraspClutterEnv(gym.Env, EzPickle):
 
     # -- public helpers ---------------------------------------------------------------------
     @property
-    def gripper(self) -> GripperConfig:
-        """The gripper's configuration (what the trials simulate)."""
-        return self.world.gripper.config
-
-    @property
-    def closed(self) -> bool:
-        """Whether `close()` was called."""
-        return self._closed
-
-    @property
-    def viewpoint(self) -> Viewpoint:
-        """The camera viewpoint of the current round."""
-        if self._viewpoint is None:
-            raise RuntimeError("call reset() first")
-        return self._viewpoint
-
-    @property
-    def episode_camera(self) -> CameraConfig:
-        """The camera of the current round."""
-        if self._episode_camera is None:
-            raise RuntimeError("call reset() first")
-        return self._episode_camera
-
-    @property
-    def placement_point(self) -> np.ndarray:
-        """(3,) the workspace centre on the table (the world origin), metres."""
-        return self._origin.copy()
-
-    @property
     def objects(self) -> dict[int, str]:
         """{scene id: object name} of the objects still in the scene."""
         return {sid: self._assets[sid].name for sid in sorted(self._ids.values())}
@@ -316,14 +285,6 @@ class VRGraspClutterEnv(gym.Env, EzPickle):
         positions, quaternions = self.world.object_poses()
         ids = [self._ids[body] for body in self.world.objects]
         return {sid: (positions[k], quaternions[k]) for k, sid in enumerate(ids)}
-
-    def pose_to_action(self, position: np.ndarray, quaternion: np.ndarray) -> np.ndarray:
-        """Encode a world-frame gripper pose as an action; see `grasp_env.envs.action`."""
-        return pose_to_action(position, quaternion, self._origin, self.workspace)
-
-    def action_to_pose(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Decode an action into a world-frame position (3,) and quaternion (4,) xyzw."""
-        return action_to_pose(action, self._origin, self.workspace)
 
     def grasp(self, position: np.ndarray, quaternion: np.ndarray) -> dict[str, Any]:
         """Try one grasp on the current scene without taking a step (what labelling calls).
@@ -480,13 +441,6 @@ class VRGraspClutterEnv(gym.Env, EzPickle):
         viewpoint = Viewpoint(45.0, 225.0, viewer.distance, (0.0, 0.0, 0.08))
         return self._render(viewpoint, viewer)[0]
 
-    def close(self) -> None:
-        """Release the simulator for good; safe to call more than once."""
-        self._closed = True
-        world = getattr(self, "world", None)
-        if world is not None:
-            world.close()
-
     # -- internals --------------------------------------------------------------------------
     def _draw_scene(self, scene, count, pool, fixed, rng):
         """The round's assets and starting poses (see `grasp_env.envs.clutter_scenes`).
@@ -571,27 +525,12 @@ class VRGraspClutterEnv(gym.Env, EzPickle):
             observation = noisy_observation(observation, self._depth_noise, self.np_random)
         return observation
 
-    def _render(self, viewpoint: Viewpoint, cam: CameraConfig):
-        view, proj = camera_matrices(viewpoint, cam)
-        render_proj = render_projection_matrix(proj, cam.width, cam.height, cam.renderer)
-        rgb, zbuffer, seg = self.world.render(
-            view, render_proj, cam.width, cam.height, cam.renderer
-        )
-        return rgb, zbuffer, seg, view, proj
-
     def _info(self) -> dict[str, Any]:
         info = {
             key: value.copy() if isinstance(value, (np.ndarray, dict)) else value
             for key, value in self._episode_info.items()
         }
         return {**info, **self._tally.as_info(), "remaining": len(self._ids)}
-
-    def _require_open(self, call: str) -> None:
-        if getattr(self, "_closed", False):
-            raise RuntimeError(
-                f"{call}() on a closed VRGraspClutterEnv: close() was called and released its "
-                "simulator; create a new env with gym.make('VRGraspClutter-v0')"
-            )
 
 
 _FOOTPRINTS: dict[tuple[str, int], np.ndarray] = {}
@@ -645,4 +584,3 @@ def _positive(name: str, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
         raise ValueError(f"{name} must be a positive int, got {value!r}")
     return int(value)
-

@@ -40,9 +40,7 @@ def view_matrix_space(
     return spaces.Box(low, high, dtype=np.float32)
 
 
-def projection_matrix_space(
-    camera: CameraConfig, ranges: CameraRanges | None = None
-) -> spaces.Box:
+def projection_matrix_space(camera: CameraConfig, ranges: CameraRanges | None = None) -> spaces.Box:
     """A Box tightly around the projection matrices of the camera (or of its fov range).
 
     Only the two focal entries (0 and 5, column-major) depend on the field of view; they

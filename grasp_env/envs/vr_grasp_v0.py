@@ -20,20 +20,17 @@ from grasp_env.camera import (
     CameraConfig,
     CameraRanges,
     Viewpoint,
-    camera_matrices,
     linearize_depth,
     make_viewpoint,
-    render_projection_matrix,
     segmentation_mask,
 )
 from grasp_env.depth_noise import DepthNoise, noisy_observation
 from grasp_env.envs.action import (
     Workspace,
-    action_to_pose,
-    pose_to_action,
     validate_action,
     validate_pose,
 )
+from grasp_env.envs.base import GraspEnvBase
 from grasp_env.envs.common import (
     copy_observation,
     option_angle,
@@ -51,7 +48,7 @@ SPLITS = (*OBJECT_SPLITS, "all")
 VIEWER_CAMERA = CameraConfig(width=320, height=240, fov_deg=50.0, distance=0.65)
 
 
-class VRGraspEnv(gym.Env, EzPickle):
+class VRGraspEnv(GraspEnvBase, gym.Env, EzPickle):
     r"""A free-floating parallel-jaw gripper attempts one 6-DoF grasp on an object on a table.
 
     ## Description
@@ -157,6 +154,7 @@ class VRGraspEnv(gym.Env, EzPickle):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 4}
+    env_id = "VRGrasp-v0"
 
     def __init__(
         self,
@@ -236,9 +234,7 @@ class VRGraspEnv(gym.Env, EzPickle):
                 "rgb": spaces.Box(0, 255, shape=(h, w, 3), dtype=np.uint8),
                 "depth": spaces.Box(0.0, self.camera.far, shape=(h, w, 1), dtype=np.float32),
                 "mask": spaces.Box(0, 1, shape=(h, w, 1), dtype=np.uint8),
-                "view_matrix": view_matrix_space(
-                    self.camera, self.placement_jitter, camera_ranges
-                ),
+                "view_matrix": view_matrix_space(self.camera, self.placement_jitter, camera_ranges),
                 "projection_matrix": projection_matrix_space(self.camera, camera_ranges),
             }
         )
@@ -259,48 +255,11 @@ class VRGraspEnv(gym.Env, EzPickle):
             raise RuntimeError("call reset() first")
         return self._asset
 
-    @property
-    def placement_point(self) -> np.ndarray:
-        """(3,) where the object was placed on the table (z = 0), world, metres."""
-        return self._origin.copy()
-
-    @property
-    def viewpoint(self) -> Viewpoint:
-        """The camera viewpoint of the current episode."""
-        if self._viewpoint is None:
-            raise RuntimeError("call reset() first")
-        return self._viewpoint
-
-    @property
-    def episode_camera(self) -> CameraConfig:
-        """The camera of the current episode (`camera`, or the one drawn or given at reset)."""
-        if self._episode_camera is None:
-            raise RuntimeError("call reset() first")
-        return self._episode_camera
-
-    @property
-    def gripper(self) -> GripperConfig:
-        """The gripper's configuration (what the trials simulate)."""
-        return self.world.gripper.config
-
-    @property
-    def closed(self) -> bool:
-        """Whether `close()` was called; a closed env refuses `reset`, `step` and the rest."""
-        return self._closed
-
     def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """The settled object's frame: position (3,) metres and quaternion (4,) xyzw, world."""
         self._require_open("object_pose")
         state = self.world.object_state()
         return np.asarray(state.position), np.asarray(state.quaternion)
-
-    def pose_to_action(self, position: np.ndarray, quaternion: np.ndarray) -> np.ndarray:
-        """Encode a world-frame gripper pose as an action; see `grasp_env.envs.action`."""
-        return pose_to_action(position, quaternion, self._origin, self.workspace)
-
-    def action_to_pose(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Decode an action into a world-frame position (3,) and quaternion (4,) xyzw."""
-        return action_to_pose(action, self._origin, self.workspace)
 
     def grasp(self, position: np.ndarray, quaternion: np.ndarray) -> dict[str, Any]:
         """Run one trial at a world-frame pose from the settled scene, without ending the episode.
@@ -444,43 +403,13 @@ class VRGraspEnv(gym.Env, EzPickle):
         viewpoint = Viewpoint(30.0, 225.0, viewer.distance, tuple(target))
         return self._render(viewpoint, viewer)[0]
 
-    def close(self) -> None:
-        """Release the simulator for good; safe to call more than once.
-
-        A closed env stays closed: `reset`, `step`, `render` and `grasp` raise `RuntimeError`
-        afterwards (create a new env with `gym.make` to go on).
-        """
-        self._closed = True
-        world = getattr(self, "world", None)
-        if world is not None:
-            world.close()
-
     # -- internals --------------------------------------------------------------------------
-    def _require_open(self, call: str) -> None:
-        if getattr(self, "_closed", False):
-            raise RuntimeError(
-                f"{call}() on a closed VRGraspEnv: close() was called and released its "
-                "simulator; create a new env with gym.make('VRGrasp-v0')"
-            )
-
     def _info(self) -> dict[str, Any]:
         """A fresh copy of the episode's info (callers may keep and modify what they get)."""
         return {
             key: value.copy() if isinstance(value, np.ndarray) else value
             for key, value in self._episode_info.items()
         }
-
-    def _render(
-        self, viewpoint: Viewpoint, cam: CameraConfig
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        # The renderer gets a frustum shifted so it samples pixel centres (TinyRenderer samples
-        # half a pixel off); the observation carries the nominal matrices.
-        view, proj = camera_matrices(viewpoint, cam)
-        render_proj = render_projection_matrix(proj, cam.width, cam.height, cam.renderer)
-        rgb, zbuffer, seg = self.world.render(
-            view, render_proj, cam.width, cam.height, cam.renderer
-        )
-        return rgb, zbuffer, seg, view, proj
 
     def _camera_option(self, camera: Any) -> CameraConfig | None:
         """Check the `camera` reset option against what the observation space allows."""

@@ -255,8 +255,12 @@ def test_pickles_and_rebuilds_give_the_same_round():
 
 
 def _memory_growth(rounds: int, warmup: int) -> float:
-    env = _make(num_objects=3)
+    # A fixed pool of six, so that every object's meshes and footprint are cached in warm-up.
+    pool = ["kuka_000", "kuka_010", "kuka_020", "kuka_110", "kuka_230", "kuka_360"]
+    env = _make(num_objects=3, split=pool)
     env.action_space.seed(0)
+    world = env.unwrapped.world
+    world.rebuild_budget_bytes = 2**18  # rebuild every few dozen rounds, so the test sees it
     process = psutil.Process()
 
     def cycle(start, n):
@@ -265,16 +269,17 @@ def _memory_growth(rounds: int, warmup: int) -> float:
             env.step(env.action_space.sample())
 
     cycle(0, warmup)
-    before = process.memory_info().rss
+    before, rebuilds = process.memory_info().rss, world.rebuilds
     cycle(warmup, rounds)
     growth = process.memory_info().rss - before
+    assert world.rebuilds - rebuilds >= 2  # what pybullet keeps of removed bodies is freed
     env.close()
     return growth / rounds
 
 
 def test_memory_per_round_is_flat():
     per_round = _memory_growth(rounds=150, warmup=100)
-    assert per_round < 8192, f"resident memory grew {per_round / 1024:.1f} kB per round"
+    assert per_round < 4096, f"resident memory grew {per_round / 1024:.1f} kB per round"
 
 
 @pytest.mark.slow

@@ -17,6 +17,7 @@ def test_every_study_script_is_here():
         "cem_ablation",
         "design_ceiling",
         "planner_diagnostics",
+        "plan_times",
         "proposal_ablation",
         "rl_designs",
         "selection_rule",
