@@ -71,6 +71,20 @@ def worker(observations: str, seeds: list[int]) -> None:
         print(f"{1000 * (time.perf_counter() - start):.3f} {pose.tobytes().hex()}", flush=True)
 
 
+def describe(path: str) -> dict:
+    """A checkout as its commit and whether its tracked files have uncommitted changes."""
+
+    def git(*argv: str) -> str:
+        return subprocess.run(
+            ["git", "-C", path, *argv], capture_output=True, text=True, check=True
+        ).stdout.strip()
+
+    return {
+        "commit": git("rev-parse", "HEAD"),
+        "uncommitted_changes": bool(git("status", "-s", "-uno")),
+    }
+
+
 def compare(args: argparse.Namespace) -> dict:
     """Run both workers interleaved and return the report."""
     import numpy as np
@@ -110,7 +124,7 @@ def compare(args: argparse.Namespace) -> dict:
     return {
         **{
             name: {
-                "checkout": str(pathlib.Path(path).resolve()),
+                **describe(path),
                 "median_ms": float(np.median(times[name])),
                 "mean_ms": float(np.mean(times[name])),
                 "plans": len(times[name]),
