@@ -126,13 +126,18 @@ MAX_APPROACH_UP = 0.2
 """Largest upward component of a demonstration candidate's approach (unit vector, world z)."""
 
 
-def candidates_rng(master_seed: int, unit_id: int, pool_index: int, style_index: int):
+def candidates_rng(
+    master_seed: int, unit_id: int, pool_index: int, style_index: int
+) -> np.random.Generator:
     """The generator of a unit's candidates on one (object, style) (its own stream, key 2).
+
+    It never repeats a `unit_rng`, `scene_rng` or `views_rng` stream.
 
     Args:
         master_seed: The dataset's master seed.
         unit_id: The unit.
-        pool_index: The object's index in the unit's pool (`unit_objects`).
+        pool_index: The object's index among the unit's objects that fit the workspace
+            (`grasp_env.dataset.units.unit_pool`, sorted, without the too wide).
         style_index: The style's index in `STYLES`.
     """
     seq = np.random.SeedSequence(

@@ -76,13 +76,14 @@ def test_the_clutter_presets_are_shipped_and_draw_training_objects_only():
     pool = clutter_objects(full)
     assert set(pool) == TRAINING and len(pool) == 80 + 1224
     units = plan_units(full)
-    assert len(units) == full.clutter.units == 400
+    assert len(units) == full.clutter.units == 420
     assert [u.style for u in units[:4]] == ["packed", "pile", "packed", "pile"]
     assert {(u.object, u.category, u.split) for u in units} == {
         (CLUTTER_OBJECT, "clutter", "train")
     }
     pools = [unit_pool(full, u) for u in units]
-    assert all(len(p) == 10 and len(set(p)) == 10 for p in pools)
+    m = full.clutter.objects_per_unit
+    assert all(len(p) == m and len(set(p)) == m for p in pools)
     covered = set().union(*pools)
     assert covered == TRAINING and not covered & NOT_TRAINING  # every training object, no other
     assert unit_objects(full, units[:2]) == sorted(set(pools[0]) | set(pools[1]))
