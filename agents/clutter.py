@@ -15,8 +15,8 @@ planner expects:
 
 `run_rounds` plays seeded rounds and keeps each one's record (one letter per attempt, as
 `agents.evaluation.RECORD_CODES`, plus ``m`` for a `"multiple"` pick), so two methods pair
-round by round (`paired_rounds`). `summarize_rounds` gives GSR and DR pooled and per round,
-with 95 % intervals over rounds.
+round by round (`paired_rounds`). `summarize_rounds` gives GSR and DR pooled over rounds (as
+VGN reports them) with 95 % intervals by resampling rounds, and their per-round means.
 """
 
 from __future__ import annotations
@@ -45,6 +45,7 @@ __all__ = [
     "TargetedPlanner",
     "object_observation",
     "paired_rounds",
+    "pooled_interval",
     "round_set",
     "run_rounds",
     "summarize_rounds",
@@ -320,6 +321,35 @@ def _reachable(env: Any, position: np.ndarray) -> np.ndarray:
     return np.clip(position, low, high)
 
 
+BOOTSTRAP_RESAMPLES = 2000
+
+
+def pooled_interval(
+    numerators: Sequence[int], denominators: Sequence[int], seed: int = 0
+) -> list[float]:
+    """95 % interval of a pooled ratio (sum of numerators / sum of denominators) over rounds.
+
+    The rounds are resampled with replacement (`BOOTSTRAP_RESAMPLES` times, a generator seeded
+    with `seed`, so the interval is reproducible) and the 2.5th and 97.5th percentiles of the
+    resampled ratios are returned: rounds, not attempts, are the independent units, since the
+    attempts of one round depend on one another.
+
+    Args:
+        numerators: (R,) per round, e.g. successes or objects cleared.
+        denominators: (R,) per round, e.g. attempts or objects placed.
+        seed: Seeds the resampling.
+
+    Returns:
+        [low, high] in [0, 1].
+    """
+    num = np.asarray(numerators, dtype=np.float64)
+    den = np.asarray(denominators, dtype=np.float64)
+    picks = np.random.default_rng(seed).integers(num.size, size=(BOOTSTRAP_RESAMPLES, num.size))
+    totals = den[picks].sum(axis=1)
+    ratios = np.divide(num[picks].sum(axis=1), totals, out=np.zeros(len(picks)), where=totals > 0)
+    return [float(np.percentile(ratios, 2.5)), float(np.percentile(ratios, 97.5))]
+
+
 def _mean_interval(values: Sequence[float]) -> dict[str, Any]:
     """Mean and its 95 % normal interval over rounds (the mean itself with one round)."""
     values = np.asarray(values, dtype=np.float64)
@@ -334,10 +364,12 @@ def summarize_rounds(results: Sequence[RoundResult]) -> dict[str, Any]:
     """GSR and DR pooled and per round, outcome counts, how rounds ended, plan times.
 
     Returns:
-        A JSON-ready dict: ``rounds``; ``gsr`` (pooled successes / attempts) and ``dr``
-        (pooled cleared / placed); ``per_round`` with the mean of each round's GSR and DR and
-        95 % intervals over rounds; ``attempts``, ``placed``, ``cleared``; ``outcomes`` (count
-        per `CLUTTER_OUTCOMES`); ``ended``; ``plan_ms`` (median, mean, p95).
+        A JSON-ready dict: ``rounds``; ``gsr`` (pooled successes / attempts, as VGN reports it)
+        and ``dr`` (pooled cleared / placed), each with a 95 % interval by resampling rounds
+        (``gsr_ci95``, ``dr_ci95``: `pooled_interval`); ``per_round``, the mean of each
+        round's GSR and DR with a 95 % normal interval; ``attempts``, ``placed``,
+        ``cleared``; ``outcomes`` (count per `CLUTTER_OUTCOMES`); ``ended``; ``plan_ms``
+        (median, mean, p95).
     """
     if not results:
         raise ValueError("no round results to summarize")
@@ -348,7 +380,9 @@ def summarize_rounds(results: Sequence[RoundResult]) -> dict[str, Any]:
     return {
         "rounds": len(results),
         "gsr": sum(r.successes for r in results) / attempts if attempts else 0.0,
+        "gsr_ci95": pooled_interval([r.successes for r in results], [r.attempts for r in results]),
         "dr": sum(r.cleared for r in results) / placed if placed else 0.0,
+        "dr_ci95": pooled_interval([r.cleared for r in results], [r.placed for r in results]),
         "per_round": {
             "gsr": _mean_interval([r.gsr for r in results]),
             "dr": _mean_interval([r.dr for r in results]),

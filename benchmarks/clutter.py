@@ -49,6 +49,7 @@ SCENES = ("packed", "pile")
 NOISES = ("clean", "noisy")
 METHODS = ("random", "antipodal", "cem-generalist")
 PAIRS = (("cem-generalist", "antipodal"), ("antipodal", "random"))
+MEASURE = "python benchmarks/clutter.py --out docs --workers 2"
 
 
 def make_planner(method: str, seed: int):
@@ -208,11 +209,10 @@ def _result(cls, row: dict):
 
 
 def _cell(summary: dict) -> str:
-    gsr, dr = summary["per_round"]["gsr"], summary["per_round"]["dr"]
+    gsr, dr = summary["gsr_ci95"], summary["dr_ci95"]
     return (
-        f"{100 * summary['gsr']:.1f} / {100 * summary['dr']:.1f} "
-        f"({100 * gsr['ci95'][0]:.0f}-{100 * gsr['ci95'][1]:.0f} / "
-        f"{100 * dr['ci95'][0]:.0f}-{100 * dr['ci95'][1]:.0f})"
+        f"{100 * summary['gsr']:.1f} [{100 * gsr[0]:.0f}, {100 * gsr[1]:.0f}] / "
+        f"{100 * summary['dr']:.1f} [{100 * dr[0]:.0f}, {100 * dr[1]:.0f}]"
     )
 
 
@@ -222,13 +222,16 @@ def results_page(report: dict, command: str) -> str:
     lines = [
         "# Clutter removal: results",
         "",
-        f"Written by `{command}`; the records are `docs/benchmarks/clutter.json`.",
+        f"Measured by `{MEASURE}` (each cell checkpointed under `runs/clutter/`); this page "
+        f"and `docs/benchmarks/clutter.json`, which keeps every round's record, were written by "
+        f"`{command}`.",
         "",
         f"{settings['rounds_per_scene']} rounds of {settings['num_objects']} objects per scene "
         "type and object set, the same seeded rounds for every method, on clean frames and with "
-        "`DepthNoise()`. Each cell: pooled GSR / DR in %, then in brackets the 95 % intervals "
-        "of the per-round means. The protocol and what differs from VGN and GIGA: "
-        "[the clutter guide](clutter.md).",
+        "`DepthNoise()`. Each cell: GSR / DR in %, pooled over the rounds (successes / "
+        "attempts, cleared / placed), each with its 95 % interval by resampling rounds. "
+        "Outcomes count attempts: success, collision, empty, dropped, multiple. The protocol "
+        "and what differs from VGN and GIGA: [the clutter guide](clutter.md).",
         "",
     ]
     methods = report["results"]

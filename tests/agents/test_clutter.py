@@ -141,3 +141,15 @@ def test_paired_rounds_sign_test():
     assert paired_rounds(worse, better)["dr"]["p_one_sided"] == pytest.approx(1.0)
     with pytest.raises(ValueError, match="same rounds"):
         paired_rounds(better, worse[::-1])
+
+
+def test_pooled_interval_resamples_rounds_reproducibly():
+    from agents.clutter import pooled_interval
+
+    successes, attempts = [5, 2, 1, 3] * 5, [5, 5, 4, 4] * 5
+    low, high = pooled_interval(successes, attempts)
+    assert low < sum(successes) / sum(attempts) < high
+    assert pooled_interval(successes, attempts) == [low, high]  # seeded: the same every time
+    wide = pooled_interval(successes[:4], attempts[:4])
+    assert wide[1] - wide[0] > high - low  # fewer rounds, a wider interval
+    assert pooled_interval([3, 3], [3, 3]) == [1.0, 1.0]
