@@ -235,3 +235,16 @@ def test_a_clutter_dataset_is_not_reshot(clutter_small):
     source = load_shard(clutter_small / "shards" / "unit_00000_clutter_packed.h5")
     with pytest.raises(ValueError, match="clutter"):
         reshoot_unit(preset, unit, source, views_seed=0)
+
+
+def test_the_ray_backend_makes_the_same_clutter_shards(clutter_small, tmp_path):
+    ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, include_dashboard=False)
+    try:
+        result = generate_dataset(
+            "clutter-small", tmp_path / "ray", workers=2, backend="ray", progress=False
+        )
+    finally:
+        ray.shutdown()
+    assert result["complete"] and result["digest"] == CLUTTER_SMALL_DIGEST
+    assert _shards(tmp_path / "ray") == _shards(clutter_small)
