@@ -23,7 +23,9 @@ approaching from below, `MAX_APPROACH_UP`, left out), tried in the style's draw 
 thirds of `max_demo_attempts` on the style's filtered candidates, the rest relaxed) until a
 trial lifts exactly that object; then `grasps_per_demo` perturbations of it (`perturb_demo`),
 each labelled by a trial in the same scene. Every trial starts from the settled scene
-(`ClutterWorld.run_trial` restores it). Last, the views of the settled scene.
+(`ClutterWorld.run_trial` restores it). Last, the views of the settled scene. Each scene
+attempt gets a fresh `ClutterWorld`, so `clutter_scene` rebuilds any stored scene alone, bit
+for bit, to try its grasps again.
 
 A trial's outcome is VRGraspClutter-v0's (`grasp_env.envs.clutter_rounds.CLUTTER_OUTCOMES`):
 the trial's own outcome, except that a held grasp that brought two or more objects up is
@@ -66,7 +68,10 @@ shard's, `grasp_env.dataset.storage`; the rest is added)::
 
 Every stored grasp is labelled by its own trial; a demonstration lifted exactly its target
 (``lifted == 1 << (target - 1)``). A perturbation may succeed on a neighbour instead: `success`
-says a single object was held, ``lifted`` which one.
+says a single object was held, ``lifted`` which one. A reader of single-object data sees a
+clutter unit as category and object ``"clutter"``, split ``"train"``
+(`grasp_env.dataset.units.CLUTTER_OBJECT`); counts by `grasp_env.outcomes.OUTCOMES` leave the
+``"multiple"`` grasps (index 4) out.
 """
 
 from __future__ import annotations
