@@ -161,6 +161,7 @@ def _add_dataset(sub) -> None:
         default="small",
         help="a shipped preset: small, full (the 101 tableware objects), diverse-test "
         "(evaluation sets of the diverse test objects), diverse, diverse-small (the diverse "
+        "training objects), clutter, clutter-small (packed and pile clutter scenes of the "
         "training objects); or a preset JSON path",
     )
     gen.add_argument("--out", required=True, help="output folder (resumed if it exists)")
