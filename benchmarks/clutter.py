@@ -320,6 +320,7 @@ def main(argv: list[str] | None = None) -> dict:
     out = None
     if args.out:
         out = pathlib.Path(args.out) / "benchmarks" / "clutter.json"
+        out.parent.mkdir(parents=True, exist_ok=True)
         (pathlib.Path(args.out) / "clutter_results.md").write_text(results_page(report, command))
     emit(report, out)
     print(summary_line(report))

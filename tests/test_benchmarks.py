@@ -333,6 +333,7 @@ def test_benchmarks_holds_only_the_standing_scripts():
     assert sorted(p.stem for p in BENCHMARKS.glob("[!_]*.py")) == [
         "camera_accuracy",
         "camera_grid",
+        "clutter",
         "critic_throughput",
         "dataset_throughput",
         "env_throughput",
@@ -343,3 +344,32 @@ def test_benchmarks_holds_only_the_standing_scripts():
         "rl_learning_curves",
         "rl_throughput",
     ]
+
+
+def test_clutter_benchmark_writes_its_page_and_resumes_from_its_cells(tmp_path, capsys):
+    bench = _script("clutter")
+    work, docs = tmp_path / "work", tmp_path / "docs"
+    argv = ["--rounds", "1", "--sets", "kuka-test", "--noise", "clean", "--quiet"]
+    report = bench.main([*argv, "--work", str(work), "--out", str(docs)])
+    assert set(report["results"]) == set(bench.METHODS)
+    for method in bench.METHODS:
+        entry = report["results"][method]["kuka-test"]["clean"]
+        assert set(entry) >= {"all", "packed", "pile", "rounds"}
+        assert [r["scene"] for r in entry["rounds"]] == ["packed", "pile"]
+        summary = entry["all"]
+        assert summary["rounds"] == 2 and 0.0 <= summary["gsr"] <= 1.0
+        assert summary["gsr_ci95"][0] <= summary["gsr"] <= summary["gsr_ci95"][1]
+        assert sum(summary["outcomes"].values()) == summary["attempts"]
+    assert set(report["paired"]) == {f"{a} vs {b}" for a, b in bench.PAIRS}
+    saved = json.loads((docs / "benchmarks" / "clutter.json").read_text())
+    assert saved["results"] == json.loads(json.dumps(report["results"]))
+    page = (docs / "clutter_results.md").read_text()
+    assert "## Kuka's 100 test objects" in page and "| cem-generalist | clean |" in page
+    assert capsys.readouterr().out.rstrip().splitlines()[-1].startswith("clutter: ")
+
+    def no_measuring(task):
+        raise AssertionError(f"measured {task[:3]} again")
+
+    bench.run_cell = no_measuring  # every cell is checkpointed: a rerun only collects
+    again = bench.main([*argv, "--work", str(work)])
+    assert again["results"] == report["results"]
