@@ -41,9 +41,9 @@ from _report import emit  # noqa: E402
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SETS = {"novel": "test", "kuka-test": "kuka-test", "families-test": "families-test"}
 SET_TITLES = {
-    "novel": "the 21 novel tableware objects",
+    "novel": "The 21 novel tableware objects",
     "kuka-test": "Kuka's 100 test objects",
-    "families-test": "the diverse-test families' 85 objects",
+    "families-test": "The diverse-test families' 85 objects",
 }
 SCENES = ("packed", "pile")
 NOISES = ("clean", "noisy")
