@@ -414,8 +414,7 @@ class VRGraspClutterEnv(GraspEnvBase, gym.Env, EzPickle):
             or self._tally.attempts >= self._max_attempts
         )
         self._needs_reset = terminated or truncated
-        if not terminated:
-            self._observation = self._observe()
+        self._observation = self._observe()  # a cleared table too: the round's last frame
         info = {
             **self._info(),
             **result,

@@ -118,6 +118,7 @@ def test_a_held_object_leaves_and_a_clear_table_terminates():
     )
     assert info["outcome"] == "success" and info["lifted"] == [1] and reward == 1.0
     assert terminated and not truncated
+    assert not obs["segmentation"].any() and not obs["mask"].any()  # the cleared table
     assert info["remaining"] == 0 and info["cleared"] == 1 and info["placed"] == 1
     assert info["gsr"] == 1.0 and info["dr"] == 1.0
     with pytest.raises(RuntimeError, match="reset"):
