@@ -353,8 +353,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--clutter-rounds",
         type=int,
         default=20,
-        help="VRGraspClutter-v0 rounds per set and scene for the clutter row (default 20; 0 "
-        "skips)",
+        help="VRGraspClutter-v0 rounds per set and scene for the clutter row (default 20; 0 skips)",
     )
     add("--seed", type=int, default=0)
     add("--cpu", type=int, default=None, help="CPU to pin to (default: first)")
