@@ -3,10 +3,14 @@
 Runs a representative sample of the `full` preset's own work units (one training unit per
 category, styles cycling, plus novel-object units of three categories) with the full preset's
 settings, once on 1 worker and once on 2, and projects the time of the whole `full` preset from
-the per-split rates (train and test units cost differently) and the measured speed-up. Prints
-JSON, then a one-line summary.
+the per-split rates (train and test units cost differently) and the measured speed-up. For a
+clutter preset (`--preset clutter`) the sample is `--clutter-units` units spread evenly over the
+preset (packed and pile alternate), and the projection is the sample's mean grasps and seconds
+per unit times the preset's units. Prints JSON, then a one-line summary.
 
     python benchmarks/dataset_throughput.py --out docs/benchmarks/dataset_throughput.json
+    python benchmarks/dataset_throughput.py --preset clutter \
+        --out docs/benchmarks/dataset_throughput_clutter.json
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ import time
 
 from grasp_env.dataset.presets import load_preset
 from grasp_env.dataset.runner import generate_dataset
-from grasp_env.dataset.units import expected_grasps, plan_units
+from grasp_env.dataset.units import expected_grasps, plan_units, unit_pool
 from grasp_env.objects import CATEGORIES, build_all
 
 TEST_CATEGORIES = ("bowl", "mug", "teapot", "plate", "bottle", "cup", "sugarbowl")
@@ -69,17 +73,35 @@ def sample_units(preset, n_test: int, per_category: int) -> list[int]:
     return [u.unit_id for u in chosen]
 
 
+def sample_clutter_units(preset, n: int) -> list[int]:
+    """`n` unit ids spread evenly over a clutter preset.
+
+    At each of ``n // 2`` evenly spaced places an even and an odd unit: a packed and a pile one.
+    """
+    units = plan_units(preset)
+    starts = [round(k * (len(units) - 2) / max(n // 2 - 1, 1)) for k in range(max(n // 2, 1))]
+    return sorted({i + j for i in starts for j in (0, 1) if i + j < len(units)})
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--preset", default="full")
     parser.add_argument("--n-test", type=int, default=4, help="novel-object units in the sample")
     parser.add_argument("--per-category", type=int, default=2, help="training units/category")
+    parser.add_argument(
+        "--clutter-units", type=int, default=6, help="units sampled from a clutter preset"
+    )
     parser.add_argument("--out", default=None, help="also write the JSON here")
     args = parser.parse_args()
     preset = load_preset(args.preset)
     units = plan_units(preset)
-    ids = sample_units(preset, args.n_test, args.per_category)
-    build_all(sorted({units[i].object for i in ids}), progress=False)
+    clutter = preset.clutter is not None
+    if clutter:
+        ids = sample_clutter_units(preset, args.clutter_units)
+        build_all(sorted({n for i in ids for n in unit_pool(preset, units[i])}), progress=False)
+    else:
+        ids = sample_units(preset, args.n_test, args.per_category)
+        build_all(sorted({units[i].object for i in ids}), progress=False)
     runs = {}
     capacity = [cpu_capacity()]
     with tempfile.TemporaryDirectory(prefix="vrgrasp-bench-") as tmp:
@@ -110,7 +132,11 @@ def main() -> None:
     full_grasps = {"train": 0, "test": 0}
     for u in units:
         full_grasps[u.split] += expected_grasps(preset, u)
-    serial_s = sum(full_grasps[s] / split_rate[s] for s in full_grasps)
+    if clutter:  # a unit's grasps depend on its scenes: project from the sample's means
+        full_grasps = {"train": round(total / len(ids) * len(units)), "test": 0}
+        serial_s = seconds["train"] / len(ids) * len(units)
+    else:
+        serial_s = sum(full_grasps[s] / split_rate[s] for s in full_grasps)
     projected_min = serial_s / min(speedup, 2.0) / 60.0
     report = {
         "benchmark": "dataset_throughput",
@@ -121,6 +147,9 @@ def main() -> None:
             "platform": platform.platform(),
         },
         "sample_units": [f"{units[i].unit_id}:{units[i].object}/{units[i].style}" for i in ids],
+        "command": "python benchmarks/dataset_throughput.py"
+        + (f" --preset {args.preset}" if args.preset != "full" else "")
+        + (f" --out {args.out}" if args.out else ""),
         "sample_grasps": grasps,
         "sample_views": one["totals"]["n_views"],
         "workers_1": {"wall_s": round(wall1, 2), "grasps_per_s": round(rate1, 2)},
@@ -131,7 +160,11 @@ def main() -> None:
         "full_preset_grasps": full_grasps,
         "projected_full_minutes_1_worker": round(serial_s / 60.0, 1),
         "projected_full_minutes_2_workers": round(projected_min, 1),
-        "goal": {"full_minutes_max": 60, "speedup_min": 1.8},
+        "goal": (
+            {"grasps_min": 300_000, "full_minutes_max": 150, "speedup_min": 1.8}
+            if clutter
+            else {"full_minutes_max": 60, "speedup_min": 1.8}
+        ),
     }
     text = json.dumps(report, indent=1)
     print(text)

@@ -373,3 +373,16 @@ def test_clutter_benchmark_writes_its_page_and_resumes_from_its_cells(tmp_path, 
     bench.run_cell = no_measuring  # every cell is checkpointed: a rerun only collects
     again = bench.main([*argv, "--work", str(work)])
     assert again["results"] == report["results"]
+
+
+def test_dataset_throughput_samples_clutter_units_evenly_one_of_each_scene():
+    from grasp_env.dataset.presets import load_preset
+    from grasp_env.dataset.units import plan_units
+
+    bench = _script("dataset_throughput")
+    preset = load_preset("clutter")
+    ids = bench.sample_clutter_units(preset, 6)
+    units = plan_units(preset)
+    assert ids == sorted(set(ids)) and len(ids) == 6 and ids[0] == 0 and ids[-1] == len(units) - 1
+    scenes = [units[i].style for i in ids]
+    assert scenes.count(scenes[0]) == 3 and len(set(scenes)) == 2  # packed and pile alike
