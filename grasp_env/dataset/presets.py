@@ -79,6 +79,9 @@ PRESET_NAMES: tuple[str, ...] = (
   about 420 x 756 = 317K grasps (two standard errors of the sampled unit mean: +-70K), 3.4K
   scenes, 27K views, about 0.9 GB (2.1 MB a unit), and needs about 420 x 51.9 s = 21.8K CPU-s:
   3.0 h on 2 workers, over the 2.5 h aimed at (2.5 h hold about 260K grasps at this rate).
+  On an otherwise idle machine (`python benchmarks/dataset_throughput.py --preset clutter`, 6
+  units spread over the preset): 18.1 grasps/s on 1 worker, 34.3 on 2 (1.89x), 852 grasps a
+  unit, so about 358K grasps in 174 min on 2 workers; 300K would take about 146 min.
 - ``clutter-small``: five training objects (two tableware, a box, a cylinder, a Kuka object),
   4 units of one 3-object scene each, two styles, 64 x 64 views: seconds (the tests').
 """
