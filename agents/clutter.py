@@ -32,7 +32,7 @@ import numpy as np
 
 from agents.evaluation import RECORD_CODES, UNSEEN
 from agents.geometry import ObjectCloud
-from grasp_env.envs.clutter_rounds import CLUTTER_OUTCOMES
+from grasp_env.envs.clutter_rounds import CLUTTER_OUTCOMES, ratio
 from grasp_env.observation import ObjectNotInView
 from grasp_env.poses import validate_poses
 
@@ -210,12 +210,27 @@ class RoundResult:
     @property
     def gsr(self) -> float:
         """Successes / attempts (0 without an attempt)."""
-        return self.successes / self.attempts if self.attempts else 0.0
+        return ratio(self.successes, self.attempts)
 
     @property
     def dr(self) -> float:
         """Cleared / placed."""
-        return self.cleared / self.placed if self.placed else 0.0
+        return ratio(self.cleared, self.placed)
+
+    @classmethod
+    def from_dict(cls, row: Mapping[str, Any]) -> RoundResult:
+        """The result `to_dict` wrote (plan times back in seconds)."""
+        spec = Round(row["scene"], row["split"], row["num_objects"], row["seed"])
+        return cls(
+            round=spec,
+            placed=row["placed"],
+            cleared=row["cleared"],
+            attempts=row["attempts"],
+            successes=row["successes"],
+            record=row["record"],
+            ended=row["ended"],
+            plan_s=tuple(ms / 1000.0 for ms in row["plan_ms"]),
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict."""
@@ -379,9 +394,9 @@ def summarize_rounds(results: Sequence[RoundResult]) -> dict[str, Any]:
     plan_ms = 1000.0 * np.array([s for r in results for s in r.plan_s] or [math.nan])
     return {
         "rounds": len(results),
-        "gsr": sum(r.successes for r in results) / attempts if attempts else 0.0,
+        "gsr": ratio(sum(r.successes for r in results), attempts),
         "gsr_ci95": pooled_interval([r.successes for r in results], [r.attempts for r in results]),
-        "dr": sum(r.cleared for r in results) / placed if placed else 0.0,
+        "dr": ratio(sum(r.cleared for r in results), placed),
         "dr_ci95": pooled_interval([r.cleared for r in results], [r.placed for r in results]),
         "per_round": {
             "gsr": _mean_interval([r.gsr for r in results]),
@@ -442,5 +457,5 @@ def paired_rounds(
 
 def _round_rate(row: Mapping[str, Any], rate: str) -> float:
     if rate == "dr":
-        return row["cleared"] / row["placed"] if row["placed"] else 0.0
-    return row["successes"] / row["attempts"] if row["attempts"] else 0.0
+        return ratio(row["cleared"], row["placed"])
+    return ratio(row["successes"], row["attempts"])

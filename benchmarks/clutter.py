@@ -146,7 +146,7 @@ def build_report(cells: list[dict], args: argparse.Namespace) -> dict:
     from agents.clutter import RoundResult, paired_rounds, summarize_rounds
 
     def results_of(rows):
-        return [_result(RoundResult, row) for row in rows]
+        return [RoundResult.from_dict(row) for row in rows]
 
     results: dict = {}
     for cell in cells:
@@ -190,22 +190,6 @@ def build_report(cells: list[dict], args: argparse.Namespace) -> dict:
         },
         "machine": machine_info(None),
     }
-
-
-def _result(cls, row: dict):
-    from agents.clutter import Round
-
-    spec = Round(row["scene"], row["split"], row["num_objects"], row["seed"])
-    return cls(
-        round=spec,
-        placed=row["placed"],
-        cleared=row["cleared"],
-        attempts=row["attempts"],
-        successes=row["successes"],
-        record=row["record"],
-        ended=row["ended"],
-        plan_s=tuple(ms / 1000.0 for ms in row["plan_ms"]),
-    )
 
 
 def _cell(summary: dict) -> str:
@@ -272,7 +256,7 @@ def summary_line(report: dict) -> str:
         for noise in report["settings"]["noise"]:
             rows = [e[noise]["all"] for e in by_set.values() if noise in e]
             attempts = sum(r["attempts"] for r in rows)
-            successes = sum(round(r["gsr"] * r["attempts"]) for r in rows)
+            successes = sum(r["outcomes"]["success"] for r in rows)
             placed = sum(r["placed"] for r in rows)
             cleared = sum(r["cleared"] for r in rows)
             if attempts and placed:

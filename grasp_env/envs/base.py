@@ -8,19 +8,85 @@ class sets `env_id` and, in its constructor, `world` (a `grasp_env.sim.World`), 
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Sequence
+
 import numpy as np
 
-from grasp_env.camera import CameraConfig, Viewpoint, camera_matrices, render_projection_matrix
+from grasp_env.camera import (
+    CameraConfig,
+    CameraRanges,
+    Viewpoint,
+    camera_matrices,
+    render_projection_matrix,
+)
+from grasp_env.depth_noise import DepthNoise
 from grasp_env.envs.action import action_to_pose, pose_to_action
 from grasp_env.gripper import GripperConfig
+from grasp_env.sim import TrialProtocol, get_protocol, require_display
 
-__all__ = ["GraspEnvBase"]
+__all__ = ["GraspEnvBase", "VIEWER_CAMERA"]
+
+VIEWER_CAMERA = CameraConfig(width=320, height=240, fov_deg=50.0, distance=0.65)
+"""The camera `render()` draws the scene through (the observation's camera is the env's)."""
 
 
 class GraspEnvBase:
     """The pieces of a VRGrasp env that do not depend on what the scene holds."""
 
     env_id = "VRGrasp-v0"
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 4}
+
+    def _set_rig(
+        self,
+        render_mode: str | None,
+        camera: CameraConfig | None,
+        camera_ranges: CameraRanges | None,
+        depth_noise: DepthNoise | None,
+        protocol: str | TrialProtocol,
+        elevations_deg: Sequence[float],
+    ) -> None:
+        """Check and keep the constructor arguments every VRGrasp env takes (before the world).
+
+        Raises:
+            ValueError: An unknown render mode, no elevation, or camera ranges whose distances
+                leave the camera's clipping planes.
+            TypeError: Camera ranges or depth noise of the wrong type.
+            grasp_env.sim.DisplayUnavailableError: ``"human"`` without a display (checked
+                before pybullet is asked for a window: its GUI connect hangs without one).
+        """
+        modes = type(self).metadata["render_modes"]
+        if render_mode is not None and render_mode not in modes:
+            raise ValueError(f"render_mode must be None or one of {modes}, got {render_mode!r}")
+        if len(elevations_deg) == 0:
+            raise ValueError("elevations_deg must name at least one elevation")
+        if render_mode == "human":
+            require_display('render_mode="human" opens pybullet\'s GUI window')
+        camera = camera or CameraConfig()
+        if camera_ranges is not None and not isinstance(camera_ranges, CameraRanges):
+            raise TypeError(
+                f"camera_ranges must be a CameraRanges or None, got {type(camera_ranges).__name__}"
+            )
+        if camera_ranges is not None and not (
+            camera.near < camera_ranges.distance[0] and camera_ranges.distance[1] < camera.far
+        ):
+            raise ValueError(
+                f"camera_ranges.distance {camera_ranges.distance} must lie within the camera's "
+                f"(near, far) = ({camera.near}, {camera.far}) metres"
+            )
+        if depth_noise is not None and not isinstance(depth_noise, DepthNoise):
+            raise TypeError(
+                f"depth_noise must be a DepthNoise or None, got {type(depth_noise).__name__}"
+            )
+        self.render_mode = render_mode
+        self.camera = camera
+        self.camera_ranges = camera_ranges
+        self.depth_noise = depth_noise
+        self.protocol = get_protocol(protocol)
+        self.elevations_deg = tuple(float(e) for e in elevations_deg)
+        self._viewer_camera = dataclasses.replace(VIEWER_CAMERA, renderer=camera.renderer)
+        # Instance-level copy, so the renderer used is recorded without touching the class.
+        self.metadata = {**type(self).metadata, "renderer": camera.renderer}
 
     @property
     def placement_point(self) -> np.ndarray:

@@ -17,7 +17,14 @@ from dataclasses import dataclass, replace
 from grasp_env.objects import EVAL_ONLY_OBJECTS, OBJECT_SPLITS, list_objects
 from grasp_env.outcomes import OUTCOMES
 
-__all__ = ["CLUTTER_OUTCOMES", "CLUTTER_SPLITS", "MAX_OBJECTS", "RoundTally", "clutter_pool"]
+__all__ = [
+    "CLUTTER_OUTCOMES",
+    "CLUTTER_SPLITS",
+    "MAX_OBJECTS",
+    "RoundTally",
+    "clutter_pool",
+    "ratio",
+]
 
 MAX_OBJECTS = 10
 CLUTTER_OUTCOMES: tuple[str, ...] = (*OUTCOMES, "multiple")
@@ -29,6 +36,11 @@ objects, ``"diverse-train"`` / ``"diverse-test"`` (procedural families and Kuka'
 random_urdfs), ``"eval-only"`` (pybullet_data's duck, teddy and mug), ``"kuka-test"``:
 Kuka's test objects alone (random_urdfs whose number ends in 0), and ``"families-test"``: the
 procedural families' test objects alone (``"diverse-test"`` without Kuka's)."""
+
+
+def ratio(part: int, whole: int) -> float:
+    """``part / whole``, or 0 with nothing to divide by (GSR, DR)."""
+    return part / whole if whole else 0.0
 
 
 def clutter_pool(split: str | Sequence[str]) -> list[str]:
@@ -98,12 +110,12 @@ class RoundTally:
     @property
     def gsr(self) -> float:
         """Successes / attempts (0 before the first attempt)."""
-        return self.successes / self.attempts if self.attempts else 0.0
+        return ratio(self.successes, self.attempts)
 
     @property
     def dr(self) -> float:
         """Cleared / placed (0 for an empty scene)."""
-        return self.cleared / self.placed if self.placed else 0.0
+        return ratio(self.cleared, self.placed)
 
     def as_info(self) -> dict[str, float | int]:
         """The counts and rates as env info entries."""

@@ -9,7 +9,6 @@ pybullet itself.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Sequence
 from typing import Any, SupportsFloat
 
@@ -43,14 +42,14 @@ from grasp_env.envs.clutter_scenes import (
 )
 from grasp_env.envs.common import (
     copy_observation,
+    image_spaces,
     option_angle,
     projection_matrix_space,
     view_matrix_space,
 )
-from grasp_env.envs.vr_grasp_v0 import VIEWER_CAMERA
 from grasp_env.gripper import GripperConfig
 from grasp_env.objects import ObjectAsset, load_mesh, resolve_object
-from grasp_env.sim import FAST, TrialProtocol, get_protocol, require_display
+from grasp_env.sim import FAST, TrialProtocol
 from grasp_env.sim.clutter import ClutterWorld
 
 __all__ = ["CLUTTER_ACTION_BOX", "VRGraspClutterEnv", "WORKSPACE_HALF_SIDE"]
@@ -174,7 +173,6 @@ class VRGraspClutterEnv(GraspEnvBase, gym.Env, EzPickle):
     - v0: initial release.
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 4}
     env_id = "VRGraspClutter-v0"
 
     def __init__(
@@ -209,11 +207,6 @@ class VRGraspClutterEnv(GraspEnvBase, gym.Env, EzPickle):
             max_consecutive_failures,
             max_attempts,
         )
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be None or one of {self.metadata['render_modes']}, "
-                f"got {render_mode!r}"
-            )
         self.scene = _check_scene(scene)
         self.num_objects = _check_count(num_objects)
         self.split = split
@@ -224,38 +217,17 @@ class VRGraspClutterEnv(GraspEnvBase, gym.Env, EzPickle):
         if max_attempts is not None:
             max_attempts = _positive("max_attempts", max_attempts)
         self.max_attempts = max_attempts
-        if len(elevations_deg) == 0:
-            raise ValueError("elevations_deg must name at least one elevation")
-        if camera_ranges is not None and not isinstance(camera_ranges, CameraRanges):
-            raise TypeError(
-                f"camera_ranges must be a CameraRanges or None, got {type(camera_ranges).__name__}"
-            )
-        if depth_noise is not None and not isinstance(depth_noise, DepthNoise):
-            raise TypeError(
-                f"depth_noise must be a DepthNoise or None, got {type(depth_noise).__name__}"
-            )
-        if render_mode == "human":
-            require_display('render_mode="human" opens pybullet\'s GUI window')
-        self.render_mode = render_mode
-        self.camera = camera or CameraConfig()
-        self.camera_ranges = camera_ranges
-        self.depth_noise = depth_noise
-        self.protocol = get_protocol(protocol)
-        self.elevations_deg = tuple(float(e) for e in elevations_deg)
+        self._set_rig(render_mode, camera, camera_ranges, depth_noise, protocol, elevations_deg)
         self.workspace = workspace or CLUTTER_ACTION_BOX
-        self._viewer_camera = dataclasses.replace(VIEWER_CAMERA, renderer=self.camera.renderer)
         self.world = ClutterWorld(
             self.protocol, gripper, gui=render_mode == "human", renderer=self.camera.renderer
         )
-        self.metadata = {**type(self).metadata, "renderer": self.camera.renderer}
 
         h, w = self.camera.height, self.camera.width
         self.action_space = spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
         self.observation_space = spaces.Dict(
             {
-                "rgb": spaces.Box(0, 255, shape=(h, w, 3), dtype=np.uint8),
-                "depth": spaces.Box(0.0, self.camera.far, shape=(h, w, 1), dtype=np.float32),
-                "mask": spaces.Box(0, 1, shape=(h, w, 1), dtype=np.uint8),
+                **image_spaces(self.camera),
                 "segmentation": spaces.Box(0, MAX_OBJECTS, shape=(h, w, 1), dtype=np.int32),
                 "view_matrix": view_matrix_space(self.camera, 0.0, camera_ranges),
                 "projection_matrix": projection_matrix_space(self.camera, camera_ranges),

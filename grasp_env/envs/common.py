@@ -13,7 +13,23 @@ from gymnasium import spaces
 
 from grasp_env.camera import CameraConfig, CameraRanges, perspective_projection_matrix
 
-__all__ = ["copy_observation", "option_angle", "projection_matrix_space", "view_matrix_space"]
+__all__ = [
+    "copy_observation",
+    "image_spaces",
+    "option_angle",
+    "projection_matrix_space",
+    "view_matrix_space",
+]
+
+
+def image_spaces(camera: CameraConfig) -> dict[str, spaces.Box]:
+    """The ``rgb``, ``depth`` and ``mask`` observation spaces of a camera's images."""
+    h, w = camera.height, camera.width
+    return {
+        "rgb": spaces.Box(0, 255, shape=(h, w, 3), dtype=np.uint8),
+        "depth": spaces.Box(0.0, camera.far, shape=(h, w, 1), dtype=np.float32),
+        "mask": spaces.Box(0, 1, shape=(h, w, 1), dtype=np.uint8),
+    }
 
 
 def view_matrix_space(

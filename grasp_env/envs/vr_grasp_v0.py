@@ -6,7 +6,6 @@ the simulated world with its gripper and trial (`grasp_env.sim`). It never calls
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from typing import Any, SupportsFloat
 
@@ -33,19 +32,19 @@ from grasp_env.envs.action import (
 from grasp_env.envs.base import GraspEnvBase
 from grasp_env.envs.common import (
     copy_observation,
+    image_spaces,
     option_angle,
     projection_matrix_space,
     view_matrix_space,
 )
 from grasp_env.gripper import GripperConfig
 from grasp_env.objects import OBJECT_SPLITS, ObjectAsset, list_objects, resolve_object
-from grasp_env.sim import FAST, TrialProtocol, World, get_protocol, require_display
+from grasp_env.sim import FAST, TrialProtocol, World
 
 __all__ = ["VRGraspEnv"]
 
 RESET_OPTIONS = ("object", "split", "elevation", "azimuth", "camera", "depth_noise")
 SPLITS = (*OBJECT_SPLITS, "all")
-VIEWER_CAMERA = CameraConfig(width=320, height=240, fov_deg=50.0, distance=0.65)
 
 
 class VRGraspEnv(GraspEnvBase, gym.Env, EzPickle):
@@ -153,7 +152,6 @@ class VRGraspEnv(GraspEnvBase, gym.Env, EzPickle):
     - v0: initial release.
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 4}
     env_id = "VRGrasp-v0"
 
     def __init__(
@@ -182,58 +180,21 @@ class VRGraspEnv(GraspEnvBase, gym.Env, EzPickle):
             camera_ranges,
             depth_noise,
         )
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be None or one of {self.metadata['render_modes']}, "
-                f"got {render_mode!r}"
-            )
         _check_split(split)
         if not (math.isfinite(placement_jitter) and 0.0 <= placement_jitter <= 0.1):
             raise ValueError(f"placement_jitter must be in [0, 0.1] metres, got {placement_jitter}")
-        if len(elevations_deg) == 0:
-            raise ValueError("elevations_deg must name at least one elevation")
-        if render_mode == "human":
-            # Before pybullet is asked for a window: its GUI connect hangs without a display.
-            require_display('render_mode="human" opens pybullet\'s GUI window')
-        self.render_mode = render_mode
+        self._set_rig(render_mode, camera, camera_ranges, depth_noise, protocol, elevations_deg)
         self.split = split
-        self.camera = camera or CameraConfig()
-        if camera_ranges is not None and not isinstance(camera_ranges, CameraRanges):
-            raise TypeError(
-                f"camera_ranges must be a CameraRanges or None, got {type(camera_ranges).__name__}"
-            )
-        if camera_ranges is not None and not (
-            self.camera.near < camera_ranges.distance[0]
-            and camera_ranges.distance[1] < self.camera.far
-        ):
-            raise ValueError(
-                f"camera_ranges.distance {camera_ranges.distance} must lie within the camera's "
-                f"(near, far) = ({self.camera.near}, {self.camera.far}) metres"
-            )
-        self.camera_ranges = camera_ranges
-        if depth_noise is not None and not isinstance(depth_noise, DepthNoise):
-            raise TypeError(
-                f"depth_noise must be a DepthNoise or None, got {type(depth_noise).__name__}"
-            )
-        self.depth_noise = depth_noise
-        self._viewer_camera = dataclasses.replace(VIEWER_CAMERA, renderer=self.camera.renderer)
-        self.protocol = get_protocol(protocol)
-        self.elevations_deg = tuple(float(e) for e in elevations_deg)
         self.placement_jitter = float(placement_jitter)
         self.workspace = workspace or Workspace()
         self.world = World(
             self.protocol, gripper, gui=render_mode == "human", renderer=self.camera.renderer
         )
-        # Instance-level copy, so the renderer used is recorded without touching the class.
-        self.metadata = {**type(self).metadata, "renderer": self.camera.renderer}
 
-        h, w = self.camera.height, self.camera.width
         self.action_space = spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
         self.observation_space = spaces.Dict(
             {
-                "rgb": spaces.Box(0, 255, shape=(h, w, 3), dtype=np.uint8),
-                "depth": spaces.Box(0.0, self.camera.far, shape=(h, w, 1), dtype=np.float32),
-                "mask": spaces.Box(0, 1, shape=(h, w, 1), dtype=np.uint8),
+                **image_spaces(self.camera),
                 "view_matrix": view_matrix_space(self.camera, self.placement_jitter, camera_ranges),
                 "projection_matrix": projection_matrix_space(self.camera, camera_ranges),
             }

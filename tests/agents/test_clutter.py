@@ -92,6 +92,8 @@ def test_run_rounds_records_every_attempt():
         assert result.placed >= 1 and len(result.plan_s) == 2
     row = results[0].to_dict()
     assert row["record"] == "ee" and row["seed"] == 5 and len(row["plan_ms"]) == 2
+    back = RoundResult.from_dict(row)
+    assert back.round == results[0].round and back.record == "ee" and back.to_dict() == row
     env.close()
 
 

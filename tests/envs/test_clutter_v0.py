@@ -11,6 +11,7 @@ from gymnasium.utils.env_checker import check_env
 from scipy.spatial.transform import Rotation
 
 import grasp_env
+from grasp_env.camera import CameraRanges
 from grasp_env.envs import clutter_v0
 from grasp_env.envs.clutter_rounds import CLUTTER_OUTCOMES, RoundTally, clutter_pool
 
@@ -214,6 +215,7 @@ def test_pools():
         ({"num_objects": 11}, None, "num_objects"),
         ({"split": "nonsense"}, None, "split"),
         ({"scene": "heap"}, None, "scene"),
+        ({"camera_ranges": CameraRanges(distance=(0.3, 3.0))}, None, "camera_ranges.distance"),
         ({}, {"num_objects": 12}, "num_objects"),
         ({}, {"split": "tableware"}, "split"),
         ({}, {"objects": "mug_00"}, "list of object names"),
