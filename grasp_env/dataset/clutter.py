@@ -22,7 +22,10 @@ object in placement order, a demonstration: its candidates moved to its settled 
 approaching from below, `MAX_APPROACH_UP`, left out), tried in the style's draw order (two
 thirds of `max_demo_attempts` on the style's filtered candidates, the rest relaxed) until a
 trial lifts exactly that object; then `grasps_per_demo` perturbations of it (`perturb_demo`),
-each labelled by a trial in the same scene. Every trial starts from the settled scene
+each labelled by a trial in the same scene. The demonstrator's tries before it (all of them
+when none lifted the object) are stored too, labelled by their own trials (``searched``): they
+cost the same simulation, and they are candidates of the style all over the object, where the
+perturbations stay near one grasp. Every trial starts from the settled scene
 (`ClutterWorld.run_trial` restores it). Last, the views of the settled scene. Each scene
 attempt gets a fresh `ClutterWorld`, so `clutter_scene` rebuilds any stored scene alone, bit
 for bit, to try its grasps again.
@@ -59,8 +62,10 @@ shard's, `grasp_env.dataset.storage`; the rest is added)::
              whichever: the env's reward), outcome (G,) u8 (index into `CLUTTER_OUTCOMES`,
              whose first four are `grasp_env.outcomes.OUTCOMES` in their order, so index 4 is
              ``"multiple"``), scene (G,) i32, demo (G,) i32 (the object row the grasp was made
-             for), is_demo (G,) bool, perturb_position_m (G,) f32, perturb_angle_deg (G,) f32,
-             perturb_scale (G,) u8 (255 for the demonstration), lift_m (G,) f32,
+             for), is_demo (G,) bool, searched (G,) bool (a demonstrator's try that was not the
+             demonstration), perturb_position_m (G,) f32, perturb_angle_deg (G,) f32
+             (0 for what is not a perturbation), perturb_scale (G,) u8 (the index into the
+             preset's scales; 255 for the demonstration, 254 for a try), lift_m (G,) f32,
              preshape_opening_m (G,) f32, and target (G,) i32 (the scene id of the object the
              grasp was made for), lifted (G,) u16 (bit ``id - 1`` set for every object that
              came up with a held grasp; 0 for a failure), lifted_count (G,) u8 (how many:
@@ -113,6 +118,7 @@ from grasp_env.sim.clutter import ClutterWorld
 
 __all__ = [
     "DEMO_SCALE",
+    "SEARCH_SCALE",
     "NAME_DTYPE",
     "ClutterScene",
     "ClutterTrial",
@@ -123,6 +129,9 @@ __all__ = [
 ]
 
 DEMO_SCALE = 255  # perturb_scale of a demonstration (`grasp_env.dataset.generate.NO_SCALE`)
+SEARCH_SCALE = 254  # perturb_scale of a demonstrator's try that was not the demonstration
+DEMO, PERTURBED, SEARCHED = "demo", "perturbed", "searched"  # what a stored grasp is
+NO_NOISE = (0.0, 0.0, DEMO_SCALE)  # the perturbation of a grasp that is not perturbed
 NAME_DTYPE = "S32"  # /scenes/obj_name: fixed-length ASCII
 _OUTCOME_INDEX = {name: i for i, name in enumerate(CLUTTER_OUTCOMES)}
 _N_DEPTHS = 3  # depth variants per candidate (`depth_variants`' default)
@@ -210,8 +219,11 @@ def clutter_trial(
 class _Grasps:
     rows: dict[str, list] = field(default_factory=dict)
 
-    def add(self, pose, trial: ClutterTrial, scene, demo, target, is_demo, noise) -> None:
+    def add(self, pose, trial: ClutterTrial, scene, demo, target, kind: str, noise) -> None:
+        """One labelled grasp; `kind` is DEMO, PERTURBED or SEARCHED, `noise` its perturbation."""
         position_m, angle_deg, scale = noise
+        if kind != PERTURBED:
+            scale = DEMO_SCALE if kind == DEMO else SEARCH_SCALE
         mask = 0
         for sid in trial.lifted:
             mask |= 1 << (sid - 1)
@@ -221,7 +233,8 @@ class _Grasps:
             "outcome": _OUTCOME_INDEX[trial.outcome],
             "scene": scene,
             "demo": demo,
-            "is_demo": is_demo,
+            "is_demo": kind == DEMO,
+            "searched": kind == SEARCHED,
             "perturb_position_m": position_m,
             "perturb_angle_deg": angle_deg,
             "perturb_scale": scale,
@@ -244,6 +257,7 @@ class _Grasps:
             "scene": np.asarray(r.get("scene", []), dtype=np.int32),
             "demo": np.asarray(r.get("demo", []), dtype=np.int32),
             "is_demo": np.asarray(r.get("is_demo", []), dtype=bool),
+            "searched": np.asarray(r.get("searched", []), dtype=bool),
             "perturb_position_m": np.asarray(r.get("perturb_position_m", []), dtype=np.float32),
             "perturb_angle_deg": np.asarray(r.get("perturb_angle_deg", []), dtype=np.float32),
             "perturb_scale": np.asarray(r.get("perturb_scale", []), dtype=np.uint8),
@@ -379,13 +393,15 @@ class _Unit:
         return self.candidates[key]
 
     def find_demo(self, cands: StyleCandidates, pose: np.ndarray, target: int, ids, rng):
-        """The first candidate, in the style's draw order, that lifts exactly `target`.
+        """Try candidates, in the style's draw order, until one lifts exactly `target`.
 
         Candidates whose approach points up by more than `MAX_APPROACH_UP` once moved to the
         object's pose (from under a tipped object: into the table) are not drawn.
 
         Returns:
-            (pose (7,) or None, trials simulated, the trial or None, relaxed).
+            (the tries before the demonstration: [(pose (7,), trial), ...], in order; the
+            demonstration (pose, trial) or None; relaxed: whether the relaxed style found it,
+            True when none was found).
         """
         preset = self.preset
         placed_all = transform_grasps(cands.grasps, pose[:3], pose[3:])
@@ -393,16 +409,17 @@ class _Unit:
         strict_budget = 2 * preset.max_demo_attempts // 3
         phases = ((True, strict_budget), (False, preset.max_demo_attempts - strict_budget))
         draws = {s: cands.order(rng, -(-b // _N_DEPTHS), allowed, s) for s, b in phases}
-        trials = 0
+        searched: list[tuple[np.ndarray, ClutterTrial]] = []
         for strict, budget in phases:
             tries = depth_variants(lift_off_table(placed_all[draws[strict]], preset.gripper))
             for i in range(min(len(tries), budget)):
                 position, quaternion = tries.positions[i], tries.quaternions[i]
                 trial = clutter_trial(self.world, ids, position, quaternion)
-                trials += 1
+                tried = np.concatenate([position, quaternion])
                 if trial.success and trial.lifted == (target,):
-                    return np.concatenate([position, quaternion]), trials, trial, not strict
-        return None, trials, None, True
+                    return searched, (tried, trial), not strict
+                searched.append((tried, trial))
+        return searched, None, True
 
     def label_objects(self, scene: int, ids: dict[int, int], rng: np.random.Generator) -> None:
         """A demonstration and its labelled perturbations for every object of the scene."""
@@ -419,19 +436,22 @@ class _Unit:
             if cands is None:
                 self.no_demo["no_candidates"] += 1
             else:
-                found, tries, trial, relaxed = self.find_demo(cands, pose, sid, ids, rng)
+                searched, found, relaxed = self.find_demo(cands, pose, sid, ids, rng)
+                tries = len(searched) + (found is not None)
+                for tried, trial in searched:  # the demonstrator's tries, labelled all the same
+                    self.grasps.add(tried, trial, scene, row, sid, SEARCHED, NO_NOISE)
                 if found is None:
                     self.no_demo["no_success"] += 1
                 else:
-                    demo_pose = found
-                    self.grasps.add(found, trial, scene, row, sid, True, (0.0, 0.0, DEMO_SCALE))
+                    demo_pose, trial = found
+                    self.grasps.add(demo_pose, trial, scene, row, sid, DEMO, NO_NOISE)
                     noisy = perturb_demo(
-                        found, rng, preset.perturbation_scales, preset.grasps_per_demo
+                        demo_pose, rng, preset.perturbation_scales, preset.grasps_per_demo
                     )
                     for i, p in enumerate(noisy.poses):
                         labelled = clutter_trial(self.world, ids, p[:3], p[3:])
                         noise = (noisy.position_m[i], noisy.angle_deg[i], noisy.scale[i])
-                        self.grasps.add(p, labelled, scene, row, sid, False, noise)
+                        self.grasps.add(p, labelled, scene, row, sid, PERTURBED, noise)
             self.objects.append(
                 (scene, sid, names[body], pose, STYLES.index(style), demo_pose, tries, relaxed)
             )

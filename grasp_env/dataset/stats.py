@@ -111,7 +111,7 @@ def dataset_stats(
         per_category[cat]["outcomes"] = {
             o: int(np.sum(c["outcome"][sel] == i)) for i, o in enumerate(OUTCOMES)
         }
-    perturbed = c["scale"] != 255
+    perturbed = c["scale"] < len(scales)  # not a demonstration (255) or a try (254)
     per_scale = {}
     for k, (pos, ang) in enumerate(scales):
         sel = perturbed & (c["scale"] == k)
@@ -166,7 +166,7 @@ def _plots(fig, stats: dict, c: dict) -> None:
     ax.set_title("success rate per perturbation scale")
     ax.tick_params(axis="x", rotation=30)
     ax = fig.add_subplot(2, 4, 4)
-    perturbed = c["scale"] != 255
+    perturbed = c["scale"] < len(stats["per_scale"])  # not a demonstration or a try
     for ok, colour in ((True, "tab:green"), (False, "tab:red")):
         sel = perturbed & (c["success"] == ok)
         ax.scatter(

@@ -12,7 +12,7 @@ import h5py
 import numpy as np
 import pytest
 
-from grasp_env.dataset.clutter import clutter_scene
+from grasp_env.dataset.clutter import SEARCH_SCALE, clutter_scene
 from grasp_env.dataset.clutter_spec import CLUTTER_SCENES, MAX_CLUTTER_OBJECTS, ClutterSpec
 from grasp_env.dataset.generate import NO_SCALE, reshoot_unit
 from grasp_env.dataset.presets import PRESET_NAMES, DatasetPreset, load_preset
@@ -33,7 +33,7 @@ from grasp_env.envs.clutter_scenes import SCENES
 from grasp_env.objects import TRAINING_SPLITS, list_objects
 from grasp_env.outcomes import OUTCOMES
 
-CLUTTER_SMALL_DIGEST = "c18f4648480537510840ba9291c327a82cf5f37508d058f4f4e697708fc21bf1"
+CLUTTER_SMALL_DIGEST = "f9bc08bf8e458910f21bf73fe32ed1ca057c235e293edae58481bdf3294b127e"
 TRAINING = {n for split in TRAINING_SPLITS for n in list_objects(split=split)}
 NOT_TRAINING = {n for split in ("test", "diverse-test", "eval-only") for n in list_objects(split)}
 
@@ -76,7 +76,7 @@ def test_the_clutter_presets_are_shipped_and_draw_training_objects_only():
     pool = clutter_objects(full)
     assert set(pool) == TRAINING and len(pool) == 80 + 1224
     units = plan_units(full)
-    assert len(units) == full.clutter.units == 420
+    assert len(units) == full.clutter.units == 260
     assert [u.style for u in units[:4]] == ["packed", "pile", "packed", "pile"]
     assert {(u.object, u.category, u.split) for u in units} == {
         (CLUTTER_OBJECT, "clutter", "train")
@@ -157,7 +157,8 @@ def test_clutter_small_shards_hold_consistent_scenes_grasps_and_views(clutter_sm
         row = grasps["demo"]
         assert np.array_equal(grasps["target"], scenes["obj_id"][row])
         assert np.array_equal(grasps["scene"], scenes["obj_scene"][row])
-        assert np.all(scenes["obj_has_demo"][row])
+        searched = grasps["searched"]
+        assert np.all(scenes["obj_has_demo"][row[~searched]])
         assert np.all(grasps["outcome"] < len(CLUTTER_OUTCOMES))
         assert np.array_equal(grasps["success"], grasps["outcome"] == 0)
         counts = np.array([bin(int(m)).count("1") for m in grasps["lifted"]])
@@ -170,7 +171,15 @@ def test_clutter_small_shards_hold_consistent_scenes_grasps_and_views(clutter_sm
         assert np.all(grasps["lifted"][demos] == 1 << (grasps["target"][demos] - 1))
         assert np.all(grasps["perturb_scale"][demos] == NO_SCALE)
         assert np.allclose(grasps["pose"][demos], scenes["obj_demo_pose"][row[demos]])
-        assert len(grasps["success"]) == len(demos) * (preset.grasps_per_demo + 1)
+        # Every try of the demonstrator is stored: those before the demonstration, labelled.
+        tries = scenes["obj_demo_tries"]
+        assert np.array_equal(
+            np.bincount(row[searched], minlength=len(tries)), tries - scenes["obj_has_demo"]
+        )
+        assert np.all(grasps["perturb_scale"][searched] == SEARCH_SCALE)
+        assert not np.any(grasps["is_demo"] & searched)
+        assert not np.any(grasps["lifted"][searched] == 1 << (grasps["target"][searched] - 1))
+        assert len(grasps["success"]) == tries.sum() + len(demos) * preset.grasps_per_demo
     assert seen_names <= set(preset.objects) <= TRAINING and not seen_names & NOT_TRAINING
 
 

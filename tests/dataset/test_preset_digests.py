@@ -14,11 +14,12 @@ SMALL_UNIT_3 = {
     "n_success": 111,
 }
 # `clutter-small`'s whole digest is pinned in test_clutter_dataset.py (its session dataset).
-# unit 1 of `clutter-small`: a pile of 3 objects (1 scene, 2 demonstrations, 10 grasps).
+# unit 1 of `clutter-small`: a pile of 3 objects (1 scene, 2 demonstrations, 51 grasps: 41 of
+# them the demonstrator's tries).
 CLUTTER_SMALL_UNIT_1 = {
-    "content_digest": "950dfef6a52684654a3eaaa87f4c8cf762740a52f8d35aaa800eb6583c9bd95d",
-    "sha256": "da95890a7727bb16d042b79ac2368a0269b3d816e155aa05a1d11b737ff157f8",
-    "n_grasps": 10,
+    "content_digest": "4ec7f1590e2b005aa17541346cb2583dfdab2e36f758e33b773112aa03a090ae",
+    "sha256": "9f7d1166e9854ca2f38b1d78e5b0ec3fe3a7247d5126db22a7f2f04a54aeca3f",
+    "n_grasps": 51,
     "n_success": 8,
 }
 
