@@ -76,7 +76,7 @@ def test_the_clutter_presets_are_shipped_and_draw_training_objects_only():
     pool = clutter_objects(full)
     assert set(pool) == TRAINING and len(pool) == 80 + 1224
     units = plan_units(full)
-    assert len(units) == full.clutter.units == 260
+    assert len(units) == full.clutter.units == 220
     assert [u.style for u in units[:4]] == ["packed", "pile", "packed", "pile"]
     assert {(u.object, u.category, u.split) for u in units} == {
         (CLUTTER_OBJECT, "clutter", "train")
