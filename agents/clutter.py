@@ -32,6 +32,7 @@ import numpy as np
 
 from agents.evaluation import RECORD_CODES, UNSEEN
 from agents.geometry import ObjectCloud
+from agents.scoring import NoGraspFound
 from grasp_env.envs.clutter_rounds import CLUTTER_OUTCOMES, ratio
 from grasp_env.observation import ObjectNotInView
 from grasp_env.poses import validate_poses
@@ -39,6 +40,7 @@ from grasp_env.poses import validate_poses
 __all__ = [
     "CLUTTER_RECORD_CODES",
     "MIN_SEGMENT_PIXELS",
+    "NO_GRASP",
     "Round",
     "RoundResult",
     "ScenePlanner",
@@ -54,6 +56,8 @@ __all__ = [
 
 MIN_SEGMENT_PIXELS = 20
 """A segment smaller than this many pixels is not planned on (a sliver behind a neighbour)."""
+NO_GRASP = "no grasp"
+"""`RoundResult.ended` of a round its planner stopped (`agents.scoring.NoGraspFound`)."""
 CLUTTER_RECORD_CODES: dict[str, str] = {**RECORD_CODES, "multiple": "m"}
 """One letter per clutter attempt outcome (`CLUTTER_OUTCOMES` and ``"unseen"``)."""
 
@@ -193,8 +197,9 @@ class RoundResult:
         attempts: Grasp attempts.
         successes: Attempts that carried exactly one object out.
         record: One letter per attempt (`CLUTTER_RECORD_CODES`).
-        ended: ``"clear"``, ``"failures"`` (too many in a row), ``"cap"`` (the attempt cap)
-            or ``"unseen"`` (no object left in view to plan on).
+        ended: ``"clear"``, ``"failures"`` (too many in a row), ``"cap"`` (the attempt cap),
+            ``"unseen"`` (no object left in view to plan on) or ``"no grasp"`` (the planner
+            found none worth trying, `NO_GRASP`).
         plan_s: Wall time of each plan, seconds.
     """
 
@@ -276,8 +281,9 @@ def run_rounds(
         planner: ``plan(observation) -> (7,) world pose`` on a clutter observation
             (`ScenePlanner`, `TargetedPlanner`), reseeded per round with the round's seed if it
             has ``reseed(seed)``. A plan that raises `ObjectNotInView` ends the round
-            (``"unseen"``): nothing left to plan on. A pose beyond the env's action box is
-            tried at the nearest position inside it.
+            (``"unseen"``): nothing left to plan on; one that raises
+            `agents.scoring.NoGraspFound` ends it too (``"no grasp"``: the planner's stop). A
+            pose beyond the env's action box is tried at the nearest position inside it.
         rounds: From `round_set`.
         progress: Show a progress bar with the running GSR and DR.
         desc: The progress bar's label.
@@ -305,6 +311,9 @@ def run_rounds(
                 pose = validate_poses(np.asarray(planner.plan(obs), dtype=np.float64))[0]
             except ObjectNotInView:
                 ended = UNSEEN
+                break
+            except NoGraspFound:
+                ended = NO_GRASP
                 break
             plan_s.append(time.perf_counter() - start)
             action = env.unwrapped.pose_to_action(_reachable(env, pose[:3]), pose[3:])
@@ -384,14 +393,14 @@ def summarize_rounds(results: Sequence[RoundResult]) -> dict[str, Any]:
         (``gsr_ci95``, ``dr_ci95``: `pooled_interval`); ``per_round``, the mean of each
         round's GSR and DR with a 95 % normal interval; ``attempts``, ``placed``,
         ``cleared``; ``outcomes`` (count per `CLUTTER_OUTCOMES`); ``ended``; ``plan_ms``
-        (median, mean, p95).
+        (median, mean, p95 of the plans that returned a pose; None without one).
     """
     if not results:
         raise ValueError("no round results to summarize")
     attempts = sum(r.attempts for r in results)
     placed = sum(r.placed for r in results)
     letters = Counter("".join(r.record for r in results))
-    plan_ms = 1000.0 * np.array([s for r in results for s in r.plan_s] or [math.nan])
+    plan_ms = 1000.0 * np.array([s for r in results for s in r.plan_s])
     return {
         "rounds": len(results),
         "gsr": ratio(sum(r.successes for r in results), attempts),
@@ -407,10 +416,10 @@ def summarize_rounds(results: Sequence[RoundResult]) -> dict[str, Any]:
         "cleared": sum(r.cleared for r in results),
         "outcomes": {name: letters[CLUTTER_RECORD_CODES[name]] for name in CLUTTER_OUTCOMES},
         "ended": dict(Counter(r.ended for r in results)),
-        "plan_ms": {
-            "median": float(np.nanmedian(plan_ms)),
-            "mean": float(np.nanmean(plan_ms)),
-            "p95": float(np.nanpercentile(plan_ms, 95)),
+        "plan_ms": {  # None where no plan returned a pose
+            "median": float(np.median(plan_ms)) if len(plan_ms) else None,
+            "mean": float(np.mean(plan_ms)) if len(plan_ms) else None,
+            "p95": float(np.percentile(plan_ms, 95)) if len(plan_ms) else None,
         },
     }
 

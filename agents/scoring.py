@@ -22,6 +22,7 @@ from grasp_env.poses import nearest_finger_swap, validate_poses
 
 __all__ = [
     "MeanScorer",
+    "NoGraspFound",
     "Planner",
     "PoseBumpScorer",
     "ProductScorer",
@@ -31,6 +32,15 @@ __all__ = [
     "score_poses",
     "symmetric_angle",
 ]
+
+
+class NoGraspFound(Exception):
+    """A planner looked and found no grasp worth trying (VGN's "no grasp found").
+
+    A clutter round ends there (`agents.clutter.run_rounds`: ``ended="no grasp"``), with no
+    attempt made: what a planner should raise when its best score is under its threshold,
+    rather than try a grasp it expects to fail.
+    """
 
 
 @runtime_checkable

@@ -8,6 +8,7 @@ from scipy.spatial.transform import Rotation
 import grasp_env  # noqa: F401  registers the envs
 from agents.clutter import (
     CLUTTER_RECORD_CODES,
+    NO_GRASP,
     Round,
     RoundResult,
     ScenePlanner,
@@ -19,6 +20,7 @@ from agents.clutter import (
     summarize_rounds,
     visible_objects,
 )
+from agents.scoring import NoGraspFound
 from grasp_env.observation import ObjectNotInView
 
 
@@ -95,6 +97,37 @@ def test_run_rounds_records_every_attempt():
     back = RoundResult.from_dict(row)
     assert back.round == results[0].round and back.record == "ee" and back.to_dict() == row
     env.close()
+
+
+class _StopsAfter(_Recorder):
+    """A recorder that finds no grasp after its first `n` plans."""
+
+    def __init__(self, pose, n):
+        super().__init__(pose)
+        self.n = n
+
+    def plan(self, observation):
+        if len(self.masks) >= self.n:
+            raise NoGraspFound("nothing above the threshold")
+        return super().plan(observation)
+
+
+def test_a_planner_that_finds_no_grasp_ends_its_round_without_an_attempt():
+    env = gym.make("VRGraspClutter-v0", split="kuka-test", num_objects=2)
+    down = Rotation.from_euler("x", 180, degrees=True).as_quat()
+    rounds = round_set(["packed"], "kuka-test", rounds=1, num_objects=2, seed=5)
+    results = []
+    for n, record in ((0, ""), (1, "e")):
+        planner = _StopsAfter(np.r_[0.24, 0.24, 0.3, down], n)
+        (result,) = run_rounds(env, ScenePlanner(planner), rounds, progress=False)
+        assert result.ended == NO_GRASP and result.record == record
+        assert result.attempts == n and result.cleared == 0 and len(result.plan_s) == n
+        assert result.dr == 0.0
+        results.append(result)
+    env.close()
+    assert summarize_rounds(results[:1])["plan_ms"]["median"] is None  # no plan gave a pose
+    assert summarize_rounds(results)["plan_ms"]["median"] > 0
+    assert summarize_rounds(results)["ended"] == {NO_GRASP: 2}
 
 
 def _result(seed, placed, cleared, record):
