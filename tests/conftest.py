@@ -1,4 +1,4 @@
-"""Shared test setup: an isolated object cache, and a tiny dataset (seconds to generate)."""
+"""Shared test setup: an isolated object cache, and tiny datasets (seconds to generate)."""
 
 import json
 import os
@@ -52,4 +52,14 @@ def diverse_small_dataset(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("diverse_small") / "ds"
     generate_dataset("diverse-small", out, workers=1, progress=False)
+    return out
+
+
+@pytest.fixture(scope="session")
+def clutter_small(tmp_path_factory):
+    """The shipped clutter-small preset, generated once, uninterrupted, on one worker."""
+    from grasp_env.dataset.runner import generate_dataset
+
+    out = tmp_path_factory.mktemp("clutter_small") / "ds"
+    generate_dataset("clutter-small", out, workers=1, progress=False)
     return out

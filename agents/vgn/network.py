@@ -30,22 +30,34 @@ __all__ = ["VGNConfig", "VGNNet", "flip_about_approach", "rotation_loss"]
 class VGNConfig:
     """The network's shape.
 
+    The decoder's and the heads' kernels are 3 (VGN's paper uses 5 on the full-resolution
+    layers): on one CPU core that makes a training step and a plan about 8x cheaper, and a
+    3^3 kernel at 7.5 mm still spans 2.25 cm, about a finger pad.
+
     Attributes:
         channels: Channels of the encoder's three stages (the decoder mirrors them).
         kernels: Kernel sizes of the encoder's three stages (odd).
+        decoder_kernel: Kernel size of the decoder's three convolutions (odd).
+        head_kernel: Kernel size of the three heads (odd).
         width_scale: Metres the width head's output is multiplied by (its raw output stays
             near 1 for the gripper's openings).
     """
 
     channels: tuple[int, int, int] = (16, 32, 64)
     kernels: tuple[int, int, int] = (5, 3, 3)
+    decoder_kernel: int = 3
+    head_kernel: int = 3
     width_scale: float = 0.1
 
     def __post_init__(self) -> None:
         if len(self.channels) != 3 or any(int(c) < 1 for c in self.channels):
             raise ValueError(f"channels must be 3 positive ints, got {self.channels}")
-        if len(self.kernels) != 3 or any(int(k) < 1 or int(k) % 2 == 0 for k in self.kernels):
-            raise ValueError(f"kernels must be 3 odd positive ints, got {self.kernels}")
+        odd = (*self.kernels, self.decoder_kernel, self.head_kernel)
+        if len(self.kernels) != 3 or any(int(k) < 1 or int(k) % 2 == 0 for k in odd):
+            raise ValueError(
+                "kernels must be 3 odd positive ints and decoder_kernel, head_kernel odd "
+                f"positive ints, got {self.kernels}, {self.decoder_kernel}, {self.head_kernel}"
+            )
         if not self.width_scale > 0:
             raise ValueError(f"width_scale must be positive, got {self.width_scale}")
 
@@ -65,13 +77,14 @@ class VGNNet(nn.Module):
         self.config = config = config or VGNConfig()
         c1, c2, c3 = (int(c) for c in config.channels)
         k1, k2, k3 = (int(k) for k in config.kernels)
+        kd, kh = int(config.decoder_kernel), int(config.head_kernel)
         self.encoder = nn.ModuleList(
             [_conv(1, c1, k1, 2), _conv(c1, c2, k2, 2), _conv(c2, c3, k3, 2)]
         )
-        self.decoder = nn.ModuleList([_conv(c3, c3, k3), _conv(c3, c2, k2), _conv(c2, c1, k1)])
-        self.quality = _conv(c1, 1, k1)
-        self.rotation = _conv(c1, 4, k1)
-        self.width = _conv(c1, 1, k1)
+        self.decoder = nn.ModuleList([_conv(c3, c3, kd), _conv(c3, c2, kd), _conv(c2, c1, kd)])
+        self.quality = _conv(c1, 1, kh)
+        self.rotation = _conv(c1, 4, kh)
+        self.width = _conv(c1, 1, kh)
 
     def forward(self, tsdf: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Args: tsdf (B, 1, R, R, R). Returns: quality, rotation, width (module doc)."""

@@ -10,8 +10,9 @@ positive in front of the surface. Divided by the truncation distance and clipped
 With one view most of the volume is not seen: voxels behind the surface by more than the
 truncation, outside the image, or behind a pixel without depth. They hold -1, as solid as
 what was seen just behind a surface, so that a planner treats what it cannot see as
-something it could hit; `TSDF.observed` tells them apart. A pixel at the far plane (no
-surface in range) sees free space along its whole ray.
+something it could hit; `TSDF.observed` tells them apart. A pixel without depth is 0,
+non-finite or at the far plane: `grasp_env.depth_noise` reads its holes as the far plane, as
+the renderer reads the background, and a hole says nothing about the space along its ray.
 
 The volume's axes are world x, y, z (``values[i, j, k]`` is the voxel whose centre is
 ``lower + (i + 0.5, j + 0.5, k + 0.5) * voxel_size``). By default it spans the clutter
@@ -41,7 +42,7 @@ RESOLUTION = 40  # voxels a side (VGN's)
 VOLUME_SIZE = 2 * WORKSPACE_HALF_SIDE  # metres a side: 7.5 mm voxels
 VOLUME_LOWER = (-WORKSPACE_HALF_SIDE, -WORKSPACE_HALF_SIDE, -0.015)  # metres, world
 TRUNCATION_VOXELS = 4.0  # the truncation distance, in voxels (VGN's)
-_FAR_MARGIN = 1e-3  # a depth within this fraction of the far plane is "nothing in range"
+_FAR_MARGIN = 1e-3  # a depth within this fraction of the far plane is no reading
 
 
 @dataclass(frozen=True)
@@ -101,8 +102,8 @@ def fuse_tsdf(
     """Fuse one depth image into a TSDF volume.
 
     Args:
-        depth: (H, W) or (H, W, 1) metres along the optical axis; 0 or non-finite where the
-            sensor gave nothing.
+        depth: (H, W) or (H, W, 1) metres along the optical axis; 0, non-finite or the far
+            plane where the sensor gave nothing.
         view_matrix: (16,) the camera's OpenGL view matrix, column-major.
         projection_matrix: (16,) its OpenGL projection matrix, column-major.
         resolution: Voxels a side.
@@ -142,9 +143,9 @@ def fuse_tsdf(
     measured = np.full(len(centers), np.nan)
     measured[in_image] = depth[row[in_image], col[in_image]]
     _, far = near_far(projection_matrix)
-    no_surface = measured >= far * (1.0 - _FAR_MARGIN)  # the ray met nothing in range
     valid = in_image & np.isfinite(measured) & (measured > 0)
-    sdf = np.where(no_surface, np.inf, measured - z)
+    valid &= ~(measured >= far * (1.0 - _FAR_MARGIN))  # a hole, or nothing in range
+    sdf = measured - z
     observed = valid & (sdf >= -truncation)
     values = np.full(len(centers), -1.0)
     values[observed] = np.clip(sdf[observed] / truncation, -1.0, 1.0)

@@ -31,7 +31,12 @@ def test_other_resolutions_divisible_by_eight_and_refusals():
         VGNNet()(torch.zeros(1, 1, 20, 20, 20))
     with pytest.raises(ValueError, match=r"\(B, 1, R, R, R\)"):
         VGNNet()(torch.zeros(1, 2, 40, 40, 40))
-    for bad in ({"channels": (16, 32)}, {"kernels": (4, 3, 3)}, {"width_scale": 0.0}):
+    for bad in (
+        {"channels": (16, 32)},
+        {"kernels": (4, 3, 3)},
+        {"head_kernel": 2},
+        {"width_scale": 0.0},
+    ):
         with pytest.raises(ValueError):
             VGNConfig(**bad)
 

@@ -100,8 +100,8 @@ def test_pixels_without_depth_leave_their_voxels_unobserved():
     depth = np.zeros((64, 64), dtype=np.float32)
     tsdf = fuse_tsdf(depth, view, proj)
     assert not tsdf.observed.any() and np.all(tsdf.values == -1.0)
-    far = fuse_tsdf(np.full((64, 64), 2.0), view, proj)  # nothing in range: free everywhere seen
-    assert far.observed.any() and np.all(far.values[far.observed] == 1.0)
+    far = fuse_tsdf(np.full((64, 64), 2.0), view, proj)  # the far plane: a hole, as noise reads
+    assert not far.observed.any()
 
 
 @pytest.mark.parametrize(

@@ -38,14 +38,6 @@ TRAINING = {n for split in TRAINING_SPLITS for n in list_objects(split=split)}
 NOT_TRAINING = {n for split in ("test", "diverse-test", "eval-only") for n in list_objects(split)}
 
 
-@pytest.fixture(scope="session")
-def clutter_small(tmp_path_factory):
-    """The shipped clutter-small preset, generated once, uninterrupted, on one worker."""
-    out = tmp_path_factory.mktemp("clutter_small") / "ds"
-    generate_dataset("clutter-small", out, workers=1, progress=False)
-    return out
-
-
 def _shards(root):
     return {p.name: p.read_bytes() for p in sorted((root / "shards").glob("*.h5"))}
 
