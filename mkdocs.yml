@@ -92,6 +92,7 @@ nav:
       - Reinforcement learning: rl.md
       - Cameras and real frames: cameras.md
       - Clutter removal: clutter.md
+      - The VGN peer: vgn.md
       - Extending VRGrasp: extending.md
   - Results:
       - Grasp success: grasp_success.md
@@ -110,4 +111,5 @@ nav:
       - critic: api/critic.md
       - agents: api/agents.md
       - agents.rl: api/agents_rl.md
+      - agents.vgn: api/agents_vgn.md
   - Changelog: changelog.md

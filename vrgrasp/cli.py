@@ -1,4 +1,4 @@
-"""`vrgrasp`: objects, datasets, the critic, mining, RL baselines and the demo, on the command line.
+"""`vrgrasp`: objects, datasets, the critic, mining, RL, the VGN peer and the demo, by command.
 
 Each subcommand imports what it needs when it runs, so the CLI starts fast and the world-only
 commands never import torch.
@@ -275,10 +275,12 @@ def build_parser() -> argparse.ArgumentParser:
     from vrgrasp.agents_cli import add_agents
     from vrgrasp.critic_cli import add_critic
     from vrgrasp.rl_cli import add_rl
+    from vrgrasp.vgn_cli import add_vgn
 
     add_critic(sub)
     add_agents(sub)
     add_rl(sub)
+    add_vgn(sub)
     return parser
 
 

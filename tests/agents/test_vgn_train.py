@@ -66,3 +66,23 @@ def test_bad_configs_are_refused():
     for bad in ({"steps": 0}, {"batch_size": 0}, {"lr": 0.0}, {"width_weight": -1.0}):
         with pytest.raises(ValueError):
             VGNTrainConfig(**bad)
+
+
+def test_the_command_line_trains_in_slices_and_exports(clutter_small, tmp_path, capsys):
+    from agents.vgn.planner import load_vgn
+    from vrgrasp.cli import main
+
+    run, planner = tmp_path / "run", tmp_path / "vgn.pt"
+    args = ["vgn", "train", "--data", str(clutter_small), "--out", str(run), "--quiet"]
+    args += ["--steps", "2", "--batch-size", "1", "--validate-every", "2", "--max-steps", "1"]
+    # clutter-small has 4 units: one in 10 validating leaves none, and that is refused
+    assert main(args) == 2 and "0 validation units" in capsys.readouterr().err
+    args += ["--validation-every", "2"]
+    assert main(args) == 0 and "step 1 of 2, paused" in capsys.readouterr().out
+    assert main(args) == 0 and "step 2 of 2, done" in capsys.readouterr().out
+    export = ["vgn", "export", "--run", str(run), "--out", str(planner), "--threshold", "0.7"]
+    assert main(export) == 0
+    loaded = load_vgn(planner)
+    assert loaded.readout.threshold == 0.7 and loaded.card["step"] == 2
+    assert main(["vgn", "export", "--run", str(tmp_path), "--out", str(planner)]) == 2
+    assert "no VGN checkpoint" in capsys.readouterr().err
