@@ -31,8 +31,8 @@ from typing import Any
 import numpy as np
 
 from agents.evaluation import RECORD_CODES, UNSEEN
-from agents.geometry import ObjectCloud
 from agents.scoring import NoGraspFound
+from grasp_env.camera import cam2world_cv, depth_to_points_cam, intrinsic_cv, near_far
 from grasp_env.envs.clutter_rounds import CLUTTER_OUTCOMES, ratio
 from grasp_env.observation import ObjectNotInView
 from grasp_env.poses import validate_poses
@@ -50,6 +50,7 @@ __all__ = [
     "pooled_interval",
     "round_set",
     "run_rounds",
+    "segment_centroids",
     "summarize_rounds",
     "visible_objects",
 ]
@@ -96,6 +97,29 @@ def object_observation(observation: Mapping, scene_id: int) -> dict[str, np.ndar
     out = {k: np.asarray(v) for k, v in observation.items() if k != "segmentation"}
     out["mask"] = (segmentation == scene_id).astype(np.uint8).reshape(segmentation.shape)
     return out
+
+
+def segment_centroids(observation: Mapping, ids: Sequence[int]) -> dict[int, np.ndarray]:
+    """{scene id: (3,) centroid of its segment's back-projected points, world, metres}.
+
+    The points are `agents.geometry.ObjectCloud`'s for the segment (depth in front of the far
+    plane under it), back-projected once for all segments. A segment without such a point
+    maps to NaNs.
+    """
+    depth = np.asarray(observation["depth"], dtype=np.float64)[..., 0]
+    segmentation = np.asarray(observation["segmentation"])[..., 0]
+    view, proj = observation["view_matrix"], observation["projection_matrix"]
+    height, width = depth.shape
+    _, far = near_far(proj)
+    valid = np.isfinite(depth) & (depth > 0.0) & (depth < far * (1.0 - 1e-4))
+    pose = cam2world_cv(view)
+    grid = depth_to_points_cam(depth, intrinsic_cv(proj, width, height))
+    grid = grid @ pose[:3, :3].T + pose[:3, 3]
+    centroids = {}
+    for sid in ids:
+        points = grid[valid & (segmentation == sid)]
+        centroids[int(sid)] = points.mean(axis=0) if len(points) else np.full(3, np.nan)
+    return centroids
 
 
 def scene_observation(observation: Mapping) -> dict[str, np.ndarray]:
@@ -157,10 +181,8 @@ class TargetedPlanner(ScenePlanner):
         ids = visible_objects(observation)
         if not ids:
             raise ObjectNotInView("no object segment is large enough to plan on")
-        distances = []
-        for sid in ids:
-            points = ObjectCloud.from_observation(object_observation(observation, sid)).points
-            distances.append(float(np.hypot(*points[:, :2].mean(axis=0))))
+        centroids = segment_centroids(observation, ids)
+        distances = [float(np.hypot(*centroids[sid][:2])) for sid in ids]
         return ids[int(np.argmin(distances))]
 
     def plan(self, observation: Mapping) -> np.ndarray:

@@ -17,6 +17,7 @@ from agents.clutter import (
     paired_rounds,
     round_set,
     run_rounds,
+    segment_centroids,
     summarize_rounds,
     visible_objects,
 )
@@ -60,6 +61,18 @@ def test_visible_objects_and_object_masks(scene):
     assert visible_objects(obs, min_pixels=10**6) == []
     with pytest.raises(ValueError, match="segmentation"):
         visible_objects({"mask": obs["mask"]})
+
+
+def test_segment_centroids_are_the_object_clouds_centroids(scene):
+    from agents.geometry import ObjectCloud
+
+    _, obs, _ = scene
+    ids = visible_objects(obs)
+    centroids = segment_centroids(obs, ids)
+    for sid in ids:
+        points = ObjectCloud.from_observation(object_observation(obs, sid)).points
+        assert np.array_equal(centroids[sid], points.mean(axis=0))
+    assert np.all(np.isnan(segment_centroids(obs, [99])[99]))
 
 
 def test_targeted_planner_plans_on_the_object_nearest_the_centre(scene):
