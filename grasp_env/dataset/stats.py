@@ -13,6 +13,7 @@ import numpy as np
 
 from grasp_env.camera import projection_matrix_4x4, view_matrix_4x4
 from grasp_env.dataset.storage import load_shard, read_manifest, shard_file
+from grasp_env.envs.clutter_rounds import CLUTTER_OUTCOMES
 from grasp_env.outcomes import OUTCOMES
 
 __all__ = ["dataset_stats", "format_table", "project_points"]
@@ -88,6 +89,8 @@ def dataset_stats(
     root = pathlib.Path(root)
     manifest = read_manifest(root)
     scales = [tuple(s) for s in manifest["preset"]["perturbation_scales"]]
+    clutter = manifest["preset"].get("clutter") is not None
+    outcomes = CLUTTER_OUTCOMES if clutter else OUTCOMES  # a clutter grasp may be "multiple"
     cols: dict[str, list] = {
         k: [] for k in ("success", "outcome", "scale", "pos", "ang", "cat", "split", "tries")
     }
@@ -102,14 +105,15 @@ def dataset_stats(
         cols["ang"].append(g["perturb_angle_deg"])
         cols["cat"].append(np.full(len(g["success"]), entry["category"], dtype=object))
         cols["split"].append(np.full(len(g["success"]), entry["split"], dtype=object))
-        cols["tries"].append(shard["scenes"]["demo_tries"])
+        scenes = shard["scenes"]  # a clutter shard counts tries per object of its scenes
+        cols["tries"].append(scenes["obj_demo_tries" if clutter else "demo_tries"])
     c = {k: np.concatenate(v) if v else np.zeros(0) for k, v in cols.items()}
     cats = sorted(set(c["cat"].tolist()))
     per_category = _rates(c["success"], c["cat"], cats)
     for cat in cats:
         sel = c["cat"] == cat
         per_category[cat]["outcomes"] = {
-            o: int(np.sum(c["outcome"][sel] == i)) for i, o in enumerate(OUTCOMES)
+            o: int(np.sum(c["outcome"][sel] == i)) for i, o in enumerate(outcomes)
         }
     perturbed = c["scale"] < len(scales)  # not a demonstration (255) or a try (254)
     per_scale = {}
@@ -126,7 +130,7 @@ def dataset_stats(
         "success_rate": float(c["success"].mean()) if len(c["success"]) else None,
         "per_category": per_category,
         "per_split": _rates(c["success"], c["split"], sorted(set(c["split"].tolist()))),
-        "outcomes": {o: int(np.sum(c["outcome"] == i)) for i, o in enumerate(OUTCOMES)},
+        "outcomes": {o: int(np.sum(c["outcome"] == i)) for i, o in enumerate(outcomes)},
         "per_scale": per_scale,
         "demos": {
             "n": int(len(c["tries"])),
@@ -153,7 +157,7 @@ def _plots(fig, stats: dict, c: dict) -> None:
     ax.tick_params(axis="x", rotation=45)
     ax = fig.add_subplot(2, 4, 2)
     bottom = np.zeros(len(cats))
-    for o in OUTCOMES:
+    for o in stats["outcomes"]:
         counts = np.array([stats["per_category"][k]["outcomes"][o] for k in cats], dtype=float)
         ax.bar(cats, counts, bottom=bottom, label=o)
         bottom += counts
@@ -210,17 +214,18 @@ def _montage(fig, root: pathlib.Path, entries: list, rng, n: int) -> None:
 
 def format_table(stats: dict) -> str:
     """The per-category table, outcome reasons and perturbation rows as text."""
+    names = list(stats["outcomes"])  # OUTCOMES, and "multiple" for a clutter dataset
     lines = [
-        f"{'category':<10} {'grasps':>7} {'success':>8}  " + " ".join(f"{o:>9}" for o in OUTCOMES)
+        f"{'category':<10} {'grasps':>7} {'success':>8}  " + " ".join(f"{o:>9}" for o in names)
     ]
     for cat, row in stats["per_category"].items():
         lines.append(
             f"{cat:<10} {row['n']:>7} {row['success_rate'] or 0:>8.3f}  "
-            + " ".join(f"{row['outcomes'][o]:>9}" for o in OUTCOMES)
+            + " ".join(f"{row['outcomes'][o]:>9}" for o in names)
         )
     lines.append(
         f"{'all':<10} {stats['grasps']:>7} {stats['success_rate'] or 0:>8.3f}  "
-        + " ".join(f"{stats['outcomes'][o]:>9}" for o in OUTCOMES)
+        + " ".join(f"{stats['outcomes'][o]:>9}" for o in names)
     )
     lines.append("perturbation scale      n  success  mean mm  mean deg")
     for label, row in stats["per_scale"].items():

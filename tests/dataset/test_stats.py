@@ -11,3 +11,19 @@ def test_stats_writes_png_and_prints_table(reference_dataset, tmp_path, capsys):
     assert any(line.startswith("bottle") for line in lines)
     assert any(line.startswith("all") for line in lines)
     assert "perturbation scale" in out
+
+
+def test_stats_of_a_clutter_dataset_count_the_multiple_picks(clutter_small, tmp_path, capsys):
+    from grasp_env.dataset.stats import dataset_stats
+    from grasp_env.dataset.storage import read_manifest
+    from grasp_env.envs.clutter_rounds import CLUTTER_OUTCOMES
+
+    png = tmp_path / "stats.png"
+    assert main(["dataset", "stats", str(clutter_small), "--out", str(png)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split()[3:] == list(CLUTTER_OUTCOMES)
+    assert any(line.startswith("clutter") for line in lines)
+    stats = dataset_stats(clutter_small, png=png)
+    totals = read_manifest(clutter_small)["totals"]
+    assert sum(stats["outcomes"].values()) == stats["grasps"] == totals["n_grasps"]
+    assert stats["demos"]["n"] > 0 and stats["demos"]["mean_tries"] >= 1
