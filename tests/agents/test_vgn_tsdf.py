@@ -121,3 +121,19 @@ def test_bad_arguments_are_refused(kwargs, match):
     args.update(kwargs)
     with pytest.raises(ValueError, match=match):
         fuse_tsdf(args.pop("depth"), args.pop("view_matrix"), args.pop("projection_matrix"), **args)
+
+
+def test_under_depth_noise_the_surface_stays_within_two_voxels(scene):
+    from grasp_env.depth_noise import DepthNoise, apply_depth_noise
+
+    obs, mesh = scene
+    noisy = apply_depth_noise(
+        obs["depth"], obs["projection_matrix"], DepthNoise(), np.random.default_rng(0)
+    )
+    tsdf = fuse_tsdf(noisy, obs["view_matrix"], obs["projection_matrix"])
+    clean = fuse_tsdf(obs["depth"], obs["view_matrix"], obs["projection_matrix"])
+    near = tsdf.observed & (np.abs(tsdf.values) < 0.25)
+    distance = _surface_distance(_sample(tsdf.centers()[near]), mesh)
+    assert np.quantile(distance, 0.9) < 2 * tsdf.voxel_size
+    # holes (3 % of this frame's pixels) leave voxels unseen
+    assert tsdf.observed.sum() < clean.observed.sum()
