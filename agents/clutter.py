@@ -135,10 +135,26 @@ class ScenePlanner:
 
     Args:
         planner: ``plan(observation) -> (7,) pose``, e.g. `agents.planners.build("antipodal")`.
+        stop_below: A round's stop (VGN's "no grasp found"): when the planner's score of its
+            pose (``last_score``, e.g. a critic's probability) is under this, `plan` raises
+            `agents.scoring.NoGraspFound` instead of returning the pose. None never stops.
+
+    Raises:
+        ValueError: a `stop_below` outside [0, 1], or one given for a planner that keeps no
+            ``last_score``.
     """
 
-    def __init__(self, planner: Any) -> None:
+    def __init__(self, planner: Any, stop_below: float | None = None) -> None:
+        if stop_below is not None:
+            if not 0.0 <= float(stop_below) <= 1.0:
+                raise ValueError(f"stop_below must be in [0, 1] or None, got {stop_below}")
+            if not hasattr(planner, "last_score"):
+                raise ValueError(
+                    f"stop_below needs a planner that keeps its last_score; "
+                    f"{type(planner).__name__} has none"
+                )
         self.planner = planner
+        self.stop_below = None if stop_below is None else float(stop_below)
         self.last_target: int | None = None
 
     def reseed(self, seed: int) -> None:
@@ -152,10 +168,21 @@ class ScenePlanner:
         return getattr(self.planner, "last_score", None)
 
     def plan(self, observation: Mapping) -> np.ndarray:
-        """The pose the planner picks on the whole scene, (7,) world xyz + quaternion xyzw."""
+        """The pose the planner picks on the whole scene, (7,) world xyz + quaternion xyzw.
+
+        Raises:
+            ObjectNotInView: no object segment large enough to plan on.
+            NoGraspFound: the pose's score is under `stop_below`.
+        """
         if not visible_objects(observation):
             raise ObjectNotInView("no object segment is large enough to plan on")
-        return self.planner.plan(scene_observation(observation))
+        return self._stop(self.planner.plan(scene_observation(observation)))
+
+    def _stop(self, pose: np.ndarray) -> np.ndarray:
+        score = self.last_score
+        if self.stop_below is not None and (score is None or score < self.stop_below):
+            raise NoGraspFound(f"the best pose scores {score}, under {self.stop_below:g}")
+        return pose
 
 
 TARGETS = ("centre",)
@@ -168,12 +195,15 @@ class TargetedPlanner(ScenePlanner):
         planner: ``plan(observation) -> (7,) pose`` of a single object (its mask).
         target: How the object is chosen: ``"centre"``, the visible object whose points'
             centroid lies nearest the workspace centre (the world z axis), horizontally.
+        stop_below: As `ScenePlanner`'s.
     """
 
-    def __init__(self, planner: Any, target: str = "centre") -> None:
+    def __init__(
+        self, planner: Any, target: str = "centre", stop_below: float | None = None
+    ) -> None:
         if target not in TARGETS:
             raise ValueError(f"target must be one of {TARGETS}, got {target!r}")
-        super().__init__(planner)
+        super().__init__(planner, stop_below)
         self.target = target
 
     def choose(self, observation: Mapping) -> int:
@@ -188,7 +218,7 @@ class TargetedPlanner(ScenePlanner):
     def plan(self, observation: Mapping) -> np.ndarray:
         """The pose the planner picks on the chosen object, (7,) world xyz + quaternion xyzw."""
         self.last_target = self.choose(observation)
-        return self.planner.plan(object_observation(observation, self.last_target))
+        return self._stop(self.planner.plan(object_observation(observation, self.last_target)))
 
 
 @dataclass(frozen=True)

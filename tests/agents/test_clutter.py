@@ -143,6 +143,29 @@ def test_a_planner_that_finds_no_grasp_ends_its_round_without_an_attempt():
     assert summarize_rounds(results)["ended"] == {NO_GRASP: 2}
 
 
+class _Scored(_Recorder):
+    """A recorder that keeps a fixed score for its pose."""
+
+    def __init__(self, pose, score):
+        super().__init__(pose)
+        self.last_score = score
+
+
+def test_a_scene_planner_stops_below_its_threshold(scene):
+    _, obs, _ = scene
+    pose = np.r_[0.0, 0.0, 0.1, 0.0, 0.0, 0.0, 1.0]
+    assert np.array_equal(ScenePlanner(_Scored(pose, 0.6), stop_below=0.5).plan(obs), pose)
+    with pytest.raises(NoGraspFound, match="under 0.7"):
+        ScenePlanner(_Scored(pose, 0.6), stop_below=0.7).plan(obs)
+    with pytest.raises(NoGraspFound):
+        TargetedPlanner(_Scored(pose, 0.2), stop_below=0.5).plan(obs)
+    assert np.array_equal(TargetedPlanner(_Scored(pose, 0.2)).plan(obs), pose)  # never stops
+    with pytest.raises(ValueError, match="last_score"):
+        ScenePlanner(_Recorder(pose), stop_below=0.5)
+    with pytest.raises(ValueError, match=r"\[0, 1\]"):
+        ScenePlanner(_Scored(pose, 0.5), stop_below=1.5)
+
+
 def _result(seed, placed, cleared, record):
     successes = record.count(CLUTTER_RECORD_CODES["success"])
     return RoundResult(
