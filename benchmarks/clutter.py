@@ -20,7 +20,8 @@ Methods (`METHODS`):
 
 Each (method, set, noise) cell is checkpointed under ``--work`` (default ``runs/clutter``) as it
 finishes, so a stopped run resumes where it was. Writes ``docs/benchmarks/clutter.json`` and
-``docs/clutter_results.md``; prints the JSON and a one-line summary.
+``docs/clutter_results.md`` with its figure of outcomes (``docs/images/clutter_outcomes.png``);
+prints the JSON and a one-line summary.
 """
 
 from __future__ import annotations
@@ -32,11 +33,15 @@ import pathlib
 import sys
 import time
 
+import numpy as np
+
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _machine import machine_info, recorded_command  # noqa: E402
 from _report import emit  # noqa: E402
+
+from grasp_env.envs.clutter_rounds import CLUTTER_OUTCOMES  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SETS = {"novel": "test", "kuka-test": "kuka-test", "families-test": "families-test"}
@@ -232,6 +237,15 @@ def results_page(report: dict, command: str) -> str:
                 cells = [_cell(entry[s]) if s in entry else "-" for s in SCENES]
                 lines.append(f"| {method} | {noise} | {cells[0]} | {cells[1]} | {outcomes} |")
         lines.append("")
+    lines += [
+        "## Where each method fails",
+        "",
+        "Attempts by outcome and rounds by how they ended, per object set and scene type "
+        "(`benchmarks/clutter.py` draws it from the same records):",
+        "",
+        f"![Outcomes and endings of every method]({FIGURE})",
+        "",
+    ]
     if report["paired"]:
         lines += ["## Round by round", "", "One-sided sign tests over the rounds whose DR differ:"]
         lines += ["", "| comparison | set | frames | scene | DR wins / losses / ties | p |"]
@@ -247,6 +261,67 @@ def results_page(report: dict, command: str) -> str:
                         )
         lines.append("")
     return "\n".join(lines)
+
+
+FIGURE = "images/clutter_outcomes.png"  # under the docs folder
+
+
+def outcomes_figure(report: dict, path: pathlib.Path) -> None:
+    """Where each method fails: its attempts' outcomes by kind, and how its rounds ended.
+
+    One column per (object set, scene type), one bar per method and frames; the top row stacks
+    the shares of attempts by outcome, the bottom row the shares of rounds by ending.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    settings = report["settings"]
+    columns = [(set_name, scene) for set_name in settings["sets"] for scene in SCENES]
+    bars = [(m, n) for m in settings["methods"] for n in settings["noise"]]
+    endings = sorted(
+        {
+            e
+            for m in report["results"].values()
+            for by_noise in m.values()
+            for entry in by_noise.values()
+            for e in entry["all"]["ended"]
+        }
+    )
+    fig, axes = plt.subplots(2, len(columns), figsize=(3.2 * len(columns), 6.5), squeeze=False)
+    colours = plt.get_cmap("tab10")
+    for col, (set_name, scene) in enumerate(columns):
+        for row, kinds in enumerate((None, endings)):
+            ax = axes[row, col]
+            labels = [f"{method}\n{noise}" for method, noise in bars]
+            bottoms = np.zeros(len(bars))
+            names = list(CLUTTER_OUTCOMES) if kinds is None else kinds
+            for k, name in enumerate(names):
+                shares = []
+                for method, noise in bars:
+                    entry = report["results"].get(method, {}).get(set_name, {}).get(noise, {})
+                    summary = entry.get(scene)
+                    if summary is None:
+                        shares.append(0.0)
+                        continue
+                    counts = summary["outcomes"] if kinds is None else summary["ended"]
+                    total = sum(counts.values())
+                    shares.append(counts.get(name, 0) / total if total else 0.0)
+                ax.bar(range(len(bars)), shares, bottom=bottoms, color=colours(k), label=name)
+                bottoms += np.asarray(shares)
+            ax.set_xticks(range(len(bars)), labels, rotation=90, fontsize=6)
+            ax.set_ylim(0, 1)
+            title = SET_TITLES.get(set_name, set_name).replace("The ", "")
+            ax.set_title(f"{title}, {scene}" if row == 0 else "", fontsize=7)
+            if col == 0:
+                ax.set_ylabel("share of attempts" if row == 0 else "share of rounds, by ending")
+            if col == len(columns) - 1:
+                ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
 
 
 def summary_line(report: dict) -> str:
@@ -306,6 +381,7 @@ def main(argv: list[str] | None = None) -> dict:
         out = pathlib.Path(args.out) / "benchmarks" / "clutter.json"
         out.parent.mkdir(parents=True, exist_ok=True)
         (pathlib.Path(args.out) / "clutter_results.md").write_text(results_page(report, command))
+        outcomes_figure(report, pathlib.Path(args.out) / FIGURE)
     emit(report, out)
     print(summary_line(report))
     return report

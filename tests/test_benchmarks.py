@@ -365,6 +365,7 @@ def test_clutter_benchmark_writes_its_page_and_resumes_from_its_cells(tmp_path, 
     assert saved["results"] == json.loads(json.dumps(report["results"]))
     page = (docs / "clutter_results.md").read_text()
     assert "## Kuka's 100 test objects" in page and "| cem-generalist | clean |" in page
+    assert f"]({bench.FIGURE})" in page and (docs / bench.FIGURE).stat().st_size > 10_000
     assert capsys.readouterr().out.rstrip().splitlines()[-1].startswith("clutter: ")
 
     def no_measuring(task):
