@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 import time
 from collections import Counter
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -324,6 +324,7 @@ def run_rounds(
     rounds: Iterable[Round],
     progress: bool = True,
     desc: str = "rounds",
+    observe: Callable[[Round, int, Mapping, np.ndarray, Mapping], None] | None = None,
 ) -> list[RoundResult]:
     """Play a planner through clutter-removal rounds in simulation.
 
@@ -339,6 +340,9 @@ def run_rounds(
         rounds: From `round_set`.
         progress: Show a progress bar with the running GSR and DR.
         desc: The progress bar's label.
+        observe: Called after every attempt with (the round, the attempt's index, the
+            observation planned on, the (7,) pose tried, the step's info): to look at what a
+            planner saw and did (the results page's pictures of failed attempts).
 
     Returns:
         One `RoundResult` per round, in order.
@@ -368,8 +372,13 @@ def run_rounds(
                 ended = NO_GRASP
                 break
             plan_s.append(time.perf_counter() - start)
-            action = env.unwrapped.pose_to_action(_reachable(env, pose[:3]), pose[3:])
-            obs, _, terminated, truncated, info = env.step(action)
+            tried = np.concatenate([_reachable(env, pose[:3]), pose[3:]])
+            seen = obs
+            obs, _, terminated, truncated, info = env.step(
+                env.unwrapped.pose_to_action(tried[:3], tried[3:])
+            )
+            if observe is not None:
+                observe(spec, len(letters), seen, tried, info)
             letters.append(CLUTTER_RECORD_CODES[str(info["outcome"])])
         if truncated:
             in_a_row = info["failures_in_a_row"] >= env.unwrapped.max_consecutive_failures

@@ -15,7 +15,7 @@ Methods (`METHODS`):
 - ``cem-generalist``: CEM with the shipped generalist critic as it is, its grid placed on the
   visible object nearest the workspace centre (`agents.clutter.TargetedPlanner`).
 
-    python benchmarks/clutter.py --out docs --workers 2           # the full measurement
+    python benchmarks/clutter.py --out docs --workers 2 --pictures  # the full measurement
     python benchmarks/clutter.py --quick                         # a smoke run, ~1 min
 
 Each (method, set, noise) cell is checkpointed under ``--work`` (default ``runs/clutter``) as it
@@ -246,6 +246,18 @@ def results_page(report: dict, command: str) -> str:
         f"![Outcomes and endings of every method]({FIGURE})",
         "",
     ]
+    if report.get("pictures"):
+        shown = report["pictures"]
+        lines += [
+            f"The first failed attempt of each method and scene type on "
+            f"{SET_TITLES.get(shown['set'], shown['set']).lower()}, {shown['noise']} frames: "
+            "the round replayed from its record, the frame its planner saw, the gripper it "
+            f"tried in red ({shown['matching']} of {shown['count']} replays gave the recorded "
+            "outcome):",
+            "",
+            f"![First failed attempts]({PICTURES})",
+            "",
+        ]
     if report["paired"]:
         lines += ["## Round by round", "", "One-sided sign tests over the rounds whose DR differ:"]
         lines += ["", "| comparison | set | frames | scene | DR wins / losses / ties | p |"]
@@ -324,6 +336,110 @@ def outcomes_figure(report: dict, path: pathlib.Path) -> None:
     plt.close(fig)
 
 
+PICTURES = "images/clutter_failures.png"  # under the docs folder
+_JAW = 0.045  # metres: half the drawn gripper's opening
+_GRIPPER = np.array(  # the open gripper as segments, gripper frame: fingers, palm, stem
+    [
+        [[0, -_JAW, -0.02], [0, -_JAW, 0.02]],
+        [[0, _JAW, -0.02], [0, _JAW, 0.02]],
+        [[0, -_JAW, -0.02], [0, _JAW, -0.02]],
+        [[0, 0, -0.02], [0, 0, -0.07]],
+    ]
+)
+
+
+def replay_failures(report: dict, set_name: str, noise: str = "clean") -> list[dict]:
+    """The first failed attempt of every method and scene type, replayed from its record.
+
+    Each method's first round (in seed order) with a failure is played again, the same way
+    the benchmark played it (a fresh planner, reseeded by the round); the frame the planner
+    saw before its first failed attempt is kept with the pose it tried. Rounds are
+    deterministic, so the replayed outcome is the recorded one; a replay that differs is kept
+    and says so (``"matches": False``) rather than being left out.
+    """
+    import gymnasium as gym
+
+    import grasp_env  # noqa: F401  registers the envs
+    from agents.clutter import CLUTTER_RECORD_CODES, RoundResult, run_rounds
+    from grasp_env.depth_noise import DepthNoise
+
+    letter_of = {letter: name for name, letter in CLUTTER_RECORD_CODES.items()}
+    env = gym.make("VRGraspClutter-v0", depth_noise=DepthNoise() if noise == "noisy" else None)
+    pictures = []
+    for method in report["settings"]["methods"]:
+        entry = report["results"].get(method, {}).get(set_name, {}).get(noise)
+        for scene in SCENES:
+            rows = [r for r in (entry or {}).get("rounds", []) if r["scene"] == scene]
+            failed = next((r for r in rows if set(r["record"]) - {"s"}), None)
+            if failed is None:
+                continue
+            spec = RoundResult.from_dict(failed).round
+            k = next(i for i, letter in enumerate(failed["record"]) if letter != "s")
+            seen: dict = {}
+
+            def observe(_round, index, obs, pose, info, k=k, seen=seen):
+                if index == k:
+                    seen.update(obs=obs, pose=pose, outcome=str(info["outcome"]))
+
+            run_rounds(
+                env, make_planner(method, spec.seed), [spec], progress=False, observe=observe
+            )
+            if not seen:
+                continue
+            recorded = letter_of[failed["record"][k]]
+            pictures.append(
+                {
+                    "method": method,
+                    "scene": scene,
+                    "seed": spec.seed,
+                    "attempt": k + 1,
+                    "recorded": recorded,
+                    "matches": seen["outcome"] == recorded,
+                    **seen,
+                }
+            )
+    env.close()
+    return pictures
+
+
+def failures_figure(pictures: list[dict], path: pathlib.Path) -> None:
+    """The frames of `replay_failures`, the tried gripper drawn on each (red), with its outcome."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from scipy.spatial.transform import Rotation
+
+    from grasp_env.camera import project_points
+
+    columns = max(1, len(SCENES))
+    rows = max(1, -(-len(pictures) // columns))
+    fig, axes = plt.subplots(rows, columns, figsize=(3.4 * columns, 3.6 * rows), squeeze=False)
+    for ax in axes.ravel():
+        ax.axis("off")
+    for ax, pic in zip(axes.ravel(), pictures, strict=False):
+        obs, pose = pic["obs"], pic["pose"]
+        rgb = np.asarray(obs["rgb"])
+        h, w = rgb.shape[:2]
+        ax.imshow(rgb, interpolation="nearest")
+        points = Rotation.from_quat(pose[3:]).apply(_GRIPPER.reshape(-1, 3)) + pose[:3]
+        uv, _ = project_points(points, obs["view_matrix"], obs["projection_matrix"], w, h)
+        for a in range(0, len(uv), 2):
+            ax.plot(uv[a : a + 2, 0] - 0.5, uv[a : a + 2, 1] - 0.5, color="red", lw=1.2)
+        ax.set_xlim(0, w)
+        ax.set_ylim(h, 0)
+        note = "" if pic["matches"] else f" (recorded: {pic['recorded']})"
+        ax.set_title(
+            f"{pic['method']}, {pic['scene']} round {pic['seed']}\n"
+            f"attempt {pic['attempt']}: {pic['outcome']}{note}",
+            fontsize=8,
+        )
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
 def summary_line(report: dict) -> str:
     """One line: each method's pooled GSR / DR over every set, clean and noisy."""
     parts = []
@@ -358,6 +474,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     add("--quick", action="store_true", help="2 rounds per scene on Kuka's objects, clean only")
     add("--quiet", action="store_true", help="no progress bar")
     add(
+        "--pictures",
+        action="store_true",
+        help="with --out: replay each method's first failed attempt on the novel tableware "
+        "(or the first set measured; clean frames) and draw it on the page",
+    )
+    add(
         "--collect",
         action="store_true",
         help="measure nothing: report the cells already checkpointed under --work",
@@ -377,11 +499,26 @@ def main(argv: list[str] | None = None) -> dict:
     report = build_report(cells, args)
     report["command"] = command
     out = None
+    shown_set = "novel" if "novel" in args.sets else args.sets[0]
+    pictures = replay_failures(report, shown_set) if args.out and args.pictures else []
+    if pictures:
+        report["pictures"] = {
+            "set": shown_set,
+            "noise": "clean",
+            "count": len(pictures),
+            "matching": sum(p["matches"] for p in pictures),
+            "shown": [
+                {k: p[k] for k in ("method", "scene", "seed", "attempt", "outcome", "recorded")}
+                for p in pictures
+            ],
+        }
     if args.out:
         out = pathlib.Path(args.out) / "benchmarks" / "clutter.json"
         out.parent.mkdir(parents=True, exist_ok=True)
         (pathlib.Path(args.out) / "clutter_results.md").write_text(results_page(report, command))
         outcomes_figure(report, pathlib.Path(args.out) / FIGURE)
+        if pictures:
+            failures_figure(pictures, pathlib.Path(args.out) / PICTURES)
     emit(report, out)
     print(summary_line(report))
     return report

@@ -366,6 +366,7 @@ def test_clutter_benchmark_writes_its_page_and_resumes_from_its_cells(tmp_path, 
     page = (docs / "clutter_results.md").read_text()
     assert "## Kuka's 100 test objects" in page and "| cem-generalist | clean |" in page
     assert f"]({bench.FIGURE})" in page and (docs / bench.FIGURE).stat().st_size > 10_000
+    assert "pictures" not in report and not (docs / bench.PICTURES).exists()  # not asked for
     assert capsys.readouterr().out.rstrip().splitlines()[-1].startswith("clutter: ")
 
     def no_measuring(task):
@@ -374,6 +375,14 @@ def test_clutter_benchmark_writes_its_page_and_resumes_from_its_cells(tmp_path, 
     bench.run_cell = no_measuring  # every cell is checkpointed: a rerun only collects
     again = bench.main([*argv, "--work", str(work)])
     assert again["results"] == report["results"]
+    pictured = bench.main([*argv, "--work", str(work), "--out", str(docs), "--pictures"])
+    shown = pictured["pictures"]
+    assert shown["set"] == "kuka-test" and shown["count"] == len(shown["shown"]) >= 1
+    for pic in shown["shown"]:  # each method's first failed attempt, replayed
+        assert pic["recorded"] in ("collision", "empty", "dropped", "multiple")
+        assert pic["attempt"] >= 1 and pic["scene"] in bench.SCENES
+    assert f"]({bench.PICTURES})" in (docs / "clutter_results.md").read_text()
+    assert (docs / bench.PICTURES).stat().st_size > 10_000
 
 
 def test_dataset_throughput_samples_clutter_units_evenly_one_of_each_scene():
