@@ -86,8 +86,11 @@ class VGNNet(nn.Module):
         self.rotation = _conv(c1, 4, kh)
         self.width = _conv(c1, 1, kh)
 
-    def forward(self, tsdf: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Args: tsdf (B, 1, R, R, R). Returns: quality, rotation, width (module doc)."""
+    def features(self, tsdf: torch.Tensor) -> torch.Tensor:
+        """The decoder's output, (B, C, R, R, R) with C the first stage's channels.
+
+        Args: tsdf (B, 1, R, R, R), R divisible by 8.
+        """
         if tsdf.ndim != 5 or tsdf.shape[1] != 1 or any(s % 8 for s in tsdf.shape[2:]):
             raise ValueError(
                 f"tsdf must be (B, 1, R, R, R) with R divisible by 8, got {tuple(tsdf.shape)}"
@@ -100,9 +103,47 @@ class VGNNet(nn.Module):
             x = F.relu(conv(x))
             scale = [s // 2 ** (2 - k) for s in size]  # back through 1/4, 1/2, 1
             x = F.interpolate(x, size=scale, mode="trilinear", align_corners=False)
+        return x
+
+    def forward(self, tsdf: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Args: tsdf (B, 1, R, R, R). Returns: quality, rotation, width (module doc)."""
+        x = self.features(tsdf)
         quality = torch.sigmoid(self.quality(x))
         rotation = F.normalize(self.rotation(x), dim=1)
         width = F.softplus(self.width(x)) * self.config.width_scale
+        return quality, rotation, width
+
+    def heads_at(
+        self, features: torch.Tensor, index: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The three heads at some voxels only: what `forward` gives there, for a fraction.
+
+        Training needs the heads where grasps are labelled (a few hundred voxels of 64,000),
+        and at full resolution the heads are most of a step's cost. Each head's convolution is
+        evaluated as a dot product with the voxel's zero-padded neighbourhood.
+
+        Args:
+            features: (B, C, R, R, R) from `features`.
+            index: (G, 4) int64 rows of (batch, i, j, k).
+
+        Returns:
+            quality (G,), rotation (G, 4) unit xyzw, width (G,) metres.
+        """
+        k = int(self.config.head_kernel)
+        pad = k // 2
+        padded = F.pad(features, (pad,) * 6)
+        steps = torch.arange(k, device=features.device)
+        offsets = torch.stack(torch.meshgrid(steps, steps, steps, indexing="ij"), dim=-1)
+        at = index[:, None, 1:] + offsets.reshape(1, -1, 3)  # (G, k^3, 3), padded coordinates
+        patches = padded[index[:, None, 0], :, at[..., 0], at[..., 1], at[..., 2]]
+        patches = patches.permute(0, 2, 1).reshape(len(index), -1)  # (G, C * k^3), conv order
+
+        def head(conv: nn.Conv3d) -> torch.Tensor:
+            return patches @ conv.weight.reshape(conv.out_channels, -1).T + conv.bias
+
+        quality = torch.sigmoid(head(self.quality))[:, 0]
+        rotation = F.normalize(head(self.rotation), dim=1)
+        width = F.softplus(head(self.width))[:, 0] * self.config.width_scale
         return quality, rotation, width
 
 

@@ -3,7 +3,7 @@
 Each step draws `VGNTrainConfig.batch_size` training views (with replacement, from the step's
 own generator), fuses each view's TSDF (under `DepthNoise()` drawn afresh when
 ``depth_noise``), turns it by a random quarter turn (`rotate_sample`), and computes VGN's loss
-at the labelled voxels only:
+at the labelled voxels only (the heads evaluated there alone, `VGNNet.heads_at`):
 
 - quality: binary cross-entropy against the trial's label, every grasp;
 - rotation: `rotation_loss` (the nearer of the two jaw-symmetric quaternions), successes only;
@@ -118,17 +118,15 @@ def _batch(samples: Sequence[VGNSample]) -> dict[str, torch.Tensor]:
 
 
 def _losses(net: VGNNet, batch: dict, config: VGNTrainConfig) -> dict[str, torch.Tensor]:
-    quality, rotation, width = net(batch["tsdf"])
-    b, i, j, k = batch["index"].unbind(1)
-    q = quality[b, 0, i, j, k].clamp(1e-6, 1 - 1e-6)
+    quality, rotation, width = net.heads_at(net.features(batch["tsdf"]), batch["index"])
+    q = quality.clamp(1e-6, 1 - 1e-6)
     label = batch["success"]
     held = label > 0.5
     quality_loss = F.binary_cross_entropy(q, label)
     zero = quality.sum() * 0.0
     if held.any():
-        rot = rotation[b, :, i, j, k][held]
-        rotation_term = rotation_loss(rot, batch["quaternions"][held]).mean()
-        width_error_cm = (width[b, 0, i, j, k][held] - batch["widths"][held]) * 100.0
+        rotation_term = rotation_loss(rotation[held], batch["quaternions"][held]).mean()
+        width_error_cm = (width[held] - batch["widths"][held]) * 100.0
         width_term = (width_error_cm**2).mean()
     else:
         rotation_term = width_term = zero

@@ -64,3 +64,16 @@ def test_the_rotation_loss_forgives_the_half_turn_and_the_sign_only():
         dtype=torch.float32,
     )
     assert torch.all(rotation_loss(quarter, q) > 0.25)
+
+
+def test_the_heads_at_some_voxels_are_the_full_volumes_there():
+    torch.manual_seed(1)
+    net = VGNNet()
+    tsdf = torch.rand(2, 1, 40, 40, 40) * 2 - 1
+    quality, rotation, width = net(tsdf)
+    index = torch.tensor([[0, 0, 0, 0], [1, 39, 39, 39], [0, 12, 30, 7], [1, 20, 0, 39]])
+    q, r, w = net.heads_at(net.features(tsdf), index)
+    b, i, j, k = index.unbind(1)
+    assert torch.allclose(q, quality[b, 0, i, j, k], atol=1e-6)
+    assert torch.allclose(r, rotation[b, :, i, j, k], atol=1e-5)
+    assert torch.allclose(w, width[b, 0, i, j, k], atol=1e-7)
