@@ -131,7 +131,7 @@ __all__ = [
 DEMO_SCALE = 255  # perturb_scale of a demonstration (`grasp_env.dataset.generate.NO_SCALE`)
 SEARCH_SCALE = 254  # perturb_scale of a demonstrator's try that was not the demonstration
 DEMO, PERTURBED, SEARCHED = "demo", "perturbed", "searched"  # what a stored grasp is
-NO_NOISE = (0.0, 0.0, DEMO_SCALE)  # the perturbation of a grasp that is not perturbed
+NO_NOISE = (0.0, 0.0, None)  # a grasp that is not perturbed (its scale comes from its kind)
 NAME_DTYPE = "S32"  # /scenes/obj_name: fixed-length ASCII
 _OUTCOME_INDEX = {name: i for i, name in enumerate(CLUTTER_OUTCOMES)}
 _N_DEPTHS = 3  # depth variants per candidate (`depth_variants`' default)
@@ -422,7 +422,7 @@ class _Unit:
         return searched, None, True
 
     def label_objects(self, scene: int, ids: dict[int, int], rng: np.random.Generator) -> None:
-        """A demonstration and its labelled perturbations for every object of the scene."""
+        """Every object's demonstrator tries, demonstration and perturbations, labelled."""
         preset = self.preset
         positions, quaternions = self.world.object_poses()
         names = {body: self.names[sid] for body, sid in ids.items()}
