@@ -31,8 +31,8 @@ from typing import Any
 import numpy as np
 
 from agents.evaluation import RECORD_CODES, UNSEEN
+from agents.geometry import depth_points
 from agents.scoring import NoGraspFound
-from grasp_env.camera import cam2world_cv, depth_to_points_cam, intrinsic_cv, near_far
 from grasp_env.envs.clutter_rounds import CLUTTER_OUTCOMES, ratio
 from grasp_env.observation import ObjectNotInView
 from grasp_env.poses import validate_poses
@@ -102,19 +102,13 @@ def object_observation(observation: Mapping, scene_id: int) -> dict[str, np.ndar
 def segment_centroids(observation: Mapping, ids: Sequence[int]) -> dict[int, np.ndarray]:
     """{scene id: (3,) centroid of its segment's back-projected points, world, metres}.
 
-    The points are `agents.geometry.ObjectCloud`'s for the segment (depth in front of the far
-    plane under it), back-projected once for all segments. A segment without such a point
-    maps to NaNs.
+    The points are `agents.geometry.ObjectCloud`'s for the segment (`depth_points`: depth in
+    front of the far plane under it), back-projected once for all segments. A segment without
+    such a point maps to NaNs.
     """
     depth = np.asarray(observation["depth"], dtype=np.float64)[..., 0]
     segmentation = np.asarray(observation["segmentation"])[..., 0]
-    view, proj = observation["view_matrix"], observation["projection_matrix"]
-    height, width = depth.shape
-    _, far = near_far(proj)
-    valid = np.isfinite(depth) & (depth > 0.0) & (depth < far * (1.0 - 1e-4))
-    pose = cam2world_cv(view)
-    grid = depth_to_points_cam(depth, intrinsic_cv(proj, width, height))
-    grid = grid @ pose[:3, :3].T + pose[:3, 3]
+    grid, valid = depth_points(depth, observation["view_matrix"], observation["projection_matrix"])
     centroids = {}
     for sid in ids:
         points = grid[valid & (segmentation == sid)]

@@ -27,7 +27,7 @@ from grasp_env.observation import (
     require_object,
 )
 
-__all__ = ["TABLE_HEIGHT", "CloudCache", "ObjectCloud", "clears_table"]
+__all__ = ["TABLE_HEIGHT", "CloudCache", "ObjectCloud", "clears_table", "depth_points"]
 
 TABLE_HEIGHT: float = 0.0
 """The table top is the world plane z = 0 (VRGrasp-v0 places objects at z = 0), metres."""
@@ -35,6 +35,28 @@ TABLE_HEIGHT: float = 0.0
 # Neighbouring pixels further apart in depth than this belong to different surfaces (an edge),
 # so no normal is estimated across them, metres.
 _EDGE_JUMP = 0.01
+
+
+def depth_points(
+    depth: np.ndarray, view_matrix: np.ndarray, projection_matrix: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every pixel's back-projected world point, and where the depth shows a surface.
+
+    Args:
+        depth: (H, W) metres along the optical axis.
+        view_matrix: (16,) OpenGL view matrix, column-major.
+        projection_matrix: (16,) OpenGL projection matrix, column-major.
+
+    Returns:
+        points (H, W, 3) float64 world, metres; valid (H, W) bool: finite, positive and in
+        front of the far plane (the background reads the far plane).
+    """
+    height, width = depth.shape
+    _, far = near_far(projection_matrix)
+    valid = np.isfinite(depth) & (depth > 0.0) & (depth < far * (1.0 - 1e-4))
+    pose = cam2world_cv(view_matrix)
+    grid = depth_to_points_cam(depth, intrinsic_cv(projection_matrix, width, height))
+    return grid @ pose[:3, :3].T + pose[:3, 3], valid
 
 
 def _checked(observation: Mapping) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -134,17 +156,13 @@ class ObjectCloud:
             TypeError: If it is not a mapping.
         """
         depth, mask, view, proj = _checked(observation)
-        height, width = depth.shape
-        _, far = near_far(proj)
-        valid = mask & np.isfinite(depth) & (depth > 0.0) & (depth < far * (1.0 - 1e-4))
+        grid, valid = depth_points(depth, view, proj)  # (H, W, 3) world
+        valid &= mask
         if not valid.any():
             require_object(observation)  # says why: no depth, an empty mask, nothing under it
             raise ValueError("the observation's mask shows no object: there is nothing to grasp")
-        pose = cam2world_cv(view)
-        grid = depth_to_points_cam(depth, intrinsic_cv(proj, width, height))
-        grid = grid @ pose[:3, :3].T + pose[:3, 3]  # (H, W, 3) world
         normals, has_normal = _grid_normals(grid, depth, valid)
-        eye = pose[:3, 3]
+        eye = cam2world_cv(view)[:3, 3]
         n = normals[valid]
         facing = np.einsum("ij,ij->i", n, eye - grid[valid])
         n = np.where(facing[:, None] < 0.0, -n, n)
