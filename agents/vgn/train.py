@@ -232,6 +232,10 @@ def train_vgn(
     train_views = load_views(data, train_units)
     validation_views = load_views(data, validation_units)
     log = out / "log.jsonl"
+    if log.exists():  # a run stopped after a validation and before its checkpoint: redone
+        rows = [line for line in log.read_text().splitlines() if line.strip()]
+        kept = [line for line in rows if json.loads(line)["step"] <= start]
+        log.write_text("".join(line + "\n" for line in kept))
     began = time.perf_counter()
     report: dict = {}
     net.train()
@@ -251,6 +255,7 @@ def train_vgn(
             optimizer.zero_grad()
             losses["loss"].backward()
             optimizer.step()
+            bar.set_postfix(loss=f"{losses['loss'].item():.3f}", refresh=False)
         done = step + 1
         if done % config.validate_every == 0 or done == config.steps:
             report = {"step": done, **validate(net, validation_views, config)}

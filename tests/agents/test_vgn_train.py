@@ -43,8 +43,12 @@ def test_a_run_in_slices_ends_with_the_same_weights(straight, clutter_small, tmp
     sliced = tmp_path / "sliced"
     first = train_vgn(clutter_small, sliced, TINY, progress=False, max_steps=3)
     assert not first["complete"] and first["step"] == 3
+    with (sliced / "log.jsonl").open("a") as f:  # as if stopped after a validation at 6
+        f.write(json.dumps({"step": 6, "loss": 0.0}) + "\n")
     second = train_vgn(clutter_small, sliced, TINY, progress=False)
     assert second["complete"] and second["step"] == 6
+    steps = [json.loads(line)["step"] for line in (sliced / "log.jsonl").read_text().splitlines()]
+    assert steps == [3, 6]  # the stale row redone, not kept twice
     a = torch.load(out / "checkpoint.pt", weights_only=True)["state_dict"]
     b = torch.load(sliced / "checkpoint.pt", weights_only=True)["state_dict"]
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
