@@ -101,6 +101,7 @@ from grasp_env.dataset.demonstrator import (
     style_candidates,
 )
 from grasp_env.dataset.presets import DatasetPreset
+from grasp_env.dataset.storage import DEMO_SCALE, SEARCH_SCALE
 from grasp_env.dataset.units import WorkUnit, scene_rng, unit_pool, unit_rng
 from grasp_env.envs.clutter_rounds import CLUTTER_OUTCOMES
 from grasp_env.envs.clutter_scenes import SceneDoesNotFit, footprint, packed_poses, pile_poses
@@ -128,8 +129,6 @@ __all__ = [
     "clutter_unit_arrays",
 ]
 
-DEMO_SCALE = 255  # perturb_scale of a demonstration (`grasp_env.dataset.generate.NO_SCALE`)
-SEARCH_SCALE = 254  # perturb_scale of a demonstrator's try that was not the demonstration
 DEMO, PERTURBED, SEARCHED = "demo", "perturbed", "searched"  # what a stored grasp is
 NO_NOISE = (0.0, 0.0, None)  # a grasp that is not perturbed (its scale comes from its kind)
 NAME_DTYPE = "S32"  # /scenes/obj_name: fixed-length ASCII

@@ -35,6 +35,7 @@ from grasp_env.camera import (
 from grasp_env.dataset.augment import perturb_demo
 from grasp_env.dataset.demonstrator import NoCandidatesError, StyleCandidates, style_candidates
 from grasp_env.dataset.presets import DatasetPreset
+from grasp_env.dataset.storage import DEMO_SCALE
 from grasp_env.dataset.units import WorkUnit, scene_rng, unit_rng, views_rng
 from grasp_env.grasps import transform_grasps
 from grasp_env.objects import get_object, load_mesh
@@ -44,7 +45,7 @@ from grasp_env.sim import World
 
 __all__ = ["run_unit", "reshoot_unit", "UnitData", "NO_SCALE"]
 
-NO_SCALE = 255  # perturb_scale of the demonstration grasp itself
+NO_SCALE = DEMO_SCALE  # perturb_scale of the demonstration grasp itself
 _OUTCOME_INDEX = {name: i for i, name in enumerate(OUTCOMES)}
 
 

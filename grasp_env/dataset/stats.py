@@ -12,7 +12,13 @@ import pathlib
 import numpy as np
 
 from grasp_env.camera import projection_matrix_4x4, view_matrix_4x4
-from grasp_env.dataset.storage import load_shard, read_manifest, shard_file
+from grasp_env.dataset.storage import (
+    DEMO_SCALE,
+    SEARCH_SCALE,
+    load_shard,
+    read_manifest,
+    shard_file,
+)
 from grasp_env.envs.clutter_rounds import CLUTTER_OUTCOMES
 from grasp_env.outcomes import OUTCOMES
 
@@ -78,8 +84,10 @@ def dataset_stats(
 
     Returns:
         ``per_category`` (n, success_rate, outcomes), ``per_split``, ``outcomes`` (counts by
-        reason), ``per_scale`` (n, success_rate, mean position_m / angle_deg per perturbation
-        scale), ``demos`` (count, mean candidate tries), and ``png``.
+        reason), ``per_kind`` (n, success_rate, outcomes of the demonstrations, their
+        perturbations and, in a clutter dataset, the demonstrator's stored tries), ``per_scale``
+        (n, success_rate, mean position_m / angle_deg per perturbation scale), ``demos`` (count,
+        mean candidate tries), and ``png``.
     """
     import matplotlib
 
@@ -115,7 +123,19 @@ def dataset_stats(
         per_category[cat]["outcomes"] = {
             o: int(np.sum(c["outcome"][sel] == i)) for i, o in enumerate(outcomes)
         }
-    perturbed = c["scale"] < len(scales)  # not a demonstration (255) or a try (254)
+    perturbed = c["scale"] < len(scales)  # not a demonstration or a try
+    kinds = {
+        "demonstration": c["scale"] == DEMO_SCALE,
+        "perturbed": perturbed,
+        "searched": c["scale"] == SEARCH_SCALE,
+    }
+    per_kind = {}
+    for kind, sel in kinds.items():
+        per_kind[kind] = {
+            "n": int(sel.sum()),
+            "success_rate": float(c["success"][sel].mean()) if sel.any() else None,
+            "outcomes": {o: int(np.sum(c["outcome"][sel] == i)) for i, o in enumerate(outcomes)},
+        }
     per_scale = {}
     for k, (pos, ang) in enumerate(scales):
         sel = perturbed & (c["scale"] == k)
@@ -131,6 +151,7 @@ def dataset_stats(
         "per_category": per_category,
         "per_split": _rates(c["success"], c["split"], sorted(set(c["split"].tolist()))),
         "outcomes": {o: int(np.sum(c["outcome"] == i)) for i, o in enumerate(outcomes)},
+        "per_kind": per_kind,
         "per_scale": per_scale,
         "demos": {
             "n": int(len(c["tries"])),
@@ -213,7 +234,7 @@ def _montage(fig, root: pathlib.Path, entries: list, rng, n: int) -> None:
 
 
 def format_table(stats: dict) -> str:
-    """The per-category table, outcome reasons and perturbation rows as text."""
+    """The per-category table, outcome reasons, the rows by kind and by perturbation as text."""
     names = list(stats["outcomes"])  # OUTCOMES, and "multiple" for a clutter dataset
     lines = [
         f"{'category':<10} {'grasps':>7} {'success':>8}  " + " ".join(f"{o:>9}" for o in names)
@@ -227,6 +248,15 @@ def format_table(stats: dict) -> str:
         f"{'all':<10} {stats['grasps']:>7} {stats['success_rate'] or 0:>8.3f}  "
         + " ".join(f"{stats['outcomes'][o]:>9}" for o in names)
     )
+    lines.append(
+        f"{'kind':<14} {'grasps':>7} {'success':>8}  " + " ".join(f"{o:>9}" for o in names)
+    )
+    for kind, row in stats["per_kind"].items():
+        if row["n"]:
+            lines.append(
+                f"{kind:<14} {row['n']:>7} {row['success_rate']:>8.3f}  "
+                + " ".join(f"{row['outcomes'][o]:>9}" for o in names)
+            )
     lines.append("perturbation scale      n  success  mean mm  mean deg")
     for label, row in stats["per_scale"].items():
         if row["n"]:

@@ -14,7 +14,8 @@ One HDF5 shard per work unit, ``shards/unit_{id:05d}_{object}_{style}.h5``::
     /grasps  pose (G,7) f64 world xyz + quat xyzw, success (G,) bool, outcome (G,) u8 (index
              into `grasp_env.outcomes.OUTCOMES`), scene (G,) i32, demo (G,) i32, is_demo (G,) bool,
              perturb_position_m (G,) f32, perturb_angle_deg (G,) f32, perturb_scale (G,) u8
-             (index into the preset's scales; 255 for the demonstration itself), lift_m (G,) f32,
+             (index into the preset's scales; `DEMO_SCALE` for a demonstration, `SEARCH_SCALE`
+             for a clutter demonstrator's try), lift_m (G,) f32,
              preshape_opening_m (G,) f32
 
 Images are chunked one view per chunk (byte shuffle + deflate level 1); every dataset carries a
@@ -71,9 +72,11 @@ from grasp_env.files import TMP_MARK, write_bytes_atomic, write_json_atomic
 from grasp_env.validation import is_plain_name
 
 __all__ = [
+    "DEMO_SCALE",
     "FORMAT_VERSION",
     "GENERATOR_VERSION",
     "GROUPS",
+    "SEARCH_SCALE",
     "TMP_MARK",
     "CorruptShardError",
     "content_digest",
@@ -95,6 +98,8 @@ GROUPS: tuple[str, ...] = ("grasps", "scenes", "views")
 IMAGE_KEYS = ("rgb", "depth", "mask")
 MANIFEST = "manifest.json"
 SHARDS_DIR = "shards"
+DEMO_SCALE = 255  # /grasps/perturb_scale of a demonstration
+SEARCH_SCALE = 254  # ... of a clutter demonstrator's try that was not the demonstration
 """The folder, inside a dataset's, that holds its shards (the manifest's ``file`` entries)."""
 # TMP_MARK and write_json_atomic are re-exported from grasp_env.files for this package's callers.
 

@@ -11,6 +11,22 @@ def test_stats_writes_png_and_prints_table(reference_dataset, tmp_path, capsys):
     assert any(line.startswith("bottle") for line in lines)
     assert any(line.startswith("all") for line in lines)
     assert "perturbation scale" in out
+    kinds = [line.split()[0] for line in lines if line.split()[0] in ("demonstration", "searched")]
+    assert kinds == ["demonstration"]  # a single-object dataset stores no demonstrator tries
+
+
+def test_stats_count_every_grasp_once_by_kind(clutter_small, reference_dataset, tmp_path):
+    from grasp_env.dataset.stats import dataset_stats
+
+    for root, tries in ((reference_dataset, False), (clutter_small, True)):
+        stats = dataset_stats(root, png=tmp_path / "stats.png")
+        kinds = stats["per_kind"]
+        assert sum(row["n"] for row in kinds.values()) == stats["grasps"]
+        assert kinds["demonstration"]["success_rate"] == 1.0  # a demonstration held its object
+        assert kinds["perturbed"]["n"] == sum(r["n"] for r in stats["per_scale"].values())
+        assert (kinds["searched"]["n"] > 0) == tries  # only a clutter unit stores its tries
+        for row in kinds.values():
+            assert sum(row["outcomes"].values()) == row["n"]
 
 
 def test_stats_of_a_clutter_dataset_count_the_multiple_picks(clutter_small, tmp_path, capsys):
