@@ -41,6 +41,7 @@ class ClutterWorld(World):
         self._objects: list[int] = []
         self._walls: list[int] = []
         self._wall_half_side: float | None = None
+        self._used = False  # objects were loaded since the scene was built
 
     # -- the objects ------------------------------------------------------------------------
     @property
@@ -56,6 +57,11 @@ class ClutterWorld(World):
     ) -> list[int]:
         """Replace every object by new ones, each with its frame at a pose.
 
+        A world that held objects before is rebuilt first (`rebuild`): every scene then starts
+        in a fresh simulation, its bodies created in the same order with the same ids, so what
+        a scene does depends on its poses alone, not on the scenes before it (the pile's
+        walls, the ids of bodies removed, the contact caches they left).
+
         Args:
             urdf_paths: One URDF per object.
             positions: (N, 3) where each object frame's origin goes, world, metres.
@@ -65,11 +71,9 @@ class ClutterWorld(World):
             The N new body ids, in order.
         """
         self._require_open()
-        self.clear_objects()
-        incoming = sum(self._bodies.unfreed_bytes_of(path) for path in urdf_paths)
-        held = self._bodies.unfreed_bytes
-        if held and held + incoming > self.rebuild_budget_bytes:
+        if self._used:
             self.rebuild()
+        self._used = True
         for path, position, quaternion in zip(urdf_paths, positions, quaternions, strict=True):
             body = self._bodies.create(path, tuple(position), tuple(quaternion))
             self._objects.append(body)

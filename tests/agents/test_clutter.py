@@ -166,6 +166,26 @@ def test_a_scene_planner_stops_below_its_threshold(scene):
         ScenePlanner(_Scored(pose, 0.5), stop_below=1.5)
 
 
+def test_a_round_plays_the_same_whatever_was_played_before_it():
+    from agents import planners
+
+    def antipodal_round(env):
+        planner = ScenePlanner(planners.build("antipodal", seed=0))
+        rounds = round_set(["packed"], "test", rounds=1, num_objects=5, seed=0)
+        return run_rounds(env, planner, rounds, progress=False)[0]
+
+    env = gym.make("VRGraspClutter-v0")
+    alone = antipodal_round(env)
+    env.close()
+    env = gym.make("VRGraspClutter-v0")
+    pile = round_set(["pile"], "test", rounds=1, num_objects=5, seed=0)
+    run_rounds(env, ScenePlanner(planners.build("random", seed=0)), pile, progress=False)
+    after = antipodal_round(env)  # the pile's walls, other bodies and ids came before it
+    env.close()
+    assert after.record == alone.record and after.cleared == alone.cleared
+    assert len(alone.record) >= 2
+
+
 def _result(seed, placed, cleared, record):
     successes = record.count(CLUTTER_RECORD_CODES["success"])
     return RoundResult(
