@@ -65,23 +65,12 @@ PRESET_NAMES: tuple[str, ...] = (
   400-580 CPU-s: 3.5-5 min on 2 workers, about 20K grasps, 500 scenes, 2K views, 60 MB.
 - ``clutter``: packed and pile scenes of the training objects (the tableware's 80 ``"train"``
   and the 1224 ``"diverse-train"``; never a test or eval-only object), `grasp_env.dataset.clutter`:
-  420 units alternating packed and pile, each 8 scenes of 5 objects drawn from its own 10 of
-  the pool (the units cover it about 3 times), one demonstration per object (a style of the
-  six drawn per unit and object, 45 trials at most) and 30 perturbations, 8 views per scene
-  (2 per elevation, 128 x 128, with segmentation): at most 1240 grasps a unit. Measured
-  (December 2026, this 2-core machine shared with other jobs at a load of 3-4; one worker
-  running `grasp_env.dataset.clutter.clutter_unit_arrays` unit by unit, CPU time): 8 units
-  (0, 1, 66, 67, 132, 133, 198, 199; 4 packed, 4 pile) gave 6045 labelled grasps in 415 CPU-s
-  (560 s wall), 14.6 grasps per CPU-s: packed 961 grasps in 53 s a unit (18/s), pile 550 in
-  50 s (11/s: a pile yields fewer demonstrations, 19 of 37 objects against 31 of 38, and its
-  trials among touching objects cost 80-160 ms against 40-60 ms). The same units with 6
-  objects each gave 13.9 grasps per CPU-s (6138 grasps, 442 CPU-s). So ``clutter`` holds
-  about 420 x 756 = 317K grasps (two standard errors of the sampled unit mean: +-70K), 3.4K
-  scenes, 27K views, about 0.9 GB (2.1 MB a unit), and needs about 420 x 51.9 s = 21.8K CPU-s:
-  3.0 h on 2 workers, over the 2.5 h aimed at (2.5 h hold about 260K grasps at this rate).
-  On an otherwise idle machine (`python benchmarks/dataset_throughput.py --preset clutter`, 6
-  units spread over the preset): 18.1 grasps/s on 1 worker, 34.3 on 2 (1.89x), 852 grasps a
-  unit, so about 358K grasps in 174 min on 2 workers; 300K would take about 146 min.
+  220 units alternating packed and pile, each 8 scenes of 5 objects drawn from its own 10 of
+  the pool (the units cover it 1.7 times), one demonstration per object (a style of the six
+  drawn per unit and object, 45 trials at most), its 30 perturbations, and every try the
+  demonstrator simulated before it (labelled by that trial), and 8 views per scene (2 per
+  elevation, 128 x 128, with segmentation). Its size and generation time are measured in the
+  dataset guide (``docs/dataset.md``).
 - ``clutter-small``: five training objects (two tableware, a box, a cylinder, a Kuka object),
   4 units of one 3-object scene each, two styles, 64 x 64 views: seconds (the tests').
 """
