@@ -378,6 +378,7 @@ def test_clutter_benchmark_writes_its_page_and_resumes_from_its_cells(tmp_path, 
     pictured = bench.main([*argv, "--work", str(work), "--out", str(docs), "--pictures"])
     shown = pictured["pictures"]
     assert shown["set"] == "kuka-test" and shown["count"] == len(shown["shown"]) >= 1
+    assert shown["matching"] == shown["count"]  # a round replays alone as it was played
     for pic in shown["shown"]:  # each method's first failed attempt, replayed
         assert pic["recorded"] in ("collision", "empty", "dropped", "multiple")
         assert pic["attempt"] >= 1 and pic["scene"] in bench.SCENES
