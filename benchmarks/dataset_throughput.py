@@ -21,8 +21,11 @@ import multiprocessing
 import os
 import pathlib
 import platform
+import sys
 import tempfile
 import time
+
+from _machine import recorded_command  # benchmarks/ is the script's folder, first on sys.path
 
 from grasp_env.dataset.presets import load_preset
 from grasp_env.dataset.runner import generate_dataset
@@ -147,9 +150,7 @@ def main() -> None:
             "platform": platform.platform(),
         },
         "sample_units": [f"{units[i].unit_id}:{units[i].object}/{units[i].style}" for i in ids],
-        "command": "python benchmarks/dataset_throughput.py"
-        + (f" --preset {args.preset}" if args.preset != "full" else "")
-        + (f" --out {args.out}" if args.out else ""),
+        "command": recorded_command(sys.argv),
         "sample_grasps": grasps,
         "sample_views": one["totals"]["n_views"],
         "workers_1": {"wall_s": round(wall1, 2), "grasps_per_s": round(rate1, 2)},
