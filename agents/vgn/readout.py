@@ -93,7 +93,8 @@ def near_surface(tsdf: TSDF, config: ReadoutConfig) -> np.ndarray:
     band = tsdf.observed & (tsdf.values > -1.0) & (tsdf.values < config.surface_band)
     if config.surface_dilation > 0:
         band = ndimage.binary_dilation(band, iterations=int(config.surface_dilation))
-    heights = tsdf.lower[2] + (np.arange(tsdf.resolution) + 0.5) * tsdf.voxel_size
+    diagonal = np.repeat(np.arange(tsdf.resolution)[:, None], 3, axis=1)  # voxels (k, k, k)
+    heights = tsdf.center_of(diagonal)[:, 2]  # layer k's centre height
     return band & (heights >= config.min_height)[None, None, :]
 
 
@@ -138,9 +139,8 @@ def read_grasps(
     quaternions = np.asarray(rotation, dtype=np.float64)[:, i, j, k].T.reshape(-1, 4)
     norms = np.linalg.norm(quaternions, axis=1, keepdims=True)
     quaternions = quaternions / np.where(norms > 0, norms, 1.0)
-    positions = tsdf.lower + (voxels + 0.5) * tsdf.voxel_size
     return VolumeGrasps(
-        positions=positions.reshape(-1, 3),
+        positions=tsdf.center_of(voxels),
         quaternions=quaternions,
         widths=np.asarray(width, dtype=np.float64)[i, j, k],
         scores=scores,

@@ -30,12 +30,12 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from agents.vgn.data import VGNSample, rotate_sample, split_units, view_sample
+from agents.vgn.data import VGNSample, rotate_sample, sample_views, split_units, view_sample
 from agents.vgn.network import VGNConfig, VGNNet, rotation_loss
 from agents.vgn.planner import VGNPlanner
 from agents.vgn.readout import ReadoutConfig
 from critic.checkpoint import config_from_dict, config_to_dict, read_torch_dict, save_torch_atomic
-from grasp_env.dataset.storage import load_shard, read_manifest, shard_file
+from grasp_env.dataset.storage import read_manifest
 from grasp_env.depth_noise import DepthNoise
 
 __all__ = ["VGNTrainConfig", "load_views", "planner_from_run", "train_vgn", "validate"]
@@ -86,20 +86,19 @@ class VGNTrainConfig:
 
 
 def load_views(root: str | os.PathLike, unit_ids: Sequence[int]) -> list[tuple[dict, int]]:
-    """(shard, view) of every view of the units, the shards read once and trimmed.
+    """(shard, view) of every view of the units (`sample_views`), each shard trimmed once.
 
     Only what a sample needs is kept (depth, the matrices, the grasps' poses and labels).
     """
-    root = pathlib.Path(root)
-    units = read_manifest(root)["units"]
+    trimmed: dict[int, dict] = {}
     views: list[tuple[dict, int]] = []
-    for unit in unit_ids:
-        shard = load_shard(root / shard_file(units[str(unit)]))
-        trimmed = {
-            "views": {k: shard["views"][k] for k in _KEEP_VIEWS},
-            "grasps": {k: shard["grasps"][k] for k in _KEEP_GRASPS},
-        }
-        views += [(trimmed, v) for v in range(len(trimmed["views"]["scene"]))]
+    for unit, shard, view in sample_views(root, unit_ids):
+        if unit not in trimmed:
+            trimmed[unit] = {
+                "views": {k: shard["views"][k] for k in _KEEP_VIEWS},
+                "grasps": {k: shard["grasps"][k] for k in _KEEP_GRASPS},
+            }
+        views.append((trimmed[unit], view))
     return views
 
 

@@ -73,6 +73,11 @@ class TSDF:
         """(R, R, R, 3) float64 world centres of the voxels, metres."""
         return voxel_centers(self.lower, self.voxel_size, self.resolution)
 
+    def center_of(self, index: np.ndarray) -> np.ndarray:
+        """(N, 3) float64 world centres of voxel indices (N, 3), metres (`index_of` inverted)."""
+        index = np.asarray(index, dtype=np.float64).reshape(-1, 3)
+        return np.asarray(self.lower, dtype=np.float64) + (index + 0.5) * self.voxel_size
+
     def index_of(self, points: np.ndarray) -> np.ndarray:
         """(N, 3) int64 voxel indices of world points (N, 3), metres; outside: -1 rows."""
         points = np.asarray(points, dtype=np.float64).reshape(-1, 3)

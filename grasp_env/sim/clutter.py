@@ -79,14 +79,6 @@ class ClutterWorld(World):
             self._objects.append(body)
         return list(self._objects)
 
-    def clear_objects(self) -> None:
-        """Take every object out of the world."""
-        self._require_open()
-        for body in self._objects:
-            self._p.removeBody(body)
-        self._objects = []
-        self._drop_snapshot()
-
     def remove_objects(self, bodies: Sequence[int]) -> None:
         """Take some objects out of the world (the rest stay where they are).
 
@@ -99,11 +91,6 @@ class ClutterWorld(World):
             self._p.removeBody(body)
             self._objects.remove(body)
         self._drop_snapshot()
-
-    def rebuild(self) -> None:
-        """Start the scene afresh (see `World.rebuild`); the objects are removed too."""
-        super().rebuild()
-        self._objects = []
 
     def object_coms(self) -> np.ndarray:
         """(N, 3) centre of mass of every object, in `objects` order, world, metres."""
