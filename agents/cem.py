@@ -383,6 +383,10 @@ class CEMPlanner:
     def __repr__(self) -> str:
         return f"CEMPlanner(scorer={type(self.scorer).__name__}, config={self.config})"
 
+    def with_config(self, config: CEMConfig, seed: int = 0) -> CEMPlanner:
+        """A new planner like this one (its scorer, prior, kind) with another config and seed."""
+        return type(self)(self.scorer, config, seed=seed, prior=self.prior)
+
     def reseed(self, seed: int) -> None:
         """Restart the planner's generator from a seed (the benchmark does, per episode)."""
         self.rng = np.random.default_rng(seed)
@@ -435,8 +439,7 @@ class CEMPlanner:
             tick = time.perf_counter()
             scores = self._score(observation, samples)
             scorer_s += time.perf_counter() - tick
-            order = np.argsort(-scores, kind="stable")
-            elites = order[: config.elite_count(len(samples))]
+            elites = self._elites(samples, scores)
             if scores[elites[0]] > best_score:
                 best_pose, best_score = samples[elites[0]].copy(), float(scores[elites[0]])
             gaussian = mean, rotation, cov = _fit(samples[elites], self._floor)
@@ -468,14 +471,29 @@ class CEMPlanner:
         )
         return self.last_result
 
+    def _elites(self, samples: np.ndarray, scores: np.ndarray) -> np.ndarray:
+        """Indices of a round's elites into its (N, 7) samples, best first."""
+        order = np.argsort(-scores, kind="stable")
+        return order[: self.config.elite_count(len(samples))]
+
     def _proposals(
         self, observation: Mapping, cloud, bounds: tuple[np.ndarray, np.ndarray]
     ) -> np.ndarray:
         """The first round's (initial_samples, 7) poses: geometric, the prior's, antipodal."""
+        return self._proposals_on(observation, cloud, bounds, self.config.initial_samples)
+
+    def _proposals_on(
+        self, observation: Mapping, cloud, bounds: tuple[np.ndarray, np.ndarray], n: int
+    ) -> np.ndarray:
+        """(n, 7) proposals around a cloud's points, mixed as `CEMConfig` says.
+
+        The antipodal heuristic ranks its pool on ``observation``'s cloud (which may hold more
+        than ``cloud``: a clutter scene's every object).
+        """
         c = self.config
-        n_prior = round(c.initial_samples * c.prior_fraction) if self.prior is not None else 0
-        n_antipodal = round(c.initial_samples * c.antipodal_fraction)
-        n_geometric = c.initial_samples - n_prior - n_antipodal
+        n_prior = round(n * c.prior_fraction) if self.prior is not None else 0
+        n_antipodal = min(round(n * c.antipodal_fraction), n - n_prior)
+        n_geometric = n - n_prior - n_antipodal
         parts = []
         if n_geometric > 0:
             parts.append(sample_proposals(cloud, n_geometric, self.rng, c.proposals))
@@ -544,7 +562,7 @@ class CEMPlanner:
 
 
 def reconfigured(planner: CEMPlanner, changes: Mapping[str, Any], seed: int = 0) -> CEMPlanner:
-    """A new CEM planner with the same scorer and prior and some `CEMConfig` fields changed.
+    """A new CEM planner of the same kind, scorer and prior, some `CEMConfig` fields changed.
 
     Args:
         planner: The planner to copy.
@@ -561,4 +579,4 @@ def reconfigured(planner: CEMPlanner, changes: Mapping[str, Any], seed: int = 0)
         raise ValueError(f"not CEMConfig fields: {unknown}; expected some of {sorted(fields)}")
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in changes.items()}
     config = dataclasses.replace(planner.config, **values)
-    return CEMPlanner(planner.scorer, config, seed=seed, prior=planner.prior)
+    return planner.with_config(config, seed=seed)

@@ -25,7 +25,7 @@ import math
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -44,13 +44,17 @@ __all__ = [
     "Round",
     "RoundResult",
     "ScenePlanner",
+    "STOP_THRESHOLDS",
     "TargetedPlanner",
+    "choose_stop",
     "object_observation",
     "paired_rounds",
     "pooled_interval",
     "round_set",
     "run_rounds",
+    "scene_observation",
     "segment_centroids",
+    "stop_sweep",
     "summarize_rounds",
     "visible_objects",
 ]
@@ -247,6 +251,9 @@ class RoundResult:
             ``"unseen"`` (no object left in view to plan on) or ``"no grasp"`` (the planner
             found none worth trying, `NO_GRASP`).
         plan_s: Wall time of each plan, seconds.
+        scores: The planner's score of each pose it tried (its ``last_score``; NaN for a
+            planner that keeps none): what a stop threshold is chosen on (`stop_sweep`).
+        carried: Objects each attempt carried out (0, 1, or more for a `"multiple"` pick).
     """
 
     round: Round
@@ -257,6 +264,8 @@ class RoundResult:
     record: str
     ended: str
     plan_s: tuple[float, ...]
+    scores: tuple[float, ...] = ()
+    carried: tuple[int, ...] = ()
 
     @property
     def gsr(self) -> float:
@@ -281,6 +290,8 @@ class RoundResult:
             record=row["record"],
             ended=row["ended"],
             plan_s=tuple(ms / 1000.0 for ms in row["plan_ms"]),
+            scores=tuple(math.nan if v is None else float(v) for v in row.get("scores", ())),
+            carried=tuple(int(v) for v in row.get("carried", ())),
         )
 
     def to_dict(self) -> dict[str, Any]:
@@ -295,7 +306,44 @@ class RoundResult:
             ended=self.ended,
             plan_ms=[round(1000 * s, 2) for s in self.plan_s],
         )
+        if self.scores:
+            row["scores"] = [None if math.isnan(v) else round(v, 6) for v in self.scores]
+        if self.carried:
+            row["carried"] = list(self.carried)
         return row
+
+    def stopped_below(self, threshold: float) -> RoundResult:
+        """The round as a planner that stops below `threshold` would have played it.
+
+        A stop only ends a round early: up to the first attempt whose score is under the
+        threshold, a stopping planner (reseeded alike) plans and tries the same poses, so the
+        round is this one's prefix, ended ``"no grasp"`` (`NO_GRASP`). Exact for a round played
+        without a stop; NaN scores never stop.
+
+        Raises:
+            ValueError: a round without its per-attempt scores and carried counts.
+        """
+        if len(self.scores) != self.attempts or len(self.carried) != self.attempts:
+            raise ValueError(
+                "stopped_below needs the round's per-attempt scores and carried counts "
+                f"(run_rounds records them); this one has {len(self.scores)} and "
+                f"{len(self.carried)} for {self.attempts} attempts"
+            )
+        under = [i for i, v in enumerate(self.scores) if v < threshold]
+        if not under:
+            return self
+        k = under[0]
+        return replace(
+            self,
+            cleared=sum(self.carried[:k]),
+            attempts=k,
+            successes=self.record[:k].count(CLUTTER_RECORD_CODES["success"]),
+            record=self.record[:k],
+            ended=NO_GRASP,
+            plan_s=self.plan_s[:k],
+            scores=self.scores[:k],
+            carried=self.carried[:k],
+        )
 
 
 def round_set(
@@ -353,7 +401,7 @@ def run_rounds(
         )
         if callable(getattr(planner, "reseed", None)):
             planner.reseed(spec.seed)
-        letters, plan_s, ended = [], [], "clear"
+        letters, plan_s, scores, carried, ended = [], [], [], [], "clear"
         terminated = truncated = info["remaining"] == 0
         while not (terminated or truncated):
             start = time.perf_counter()
@@ -366,6 +414,9 @@ def run_rounds(
                 ended = NO_GRASP
                 break
             plan_s.append(time.perf_counter() - start)
+            score = getattr(planner, "last_score", None)
+            scores.append(math.nan if score is None else float(score))
+            cleared_before = int(info["cleared"])
             tried = np.concatenate([_reachable(env, pose[:3]), pose[3:]])
             seen = obs
             obs, _, terminated, truncated, info = env.step(
@@ -374,6 +425,7 @@ def run_rounds(
             if observe is not None:
                 observe(spec, len(letters), seen, tried, info)
             letters.append(CLUTTER_RECORD_CODES[str(info["outcome"])])
+            carried.append(int(info["cleared"]) - cleared_before)
         if truncated:
             in_a_row = info["failures_in_a_row"] >= env.unwrapped.max_consecutive_failures
             ended = "failures" if in_a_row else "cap"
@@ -387,11 +439,70 @@ def run_rounds(
                 record="".join(letters),
                 ended=ended,
                 plan_s=tuple(plan_s),
+                scores=tuple(scores),
+                carried=tuple(carried),
             )
         )
         pooled = summarize_rounds(results)
         bar.set_postfix(gsr=f"{pooled['gsr']:.0%}", dr=f"{pooled['dr']:.0%}")
     return results
+
+
+STOP_THRESHOLDS: tuple[float, ...] = tuple(round(0.05 * k, 2) for k in range(20))
+"""The stop thresholds `stop_sweep` tries by default: 0, 0.05, ..., 0.95."""
+
+
+def stop_sweep(
+    results: Sequence[RoundResult], thresholds: Sequence[float] = STOP_THRESHOLDS
+) -> list[dict[str, Any]]:
+    """What each stop threshold would have given on rounds played without a stop.
+
+    Each round is cut where its planner would have stopped (`RoundResult.stopped_below`).
+
+    Args:
+        results: Rounds played by a planner that never stops, its scores recorded.
+        thresholds: The thresholds to try, each in [0, 1].
+
+    Returns:
+        One row per threshold: ``threshold``, pooled ``gsr`` and ``dr``, ``attempts``, and
+        ``stopped`` (rounds the threshold ends with ``"no grasp"``).
+
+    Raises:
+        ValueError: no rounds, a threshold outside [0, 1], or a round without its scores.
+    """
+    if not results:
+        raise ValueError("stop_sweep needs at least one round")
+    rows = []
+    for threshold in thresholds:
+        if not 0.0 <= float(threshold) <= 1.0:
+            raise ValueError(f"a stop threshold must be in [0, 1], got {threshold}")
+        cut = [r.stopped_below(float(threshold)) for r in results]
+        attempts = sum(r.attempts for r in cut)
+        rows.append(
+            {
+                "threshold": float(threshold),
+                "gsr": ratio(sum(r.successes for r in cut), attempts),
+                "dr": ratio(sum(r.cleared for r in cut), sum(r.placed for r in cut)),
+                "attempts": attempts,
+                "stopped": sum(
+                    r.ended == NO_GRASP and o.ended != NO_GRASP
+                    for r, o in zip(cut, results, strict=True)
+                ),
+            }
+        )
+    return rows
+
+
+def choose_stop(sweep: Sequence[Mapping[str, Any]]) -> float:
+    """The threshold of a `stop_sweep` with the largest GSR + DR (the lowest among equals).
+
+    GSR alone rises as a planner tries fewer, surer grasps; DR alone rewards trying every
+    grasp; their sum weighs a failed attempt avoided against an object left on the table.
+    """
+    if not sweep:
+        raise ValueError("choose_stop needs a non-empty stop_sweep")
+    best = max(sweep, key=lambda row: (round(row["gsr"] + row["dr"], 12), -row["threshold"]))
+    return float(best["threshold"])
 
 
 def _reachable(env: Any, position: np.ndarray) -> np.ndarray:

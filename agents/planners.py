@@ -9,8 +9,10 @@ The grasp-success benchmark, the demo, the CLI and the tests build planners by n
 
 Names:
 
-- a registered planner (`names`): ``"random"``, ``"antipodal"`` and whatever a user adds with
-  `register_planner`;
+- a registered planner (`names`): ``"random"``, ``"antipodal"``, the clutter planners
+  ``"cem-clutter"`` (`agents.clutter_cem.SceneCEMPlanner`: CEM over every visible object of a
+  clutter scene, with its stop) and ``"vgn"`` (the VGN peer, `agents.vgn`), and whatever a user
+  adds with `register_planner`;
 - ``"cem-<scorer>"``: CEM (`agents.cem.CEMPlanner`, default knobs) over a registered scorer
   (`scorer_names`): the shipped critics (`critic.SHIPPED`: ``"generalist"``, the recommended
   one, ``"geometry-aware-refined"``, ``"geometry-aware"``, ``"baseline"``), ``"antipodal"``,
@@ -35,6 +37,7 @@ from agents.scoring import Planner, Scorer
 
 __all__ = [
     "BENCHMARK",
+    "CEM_CLUTTER_STOP",
     "GENERALIST_PROPOSALS",
     "PlannerSpec",
     "build",
@@ -313,6 +316,21 @@ def _cem_generalist_antipodal(seed: int = 0, device: str = "cpu") -> Planner:
     )
 
 
+CEM_CLUTTER_STOP: float | None = 0.65
+"""``"cem-clutter"``'s stop: a plan whose robust score is under this ends the clutter round
+("no grasp found"). Chosen on validation scenes by a rule fixed before the run (the largest
+pooled GSR + DR; ``experiments/clutter_stop.py``, its record
+``experiments/records/clutter_stop_cem-clutter.json``)."""
+
+
+def _cem_clutter(seed: int = 0, device: str = "cpu") -> Planner:
+    import critic
+    from agents.clutter_cem import SceneCEMPlanner
+
+    scorer = critic.load(critic.RECOMMENDED, device=device, aim="view")
+    return SceneCEMPlanner(scorer, seed=seed, stop_below=CEM_CLUTTER_STOP)
+
+
 def _antipodal_scorer(device: str = "cpu") -> Scorer:
     from agents.heuristics import AntipodalScorer
 
@@ -357,6 +375,26 @@ register_planner(
     _cem_generalist_antipodal,
     "CEM, generalist critic, a fifth of the first round from the antipodal heuristic",
     "CEM generalist + antipodal",
+)
+
+
+def _vgn(seed: int = 0, device: str = "cpu") -> Planner:
+    from agents.vgn.planner import shipped_vgn
+
+    return shipped_vgn()
+
+
+register_planner(
+    "vgn",
+    _vgn,
+    "VGN (Breyer et al. 2020), trained here on the clutter dataset",
+    "VGN",
+)
+register_planner(
+    "cem-clutter",
+    _cem_clutter,
+    "CEM over the whole clutter scene, the recommended critic aimed at the workspace, its stop",
+    "CEM clutter",
 )
 
 BENCHMARK: tuple[str, ...] = (

@@ -14,6 +14,11 @@ Methods (`METHODS`):
 - ``antipodal``: the antipodal heuristic on the scene's points (every object under the mask).
 - ``cem-generalist``: CEM with the shipped generalist critic as it is, its grid placed on the
   visible object nearest the workspace centre (`agents.clutter.TargetedPlanner`).
+- ``cem-clutter``: CEM over the whole scene (`agents.planners` "cem-clutter",
+  `agents.clutter_cem.SceneCEMPlanner`): proposals on every visible object, the recommended
+  critic's grid over the workspace, its stop threshold chosen on validation scenes.
+- ``vgn``: the VGN peer trained on the clutter dataset (`agents.planners` "vgn", `agents.vgn`),
+  its threshold chosen on validation scenes.
 
     python benchmarks/clutter.py --out docs --workers 2 --pictures  # the full measurement
     python benchmarks/clutter.py --quick                         # a smoke run, ~1 min
@@ -52,8 +57,15 @@ SET_TITLES = {
 }
 SCENES = ("packed", "pile")
 NOISES = ("clean", "noisy")
-METHODS = ("random", "antipodal", "cem-generalist")
-PAIRS = (("cem-generalist", "antipodal"), ("antipodal", "random"))
+METHODS = ("random", "antipodal", "cem-generalist", "cem-clutter", "vgn")
+PAIRS = (
+    ("cem-clutter", "antipodal"),
+    ("cem-clutter", "vgn"),
+    ("cem-clutter", "cem-generalist"),
+    ("vgn", "antipodal"),
+    ("cem-generalist", "antipodal"),
+    ("antipodal", "random"),
+)
 MEASURE = "python benchmarks/clutter.py --out docs --workers 2"
 
 
@@ -68,6 +80,8 @@ def make_planner(method: str, seed: int):
         return ScenePlanner(planners.build("antipodal", seed=seed))
     if method == "cem-generalist":
         return TargetedPlanner(planners.build("cem-generalist", seed=seed))
+    if method in ("cem-clutter", "vgn"):  # scene planners: they read the segmentation or none
+        return planners.build(method, seed=seed)
     raise ValueError(f"unknown method {method!r}; expected one of {METHODS}")
 
 

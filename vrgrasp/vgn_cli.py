@@ -40,13 +40,39 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
+    import hashlib
+    import pathlib
+
     from agents.vgn.planner import save_vgn
     from agents.vgn.readout import ReadoutConfig
     from agents.vgn.train import planner_from_run
+    from grasp_env.dataset.storage import read_manifest
 
     planner = planner_from_run(args.run, ReadoutConfig(threshold=args.threshold))
+    if args.data:
+        manifest = read_manifest(args.data)
+        planner.card["data"] = {"preset": manifest["preset"]["name"], "digest": manifest["digest"]}
+    if args.threshold_record:
+        record = json.loads(pathlib.Path(args.threshold_record).read_text())
+        planner.card["threshold"] = {
+            "value": args.threshold,
+            "chosen_on": args.threshold_record,
+            "rule": record.get("rule"),
+            "command": record.get("command"),
+            "rounds": record.get("rounds"),
+        }
     save_vgn(planner, args.out)
-    print(f"vgn: {args.run} at step {planner.card['step']} -> {args.out}")
+    out = pathlib.Path(args.out)
+    card = {
+        **planner.card,
+        "readout": {"threshold": args.threshold},
+        "sha256": hashlib.sha256(out.read_bytes()).hexdigest(),
+        "bytes": out.stat().st_size,
+    }
+    out.with_suffix(".json").write_text(json.dumps(card, indent=1, sort_keys=True) + "\n")
+    print(
+        f"vgn: {args.run} at step {planner.card['step']} -> {out} (card {out.with_suffix('.json')})"
+    )
     return 0
 
 
@@ -78,5 +104,12 @@ def add_vgn(sub: argparse._SubParsersAction) -> None:
     export.add_argument("--out", required=True, help="the planner file (.pt)")
     export.add_argument(
         "--threshold", type=float, default=0.9, help="the readout's quality threshold"
+    )
+    export.add_argument(
+        "--data", help="the clutter dataset it trained on (its digest goes on the card)"
+    )
+    export.add_argument(
+        "--threshold-record",
+        help="the study that chose the threshold (experiments/clutter_stop.py)",
     )
     export.set_defaults(func=_export)

@@ -15,6 +15,7 @@ format or network shape is refused before anything is loaded.
 from __future__ import annotations
 
 import os
+import pathlib
 from collections.abc import Mapping
 from dataclasses import replace
 from typing import Any
@@ -28,10 +29,20 @@ from agents.vgn.readout import ReadoutConfig, VolumeGrasps, read_grasps
 from agents.vgn.tsdf import TSDF, fuse_tsdf
 from critic.checkpoint import config_from_dict, config_to_dict, read_torch_dict, save_torch_atomic
 
-__all__ = ["VGN_FORMAT", "VGN_VERSION", "VGNPlanner", "load_vgn", "save_vgn"]
+__all__ = [
+    "SHIPPED_VGN",
+    "VGN_FORMAT",
+    "VGN_VERSION",
+    "VGNPlanner",
+    "load_vgn",
+    "save_vgn",
+    "shipped_vgn",
+]
 
 VGN_FORMAT = "vgn"
 VGN_VERSION = 1
+SHIPPED_VGN = pathlib.Path(__file__).resolve().parents[1] / "data" / "vgn.pt"
+"""The shipped VGN file (``agents.planners.build("vgn")``); its card is ``vgn.json`` beside it."""
 
 
 class VGNPlanner:
@@ -136,3 +147,12 @@ def load_vgn(path: str | os.PathLike) -> VGNPlanner:
     if not isinstance(card, dict):
         raise ValueError(f"{path}: its card is a {type(card).__name__}, not a dict")
     return VGNPlanner(net, readout, card)
+
+
+def shipped_vgn() -> VGNPlanner:
+    """The shipped VGN planner (`SHIPPED_VGN`).
+
+    Trained on the ``clutter`` dataset under `DepthNoise()`, its threshold chosen on validation
+    scenes; its card (``vgn.json`` beside it) says on which data and by which command.
+    """
+    return load_vgn(SHIPPED_VGN)

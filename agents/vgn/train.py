@@ -284,10 +284,20 @@ def train_vgn(
 
 
 def planner_from_run(out: str | os.PathLike, readout: ReadoutConfig | None = None) -> VGNPlanner:
-    """The planner of a run's last checkpoint (`train_vgn`), with a readout."""
+    """The planner of a run's last checkpoint (`train_vgn`), with a readout.
+
+    Its card holds the training configuration, the step and the last validation at or before
+    it (``log.jsonl``).
+    """
     saved = read_torch_dict(pathlib.Path(out) / "checkpoint.pt", "VGN checkpoint")
     config = config_from_dict(VGNTrainConfig, saved["config"])
     net = VGNNet(config.network)
     net.load_state_dict(saved["state_dict"])
     card = {"train_config": saved["config"], "step": int(saved["step"])}
+    log = pathlib.Path(out) / "log.jsonl"
+    if log.is_file():
+        rows = [json.loads(line) for line in log.read_text().splitlines() if line.strip()]
+        done = [row for row in rows if row["step"] <= card["step"]]
+        if done:
+            card["validation"] = done[-1]
     return VGNPlanner(net, readout, card)

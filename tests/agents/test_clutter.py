@@ -244,3 +244,55 @@ def test_pooled_interval_resamples_rounds_reproducibly():
     wide = pooled_interval(successes[:4], attempts[:4])
     assert wide[1] - wide[0] > high - low  # fewer rounds, a wider interval
     assert pooled_interval([3, 3], [3, 3]) == [1.0, 1.0]
+
+
+def _played(record, scores, carried, placed=4, ended="failures"):
+    return RoundResult(
+        round=Round("pile", "test", placed, 0),
+        placed=placed,
+        cleared=sum(carried),
+        attempts=len(record),
+        successes=record.count("s"),
+        record=record,
+        ended=ended,
+        plan_s=(0.1,) * len(record),
+        scores=tuple(scores),
+        carried=tuple(carried),
+    )
+
+
+def test_a_stopped_round_is_the_prefix_before_its_first_low_score():
+    played = _played("smscc", [0.9, 0.8, 0.4, 0.7, 0.2], [1, 2, 1, 0, 0])
+    assert played.stopped_below(0.1) is played  # nothing under 0.1
+    cut = played.stopped_below(0.5)
+    assert (cut.record, cut.attempts, cut.successes, cut.cleared) == ("sm", 2, 1, 3)
+    assert cut.ended == NO_GRASP and cut.scores == (0.9, 0.8) and cut.placed == 4
+    assert played.stopped_below(0.95).attempts == 0 and played.stopped_below(0.95).dr == 0.0
+    row = played.to_dict()
+    assert row["scores"] == [0.9, 0.8, 0.4, 0.7, 0.2] and row["carried"] == [1, 2, 1, 0, 0]
+    assert RoundResult.from_dict(row) == played
+    unscored = _played("sc", [], [])
+    with pytest.raises(ValueError, match="per-attempt scores"):
+        unscored.stopped_below(0.5)
+
+
+def test_stop_sweep_and_the_threshold_it_chooses():
+    from agents.clutter import choose_stop, stop_sweep
+
+    rounds = [
+        _played("sscc", [0.9, 0.8, 0.3, 0.2], [1, 1, 0, 0]),  # a stop at 0.5 saves 2 failures
+        _played("ss", [0.9, 0.6], [1, 1], placed=2, ended="clear"),
+    ]
+    sweep = stop_sweep(rounds, thresholds=(0.0, 0.5, 0.7))
+    assert [row["threshold"] for row in sweep] == [0.0, 0.5, 0.7]
+    assert sweep[0]["gsr"] == pytest.approx(4 / 6) and sweep[0]["dr"] == pytest.approx(4 / 6)
+    assert sweep[1]["gsr"] == 1.0 and sweep[1]["dr"] == pytest.approx(4 / 6)
+    assert sweep[1]["stopped"] == 1 and sweep[1]["attempts"] == 4
+    assert sweep[2]["dr"] == pytest.approx(3 / 6) and sweep[2]["stopped"] == 2
+    assert choose_stop(sweep) == 0.5
+    tie = [{"threshold": 0.3, "gsr": 0.5, "dr": 0.5}, {"threshold": 0.1, "gsr": 0.6, "dr": 0.4}]
+    assert choose_stop(tie) == 0.1  # the lowest of equals
+    with pytest.raises(ValueError, match=r"\[0, 1\]"):
+        stop_sweep(rounds, thresholds=(1.5,))
+    with pytest.raises(ValueError, match="at least one round"):
+        stop_sweep([])

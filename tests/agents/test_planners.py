@@ -120,3 +120,19 @@ def test_a_user_scorer_plans_with_cem_by_name():
         assert planners.describe("cem-test-flat")["label"] == "CEM, test-flat"
     finally:
         planners._SCORERS.pop("test-flat", None)
+
+
+def test_the_clutter_planners_are_named():
+    from agents.clutter_cem import SceneCEMPlanner
+    from agents.vgn import VGNPlanner
+
+    assert {"cem-clutter", "vgn"} <= set(planners.names())
+    scene = planners.build("cem-clutter", seed=3)
+    assert isinstance(scene, SceneCEMPlanner) and scene.stop_below == planners.CEM_CLUTTER_STOP
+    assert scene.scorer.aim == "view"  # the grid over the workspace, not one object
+    assert scene.scorer.meta["path"].endswith("generalist.pt")
+    changed = planners.build("cem-clutter", seed=3, cem={"iterations": 1})
+    assert isinstance(changed, SceneCEMPlanner) and changed.stop_below == scene.stop_below
+    vgn = planners.build("vgn")
+    assert isinstance(vgn, VGNPlanner) and vgn.card["data"]["preset"] == "clutter"
+    assert 0.0 < vgn.readout.threshold < 1.0
