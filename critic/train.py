@@ -57,6 +57,7 @@ from critic.models import OutcomeConfig, OutcomeNet, ShapeConfig, ShapeNet, buil
 from critic.projection import project
 from grasp_env import __version__
 from grasp_env.camera import TRAIN_ELEVATIONS_DEG
+from grasp_env.dataset.units import CLUTTER_OBJECT
 from grasp_env.depth_noise import DepthNoise
 from grasp_env.objects import DIVERSE_VALIDATION_OBJECTS, VALIDATION_OBJECTS
 
@@ -202,6 +203,10 @@ class OutcomeTrainConfig:
             ``diverse_balanced_accuracy``) and picks the best step by their mean
             (``balanced_accuracy``); a tableware-only run validates exactly as before. With
             neither group in the data, training keeps the last step.
+        clutter_validation_every: Of a clutter dataset's scenes (`grasp_env.dataset.clutter`:
+            every object of a packed or pile scene under one mask), one in this many, in the
+            data's order, is held out as the ``clutter`` validation group (reported apart and
+            averaged with the others into ``balanced_accuracy``, as the diverse group is).
         val_every: Steps between validations (a multiple of `checkpoint_every` keeps resumed
             runs identical).
         init: Start from this outcome critic instead of from scratch: a shipped name
@@ -241,6 +246,7 @@ class OutcomeTrainConfig:
     allow_incomplete: bool = False
     validation_objects: tuple[str, ...] = VALIDATION_OBJECTS
     diverse_validation_objects: tuple[str, ...] = DIVERSE_VALIDATION_OBJECTS
+    clutter_validation_every: int = 10
     val_every: int = 500
     init: str | None = None
     extra_data: tuple[str, ...] = ()
@@ -257,6 +263,9 @@ class OutcomeTrainConfig:
         if isinstance(share, bool) or not isinstance(share, (int, float)) or not 0 < share <= 1:
             raise ValueError(f"depth_noise_share must be in (0, 1], got {share!r}")
         object.__setattr__(self, "depth_noise_share", float(share))
+        every = self.clutter_validation_every
+        if isinstance(every, bool) or not isinstance(every, int) or every < 2:
+            raise ValueError(f"clutter_validation_every must be an integer >= 2, got {every!r}")
         if not 0.0 < self.extra_fraction < 1.0:
             raise ValueError(f"extra_fraction must be in (0, 1), got {self.extra_fraction!r}")
         if self.shape_checkpoint is not None and not self.model.reads_shape:
@@ -405,12 +414,13 @@ class _OutcomeStage:
     def validate(self, net: torch.nn.Module) -> dict[str, float]:
         """Balanced accuracy per held-out group, and the mean that picks the best step.
 
-        Without diverse validation scenes this is `validation_accuracy` on the tableware's
-        (as before groups existed); with them, each group's figures are reported too.
+        With the tableware's validation scenes alone this is `validation_accuracy` on them
+        (as before groups existed); with other groups (diverse, clutter), each group's figures
+        are reported too.
         """
         elevations = self.config.elevations
         groups = {g: ids for g, ids in self.val_groups.items() if len(ids)}
-        if "diverse" not in groups:
+        if set(groups) == {"tableware"}:
             return validation_accuracy(net, self.scenes, groups["tableware"], elevations)
         out: dict[str, float] = {}
         for group, ids in groups.items():
@@ -785,10 +795,14 @@ def train_outcome(config: OutcomeTrainConfig, progress: bool = True) -> dict:
     groups = model.parameter_groups(config.lr, config.fine_tune, config.shape_lr_scale)
     optimizer = torch.optim.Adam(groups, lr=config.lr, weight_decay=config.weight_decay)
     dataset = _load_scenes(config, progress)
+    usable = usable_scenes(dataset, config.elevations)
+    # A clutter scene may hold no grasp (no object in it had a demonstration): nothing to score.
+    usable = usable[[len(dataset.grasps_of(int(s))) > 0 for s in usable]]
     pool, val_groups = _split_validation(
         dataset,
-        usable_scenes(dataset, config.elevations),
+        usable,
         {"tableware": config.validation_objects, "diverse": config.diverse_validation_objects},
+        config.clutter_validation_every,
     )
     if not len(pool):
         raise ValueError("no training scenes are left after holding out the validation objects")
@@ -831,9 +845,16 @@ def _load_shape(model: OutcomeNet, path: str, shape_config: ShapeConfig) -> dict
 
 
 def _split_validation(
-    scenes: SceneSet, pool: np.ndarray, groups: dict[str, tuple[str, ...]]
+    scenes: SceneSet,
+    pool: np.ndarray,
+    groups: dict[str, tuple[str, ...]],
+    clutter_every: int = 10,
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """The pool without the validation objects' scenes, and those scenes per group (pool order)."""
+    """The pool without the validation scenes, and those scenes per group (pool order).
+
+    The groups' objects' scenes are held out; of the clutter scenes (`CLUTTER_OBJECT`'s), one
+    in `clutter_every`, as the ``"clutter"`` group.
+    """
     scene_object = scenes.scene_object.numpy()[pool]
     is_held = np.zeros(len(pool), bool)
     held_groups = {}
@@ -842,6 +863,11 @@ def _split_validation(
         in_group = np.isin(scene_object, held) & ~is_held
         held_groups[group] = pool[in_group]
         is_held |= in_group
+    if CLUTTER_OBJECT in scenes.objects:
+        clutter = np.flatnonzero(scene_object == scenes.objects.index(CLUTTER_OBJECT))
+        held = clutter[np.arange(len(clutter)) % int(clutter_every) == 0]
+        held_groups["clutter"] = pool[held]
+        is_held[held] = True
     return pool[~is_held], held_groups
 
 

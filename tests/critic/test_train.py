@@ -222,6 +222,27 @@ def test_validation_objects_never_train(train_scenes):
     assert len(train_ids) + len(val_ids) == len(pool)
 
 
+def test_clutter_scenes_validate_one_in_n(train_scenes):
+    import dataclasses
+
+    from grasp_env.dataset.units import CLUTTER_OBJECT
+
+    objects = list(train_scenes.objects)
+    k = next(i for i, name in enumerate(objects) if name != "mug_00")
+    objects[k] = CLUTTER_OBJECT  # its scenes now read as a clutter dataset's
+    scenes = dataclasses.replace(train_scenes, objects=objects)
+    pool = B.usable_scenes(scenes, T.TRAIN_ELEVATIONS)
+    train_ids, groups = T._split_validation(
+        scenes, pool, {"tableware": ("mug_00",)}, clutter_every=2
+    )
+    clutter = pool[scenes.scene_object.numpy()[pool] == k]
+    assert len(clutter) >= 2 and np.array_equal(groups["clutter"], clutter[::2])
+    assert not np.isin(groups["clutter"], train_ids).any()
+    assert len(train_ids) + len(groups["tableware"]) + len(groups["clutter"]) == len(pool)
+    with pytest.raises(ValueError, match="clutter_validation_every"):
+        T.OutcomeTrainConfig(clutter_validation_every=1)
+
+
 def test_scene_sets_merge_save_and_load(train_scenes, tmp_path):
     from critic.data import load_scenes, merge_scenes, save_scenes
 
