@@ -8,7 +8,7 @@ STAMP   = $(VENV)/.installed
 
 .PHONY: install demo test test-all bench lint docs assets clean critic-weights critic-eval \
 	critic-frozen grasp-prior critic-refined critic-generalist critic-generalist-eval \
-	rl-baselines grasp-benchmark rl-throughput rl-policies
+	rl-baselines grasp-benchmark rl-throughput rl-policies vgn-weights
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -147,6 +147,20 @@ if problems:
     sys.exit(f'{sys.argv[1]} does not reproduce {sys.argv[2]}: ' + '; '.join(problems))
 endef
 export CHECK_AGAINST_CARD
+
+# The VGN peer (agents/data/vgn.pt, its card agents/data/vgn.json), as it shipped: the clutter
+# dataset (about 76 min on 2 workers), 4000 steps under DepthNoise() (about 75 min on one idle
+# core; resumable), its threshold chosen on validation rounds (experiments/clutter_stop.py,
+# a few minutes), then the export with that threshold.
+VGN_RUN = runs/vgn
+VGN_STOP = experiments/records/clutter_stop_vgn.json
+vgn-weights: install
+	$(VRG) dataset generate --preset clutter --workers 2 --out data/clutter
+	$(VRG) vgn train --data data/clutter --out $(VGN_RUN) --steps 4000 --quiet
+	$(PY) experiments/clutter_stop.py --method vgn --vgn $(VGN_RUN) --rounds 20 --out $(VGN_STOP)
+	$(VRG) vgn export --run $(VGN_RUN) --data data/clutter --threshold-record $(VGN_STOP) \
+		--threshold $$($(PY) -c "import json; print(json.load(open('$(VGN_STOP)'))['chosen'])") \
+		--out agents/data/vgn.pt
 
 # The shipped generalist's tables (docs/generalist/, its card's metrics): the novel tableware and
 # the diverse-test objects (data/diverse-test, about 22 min to generate on one worker).

@@ -1,4 +1,4 @@
-"""Choose a clutter planner's stop threshold on validation scenes (VGN's "no grasp found").
+r"""Choose a clutter planner's stop threshold on validation scenes (VGN's "no grasp found").
 
 The question: below which score should a planner stop a clutter round instead of trying its
 best grasp? A failed try costs an attempt and, twice in a row, the round; a stop leaves the
@@ -19,6 +19,16 @@ threshold's rounds are those rounds cut where it would have stopped
     python experiments/clutter_stop.py --method vgn --vgn runs/vgn --rounds 20
 
 The record goes to ``experiments/records/clutter_stop_<method>.json`` unless ``--out`` says.
+
+The same rounds judge a critic trained in clutter (``--critic``), by a second rule fixed on
+2026-12-22 at 09:25 UTC, before its result: ``"cem-clutter"`` plans with it instead of the
+recommended critic only if, over these rounds played without a stop and paired round by round
+with the recommended critic's record (``--paired-with``), a one-sided exact sign test on the
+rounds' DR is below 0.05 in its favour::
+
+    python experiments/clutter_stop.py --method cem-clutter --critic runs/critic-clutter/best.pt \
+        --paired-with experiments/records/clutter_stop_cem-clutter.json \
+        --out experiments/records/clutter_stop_cem-clutter_critic-clutter.json
 """
 
 from __future__ import annotations
@@ -40,12 +50,16 @@ SEED = 10_000
 METHODS = ("cem-clutter", "vgn")
 
 
-def make_planner(method: str, seed: int, vgn: str | None):
+def make_planner(method: str, seed: int, vgn: str | None, critic_path: str | None = None):
     """The method's planner with its stop off (it plays every round to its end)."""
     from agents import planners
 
     if method == "cem-clutter":
         planner = planners.build("cem-clutter", seed=seed)
+        if critic_path is not None:  # the same planner over another critic
+            import critic
+
+            planner = type(planner)(critic.load(critic_path, aim="view"), seed=seed)
         planner.stop_below = None
         return planner
     if method == "vgn":
@@ -62,7 +76,7 @@ def make_planner(method: str, seed: int, vgn: str | None):
 
 def run_cell(task: tuple) -> dict:
     """One (pool, frames) cell: its rounds of both scene types, played without a stop."""
-    method, pool, noise, rounds, vgn = task
+    method, pool, noise, rounds, vgn, critic_path = task
     import gymnasium as gym
     import torch
 
@@ -75,7 +89,7 @@ def run_cell(task: tuple) -> dict:
     start = time.perf_counter()
     results = run_rounds(
         env,
-        make_planner(method, SEED, vgn),
+        make_planner(method, SEED, vgn, critic_path),
         round_set(SCENES, pool, rounds, num_objects=5, seed=SEED),
         progress=False,
     )
@@ -100,6 +114,11 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--method", choices=METHODS, required=True)
     parser.add_argument(
         "--vgn", help="for vgn: a training run folder or a VGN file (default: the shipped)"
+    )
+    parser.add_argument("--critic", help="for cem-clutter: another critic (a name or .pt file)")
+    parser.add_argument(
+        "--paired-with",
+        help="another record of this study: compare its rounds with these, round by round",
     )
     parser.add_argument("--rounds", type=int, default=20, help="rounds per scene type and cell")
     parser.add_argument("--workers", type=int, default=1)
@@ -126,10 +145,20 @@ def main(argv: list[str] | None = None) -> dict:
         }
         for cell in cells
     }
+    paired = None
+    if args.paired_with:
+        from agents.clutter import paired_rounds
+
+        other = json.loads(pathlib.Path(args.paired_with).read_text())
+        mine = [r for cell in cells for r in cell["rounds"]]
+        theirs = [r for cell in other["cells"] for r in cell["rounds"]]
+        paired = {"with": args.paired_with, **paired_rounds(mine, theirs)}
     record = {
         "command": recorded_command(sys.argv[:1] + (sys.argv[1:] if argv is None else argv)),
         "method": args.method,
         "vgn": args.vgn,
+        "critic": args.critic,
+        "paired": paired,
         "rule": "the threshold with the largest pooled GSR + DR over every validation round",
         "rounds": len(results),
         "chosen": chosen,
@@ -150,6 +179,12 @@ def main(argv: list[str] | None = None) -> dict:
         f"{at[0.0]['gsr']:.1%} -> {at[chosen]['gsr']:.1%}, DR {at[0.0]['dr']:.1%} -> "
         f"{at[chosen]['dr']:.1%}"
     )
+    if paired is not None:
+        dr = paired["dr"]
+        print(
+            f"against {args.paired_with}, stop-free, round by round: DR {dr['wins']} won, "
+            f"{dr['losses']} lost, {dr['ties']} tied, one-sided p = {dr['p_one_sided']:.3g}"
+        )
     return record
 
 
