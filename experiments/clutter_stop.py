@@ -21,7 +21,7 @@ threshold's rounds are those rounds cut where it would have stopped
 The record goes to ``experiments/records/clutter_stop_<method>.json`` unless ``--out`` says.
 
 The same rounds judge a critic trained in clutter (``--critic``), by a second rule fixed on
-2026-12-22 at 09:25 UTC, before its result: ``"cem-clutter"`` plans with it instead of the
+2026-12-22 at 09:20 UTC, before its result: ``"cem-clutter"`` plans with it instead of the
 recommended critic only if, over these rounds played without a stop and paired round by round
 with the recommended critic's record (``--paired-with``), a one-sided exact sign test on the
 rounds' DR is below 0.05 in its favour::
