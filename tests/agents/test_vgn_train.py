@@ -1,6 +1,7 @@
 """Training VGN on clutter-small: it learns, resumes to the same weights, exports a planner."""
 
 import dataclasses
+import hashlib
 import json
 
 import numpy as np
@@ -84,9 +85,19 @@ def test_the_command_line_trains_in_slices_and_exports(clutter_small, tmp_path, 
     args += ["--validation-every", "2"]
     assert main(args) == 0 and "step 1 of 2, paused" in capsys.readouterr().out
     assert main(args) == 0 and "step 2 of 2, done" in capsys.readouterr().out
+    record = tmp_path / "stop.json"
+    record.write_text(json.dumps({"rule": "max GSR + DR", "command": "c", "rounds": 8}))
     export = ["vgn", "export", "--run", str(run), "--out", str(planner), "--threshold", "0.7"]
+    export += ["--data", str(clutter_small), "--threshold-record", str(record)]
     assert main(export) == 0
     loaded = load_vgn(planner)
     assert loaded.readout.threshold == 0.7 and loaded.card["step"] == 2
+    digest = json.loads((clutter_small / "manifest.json").read_text())["digest"]
+    assert loaded.card["data"] == {"preset": "clutter-small", "digest": digest}
+    assert loaded.card["threshold"]["rule"] == "max GSR + DR"
+    assert loaded.card["validation"]["step"] == 2  # the run's last validation
+    card = json.loads(planner.with_suffix(".json").read_text())
+    assert card["sha256"] == hashlib.sha256(planner.read_bytes()).hexdigest()
+    assert card["bytes"] == planner.stat().st_size and card["readout"] == {"threshold": 0.7}
     assert main(["vgn", "export", "--run", str(tmp_path), "--out", str(planner)]) == 2
     assert "no VGN checkpoint" in capsys.readouterr().err
