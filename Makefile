@@ -149,14 +149,15 @@ endef
 export CHECK_AGAINST_CARD
 
 # The VGN peer (agents/data/vgn.pt, its card agents/data/vgn.json), as it shipped: the clutter
-# dataset (about 76 min on 2 workers), 4000 steps under DepthNoise() (about 75 min on one idle
-# core; resumable), its threshold chosen on validation rounds (experiments/clutter_stop.py,
-# a few minutes), then the export with that threshold.
+# dataset (about 76 min on 2 workers), VGN_STEPS steps under DepthNoise() (resumable), its
+# threshold chosen on validation rounds (experiments/clutter_stop.py, a few minutes), then the
+# export with that threshold.
 VGN_RUN = runs/vgn
+VGN_STEPS ?= 2000
 VGN_STOP = experiments/records/clutter_stop_vgn.json
 vgn-weights: install
 	$(VRG) dataset generate --preset clutter --workers 2 --out data/clutter
-	$(VRG) vgn train --data data/clutter --out $(VGN_RUN) --steps 4000 --quiet
+	$(VRG) vgn train --data data/clutter --out $(VGN_RUN) --steps $(VGN_STEPS) --quiet
 	$(PY) experiments/clutter_stop.py --method vgn --vgn $(VGN_RUN) --rounds 20 --out $(VGN_STOP)
 	$(VRG) vgn export --run $(VGN_RUN) --data data/clutter --threshold-record $(VGN_STOP) \
 		--threshold $$($(PY) -c "import json; print(json.load(open('$(VGN_STOP)'))['chosen'])") \

@@ -116,6 +116,45 @@ def _cell_path(work: pathlib.Path, method: str, set_name: str, noise: str) -> pa
     return work / f"{method}__{set_name}__{noise}.json"
 
 
+def seed_from_report(path: str | os.PathLike, work: pathlib.Path, settings: dict) -> int:
+    """Write an earlier report's cells into `work` as checkpoints; returns how many.
+
+    A method added later is then measured alone and paired with the others' recorded rounds.
+    Only a report of the same settings (rounds per scene, objects, first seed) is taken;
+    cells already checkpointed under `work` are kept.
+
+    Raises:
+        ValueError: the report's settings differ from this run's.
+    """
+    report = json.loads(pathlib.Path(path).read_text())
+    given = report.get("settings", {})
+    theirs = {
+        "rounds": given.get("rounds_per_scene"),
+        "num_objects": given.get("num_objects"),
+        "seed": given.get("seed"),
+    }
+    if theirs != settings:
+        raise ValueError(f"{path} was measured with {theirs}, this run asks for {settings}")
+    written = 0
+    for method, by_set in report["results"].items():
+        for set_name, by_noise in by_set.items():
+            for noise, entry in by_noise.items():
+                target = _cell_path(work, method, set_name, noise)
+                if target.is_file() or "rounds" not in entry:
+                    continue
+                cell = {
+                    "method": method,
+                    "set": set_name,
+                    "noise": noise,
+                    "seconds": entry["seconds"],
+                    "rounds": entry["rounds"],
+                    "settings": settings,
+                }
+                target.write_text(json.dumps(cell))
+                written += 1
+    return written
+
+
 def run_all(args: argparse.Namespace) -> list[dict]:
     """Every cell, from its checkpoint where one matches the run's settings, else measured."""
     from multiprocessing import get_context
@@ -125,6 +164,8 @@ def run_all(args: argparse.Namespace) -> list[dict]:
     work = pathlib.Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
     settings = {"rounds": args.rounds, "num_objects": args.num_objects, "seed": args.seed}
+    if args.from_report:
+        seed_from_report(args.from_report, work, settings)
     cells, todo = {}, []
     for noise in args.noise:  # clean cells first, then noisy ones
         for set_name in args.sets:
@@ -492,6 +533,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         action="store_true",
         help="with --out: replay each method's first failed attempt on the novel tableware "
         "(or the first set measured; clean frames) and draw it on the page",
+    )
+    add(
+        "--from-report",
+        default=None,
+        metavar="JSON",
+        help="take the cells of an earlier report (e.g. docs/benchmarks/clutter.json) as "
+        "checkpoints, so only the methods it lacks are played",
     )
     add(
         "--collect",

@@ -375,6 +375,13 @@ def test_clutter_benchmark_writes_its_page_and_resumes_from_its_cells(tmp_path, 
     bench.run_cell = no_measuring  # every cell is checkpointed: a rerun only collects
     again = bench.main([*argv, "--work", str(work)])
     assert again["results"] == report["results"]
+    published = str(docs / "benchmarks" / "clutter.json")
+    seeded = bench.main([*argv, "--work", str(tmp_path / "seeded"), "--from-report", published])
+    assert seeded["results"] == report["results"]  # a report's rounds stand in for its cells
+    with pytest.raises(ValueError, match="was measured with"):
+        bench.main(
+            [*argv, "--rounds", "2", "--work", str(tmp_path / "w2"), "--from-report", published]
+        )
     pictured = bench.main([*argv, "--work", str(work), "--out", str(docs), "--pictures"])
     shown = pictured["pictures"]
     assert shown["set"] == "kuka-test" and shown["count"] == len(shown["shown"]) >= 1
