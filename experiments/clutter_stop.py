@@ -40,8 +40,10 @@ import sys
 import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+# benchmarks/ holds the helpers these studies share with the standing benchmarks.
 if str(ROOT / "benchmarks") not in sys.path:
     sys.path.insert(0, str(ROOT / "benchmarks"))
+from _machine import machine_info, recorded_command  # noqa: E402
 
 POOLS = ("train", "diverse-train")
 SCENES = ("packed", "pile")
@@ -106,8 +108,6 @@ def main(argv: list[str] | None = None) -> dict:
     """Play the cells, sweep the thresholds, write the record, print the choice."""
     from multiprocessing import get_context
 
-    from _machine import machine_info, recorded_command
-
     from agents.clutter import RoundResult, choose_stop, stop_sweep
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -127,7 +127,9 @@ def main(argv: list[str] | None = None) -> dict:
     if args.rounds < 1 or args.workers < 1:
         parser.error("--rounds and --workers must be at least 1")
     tasks = [
-        (args.method, pool, noise, args.rounds, args.vgn) for pool in POOLS for noise in NOISES
+        (args.method, pool, noise, args.rounds, args.vgn, args.critic)
+        for pool in POOLS
+        for noise in NOISES
     ]
     if args.workers == 1:
         cells = [run_cell(t) for t in tasks]

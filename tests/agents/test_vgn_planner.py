@@ -74,3 +74,25 @@ def test_files_that_are_not_vgn_files_are_refused(planner, tmp_path):
         load_vgn(code)
     with pytest.raises(FileNotFoundError):
         load_vgn(tmp_path / "missing.pt")
+
+
+def test_the_shipped_file_matches_its_card_and_plans_on_a_frame(frame):
+    import hashlib
+    import json
+
+    from agents.vgn.planner import SHIPPED_VGN, shipped_vgn
+
+    card = json.loads(SHIPPED_VGN.with_suffix(".json").read_text())
+    blob = SHIPPED_VGN.read_bytes()
+    assert card["sha256"] == hashlib.sha256(blob).hexdigest()
+    assert card["bytes"] == len(blob) <= 10_000_000  # the size cap
+    planner = shipped_vgn()
+    assert planner.readout.threshold == card["readout"]["threshold"] == card["threshold"]["value"]
+    assert planner.card["step"] == card["step"] and card["data"]["preset"] == "clutter"
+    try:
+        pose = planner.plan(frame)
+    except NoGraspFound:  # the threshold may refuse a frame; then nothing scored above it
+        assert not len(planner.last_grasps)
+    else:
+        assert pose.shape == (7,) and np.isclose(np.linalg.norm(pose[3:]), 1.0)
+        assert planner.last_grasps.scores[0] >= planner.readout.threshold

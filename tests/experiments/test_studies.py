@@ -99,3 +99,30 @@ def test_aim_agreement_measures_how_far_the_two_aims_lie_apart(experiment):
     assert trained.shape == (2,) and (trained < 0.06).all()
     assert (np.abs(found["along_m"]) <= trained + 1e-9).all()  # a component of the gap
     assert (bench.offsets("novel", 2, "aim-0.15")["gap_m"] > trained).all()  # aimed 6 cm high
+
+
+def test_clutter_stop_hands_every_cell_its_critic_and_pairs_two_records(
+    tmp_path, experiment, monkeypatch
+):
+    study = experiment("clutter_stop")
+    tasks = []
+
+    def one_round(task):  # stands in for playing a cell: one round, a success then a failure
+        method, pool, noise, rounds, vgn, critic_path = task
+        tasks.append(task)
+        row = {"scene": "packed", "split": pool, "num_objects": 5, "seed": 10_000, "placed": 2}
+        row |= {"cleared": 1, "attempts": 2, "successes": 1, "record": "sc", "ended": "failures"}
+        row |= {"plan_ms": [1.0, 1.0], "scores": [0.9, 0.3], "carried": [1, 0]}
+        return {"pool": pool, "noise": noise, "seconds": 0.0, "rounds": [row]}
+
+    monkeypatch.setattr(study, "run_cell", one_round)
+    first = tmp_path / "first.json"
+    base = study.main(["--method", "cem-clutter", "--rounds", "1", "--out", str(first)])
+    assert len(tasks) == 4 and all(t[-1] is None for t in tasks)  # 2 pools x clean, noisy
+    assert base["chosen"] == 0.35  # the lowest threshold that stops before the 0.3 failure
+    again = study.main(
+        ["--method", "cem-clutter", "--critic", "other.pt", "--paired-with", str(first)]
+        + ["--out", str(tmp_path / "second.json")]
+    )
+    assert [t[-1] for t in tasks[4:]] == ["other.pt"] * 4 and again["critic"] == "other.pt"
+    assert again["paired"]["dr"]["ties"] == 4  # the same rounds: no round won or lost
