@@ -30,7 +30,7 @@ GEN_MINE_SCENES ?= 2400
 
 .DEFAULT_GOAL := help
 .PHONY: help install critic-generalist-refined critic-generalist-cams critic-generalist-mined \
-	critic-generalist-union critic-generalist-crop critic-select
+	critic-generalist-union critic-generalist-crop critic-select critic-clutter
 
 help:
 	@echo "make -C experiments <target>; README.md in experiments/ says what each study found"
@@ -39,6 +39,7 @@ help:
 	@echo "  critic-generalist-mined    a second mining round and its fine-tunes (lost)"
 	@echo "  critic-generalist-union    both stages retrained with the mined rounds (lost)"
 	@echo "  critic-generalist-crop     stage 2 with a local crop twice as wide (lost)"
+	@echo "  critic-clutter             the generalist fine-tuned on the clutter data, judged in clutter (lost)"
 	@echo "  critic-select CRITIC=<.pt or name> NAME=<name> [PAIRED=1] [CEM='{...}']"
 	@echo "                             the selection rule's three measurements and its verdict"
 
@@ -186,5 +187,20 @@ critic-select: install
 		$(if $(PAIRED),--baseline-validation $(PAIRED_WITH)_validation.json \
 		--baseline-grids $(PAIRED_WITH)_grid_validation.json \
 		$(PAIRED_WITH)_grid_diverse-validation.json)
+
+# The generalist fine-tuned on the clutter dataset alone (data/clutter, the root's
+# `make vgn-weights` first step), under DepthNoise(), measured on 2026-12-22 and not shipped: over
+# the 160 stop-free validation rounds of experiments/clutter_stop.py, paired with the generalist's
+# record, DR 41 rounds won, 28 lost (one-sided p = 0.074; the rule fixed before asked p < 0.05).
+# About 10 min of training and 4 min of rounds on one core.
+critic-clutter: install
+	$(VRG) dataset generate --preset clutter --workers 2 --out data/clutter
+	$(VRG) critic train-outcome --model geometry-aware --init generalist --fine-tune \
+		--data data/clutter --depth-noise default --out runs/critic-clutter --steps 1000 \
+		--lr 3e-4 --val-every 250 --checkpoint-every 50 --quiet
+	OMP_NUM_THREADS=1 $(PY) experiments/clutter_stop.py --method cem-clutter \
+		--critic runs/critic-clutter/best.pt \
+		--paired-with experiments/records/clutter_stop_cem-clutter.json \
+		--out experiments/records/clutter_stop_cem-clutter_critic-clutter.json
 
 endif
