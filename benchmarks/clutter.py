@@ -281,16 +281,27 @@ def results_page(report: dict, command: str) -> str:
     methods = report["results"]
     for set_name in settings["sets"]:
         lines += [f"## {SET_TITLES.get(set_name, set_name)}", ""]
-        lines += ["| method | frames | packed GSR / DR | pile GSR / DR | outcomes (s/c/e/d/m) |"]
-        lines += ["|---|---|---|---|---|"]
+        lines += [
+            "| method | frames | packed GSR / DR | pile GSR / DR | outcomes (s/c/e/d/m) "
+            "| plan, ms (median) |"
+        ]
+        lines += ["|---|---|---|---|---|---|"]
+        missing = []
         for method in settings["methods"]:
             for noise in settings["noise"]:
                 entry = methods.get(method, {}).get(set_name, {}).get(noise)
                 if entry is None:
+                    missing.append(f"{method} ({noise})")
                     continue
                 outcomes = "/".join(str(v) for v in entry["all"]["outcomes"].values())
                 cells = [_cell(entry[s]) if s in entry else "-" for s in SCENES]
-                lines.append(f"| {method} | {noise} | {cells[0]} | {cells[1]} | {outcomes} |")
+                plan = entry["all"].get("plan_ms", {}).get("median")
+                plan = "-" if plan is None else f"{plan:.0f}"
+                lines.append(
+                    f"| {method} | {noise} | {cells[0]} | {cells[1]} | {outcomes} | {plan} |"
+                )
+        if missing:
+            lines += ["", f"Not measured on this set yet: {', '.join(missing)}."]
         lines.append("")
     lines += [
         "## Where each method fails",

@@ -89,10 +89,6 @@ def test_the_shipped_file_matches_its_card_and_plans_on_a_frame(frame):
     planner = shipped_vgn()
     assert planner.readout.threshold == card["readout"]["threshold"] == card["threshold"]["value"]
     assert planner.card["step"] == card["step"] and card["data"]["preset"] == "clutter"
-    try:
-        pose = planner.plan(frame)
-    except NoGraspFound:  # the threshold may refuse a frame; then nothing scored above it
-        assert not len(planner.last_grasps)
-    else:
-        assert pose.shape == (7,) and np.isclose(np.linalg.norm(pose[3:]), 1.0)
-        assert planner.last_grasps.scores[0] >= planner.readout.threshold
+    pose = planner.plan(frame)  # three of Kuka's test objects: it finds a grasp
+    assert pose.shape == (7,) and np.isclose(np.linalg.norm(pose[3:]), 1.0)
+    assert planner.last_grasps.scores[0] >= planner.readout.threshold
