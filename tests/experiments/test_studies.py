@@ -15,6 +15,7 @@ def test_every_study_script_is_here():
     assert SCRIPTS == [
         "aim_agreement",
         "cem_ablation",
+        "clutter_stop",
         "design_ceiling",
         "plan_times",
         "planner_diagnostics",
