@@ -149,9 +149,9 @@ endef
 export CHECK_AGAINST_CARD
 
 # The VGN peer (agents/data/vgn.pt, its card agents/data/vgn.json), as it shipped: the clutter
-# dataset (about 76 min on 2 workers), VGN_STEPS steps under DepthNoise() (resumable), its
-# threshold chosen on validation rounds (experiments/clutter_stop.py, a few minutes), then the
-# export with that threshold.
+# dataset (about 76 min on 2 workers), VGN_STEPS steps under DepthNoise() (43 min on one core;
+# resumable), its threshold chosen on validation rounds (experiments/clutter_stop.py, 3 min),
+# then the export with that threshold (the card records the data digest and the study).
 VGN_RUN = runs/vgn
 VGN_STEPS ?= 2000
 VGN_STOP = experiments/records/clutter_stop_vgn.json
