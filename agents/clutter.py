@@ -46,6 +46,7 @@ __all__ = [
     "ScenePlanner",
     "STOP_THRESHOLDS",
     "TargetedPlanner",
+    "checked_stop",
     "choose_stop",
     "object_observation",
     "paired_rounds",
@@ -54,6 +55,7 @@ __all__ = [
     "run_rounds",
     "scene_observation",
     "segment_centroids",
+    "stop_if_below",
     "stop_sweep",
     "summarize_rounds",
     "visible_objects",
@@ -128,6 +130,31 @@ def scene_observation(observation: Mapping) -> dict[str, np.ndarray]:
     return out
 
 
+def checked_stop(stop_below: float | None) -> float | None:
+    """A clutter planner's stop threshold, validated: a float in [0, 1], or None (never stop).
+
+    Raises:
+        ValueError: a threshold outside [0, 1].
+    """
+    if stop_below is None:
+        return None
+    if not 0.0 <= float(stop_below) <= 1.0:
+        raise ValueError(f"stop_below must be in [0, 1] or None, got {stop_below}")
+    return float(stop_below)
+
+
+def stop_if_below(pose: np.ndarray, score: float | None, stop_below: float | None) -> np.ndarray:
+    """The pose, unless its score is under the stop (or unknown while one is set).
+
+    Raises:
+        NoGraspFound: the score is under `stop_below` (VGN's "no grasp found").
+    """
+    if stop_below is not None and (score is None or score < stop_below):
+        shown = "none" if score is None else f"{score:.3f}"
+        raise NoGraspFound(f"the best pose scores {shown}, under {stop_below:g}")
+    return pose
+
+
 class ScenePlanner:
     """A single-object planner run on the whole scene (every object under the mask).
 
@@ -143,16 +170,13 @@ class ScenePlanner:
     """
 
     def __init__(self, planner: Any, stop_below: float | None = None) -> None:
-        if stop_below is not None:
-            if not 0.0 <= float(stop_below) <= 1.0:
-                raise ValueError(f"stop_below must be in [0, 1] or None, got {stop_below}")
-            if not hasattr(planner, "last_score"):
-                raise ValueError(
-                    f"stop_below needs a planner that keeps its last_score; "
-                    f"{type(planner).__name__} has none"
-                )
+        self.stop_below = checked_stop(stop_below)
+        if self.stop_below is not None and not hasattr(planner, "last_score"):
+            raise ValueError(
+                f"stop_below needs a planner that keeps its last_score; "
+                f"{type(planner).__name__} has none"
+            )
         self.planner = planner
-        self.stop_below = None if stop_below is None else float(stop_below)
         self.last_target: int | None = None
 
     def reseed(self, seed: int) -> None:
@@ -177,10 +201,7 @@ class ScenePlanner:
         return self._stop(self.planner.plan(scene_observation(observation)))
 
     def _stop(self, pose: np.ndarray) -> np.ndarray:
-        score = self.last_score
-        if self.stop_below is not None and (score is None or score < self.stop_below):
-            raise NoGraspFound(f"the best pose scores {score}, under {self.stop_below:g}")
-        return pose
+        return stop_if_below(pose, self.last_score, self.stop_below)
 
 
 TARGETS = ("centre",)

@@ -30,14 +30,16 @@ import numpy as np
 from agents.cem import CEMConfig, CEMPlanner
 from agents.clutter import (
     MIN_SEGMENT_PIXELS,
+    checked_stop,
     object_observation,
     scene_observation,
+    stop_if_below,
     visible_objects,
 )
 from agents.geometry import ObjectCloud
 from agents.prior import GraspPrior
 from agents.sampling import clip_positions
-from agents.scoring import NoGraspFound, Scorer
+from agents.scoring import Scorer
 from grasp_env.observation import ObjectNotInView
 
 __all__ = ["ELITE_RADIUS", "SceneCEMPlanner"]
@@ -77,11 +79,9 @@ class SceneCEMPlanner(CEMPlanner):
         min_pixels: int = MIN_SEGMENT_PIXELS,
     ) -> None:
         super().__init__(scorer, config, seed, prior)
-        if stop_below is not None and not 0.0 <= float(stop_below) <= 1.0:
-            raise ValueError(f"stop_below must be in [0, 1] or None, got {stop_below}")
+        self.stop_below = checked_stop(stop_below)
         if elite_radius is not None and not float(elite_radius) > 0.0:
             raise ValueError(f"elite_radius must be above 0 metres or None, got {elite_radius}")
-        self.stop_below = None if stop_below is None else float(stop_below)
         self.elite_radius = None if elite_radius is None else float(elite_radius)
         self.min_pixels = int(min_pixels)
         self._objects: list[dict[str, np.ndarray]] = []
@@ -123,11 +123,7 @@ class SceneCEMPlanner(CEMPlanner):
             observation = scene_observation(observation)
         else:  # a single object's observation (VRGrasp-v0's): its mask is the one object
             self._objects = []
-        pose = self.search(observation).pose
-        score = self.last_score
-        if self.stop_below is not None and score < self.stop_below:
-            raise NoGraspFound(f"the best pose scores {score:.3f}, under {self.stop_below:g}")
-        return pose
+        return stop_if_below(self.search(observation).pose, self.last_score, self.stop_below)
 
     def _proposals(
         self, observation: Mapping, cloud: ObjectCloud, bounds: tuple[np.ndarray, np.ndarray]

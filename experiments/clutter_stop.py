@@ -57,13 +57,15 @@ def make_planner(method: str, seed: int, vgn: str | None, critic_path: str | Non
     from agents import planners
 
     if method == "cem-clutter":
-        planner = planners.build("cem-clutter", seed=seed)
-        if critic_path is not None:  # the same planner over another critic
-            import critic
+        if critic_path is None:
+            planner = planners.build("cem-clutter", seed=seed)
+            planner.stop_below = None
+            return planner
+        import critic
+        from agents.clutter_cem import SceneCEMPlanner
 
-            planner = type(planner)(critic.load(critic_path, aim="view"), seed=seed)
-        planner.stop_below = None
-        return planner
+        # The shipped factory's planner (its default knobs) over another critic, no stop.
+        return SceneCEMPlanner(critic.load(critic_path, aim="view"), seed=seed)
     if method == "vgn":
         if vgn is None:
             return planners.build("vgn").with_readout(threshold=0.0)
