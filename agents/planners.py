@@ -11,8 +11,9 @@ Names:
 
 - a registered planner (`names`): ``"random"``, ``"antipodal"``, the clutter planners
   ``"cem-clutter"`` (`agents.clutter_cem.SceneCEMPlanner`: CEM over every visible object of a
-  clutter scene, with its stop) and ``"vgn"`` (the VGN peer, `agents.vgn`), and whatever a user
-  adds with `register_planner`;
+  clutter scene, with its stop), ``"vgn"`` (the VGN peer, `agents.vgn`) and ``"ppo-clutter"``
+  (the shipped PPO policy of clutter rounds, `agents.rl.clutter.ClutterPolicyPlanner`), and
+  whatever a user adds with `register_planner`;
 - ``"cem-<scorer>"``: CEM (`agents.cem.CEMPlanner`, default knobs) over a registered scorer
   (`scorer_names`): the shipped critics (`critic.SHIPPED`: ``"generalist"``, the recommended
   one, ``"geometry-aware-refined"``, ``"geometry-aware"``, ``"baseline"``), ``"antipodal"``,
@@ -389,6 +390,21 @@ register_planner(
     _vgn,
     "VGN (Breyer et al. 2020), trained here on the clutter dataset",
     "VGN",
+)
+
+
+def _ppo_clutter(seed: int = 0, device: str = "cpu") -> Planner:
+    from agents.rl import load_policy
+    from agents.rl.clutter import ClutterPolicyPlanner
+
+    return ClutterPolicyPlanner(load_policy("ppo-clutter"))
+
+
+register_planner(
+    "ppo-clutter",
+    _ppo_clutter,
+    "PPO in clutter rounds (the shipped ppo-clutter policy, one visible object per attempt)",
+    "PPO clutter",
 )
 register_planner(
     "cem-clutter",

@@ -19,6 +19,8 @@ Methods (`METHODS`):
   critic's grid over the workspace, its stop threshold chosen on validation scenes.
 - ``vgn``: the VGN peer trained on the clutter dataset (`agents.planners` "vgn", `agents.vgn`),
   its threshold chosen on validation scenes.
+- ``ppo-clutter``: the shipped PPO policy trained in clutter rounds (`agents.planners`
+  "ppo-clutter", `agents.rl.clutter.ClutterPolicyPlanner`): one visible object per attempt.
 
     python benchmarks/clutter.py --out docs --workers 2 --pictures  # the full measurement
     python benchmarks/clutter.py --quick                         # a smoke run, ~1 min
@@ -57,12 +59,15 @@ SET_TITLES = {
 }
 SCENES = ("packed", "pile")
 NOISES = ("clean", "noisy")
-METHODS = ("random", "antipodal", "cem-generalist", "cem-clutter", "vgn")
+METHODS = ("random", "antipodal", "cem-generalist", "cem-clutter", "vgn", "ppo-clutter")
 PAIRS = (
     ("cem-clutter", "antipodal"),
     ("cem-clutter", "vgn"),
     ("cem-clutter", "cem-generalist"),
+    ("cem-clutter", "ppo-clutter"),
     ("vgn", "antipodal"),
+    ("ppo-clutter", "antipodal"),
+    ("ppo-clutter", "vgn"),
     ("cem-generalist", "antipodal"),
     ("antipodal", "random"),
 )
@@ -80,7 +85,7 @@ def make_planner(method: str, seed: int):
         return ScenePlanner(planners.build("antipodal", seed=seed))
     if method == "cem-generalist":
         return TargetedPlanner(planners.build("cem-generalist", seed=seed))
-    if method in ("cem-clutter", "vgn"):  # scene planners: they read the segmentation or none
+    if method in ("cem-clutter", "vgn", "ppo-clutter"):  # they read the whole frame
         return planners.build(method, seed=seed)
     raise ValueError(f"unknown method {method!r}; expected one of {METHODS}")
 

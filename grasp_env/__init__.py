@@ -36,7 +36,13 @@ from grasp_env.rgbd import observation_from_rgbd, to_opencv
 
 __version__ = "0.2.0"
 
-ENV_IDS = ("VRGrasp-v0", "VRGraspObjectCentric-v0", "VRGraspTopDown-v0", "VRGraspClutter-v0")
+ENV_IDS = (
+    "VRGrasp-v0",
+    "VRGraspObjectCentric-v0",
+    "VRGraspTopDown-v0",
+    "VRGraspClutter-v0",
+    "VRGraspClutterObjectCentric-v0",
+)
 
 __all__ = [
     "CATEGORIES",
@@ -92,3 +98,10 @@ _register(
 )
 _register("VRGraspTopDown-v0", "grasp_env.envs.designs:make_design_env", {"design": "top-down"})
 _register("VRGraspClutter-v0", "grasp_env.envs.clutter_v0:VRGraspClutterEnv")
+# Clutter rounds in the object-centric design (grasp_env.envs.clutter_designs): the spaces of
+# VRGraspObjectCentric-v0's height-map observation, one visible object per step.
+_register(
+    "VRGraspClutterObjectCentric-v0",
+    "grasp_env.envs.clutter_designs:make_clutter_design_env",
+    {"design": "clutter-object-centric"},
+)

@@ -65,6 +65,8 @@ def _train(args: argparse.Namespace) -> int:
         "design": args.design,
         "observation": args.observation,
         "features": args.features,
+        "init": args.init,
+        "split": args.split,
     }
     config = RLConfig(**{k: v for k, v in fields.items() if v is not None})
     out = args.out or f"runs/rl/{_run_name(config)}"
@@ -183,10 +185,12 @@ def add_rl(sub) -> None:
     )
     train.add_argument(
         "--design",
-        choices=["full", "object-centric", "top-down"],
+        choices=["full", "object-centric", "top-down", "clutter-object-centric"],
         default=None,
         help="action design: full (VRGrasp-v0's 6-DoF box, default), object-centric (6-DoF "
-        "around the visible object) or top-down (x, y, height, yaw)",
+        "around the visible object), top-down (x, y, height, yaw) or clutter-object-centric "
+        "(clutter rounds, object-centric on one visible object per step; --observation "
+        "heightmap)",
     )
     train.add_argument(
         "--observation",
@@ -203,7 +207,20 @@ def add_rl(sub) -> None:
         "scratch, default) or critic-encoder (--critic's pretrained image encoder, frozen; "
         "the full observation only)",
     )
+    train.add_argument(
+        "--split",
+        choices=["train", "test", "all", "training"],
+        default=None,
+        help="objects trained on (default train; training, every trainable object, is a "
+        "clutter pool for the clutter design)",
+    )
     train.add_argument("--checkpoint-every", type=int, default=None, help="env steps")
+    train.add_argument(
+        "--init",
+        default=None,
+        help="start from this policy's weights (a shipped name, e.g. ppo-object-centric, or a "
+        "run folder): a fine-tune, its step count from 0",
+    )
     train.add_argument(
         "--out",
         default=None,

@@ -14,10 +14,12 @@ from typing import Any
 
 from agents.rl.algorithms import Algorithm, get_algorithm
 from agents.wrappers import REWARD_CRITIC
-from grasp_env.envs.designs import DESIGN_IDS, DESIGNS, OBSERVATIONS
+from grasp_env.envs.clutter_designs import CLUTTER_DESIGN_IDS
+from grasp_env.envs.designs import DESIGN_IDS, OBSERVATIONS
 from grasp_env.validation import positive_int
 
 __all__ = [
+    "CLUTTER_DESIGNS",
     "DESIGNS",
     "FEATURES",
     "MAX_FEATURES_DIM",
@@ -33,8 +35,15 @@ __all__ = [
 ]
 
 REWARDS: tuple[str, ...] = ("sim", "critic")
+CLUTTER_DESIGNS: tuple[str, ...] = tuple(CLUTTER_DESIGN_IDS)
+"""The designs that play clutter rounds (`grasp_env.envs.clutter_designs`): the simulated
+reward, the height-map observation and the pools ``"train"``, ``"training"`` or ``"test"``."""
+DESIGNS: tuple[str, ...] = (*DESIGN_IDS, *CLUTTER_DESIGNS)
+"""Every design a run can train in: the single-object ones, then the clutter ones."""
 VECS: tuple[str, ...] = ("subproc", "dummy")
-SPLITS: tuple[str, ...] = ("train", "test", "all")
+SPLITS: tuple[str, ...] = ("train", "test", "all", "training")
+"""The objects a run trains on; ``"training"`` (every trainable object: the tableware's train and
+``"diverse-train"``) is a clutter pool, for the clutter designs only."""
 FEATURES: tuple[str, ...] = ("grasp", "critic-encoder")
 """The features extractors a policy can read its observation through (`RLConfig.features`)."""
 # `REWARD_CRITIC` (agents.wrappers) is the critic an RL run uses when it names none
@@ -87,7 +96,8 @@ class RLConfig:
         vec (str): ``"subproc"`` (one process per env) or ``"dummy"`` (in this process).
             Defaults to ``"subproc"``.
         seed (int): Seeds everything (see `agents.rl`). Defaults to 0.
-        split (str): Objects trained on: ``"train"``, ``"test"`` or ``"all"``. Defaults to
+        split (str): Objects trained on: ``"train"``, ``"test"`` or ``"all"``; for a clutter
+            design, ``"train"``, ``"test"`` or ``"training"`` (`SPLITS`). Defaults to
             ``"train"``.
         features (str): What the policy reads its observation through (`FEATURES`):
             ``"grasp"``, `agents.rl.GraspFeatures`, a small CNN trained from scratch, or
@@ -107,13 +117,19 @@ class RLConfig:
             the allowed ones; sizes are bounded (`agents.rl.algorithms.MAX_BUFFER_SIZE`,
             ``MAX_BATCH_SIZE``, ``MAX_UPDATES``, ``MAX_LAYER_WIDTH``). Defaults to none.
         design (str): The action design (`grasp_env.envs.designs`): ``"full"`` (VRGrasp-v0's
-            6-DoF box), ``"object-centric"`` or ``"top-down"``. Defaults to ``"full"``.
+            6-DoF box), ``"object-centric"`` or ``"top-down"``; or ``"clutter-object-centric"``
+            (`grasp_env.envs.clutter_designs`: clutter rounds, one step per attempt, with
+            ``observation="heightmap"`` and ``reward="sim"``). Defaults to ``"full"``.
         observation (str): ``"full"`` (VRGrasp-v0's images and matrices), ``"compact"`` (a
             64 x 64 depth crop around the visible object and the camera) or ``"heightmap"`` (a
             64 x 64 top-down height map in the object frame and the action's scale; the
             object-centric designs only). Defaults to ``"full"``. Config files written before
             these two fields read as the defaults. An algorithm may take only some designs and
             observations (`Algorithm.designs`, `Algorithm.observations`: ``"qtopt"``).
+        init (str | None): Start a new run from another policy's weights: a shipped policy's
+            name (`agents.rl.SHIPPED`) or a run folder (its ``model.zip``); the spaces and
+            settings must fit this config's model; its counters start at 0 (a fine-tune).
+            Read as `load_policy` reads (no unpickling). Defaults to None (fresh weights).
     """
 
     algo: str = "ppo"
@@ -131,6 +147,7 @@ class RLConfig:
     design: str = "full"
     observation: str = "full"
     features: str = "grasp"
+    init: str | None = None
 
     def __post_init__(self) -> None:
         get_algorithm(self.algo)  # ValueError naming RLConfig.algo and the registered ones
@@ -158,6 +175,17 @@ class RLConfig:
         if self.observation == "heightmap" and self.design == "full":
             raise ValueError(
                 "RLConfig.observation 'heightmap' needs design 'top-down' or 'object-centric'"
+            )
+        if self.design in CLUTTER_DESIGNS:
+            _check_clutter(self)
+        elif self.split == "training":
+            raise ValueError(
+                "RLConfig.split 'training' is a clutter pool: it needs a design of "
+                f"{CLUTTER_DESIGNS}, got design {self.design!r}"
+            )
+        if self.init is not None and (not isinstance(self.init, str) or not self.init):
+            raise ValueError(
+                f"RLConfig.init must be a policy name or run folder, got {self.init!r}"
             )
         if self.features == "critic-encoder" and self.observation != "full":
             raise ValueError(
@@ -192,6 +220,8 @@ class RLConfig:
         ``"VRGraspTopDown-v0"``, ...), ``"VRGraspCritic-v0"`` for the critic's (the design and
         observation wrapped around it: `agents.rl.make_env`).
         """
+        if self.design in CLUTTER_DESIGNS:
+            return CLUTTER_DESIGN_IDS[self.design]
         return DESIGN_IDS[self.design] if self.reward == "sim" else "VRGraspCritic-v0"
 
     def settings(self) -> dict[str, Any]:
@@ -220,6 +250,21 @@ class RLConfig:
         if unknown:
             raise ValueError(f"unknown RLConfig field(s) {unknown}")
         return cls(**data)
+
+
+def _check_clutter(config: RLConfig) -> None:
+    """ValueError unless a clutter design's run has what its env takes (`CLUTTER_DESIGNS`)."""
+    wanted = (
+        ("reward", ("sim",)),
+        ("observation", ("heightmap",)),
+        ("split", ("train", "training", "test")),
+    )
+    for name, allowed in wanted:
+        if getattr(config, name) not in allowed:
+            raise ValueError(
+                f"RLConfig.{name}: design {config.design!r} takes {name} {allowed}, "
+                f"got {getattr(config, name)!r}"
+            )
 
 
 def _json_dict(value: Any) -> dict[str, Any]:

@@ -28,6 +28,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 from agents.rl.config import RLConfig
 from agents.rl.models import build_model, load_weights, model_settings, sb3_space
 from agents.rl.records import (
+    COUNTERS,
     check_recorded_settings,
     jsonable,
     monitor_stem,
@@ -43,7 +44,16 @@ from agents.rl.vec_envs import BatchedCriticReward, EnvMonitors
 from grasp_env.envs.designs import wrap
 from grasp_env.files import write_bytes_atomic
 
-__all__ = ["START_METHOD", "env_spaces", "make_env", "make_vec_env", "save_model", "train"]
+__all__ = [
+    "START_METHOD",
+    "env_spaces",
+    "init_model_path",
+    "make_env",
+    "make_vec_env",
+    "save_model",
+    "start_weights",
+    "train",
+]
 
 START_METHOD = "forkserver"
 """SubprocVecEnv's start method: workers fork from a clean server process, never from a parent
@@ -258,6 +268,42 @@ class _Checkpoints(BaseCallback):
         return True
 
 
+def init_model_path(init: str) -> pathlib.Path:
+    """The model file `RLConfig.init` names: a shipped policy's, a run folder's or a zip.
+
+    Raises:
+        FileNotFoundError: If there is no such policy or file.
+    """
+    from agents.rl.shipped import SHIPPED, shipped_path
+
+    path = pathlib.Path(init)
+    if init in SHIPPED and not path.exists():
+        path = shipped_path(init)
+    if path.is_dir():
+        path = path / "model.zip"
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"RLConfig.init {init!r} is neither a shipped policy ({', '.join(SHIPPED)}) nor a "
+            "run folder or model file"
+        )
+    return path
+
+
+def start_weights(model: BaseAlgorithm, init: str) -> None:
+    """Fill a new run's ``model`` with the weights of the policy ``init`` names; counters at 0.
+
+    The weights are read as `load_weights` reads them (tensors only); the optimizer keeps a
+    fresh state when the file has none (a shipped policy's).
+
+    Raises:
+        FileNotFoundError: If ``init`` names no model (`init_model_path`).
+        ValueError: If its weights do not fit ``model``.
+    """
+    load_weights(model, init_model_path(init))
+    for name in COUNTERS:
+        setattr(model, name, 0)
+
+
 def _config_changes(saved: RLConfig, config: RLConfig) -> list[str]:
     """The fields (``algo_kwargs.<key>`` for settings) in which a resumed run would differ."""
     fields = [
@@ -360,6 +406,8 @@ def train(
         if start_from is not None:
             load_weights(model, start_from)
             venv.seed(config.seed + done)  # fresh episodes, not a replay of the first ones
+        elif config.init is not None:
+            start_weights(model, config.init)
         settings = jsonable(model_settings(config))
         record = new_record(config, settings, model.observation_space, model.action_space)
         write_record(config_path, record)

@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
-from grasp_env.objects import EVAL_ONLY_OBJECTS, OBJECT_SPLITS, list_objects
+from grasp_env.objects import EVAL_ONLY_OBJECTS, OBJECT_SPLITS, TRAINING_SPLITS, list_objects
 from grasp_env.outcomes import OUTCOMES
 
 __all__ = [
@@ -30,12 +30,13 @@ MAX_OBJECTS = 10
 CLUTTER_OUTCOMES: tuple[str, ...] = (*OUTCOMES, "multiple")
 """A clutter attempt's outcomes: the trial's (`grasp_env.OUTCOMES`) and ``"multiple"``, a held
 grasp that carried two or more objects out together (a double pick; not a success)."""
-CLUTTER_SPLITS: tuple[str, ...] = (*OBJECT_SPLITS, "kuka-test", "families-test")
+CLUTTER_SPLITS: tuple[str, ...] = (*OBJECT_SPLITS, "kuka-test", "families-test", "training")
 """The object pools a round draws from: the tableware's ``"train"`` and ``"test"`` (novel)
 objects, ``"diverse-train"`` / ``"diverse-test"`` (procedural families and Kuka's
 random_urdfs), ``"eval-only"`` (pybullet_data's duck, teddy and mug), ``"kuka-test"``:
-Kuka's test objects alone (random_urdfs whose number ends in 0), and ``"families-test"``: the
-procedural families' test objects alone (``"diverse-test"`` without Kuka's)."""
+Kuka's test objects alone (random_urdfs whose number ends in 0), ``"families-test"``: the
+procedural families' test objects alone (``"diverse-test"`` without Kuka's), and
+``"training"``: every object that may be trained on (``"train"`` and ``"diverse-train"``)."""
 
 
 def ratio(part: int, whole: int) -> float:
@@ -57,6 +58,8 @@ def clutter_pool(split: str | Sequence[str]) -> list[str]:
         ValueError: An unknown split, or an empty or malformed list.
     """
     if isinstance(split, str):
+        if split == "training":
+            return [n for name in TRAINING_SPLITS for n in list_objects(name)]
         if split in ("kuka-test", "families-test"):
             kuka = split == "kuka-test"
             return [n for n in list_objects("diverse-test") if n.startswith("kuka_") == kuka]

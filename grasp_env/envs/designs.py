@@ -131,7 +131,10 @@ __all__ = [
     "VisibleObject",
     "check_choices",
     "crop",
+    "heightmap_entries",
     "make_design_env",
+    "object_centric_heights",
+    "object_centric_pose",
     "visible_object",
     "wrap",
 ]
@@ -416,19 +419,37 @@ class ObjectCentricAction(DesignAction):
 
     def height_range(self) -> tuple[float, float]:
         """(lowest, highest) gripper origin height above the table this episode, metres."""
-        low = TABLE_Z + LOWEST_OBLIQUE
-        return low, max(self.visible.top + ABOVE_TOP, low)
+        return object_centric_heights(self.visible)
 
     def pose(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World pose of a (6,) action: position (3,) metres, quaternion (4,) xyzw."""
-        a = _checked_action(action, 6)
-        visible = self.visible
-        low, high = self.height_range()
-        position = visible.to_world([a[0] * visible.reach, a[1] * visible.reach, 0.0])
-        position[2] = low + 0.5 * (a[2] + 1.0) * (high - low)
-        azimuth, polar, roll = math.pi * a[3], 0.25 * math.pi * (a[4] + 1.0), 0.5 * math.pi * a[5]
-        local = Rotation.from_euler("ZYZ", [azimuth, math.pi - polar, roll])
-        return position, (Rotation.from_matrix(visible.frame) * local).as_quat()
+        return object_centric_pose(action, self.visible)
+
+
+def object_centric_heights(visible: VisibleObject) -> tuple[float, float]:
+    """(lowest, highest) gripper origin height above the table of the object-centric design."""
+    low = TABLE_Z + LOWEST_OBLIQUE
+    return low, max(visible.top + ABOVE_TOP, low)
+
+
+def object_centric_pose(
+    action: np.ndarray, visible: VisibleObject
+) -> tuple[np.ndarray, np.ndarray]:
+    """World pose of an object-centric (6,) action around ``visible`` (module docstring).
+
+    Returns:
+        position (3,) metres (not clipped into any action box), quaternion (4,) xyzw.
+
+    Raises:
+        ValueError: If the action is not 6 finite numbers in [-1, 1].
+    """
+    a = _checked_action(action, 6)
+    low, high = object_centric_heights(visible)
+    position = visible.to_world([a[0] * visible.reach, a[1] * visible.reach, 0.0])
+    position[2] = low + 0.5 * (a[2] + 1.0) * (high - low)
+    azimuth, polar, roll = math.pi * a[3], 0.25 * math.pi * (a[4] + 1.0), 0.5 * math.pi * a[5]
+    local = Rotation.from_euler("ZYZ", [azimuth, math.pi - polar, roll])
+    return position, (Rotation.from_matrix(visible.frame) * local).as_quat()
 
 
 _ACTIONS: Mapping[str, type[DesignAction] | None] = {
@@ -564,17 +585,39 @@ class HeightmapObservation(_PerEpisodeObservation, EzPickle):
     def _compute(self, obs: Mapping, observation: Mapping) -> dict[str, np.ndarray]:
         """The height-map observation of one checked observation (after the design's reset)."""
         design: DesignAction = self.env  # type: ignore[assignment]
-        visible = design.visible
-        low, high = design.height_range()
-        gripper = design.gripper
-        return {
-            "heightmap": height_map(obs, visible.centroid, visible.frame, TABLE_Z),
-            "scale": np.array(
-                [visible.reach, low, high, gripper.max_opening, gripper.finger_length],
-                dtype=np.float32,
-            ),
-            "camera": _camera_entry(visible, self.observation_space["camera"]),
-        }
+        return heightmap_entries(
+            obs, design.visible, design.height_range(), design.gripper, self.observation_space
+        )
+
+
+def heightmap_entries(
+    observation: Mapping[str, np.ndarray],
+    visible: VisibleObject,
+    heights: tuple[float, float],
+    gripper: Any,
+    space: spaces.Dict,
+) -> dict[str, np.ndarray]:
+    """`HeightmapObservation`'s entries (module docstring) of one checked observation.
+
+    Args:
+        observation: `grasp_env.observation.check_observation`'s output.
+        visible: The object acted on (its mask's `visible_object`).
+        heights: The design's (lowest, highest) gripper heights for it, metres.
+        gripper: A `grasp_env.gripper.GripperConfig` (its opening and finger length).
+        space: The observation's space (its ``camera`` bounds clip the camera entry).
+
+    Returns:
+        ``heightmap`` (64, 64, 3), ``scale`` (5,) and ``camera`` (6,), float32.
+    """
+    low, high = heights
+    return {
+        "heightmap": height_map(observation, visible.centroid, visible.frame, TABLE_Z),
+        "scale": np.array(
+            [visible.reach, low, high, gripper.max_opening, gripper.finger_length],
+            dtype=np.float32,
+        ),
+        "camera": _camera_entry(visible, space["camera"]),
+    }
 
 
 def crop(

@@ -102,6 +102,17 @@ def test_an_unknown_setting_is_named_with_the_allowed_ones():
         ({"algo_kwargs": {"n_steps": 1}, "n_envs": 1}, "n_steps \\* n_envs > 1, got 1 \\* 1"),
         ({"algo_kwargs": {"replay_buffer_class": OneStepReplayBuffer}}, "JSON values"),
         ({"algo_kwargs": ["n_steps", 3]}, "dict with str keys"),
+        ({"design": "clutter-object-centric"}, "takes observation \\('heightmap',\\)"),
+        (
+            {"design": "clutter-object-centric", "observation": "heightmap", "reward": "critic"},
+            "takes reward \\('sim',\\)",
+        ),
+        (
+            {"design": "clutter-object-centric", "observation": "heightmap", "split": "all"},
+            "takes split \\('train', 'training', 'test'\\)",
+        ),
+        ({"split": "training"}, "'training' is a clutter pool"),
+        ({"init": ""}, "RLConfig.init must be a policy name or run folder"),
     ],
 )
 def test_config_rejects_bad_values(fields, match):

@@ -206,6 +206,9 @@ def test_pools():
     assert len(kuka) == 100 and all(name.endswith("0") for name in kuka)
     assert clutter_pool("test") == grasp_env.list_objects("test")
     assert clutter_pool(["mug_00"]) == ["mug_00"]
+    training = clutter_pool("training")
+    assert training == grasp_env.list_objects("train") + grasp_env.list_objects("diverse-train")
+    assert not set(training) & set(clutter_pool("test") + clutter_pool("diverse-test"))
 
 
 @pytest.mark.parametrize(

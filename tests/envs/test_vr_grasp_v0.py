@@ -48,6 +48,7 @@ def test_registered_and_spaces():
         "VRGraspObjectCentric-v0",
         "VRGraspTopDown-v0",
         "VRGraspClutter-v0",
+        "VRGraspClutterObjectCentric-v0",
     )
     assert all(env_id in gym.registry for env_id in grasp_env.ENV_IDS)
     env = gym.make("VRGrasp-v0")
