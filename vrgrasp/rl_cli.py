@@ -105,11 +105,41 @@ def _episodes_of(policy: Any, split: str, episodes: int, seed: int, quiet: bool)
     return summarize(results)
 
 
+def _in_clutter(policy: Any) -> bool:
+    from agents.rl.config import CLUTTER_DESIGNS
+
+    return policy.config.design in CLUTTER_DESIGNS
+
+
+def _rounds_of(policy: Any, split: str, rounds: int, seed: int, quiet: bool) -> dict:
+    """`agents.clutter.summarize_rounds` of a clutter policy: ``rounds`` per scene type."""
+    import gymnasium as gym
+
+    import grasp_env  # noqa: F401 - registers VRGraspClutter-v0
+    from agents.clutter import round_set, run_rounds, summarize_rounds
+    from agents.rl.clutter import ClutterPolicyPlanner
+
+    env = gym.make("VRGraspClutter-v0")
+    try:
+        results = run_rounds(
+            env,
+            ClutterPolicyPlanner(policy),
+            round_set(("packed", "pile"), split, rounds, seed=seed),
+            progress=not quiet,
+            desc="rl eval",
+        )
+    finally:
+        env.close()
+    return summarize_rounds(results)
+
+
 def _eval(args: argparse.Namespace) -> int:
     from agents.rl import load_policy
 
     # Before any episode: a bad path fails at once.
     policy = load_policy(args.model_dir, algo=args.algo)
+    if _in_clutter(policy):
+        return _eval_rounds(policy, args)
     summary = _episodes_of(policy, args.split, args.episodes, args.seed, args.quiet)
     report = {
         "model": str(args.model_dir),
@@ -136,11 +166,43 @@ def _eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _eval_rounds(policy: Any, args: argparse.Namespace) -> int:
+    """`rl eval` of a clutter policy: ``--episodes`` rounds per scene type of ``--split``."""
+    if args.split == "all":
+        raise ValueError("a clutter policy is evaluated on --split train or test, got all")
+    summary = _rounds_of(policy, args.split, args.episodes, args.seed, args.quiet)
+    report = {
+        "model": str(args.model_dir),
+        "algo": policy.algo,
+        "trained": policy.run.get("config"),
+        "design": policy.config.design,
+        "split": args.split,
+        "seed": args.seed,
+        **{k: summary[k] for k in ("rounds", "gsr", "gsr_ci95", "dr", "dr_ci95", "outcomes")},
+    }
+    print(json.dumps(report, indent=1))
+    print(
+        f"{policy.algo} policy {args.model_dir}: GSR {100 * summary['gsr']:.1f} %, DR "
+        f"{100 * summary['dr']:.1f} % over {summary['rounds']} {args.split} clutter rounds"
+    )
+    return 0
+
+
 def _ship(args: argparse.Namespace) -> int:
     from agents.rl import load_policy, ship
     from agents.rl.shipped import POLICIES_DIR
 
     policy = load_policy(args.model or args.run)
+    if _in_clutter(policy):  # the card's rounds: agents.rl.shipped.CARD_ROUNDS
+        summary = _rounds_of(policy, "test", 20, 1000, args.quiet)
+        folder = ship(
+            args.run, args.name, summary, args.notes, args.out_dir or POLICIES_DIR, args.model
+        )
+        print(
+            f"shipped {args.name} in {folder}: GSR {100 * summary['gsr']:.1f} %, DR "
+            f"{100 * summary['dr']:.1f} % over {summary['rounds']} novel clutter rounds"
+        )
+        return 0
     # The card's episodes: the novel objects, seed 1 (runs are compared on seed 0's).
     summary = _episodes_of(policy, "test", 252, 1, args.quiet)
     folder = ship(
@@ -238,7 +300,12 @@ def add_rl(sub) -> None:
     evaluate.add_argument(
         "--algo", default=None, help="the algorithm of a bare model .zip (no config.json)"
     )
-    evaluate.add_argument("--episodes", type=int, default=84, help="default 84")
+    evaluate.add_argument(
+        "--episodes",
+        type=int,
+        default=84,
+        help="default 84; for a clutter policy, rounds per scene type (packed, pile)",
+    )
     evaluate.add_argument("--split", choices=["train", "test", "all"], default="test")
     evaluate.add_argument("--seed", type=int, default=0, help="which episode set")
     evaluate.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -39,6 +39,7 @@ __all__ = [
     "run_checkpoints",
     "run_critic",
     "seconds_at",
+    "step_clock",
     "space_from_json",
     "space_to_json",
     "trim_monitor_logs",
@@ -395,13 +396,27 @@ def episode_clock(run: str | os.PathLike) -> np.ndarray:
     Returns:
         (N,) float64, sorted: entry ``k`` is when the run had finished ``k + 1`` episodes.
     """
+    return _clock(run, steps=False)
+
+
+def step_clock(run: str | os.PathLike) -> np.ndarray:
+    """When a run's env steps ended, as `episode_clock` (an episode's steps end with it).
+
+    For multi-step episodes (clutter rounds): entry ``k`` is when the run had finished the
+    episode holding its step ``k + 1``, so ``seconds_at(step_clock(run), steps)`` is the time a
+    checkpoint at ``steps`` was reached, to within one episode.
+    """
+    return _clock(run, steps=True)
+
+
+def _clock(run: str | os.PathLike, steps: bool) -> np.ndarray:
     times: list[np.ndarray] = []
     offset = 0.0
     for paths in _monitor_logs(pathlib.Path(run) / "monitor").values():
-        segment = np.asarray(
-            [float(row["t"]) for path in paths for row in _read_monitor_log(path)[1]],
-            dtype=np.float64,
-        )
+        rows = [row for path in paths for row in _read_monitor_log(path)[1]]
+        segment = np.asarray([float(row["t"]) for row in rows], dtype=np.float64)
+        if steps:
+            segment = np.repeat(segment, [int(row["l"]) for row in rows])
         times.append(segment + offset)
         offset += float(segment.max(initial=0.0))
     return np.sort(np.concatenate(times)) if times else np.zeros(0, dtype=np.float64)

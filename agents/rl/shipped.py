@@ -28,12 +28,13 @@ import zipfile
 from collections.abc import Mapping
 from typing import Any
 
-from agents.rl.records import episode_clock, model_counters, seconds_at
+from agents.rl.records import model_counters, seconds_at, step_clock
 from grasp_env.files import write_json_atomic
 
 __all__ = [
     "CARD_EPISODES",
     "CARD_FORMAT",
+    "CARD_ROUNDS",
     "MAX_BYTES",
     "POLICIES_DIR",
     "SHIPPED",
@@ -44,13 +45,21 @@ __all__ = [
 
 POLICIES_DIR = pathlib.Path(__file__).resolve().parent / "policies"
 """Where the shipped policies live (package data)."""
-SHIPPED: tuple[str, ...] = ("ppo-object-centric", "qtopt-object-centric", "qtopt-top-down")
+SHIPPED: tuple[str, ...] = (
+    "ppo-object-centric",
+    "qtopt-object-centric",
+    "qtopt-top-down",
+    "ppo-clutter",
+)
 """The shipped policies' names: one per action design that has a policy worth shipping."""
 CARD_FORMAT = "vrgrasp-rl-card"
 MAX_BYTES = 5_000_000
 """A shipped policy's files may take at most 5 MB in all."""
 CARD_EPISODES = 'episode_set("test", 252, seed=1)'
 """The card's success is measured on these: the 21 novel objects, a seed no run was chosen on."""
+CARD_ROUNDS = 'round_set(("packed", "pile"), "test", 20, seed=1000)'
+"""A clutter policy's card (`agents.clutter.round_set`): 5-object rounds of the 21 novel
+objects, seeds that neither the clutter benchmark (0-99) nor validation (10,000 on) plays."""
 
 
 def shipped_path(name: str) -> pathlib.Path:
@@ -78,9 +87,9 @@ def _timesteps(model: pathlib.Path) -> int | None:
         return model_counters(json.loads(archive.read("data"))).get("num_timesteps")
 
 
-def _seconds_at(run: pathlib.Path, episodes: int | None) -> float | None:
-    """Seconds into the run at which it had finished ``episodes`` episodes (Monitor logs)."""
-    seconds = seconds_at(episode_clock(run), episodes)
+def _seconds_at(run: pathlib.Path, steps: int | None) -> float | None:
+    """Seconds into the run at which it had taken ``steps`` env steps (Monitor logs)."""
+    seconds = seconds_at(step_clock(run), steps)
     return None if seconds is None else round(seconds, 1)
 
 
@@ -97,7 +106,9 @@ def ship(
     Args:
         run: The run folder (``config.json``, and ``model.zip`` unless ``model`` is given).
         name: The shipped name: lower case letters, digits and ``-``.
-        evaluation: `agents.evaluation.summarize` of the policy on `CARD_EPISODES`.
+        evaluation: `agents.evaluation.summarize` of the policy on `CARD_EPISODES`, or for a
+            policy of clutter rounds (a summary with ``gsr``) `agents.clutter.summarize_rounds`
+            on `CARD_ROUNDS`.
         notes: A line for the card (how the run was chosen, what ran alongside).
         out_dir: Where the folder goes. Defaults to the package's `POLICIES_DIR`.
         model: One of the run's checkpoints to ship instead of its final ``model.zip`` (a
@@ -126,7 +137,12 @@ def ship(
     folder.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(files["config.json"], folder / "config.json")
     _copy_without_optimizers(source, folder / "model.zip")
-    keys = ("episodes", "success", "ci95", "outcomes", "by_category")
+    if "gsr" in evaluation:
+        keys: tuple[str, ...] = ("rounds", "gsr", "gsr_ci95", "dr", "dr_ci95", "outcomes", "ended")
+        measured = {"rounds_set": CARD_ROUNDS, **{k: evaluation[k] for k in keys}}
+    else:
+        keys = ("episodes", "success", "ci95", "outcomes", "by_category")
+        measured = {"episodes_set": CARD_EPISODES, **{k: evaluation[k] for k in keys}}
     card = {
         "format": CARD_FORMAT,
         "name": name,
@@ -138,7 +154,7 @@ def ship(
             "train_wall_s": record.get("wall_s") if finished else _seconds_at(run, steps),
         },
         "versions": record.get("versions"),
-        "evaluation": {"episodes_set": CARD_EPISODES, **{k: evaluation[k] for k in keys}},
+        "evaluation": measured,
         "notes": notes,
     }
     write_json_atomic(folder / "card.json", card)

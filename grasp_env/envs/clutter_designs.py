@@ -26,7 +26,8 @@ and ``visible_points``.
 
 Training mixes the scene types: with ``scenes`` (default both), each round whose reset options
 name no ``scene`` draws one uniformly from the wrapper's own generator, seeded by
-``reset(seed=...)``.
+``reset(seed=...)``. Every episode has something to grasp: a round that placed no object (a
+pile can spill all of them out of the workspace) is drawn again from the env's generator.
 """
 
 from __future__ import annotations
@@ -59,6 +60,8 @@ CLUTTER_DESIGN_IDS: Mapping[str, str] = {
 """Each clutter design's registered env id."""
 TARGET_MIN_PIXELS = 20
 """A segment smaller than this many pixels is not a target (a sliver behind a neighbour)."""
+MAX_REDRAWS = 10
+"""A round that placed no object (a pile that spilled all) is drawn again, at most this often."""
 
 
 def _segments(observation: Mapping) -> np.ndarray:
@@ -176,6 +179,12 @@ class ClutterObjectCentricAction(ObjectCentricAction):
         if self.scenes is not None and "scene" not in options:
             options["scene"] = self.scenes[int(self._scene_rng.integers(len(self.scenes)))]
         obs, info = self.env.reset(seed=seed, options=options)
+        for _ in range(MAX_REDRAWS):  # an empty round (a spilled pile) is no episode
+            if info["remaining"]:
+                break
+            obs, info = self.env.reset(options=options)  # the env's generator goes on
+        else:
+            raise RuntimeError(f"{MAX_REDRAWS} rounds in a row placed no object: {options}")
         self.picker.reset()
         framed = self._retarget(obs)
         return framed, self._add_visible(info)

@@ -139,7 +139,9 @@ class VRGraspClutterEnv(GraspEnvBase, gym.Env, EzPickle):
     `elevation`, `azimuth` (degrees) and `depth_noise` (a `DepthNoise` or None for this round).
 
     ## Episode End
-    - `terminated` when no object is left in the workspace (`info["remaining"] == 0`).
+    - `terminated` when no object is left in the workspace (`info["remaining"] == 0`). A
+      round that placed none (a pile that spilled every object) is over at reset: `step`
+      raises until the next `reset`.
     - `truncated` after `max_consecutive_failures` attempts in a row that were not a
       `"success"` (VGN's rule: 2), or after `max_attempts` attempts (default `2 * num_objects +
       2`, which VGN's rule never reaches first: each success removes an object).
@@ -356,7 +358,7 @@ class VRGraspClutterEnv(GraspEnvBase, gym.Env, EzPickle):
             "settled": settled,
         }
         self._observation = self._observe()
-        self._needs_reset = False
+        self._needs_reset = not self._ids  # a pile that spilled every object: nothing to try
         return copy_observation(self._observation), self._info()
 
     def step(

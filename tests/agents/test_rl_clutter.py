@@ -71,3 +71,41 @@ def test_the_planner_refuses_a_policy_of_another_design(shipped):
 
     with pytest.raises(ValueError, match="heightmap observation"):
         ClutterPolicyPlanner(Other())
+
+
+@pytest.mark.slow  # the card's 40 rounds: about a minute
+def test_cli_fine_tunes_in_clutter_then_evaluates_and_ships_on_rounds(tmp_path, capsys):
+    import json
+
+    from agents.rl.shipped import CARD_ROUNDS
+    from vrgrasp.cli import main
+
+    out = tmp_path / "run"
+    args = ["rl", "train", "--steps", "32", "--n-envs", "1", "--vec", "dummy", "--quiet"]
+    args += ["--design", "clutter-object-centric", "--observation", "heightmap"]
+    args += ["--init", "ppo-object-centric", "--split", "training", "--set", "n_steps=32"]
+    args += ["--set", "batch_size=32", "--out", str(out)]
+    assert main(args) == 0
+    capsys.readouterr()
+    record = json.loads((out / "config.json").read_text())
+    assert record["timesteps"] == 32  # the counters started at 0, not at the init's 100,096
+    assert record["config"]["init"] == "ppo-object-centric"
+    assert main(["rl", "eval", str(out), "--episodes", "1", "--split", "test", "--quiet"]) == 0
+    printed = capsys.readouterr().out.strip().splitlines()
+    report = json.loads("\n".join(printed[:-1]))
+    assert report["design"] == "clutter-object-centric" and report["rounds"] == 2
+    assert 0.0 <= report["gsr"] <= 1.0 and sum(report["outcomes"].values()) > 0
+    shipped = tmp_path / "shipped"
+    ship = ["rl", "ship", str(out), "--name", "ppo-tiny", "--out-dir", str(shipped), "--quiet"]
+    assert main(ship) == 0
+    card = json.loads((shipped / "ppo-tiny" / "card.json").read_text())
+    assert card["evaluation"]["rounds_set"] == CARD_ROUNDS
+    assert card["evaluation"]["rounds"] == 40 and card["budget"]["episodes"] == 32
+    assert not any("optimizer" in name for name in _zip_names(shipped / "ppo-tiny" / "model.zip"))
+
+
+def _zip_names(path):
+    import zipfile
+
+    with zipfile.ZipFile(path) as archive:
+        return archive.namelist()

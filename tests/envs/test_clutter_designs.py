@@ -160,3 +160,40 @@ def test_bad_arguments_are_refused_clearly():
     with pytest.raises(ValueError, match="scenes must be"):
         ClutterObjectCentricAction(base, scenes=("heap",))
     base.close()
+
+
+def _spill_everything(env):
+    """Every placed object 'left the workspace' at reset: the round placed none."""
+    bodies = list(env._ids)
+    env.world.remove_objects(bodies)
+    return sorted(env._ids.pop(body) for body in bodies)
+
+
+def test_a_round_that_placed_nothing_is_over_at_reset(monkeypatch):
+    env = VRGraspClutterEnv(split=KUKA, num_objects=2)
+    monkeypatch.setattr(env, "_remove_strays", lambda: _spill_everything(env))
+    _, info = env.reset(seed=0)
+    assert info["placed"] == info["remaining"] == 0
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.step(env.action_space.sample())
+    env.close()
+
+
+def test_the_design_draws_an_empty_round_again(monkeypatch):
+    env = make_clutter_design_env(split=KUKA, num_objects=2)
+    base = env.unwrapped
+    real, seeds = base.reset, []
+
+    def first_one_empty(*, seed=None, options=None):
+        seeds.append(seed)
+        if len(seeds) == 1:
+            with monkeypatch.context() as patch:
+                patch.setattr(base, "_remove_strays", lambda: _spill_everything(base))
+                return real(seed=seed, options=options)
+        return real(seed=seed, options=options)
+
+    monkeypatch.setattr(base, "reset", first_one_empty)
+    obs, info = env.reset(seed=4)
+    assert seeds == [4, None] and info["remaining"] > 0 and info["target"] > 0
+    env.step(env.action_space.sample())  # a round to play
+    env.close()
