@@ -184,7 +184,9 @@ def main(argv: list[str] | None = None) -> int:
     work.mkdir(parents=True, exist_ok=True)
     models = {run: _models(run) for run in runs}
     files = {path: _digest(path) for found in models.values() for _, path in found}
-    cached = {d: work / f"{d[:16]}_{args.rounds}.json" for d in set(files.values())}
+    from grasp_env.envs.clutter_designs import TARGET_ORDER
+
+    cached = {d: work / f"{d[:16]}_{TARGET_ORDER}_{args.rounds}.json" for d in set(files.values())}
     todo = sorted({p for p, d in files.items() if not cached[d].is_file()}, key=str)
     todo = list({files[p]: p for p in todo}.values())  # one play per distinct file
     tasks = [(str(p), args.rounds) for p in todo]

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from agents.rl.config import CLUTTER_DESIGNS
-from grasp_env.envs.clutter_designs import TargetPicker, target_observation
+from grasp_env.envs.clutter_designs import TARGET_ORDER, TargetPicker, target_observation
 from grasp_env.envs.designs import (
     heightmap_entries,
     object_centric_heights,
@@ -42,12 +42,17 @@ class ClutterPolicyPlanner:
             `POLICY_DESIGNS` with the height-map observation.
         gripper: The gripper the policy's actions are scaled for (its opening and finger
             length enter the observation's ``scale``). Defaults to the env's default.
+        target: How the target is picked (`grasp_env.envs.clutter_designs.TARGET_ORDERS`);
+            a policy plays as it was trained with its env's. Defaults to the design's,
+            `grasp_env.envs.clutter_designs.TARGET_ORDER`.
 
     Raises:
         ValueError: A policy of another design or observation.
     """
 
-    def __init__(self, policy: Any, gripper: GripperConfig | None = None) -> None:
+    def __init__(
+        self, policy: Any, gripper: GripperConfig | None = None, target: str = TARGET_ORDER
+    ) -> None:
         config = policy.config
         if config.design not in POLICY_DESIGNS or config.observation != "heightmap":
             raise ValueError(
@@ -56,7 +61,7 @@ class ClutterPolicyPlanner:
             )
         self.policy = policy
         self.gripper = gripper or GripperConfig()
-        self.picker = TargetPicker()
+        self.picker = TargetPicker(target)
         self.last_target: int | None = None
 
     def reseed(self, seed: int) -> None:

@@ -138,7 +138,8 @@ def ship(
     shutil.copyfile(files["config.json"], folder / "config.json")
     _copy_without_optimizers(source, folder / "model.zip")
     if "gsr" in evaluation:
-        keys: tuple[str, ...] = ("rounds", "gsr", "gsr_ci95", "dr", "dr_ci95", "outcomes", "ended")
+        keys: tuple[str, ...] = ("rounds", "attempts", "placed", "cleared", "gsr", "gsr_ci95")
+        keys += ("dr", "dr_ci95", "outcomes", "ended")
         measured = {"rounds_set": CARD_ROUNDS, **{k: evaluation[k] for k in keys}}
     else:
         keys = ("episodes", "success", "ci95", "outcomes", "by_category")

@@ -9,8 +9,9 @@ unchanged and can be trained further.
 Each step acts on one **target**, a visible object picked from the frame alone (`TargetPicker`):
 
 - the candidates are the objects with at least `TARGET_MIN_PIXELS` pixels of segment;
-- they are taken in the order of their visible points' centroid's horizontal distance to the
-  workspace centre (nearest first: the rule of `agents.clutter.TargetedPlanner`);
+- they are taken highest visible point first (`TARGET_ORDER`, the top of a pile: chosen on
+  validation rounds over the nearest to the workspace centre and the largest segment,
+  `TARGET_ORDERS`);
 - an object attempted since the set of visible objects last changed is skipped, so after a
   failed attempt that removed nothing the next step acts on the next candidate; once every
   candidate was tried, the order starts again.
@@ -49,6 +50,8 @@ __all__ = [
     "CLUTTER_DESIGN_IDS",
     "ClutterObjectCentricAction",
     "TARGET_MIN_PIXELS",
+    "TARGET_ORDER",
+    "TARGET_ORDERS",
     "TargetPicker",
     "make_clutter_design_env",
     "target_observation",
@@ -93,13 +96,32 @@ def target_observation(observation: Mapping, target: int) -> dict[str, np.ndarra
     return out
 
 
+TARGET_ORDERS: tuple[str, ...] = ("centre", "highest", "largest")
+"""How `TargetPicker` orders the visible objects: ``"centre"``, the visible points' centroid
+nearest the workspace centre horizontally; ``"highest"``, the highest visible point first (the
+top of a pile); ``"largest"``, the most segment pixels first (the least hidden)."""
+TARGET_ORDER = "highest"
+"""The design's order: chosen on validation rounds by a rule fixed before the run
+(``experiments/clutter_targets.py``, its record ``experiments/records/clutter_targets.json``:
+the single-object PPO policy cleared more with it than with ``"centre"`` or ``"largest"``)."""
+
+
 class TargetPicker:
     """Which visible object an object-centric clutter step acts on (module docstring).
 
     Stateful across the steps of one round, from frames alone: call `reset` when a round starts.
+
+    Args:
+        order: One of `TARGET_ORDERS`. Defaults to `TARGET_ORDER`.
+
+    Raises:
+        ValueError: An unknown order.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, order: str = TARGET_ORDER) -> None:
+        if order not in TARGET_ORDERS:
+            raise ValueError(f"order must be one of {TARGET_ORDERS}, got {order!r}")
+        self.order = order
         self._seen: frozenset[int] = frozenset()
         self._tried: set[int] = set()
 
@@ -107,19 +129,27 @@ class TargetPicker:
         """Forget the round's attempts."""
         self._seen, self._tried = frozenset(), set()
 
-    @staticmethod
-    def candidates(observation: Mapping) -> list[int]:
-        """The visible scene ids, nearest the workspace centre first (ties: lower id)."""
+    def candidates(self, observation: Mapping) -> list[int]:
+        """The visible scene ids in the picker's order (ties: lower id first)."""
         segments = _segments(observation)
         ids, counts = np.unique(segments, return_counts=True)
-        ids = [int(i) for i, c in zip(ids, counts, strict=True) if i > 0 and c >= TARGET_MIN_PIXELS]
+        pixels = {int(i): int(c) for i, c in zip(ids, counts, strict=True) if i > 0}
+        ids = [sid for sid, c in pixels.items() if c >= TARGET_MIN_PIXELS]
         depth = observation["depth"]
         view, projection = observation["view_matrix"], observation["projection_matrix"]
-        distance = {}
+        key = {}
         for sid in ids:
+            if self.order == "largest":
+                key[sid] = -pixels[sid]
+                continue
             points = backproject_depth(depth, view, projection, segments == sid)
-            distance[sid] = float(np.hypot(*points[:, :2].mean(axis=0))) if len(points) else np.inf
-        return sorted(ids, key=lambda sid: (distance[sid], sid))
+            if not len(points):
+                key[sid] = np.inf
+            elif self.order == "centre":
+                key[sid] = float(np.hypot(*points[:, :2].mean(axis=0)))
+            else:
+                key[sid] = -float(points[:, 2].max())
+        return sorted(ids, key=lambda sid: (key[sid], sid))
 
     def choose(self, observation: Mapping) -> int:
         """The target of the next attempt on this frame (0 if none is visible); marks it tried."""
@@ -143,6 +173,7 @@ class ClutterObjectCentricAction(ObjectCentricAction):
         env: A `VRGraspClutter-v0` env.
         scenes: Scene types a round draws from when its reset options name none, or None to
             keep the env's default. Defaults to ``("packed", "pile")``.
+        target: How the target is picked (`TARGET_ORDERS`). Defaults to `TARGET_ORDER`.
 
     Raises:
         TypeError: If ``env`` is not a VRGrasp env.
@@ -151,7 +182,9 @@ class ClutterObjectCentricAction(ObjectCentricAction):
 
     design = "clutter-object-centric"
 
-    def __init__(self, env: Any, scenes: Sequence[str] | None = SCENES) -> None:
+    def __init__(
+        self, env: Any, scenes: Sequence[str] | None = SCENES, target: str = TARGET_ORDER
+    ) -> None:
         super().__init__(env)
         if scenes is not None:
             scenes = tuple(scenes)
@@ -159,7 +192,7 @@ class ClutterObjectCentricAction(ObjectCentricAction):
             if unknown or not scenes:
                 raise ValueError(f"scenes must be a non-empty list of {SCENES}, got {scenes}")
         self.scenes = scenes
-        self.picker = TargetPicker()
+        self.picker = TargetPicker(target)
         self.target = 0
         self._scene_rng = np.random.default_rng()
 
@@ -208,6 +241,7 @@ def make_clutter_design_env(
     design: str = "clutter-object-centric",
     observation: str = "heightmap",
     scenes: Sequence[str] | None = SCENES,
+    target: str = TARGET_ORDER,
     **env_kwargs: Any,
 ) -> Any:
     """Build `VRGraspClutterEnv` in a clutter design (the entry point of its env id).
@@ -217,6 +251,7 @@ def make_clutter_design_env(
         observation: ``"heightmap"`` (the design's; `HeightmapObservation`) or ``"full"`` (the
             clutter frame with the target's mask).
         scenes: As `ClutterObjectCentricAction`'s.
+        target: As `ClutterObjectCentricAction`'s.
         **env_kwargs: `VRGraspClutterEnv`'s arguments (``split``, ``num_objects``,
             ``depth_noise``, ...).
 
@@ -232,5 +267,5 @@ def make_clutter_design_env(
         raise ValueError(f"observation must be 'heightmap' or 'full', got {observation!r}")
     from grasp_env.envs.clutter_v0 import VRGraspClutterEnv
 
-    env = ClutterObjectCentricAction(VRGraspClutterEnv(**env_kwargs), scenes)
+    env = ClutterObjectCentricAction(VRGraspClutterEnv(**env_kwargs), scenes, target)
     return HeightmapObservation(env) if observation == "heightmap" else env

@@ -10,7 +10,14 @@ from scipy.stats import fisher_exact  # noqa: E402
 
 from agents.evaluation import episode_set, run_episodes, summarize  # noqa: E402
 from agents.rl import SHIPPED, RLConfig, load_policy, shipped_card  # noqa: E402
-from agents.rl.shipped import CARD_FORMAT, MAX_BYTES, POLICIES_DIR, shipped_path  # noqa: E402
+from agents.rl.config import CLUTTER_DESIGNS  # noqa: E402
+from agents.rl.shipped import (  # noqa: E402
+    CARD_FORMAT,
+    CARD_ROUNDS,
+    MAX_BYTES,
+    POLICIES_DIR,
+    shipped_path,
+)
 from grasp_env import list_objects  # noqa: E402
 
 EPISODES = 84
@@ -20,6 +27,14 @@ ALPHA = 0.01
 episodes) by a one-sided Fisher exact test at this level: only a drop that chance would give
 less than once in a hundred times. On 84 episodes that allows a policy carded at 95.2 % down
 to 73 successes (86.9 %), at 79.8 % down to 56 (66.7 %), at 75.0 % down to 52 (61.9 %)."""
+
+
+CLUTTER = [n for n in SHIPPED if shipped_card(n)["config"]["design"] in CLUTTER_DESIGNS]
+"""The shipped policies of clutter rounds (carded on `CARD_ROUNDS`); the others act on one
+object (carded on 252 novel episodes)."""
+SINGLE = [n for n in SHIPPED if n not in CLUTTER]
+ROUNDS = 10
+"""New clutter rounds per scene type for a clutter policy's check (about a minute)."""
 
 
 def test_the_folder_holds_exactly_the_shipped_policies():
@@ -38,13 +53,44 @@ def test_a_shipped_policy_is_small_and_carded(name):
     card = shipped_card(name)
     assert card["format"] == CARD_FORMAT and card["name"] == name
     evaluation = card["evaluation"]
-    assert evaluation["episodes"] == 252
-    low, high = evaluation["ci95"]
-    assert low <= evaluation["success"] <= high
+    if name in CLUTTER:
+        assert evaluation["rounds_set"] == CARD_ROUNDS and evaluation["rounds"] == 40
+        for rate in ("gsr", "dr"):
+            low, high = evaluation[f"{rate}_ci95"]
+            assert low <= evaluation[rate] <= high
+    else:
+        assert evaluation["episodes"] == 252
+        low, high = evaluation["ci95"]
+        assert low <= evaluation["success"] <= high
     assert card["budget"]["episodes"] > 0
 
 
-@pytest.mark.parametrize("name", SHIPPED)
+@pytest.mark.parametrize("name", CLUTTER)
+def test_a_shipped_clutter_policy_holds_its_recorded_gsr_on_new_rounds(name):
+    import gymnasium as gym
+
+    from agents.clutter import round_set, run_rounds, summarize_rounds
+    from agents.rl.clutter import ClutterPolicyPlanner
+
+    policy = load_policy(name)
+    card = shipped_card(name)
+    assert policy.config == RLConfig.from_dict(card["config"])
+    env = gym.make("VRGraspClutter-v0")
+    try:  # rounds no run was chosen or carded on: seeds from 2000 of the novel tableware
+        rounds = round_set(("packed", "pile"), "test", ROUNDS, seed=2000)
+        summary = summarize_rounds(run_rounds(env, ClutterPolicyPlanner(policy), rounds, False))
+    finally:
+        env.close()
+    assert summary["rounds"] == 2 * ROUNDS and summary["outcomes"]["success"] > 0
+    held, tried = summary["outcomes"]["success"], summary["attempts"]
+    carded = card["evaluation"]
+    carded_held, carded_tried = carded["outcomes"]["success"], carded["attempts"]
+    table = [[held, tried - held], [carded_held, carded_tried - carded_held]]
+    p_value = fisher_exact(table, alternative="less").pvalue
+    assert p_value >= ALPHA, (name, held, tried, carded["gsr"], p_value)
+
+
+@pytest.mark.parametrize("name", SINGLE)
 def test_a_shipped_policy_acts_in_its_env_and_holds_its_recorded_success(name):
     policy = load_policy(name)
     card = shipped_card(name)

@@ -8,6 +8,7 @@ from scipy.spatial.transform import Rotation
 import grasp_env
 from grasp_env.camera import backproject_depth
 from grasp_env.envs.clutter_designs import (
+    TARGET_ORDER,
     ClutterObjectCentricAction,
     TargetPicker,
     make_clutter_design_env,
@@ -65,7 +66,7 @@ def test_registered_and_the_spaces_are_the_single_object_designs():
 
 def test_picker_goes_nearest_centre_first_and_skips_what_it_tried():
     frame = _three_segments()
-    picker = TargetPicker()
+    picker = TargetPicker("centre")
     centres = {
         sid: backproject_depth(
             frame["depth"],
@@ -77,7 +78,7 @@ def test_picker_goes_nearest_centre_first_and_skips_what_it_tried():
     }
     order = sorted(centres, key=lambda sid: np.hypot(*centres[sid]))
     assert order[0] == 2  # the centre segment
-    assert TargetPicker.candidates(frame) == order  # the sliver (4) is no candidate
+    assert picker.candidates(frame) == order  # the sliver (4) is no candidate
     # The same frame again (a failed attempt that moved nothing): the next candidate each time,
     # then the order starts again.
     assert [picker.choose(frame) for _ in range(4)] == [*order, order[0]]
@@ -86,6 +87,17 @@ def test_picker_goes_nearest_centre_first_and_skips_what_it_tried():
     assert picker.choose(frame) == order[1]
     picker.reset()
     assert picker.choose(_three_segments()) == order[0]
+    assert TargetPicker().order == TARGET_ORDER == "highest"
+
+
+def test_the_other_orders_take_the_top_of_a_pile_or_the_largest_segment():
+    frame = _three_segments()
+    frame["depth"][28:36, 50:60] = 0.45  # segment 3 is 5 cm nearer the camera above: higher
+    frame["segmentation"][20:28, 4:12] = 1  # segment 1 is the largest
+    assert TargetPicker("highest").choose(frame) == 3
+    assert TargetPicker("largest").choose(frame) == 1
+    with pytest.raises(ValueError, match="order must be one of"):
+        TargetPicker("random")
 
 
 def test_no_visible_object_is_target_zero_with_an_empty_mask():
@@ -107,7 +119,7 @@ def test_a_frame_without_segmentation_is_refused():
     frame = _three_segments()
     del frame["segmentation"]
     with pytest.raises(ValueError, match="segmentation"):
-        TargetPicker.candidates(frame)
+        TargetPicker().candidates(frame)
 
 
 def test_the_step_tries_the_action_around_the_target():
