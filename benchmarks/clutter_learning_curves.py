@@ -125,7 +125,8 @@ def references(rounds: list, paths: dict) -> dict:
         ]
         if len(rows) != len(wanted):
             raise SystemExit(f"{path} holds {len(rows)} of the {len(wanted)} validation rounds")
-        out[name] = {"label": LABELS[name], "stop": record["chosen"], **_summary(rows)}
+        label = LABELS.get(name, name)
+        out[name] = {"label": label, "stop": record["chosen"], **_summary(rows)}
     return out
 
 
@@ -173,6 +174,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--work", default="runs/clutter-curves", help="cache of played rounds")
     parser.add_argument("--out", default=None, help="JSON path")
     parser.add_argument("--plot", default=None, help="PNG path")
+    parser.add_argument(
+        "--reference",
+        nargs=2,
+        action="append",
+        metavar=("METHOD", "RECORD"),
+        help="a line's stop-study record (repeatable; default: cem-clutter's and vgn's)",
+    )
     args = parser.parse_args(argv)
     if args.rounds < 1 or args.workers < 1:
         parser.error("--rounds and --workers must be at least 1")
@@ -190,12 +198,17 @@ def main(argv: list[str] | None = None) -> int:
     todo = sorted({p for p, d in files.items() if not cached[d].is_file()}, key=str)
     todo = list({files[p]: p for p in todo}.values())  # one play per distinct file
     tasks = [(str(p), args.rounds) for p in todo]
-    if tasks:
-        ctx = get_context("spawn")
-        with ctx.Pool(min(args.workers, len(tasks))) as pool:
+    def keep(path: pathlib.Path, rows: list[dict]) -> None:
+        write_json_atomic(cached[files[path]], rows)
+        print(f"played {path}", file=sys.stderr)
+
+    if args.workers == 1 or len(tasks) == 1:
+        for path, task in zip(todo, tasks, strict=True):
+            keep(path, play(task))
+    elif tasks:
+        with get_context("spawn").Pool(min(args.workers, len(tasks))) as pool:
             for path, rows in zip(todo, pool.imap(play, tasks), strict=True):
-                write_json_atomic(cached[files[path]], rows)
-                print(f"played {path}", file=sys.stderr)
+                keep(path, rows)
     curves = {}
     for run, found in models.items():
         record = json.loads((run / "config.json").read_text())
@@ -218,7 +231,7 @@ def main(argv: list[str] | None = None) -> int:
             "curve": points,
         }
     rounds = validation_rounds(args.rounds)
-    refs = references(rounds, REFERENCES)
+    refs = references(rounds, dict(args.reference) if args.reference else REFERENCES)
     report = {
         "command": recorded_command(sys.argv[:1] + (sys.argv[1:] if argv is None else argv)),
         "rounds": {
@@ -238,11 +251,12 @@ def main(argv: list[str] | None = None) -> int:
     emit(report, args.out)
     last = [run["curve"][-1] for run in curves.values()]
     shown = ", ".join(f"{100 * p['gsr']:.1f} / {100 * p['dr']:.1f}" for p in last)
+    lines = ", ".join(
+        f"{name} {100 * ref['gsr']:.1f} / {100 * ref['dr']:.1f}" for name, ref in refs.items()
+    )
     print(
         f"clutter curves: {len(curves)} runs on {len(rounds)} validation rounds; last GSR / DR "
-        f"% {shown}; CEM {100 * refs['cem-clutter']['gsr']:.1f} / "
-        f"{100 * refs['cem-clutter']['dr']:.1f}, VGN {100 * refs['vgn']['gsr']:.1f} / "
-        f"{100 * refs['vgn']['dr']:.1f}"
+        f"% {shown}; {lines}"
     )
     return 0
 

@@ -307,6 +307,59 @@ def _standing_records():
     return sorted(p for folder in folders for p in folder.glob("*.json"))
 
 
+def test_clutter_learning_curves_play_each_model_once_beside_the_reference_lines(tmp_path, capsys):
+    pytest.importorskip("stable_baselines3")
+    from agents.clutter import run_rounds
+    from agents.rl import RLConfig, train
+
+    run = tmp_path / "run"
+    config = RLConfig(
+        design="clutter-object-centric",
+        observation="heightmap",
+        split="training",
+        init="ppo-object-centric",
+        n_envs=1,
+        vec="dummy",
+        steps=16,
+        checkpoint_every=8,
+        algo_kwargs={"n_steps": 8, "batch_size": 8},
+    )
+    train(config, run, progress=False)
+    bench = _script("clutter_learning_curves")
+    rounds = bench.validation_rounds(1)
+    assert [(r.split, r.scene, r.seed) for r in rounds] == [
+        (pool, scene, 10_000) for pool in ("train", "diverse-train") for scene in ("packed", "pile")
+    ]
+    # A reference line: a random planner's record of the same rounds, as a stop study keeps it.
+    import gymnasium as gym
+
+    from agents import planners
+    from agents.clutter import ScenePlanner
+
+    env = gym.make("VRGraspClutter-v0")
+    played = run_rounds(env, ScenePlanner(planners.build("random")), rounds, progress=False)
+    env.close()
+    cell = {"noise": "clean", "rounds": [r.to_dict() for r in played]}
+    record = tmp_path / "random.json"
+    record.write_text(json.dumps({"chosen": 0.0, "cells": [cell]}))
+    work, out = tmp_path / "work", tmp_path / "curves.json"
+    argv = ["--runs", str(run), "--rounds", "1", "--work", str(work), "--out", str(out)]
+    argv += ["--reference", "random", str(record), "--plot", str(tmp_path / "curves.png")]
+    assert bench.main(argv) == 0
+    report = json.loads(out.read_text())
+    curve = report["runs"]["run"]["curve"]
+    assert [p["steps"] for p in curve] == [0, 8, 16]  # the init policy, a checkpoint, the end
+    assert curve[0]["file"] == "model.zip" and report["rounds"]["total"] == 4
+    pooled = report["references"]["random"]
+    assert pooled["gsr"] == sum(r.successes for r in played) / sum(r.attempts for r in played)
+    cached = sorted(work.iterdir())
+    assert len(cached) == 3 and (tmp_path / "curves.png").stat().st_size > 0
+    assert bench.main(argv) == 0  # again: every model's rounds read back from the cache
+    assert sorted(work.iterdir()) == cached
+    assert json.loads(out.read_text())["runs"] == report["runs"]
+    assert capsys.readouterr().out.strip().splitlines()[-1].startswith("clutter curves: 1 runs")
+
+
 def test_standing_records_come_from_standing_benchmarks_and_shipped_critics():
     import critic
 
@@ -334,6 +387,7 @@ def test_benchmarks_holds_only_the_standing_scripts():
         "camera_accuracy",
         "camera_grid",
         "clutter",
+        "clutter_learning_curves",
         "critic_throughput",
         "dataset_throughput",
         "env_throughput",
