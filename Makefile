@@ -8,7 +8,7 @@ STAMP   = $(VENV)/.installed
 
 .PHONY: install demo test test-all bench lint docs assets clean critic-weights critic-eval \
 	critic-frozen grasp-prior critic-refined critic-generalist critic-generalist-eval \
-	rl-baselines grasp-benchmark rl-throughput rl-policies vgn-weights
+	rl-baselines grasp-benchmark rl-throughput rl-policies vgn-weights rl-clutter
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -231,6 +231,44 @@ rl-policies: install
 	$(VRG) rl ship $(PPO_HM)-s2 --name ppo-object-centric
 	$(PY) benchmarks/grasp_success.py --methods --rl qtopt-object-centric qtopt-top-down \
 		ppo-object-centric --update --out docs
+
+# PPO in clutter rounds (agents/rl/policies/ppo-clutter, docs/rl_results.md's clutter section):
+# three seeds fine-tuned from ppo-object-centric in the clutter design on the training objects,
+# each on one core in a DummyVecEnv, to 8,000 steps and then resumed to RL_CLUTTER_STEPS (as the
+# shipped runs were: three side by side on 2 cores, about 25 minutes for each 8,000 steps);
+# their curves on the validation rounds beside CEM's and VGN's; the seed with the best last
+# point (GSR + DR) shipped, carded on its own rounds; then its benchmark rows.
+RL_CLUTTER = $(VRG) rl train --algo ppo --design clutter-object-centric --observation heightmap \
+	--init ppo-object-centric --split training --n-envs 1 --vec dummy --checkpoint-every 1000 \
+	--resume --quiet
+RL_CLUTTER_STEPS ?= 16000
+RL_CLUTTER_RUNS = runs/rl/ppo-clutter-s0 runs/rl/ppo-clutter-s1 runs/rl/ppo-clutter-s2
+rl-clutter: install
+	for seed in 0 1 2; do \
+		OMP_NUM_THREADS=1 $(RL_CLUTTER) --steps 8000 --seed $$seed \
+			--out runs/rl/ppo-clutter-s$$seed & \
+	done; wait
+	for seed in 0 1 2; do \
+		OMP_NUM_THREADS=1 $(RL_CLUTTER) --steps $(RL_CLUTTER_STEPS) --seed $$seed \
+			--out runs/rl/ppo-clutter-s$$seed & \
+	done; wait
+	$(PY) benchmarks/clutter_learning_curves.py --runs $(RL_CLUTTER_RUNS) --workers 2 \
+		--out docs/benchmarks/clutter_learning_curves.json \
+		--plot docs/images/clutter_learning_curves.png
+	$(VRG) rl ship $$($(PY) -c "$$BEST_CLUTTER_RUN" docs/benchmarks/clutter_learning_curves.json) \
+		--name ppo-clutter --notes "the seed with the best GSR + DR at its last validation point"
+	$(PY) benchmarks/clutter.py --methods ppo-clutter --from-report docs/benchmarks/clutter.json \
+		--workers 2
+	$(PY) benchmarks/clutter.py --collect --out docs --pictures
+
+# The run folder of the best last validation point (GSR + DR) in a clutter curves report.
+define BEST_CLUTTER_RUN
+import json, sys
+runs = json.load(open(sys.argv[1]))['runs']
+name = max(runs, key=lambda n: runs[n]['curve'][-1]['gsr'] + runs[n]['curve'][-1]['dr'])
+print('runs/rl/' + name)
+endef
+export BEST_CLUTTER_RUN
 
 # Episodes per second of RL's vector envs: each design, both rewards (the critic per env and
 # batched), SB3's and Gymnasium's async vector envs, 1 and 2 workers (about 10 minutes).

@@ -142,13 +142,8 @@ def _eval(args: argparse.Namespace) -> int:
         return _eval_rounds(policy, args)
     summary = _episodes_of(policy, args.split, args.episodes, args.seed, args.quiet)
     report = {
-        "model": str(args.model_dir),
-        "algo": policy.algo,
-        "trained": policy.run.get("config"),
-        "design": policy.config.design,
+        **_report_head(policy, args),
         "observation": policy.config.observation,
-        "split": args.split,
-        "seed": args.seed,
         "episodes": summary["episodes"],
         "success": summary["success"],
         "ci95": summary["ci95"],
@@ -166,18 +161,25 @@ def _eval(args: argparse.Namespace) -> int:
     return 0
 
 
-def _eval_rounds(policy: Any, args: argparse.Namespace) -> int:
-    """`rl eval` of a clutter policy: ``--episodes`` rounds per scene type of ``--split``."""
-    if args.split == "all":
-        raise ValueError("a clutter policy is evaluated on --split train or test, got all")
-    summary = _rounds_of(policy, args.split, args.episodes, args.seed, args.quiet)
-    report = {
+def _report_head(policy: Any, args: argparse.Namespace) -> dict:
+    """What `rl eval` reports first: the model, how it was trained, what it was run on."""
+    return {
         "model": str(args.model_dir),
         "algo": policy.algo,
         "trained": policy.run.get("config"),
         "design": policy.config.design,
         "split": args.split,
         "seed": args.seed,
+    }
+
+
+def _eval_rounds(policy: Any, args: argparse.Namespace) -> int:
+    """`rl eval` of a clutter policy: ``--episodes`` rounds per scene type of ``--split``."""
+    if args.split == "all":
+        raise ValueError("a clutter policy is evaluated on --split train or test, got all")
+    summary = _rounds_of(policy, args.split, args.episodes, args.seed, args.quiet)
+    report = {
+        **_report_head(policy, args),
         **{k: summary[k] for k in ("rounds", "gsr", "gsr_ci95", "dr", "dr_ci95", "outcomes")},
     }
     print(json.dumps(report, indent=1))
