@@ -252,7 +252,7 @@ rl-clutter: install
 		OMP_NUM_THREADS=1 $(RL_CLUTTER) --steps $(RL_CLUTTER_STEPS) --seed $$seed \
 			--out runs/rl/ppo-clutter-s$$seed & \
 	done; wait
-	$(PY) benchmarks/clutter_learning_curves.py --runs $(RL_CLUTTER_RUNS) --workers 2 \
+	$(PY) benchmarks/clutter_learning_curves.py --runs $(RL_CLUTTER_RUNS) --workers 2 --every 4000 \
 		--out docs/benchmarks/clutter_learning_curves.json \
 		--plot docs/images/clutter_learning_curves.png
 	$(VRG) rl ship $$($(PY) -c "$$BEST_CLUTTER_RUN" docs/benchmarks/clutter_learning_curves.json) \

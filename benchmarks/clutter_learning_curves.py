@@ -15,7 +15,7 @@ A checkpoint's wall-clock time is when the run's Monitor logs reached its step c
 played are cached under ``--work`` by the model file's digest, so a stopped run resumes.
 
     python benchmarks/clutter_learning_curves.py --runs runs/rl/ppo-clutter-s0 \
-        runs/rl/ppo-clutter-s1 runs/rl/ppo-clutter-s2 --workers 2 \
+        runs/rl/ppo-clutter-s1 runs/rl/ppo-clutter-s2 --workers 2 --every 4000 \
         --out docs/benchmarks/clutter_learning_curves.json \
         --plot docs/images/clutter_learning_curves.png
 
@@ -86,8 +86,12 @@ def play(task: tuple) -> list[dict]:
     return [r.to_dict() for r in results]
 
 
-def _models(run: pathlib.Path) -> list[tuple[int, pathlib.Path]]:
-    """(steps, file) of a run's start (its init policy), checkpoints and final model."""
+def _models(run: pathlib.Path, every: int = 1) -> list[tuple[int, pathlib.Path]]:
+    """(steps, file) of a run's start (its init policy), checkpoints and final model.
+
+    With ``every`` > 1 only the first model at or past each multiple of ``every`` steps (and
+    the start and the last) are kept: a curve's points cost a model's rounds each.
+    """
     from agents.rl.records import run_checkpoints
     from agents.rl.training import init_model_path
 
@@ -98,7 +102,13 @@ def _models(run: pathlib.Path) -> list[tuple[int, pathlib.Path]]:
     init = record["config"].get("init")
     if init:
         found.append((0, init_model_path(init)))
-    return sorted({steps: path for steps, path in found}.items())
+    models = sorted({steps: path for steps, path in found}.items())
+    kept, mark = [], -1
+    for k, (steps, path) in enumerate(models):
+        if steps == 0 or k == len(models) - 1 or steps // every > mark:
+            kept.append((steps, path))
+            mark = steps // every
+    return kept
 
 
 def _summary(rows: list[dict]) -> dict:
@@ -141,7 +151,7 @@ def _plot(curves: dict, refs: dict, path: pathlib.Path) -> None:
         for n, (name, run) in enumerate(curves.items()):
             xs = [p["steps"] for p in run["curve"]]
             ys = [100.0 * p[rate] for p in run["curve"]]
-            ax.plot(xs, ys, "o-", color="C0", alpha=0.5 + 0.15 * n, markersize=3, label=name)
+            ax.plot(xs, ys, "o-", color=f"C{n % 10}", alpha=0.85, markersize=3, label=name)
         for k, ref in enumerate(refs.values()):
             ax.axhline(
                 100.0 * ref[rate],
@@ -155,7 +165,7 @@ def _plot(curves: dict, refs: dict, path: pathlib.Path) -> None:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="lower right")
     axes[0].set_ylabel("% on validation rounds (training objects, clean)")
-    fig.suptitle("PPO in clutter rounds, fine-tuned from ppo-object-centric: one line per seed")
+    fig.suptitle("PPO in clutter rounds (step 0: the policy each run starts from): one line a run")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
@@ -171,6 +181,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", nargs="+", required=True, help="run folders")
     parser.add_argument("--rounds", type=int, default=10, help="rounds per pool and scene")
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument(
+        "--every", type=int, default=1, help="a point per this many steps (default: every model)"
+    )
     parser.add_argument("--work", default="runs/clutter-curves", help="cache of played rounds")
     parser.add_argument("--out", default=None, help="JSON path")
     parser.add_argument("--plot", default=None, help="PNG path")
@@ -182,15 +195,15 @@ def main(argv: list[str] | None = None) -> int:
         help="a line's stop-study record (repeatable; default: cem-clutter's and vgn's)",
     )
     args = parser.parse_args(argv)
-    if args.rounds < 1 or args.workers < 1:
-        parser.error("--rounds and --workers must be at least 1")
+    if args.rounds < 1 or args.workers < 1 or args.every < 1:
+        parser.error("--rounds, --workers and --every must be at least 1")
     runs = [pathlib.Path(r) for r in args.runs]
     for run in runs:
         if not (run / "config.json").is_file():
             parser.error(f"{run} is not a run folder (no config.json)")
     work = pathlib.Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
-    models = {run: _models(run) for run in runs}
+    models = {run: _models(run, args.every) for run in runs}
     files = {path: _digest(path) for found in models.values() for _, path in found}
     from grasp_env.envs.clutter_designs import TARGET_ORDER
 
@@ -198,6 +211,7 @@ def main(argv: list[str] | None = None) -> int:
     todo = sorted({p for p, d in files.items() if not cached[d].is_file()}, key=str)
     todo = list({files[p]: p for p in todo}.values())  # one play per distinct file
     tasks = [(str(p), args.rounds) for p in todo]
+
     def keep(path: pathlib.Path, rows: list[dict]) -> None:
         write_json_atomic(cached[files[path]], rows)
         print(f"played {path}", file=sys.stderr)

@@ -152,7 +152,10 @@ def ship(
         "budget": {
             "episodes": steps,
             "model": "the run's final model" if finished else f"checkpoint {source.name}",
-            "train_wall_s": record.get("wall_s") if finished else _seconds_at(run, steps),
+            # A resumed run's record times its last call only; its Monitor clock, all of it.
+            "train_wall_s": record.get("wall_s")
+            if finished and not record.get("resumed_from")
+            else _seconds_at(run, steps),
         },
         "versions": record.get("versions"),
         "evaluation": measured,
