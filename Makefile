@@ -253,6 +253,7 @@ rl-clutter: install
 			--out runs/rl/ppo-clutter-s$$seed & \
 	done; wait
 	$(PY) benchmarks/clutter_learning_curves.py --runs $(RL_CLUTTER_RUNS) --workers 2 --every 4000 \
+		--policy-line qtopt-object-centric \
 		--out docs/benchmarks/clutter_learning_curves.json \
 		--plot docs/images/clutter_learning_curves.png
 	$(VRG) rl ship $$($(PY) -c "$$BEST_CLUTTER_RUN" docs/benchmarks/clutter_learning_curves.json) \

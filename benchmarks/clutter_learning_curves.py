@@ -8,15 +8,15 @@ started from (``RLConfig.init``, at step 0), plays the same clutter validation r
 seeds from 10,000 of each (pool, scene): the rounds on which ``experiments/clutter_stop.py``
 chose the CEM and VGN stops, never the benchmark's. The lines beside the curves are CEM's and
 VGN's records of those same rounds (``--reference``, the stop studies' records, cut at their
-chosen stop exactly as `agents.clutter.RoundResult.stopped_below` does), so every point and
-line is over the same rounds.
+chosen stop exactly as `agents.clutter.RoundResult.stopped_below` does) and any shipped policy
+played on them as it is (``--policy-line``), so every point and line is over the same rounds.
 
 A checkpoint's wall-clock time is when the run's Monitor logs reached its step count. Rounds
 played are cached under ``--work`` by the model file's digest, so a stopped run resumes.
 
     python benchmarks/clutter_learning_curves.py --runs runs/rl/ppo-clutter-s0 \
         runs/rl/ppo-clutter-s1 runs/rl/ppo-clutter-s2 --workers 2 --every 4000 \
-        --out docs/benchmarks/clutter_learning_curves.json \
+        --policy-line qtopt-object-centric --out docs/benchmarks/clutter_learning_curves.json \
         --plot docs/images/clutter_learning_curves.png
 
 Prints the JSON and a one-line summary.
@@ -155,8 +155,8 @@ def _plot(curves: dict, refs: dict, path: pathlib.Path) -> None:
         for k, ref in enumerate(refs.values()):
             ax.axhline(
                 100.0 * ref[rate],
-                color="k",
-                linestyle=("--", ":")[k % 2],
+                color="k" if ref["stop"] is not None else "grey",
+                linestyle=("--", ":", "-.")[k % 3],
                 label=f"{ref['label']} {100 * ref[rate]:.1f} %",
             )
         ax.set_xlabel("PPO training steps (grasp attempts)")
@@ -194,6 +194,13 @@ def main(argv: list[str] | None = None) -> int:
         metavar=("METHOD", "RECORD"),
         help="a line's stop-study record (repeatable; default: cem-clutter's and vgn's)",
     )
+    parser.add_argument(
+        "--policy-line",
+        action="append",
+        metavar="POLICY",
+        help="a shipped policy (or run folder) played as it is on the same rounds, as a line "
+        "(repeatable)",
+    )
     args = parser.parse_args(argv)
     if args.rounds < 1 or args.workers < 1 or args.every < 1:
         parser.error("--rounds, --workers and --every must be at least 1")
@@ -204,7 +211,11 @@ def main(argv: list[str] | None = None) -> int:
     work = pathlib.Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
     models = {run: _models(run, args.every) for run in runs}
+    from agents.rl.training import init_model_path
+
+    lines = {name: init_model_path(name) for name in args.policy_line or []}
     files = {path: _digest(path) for found in models.values() for _, path in found}
+    files.update({path: _digest(path) for path in lines.values()})
     from grasp_env.envs.clutter_designs import TARGET_ORDER
 
     cached = {d: work / f"{d[:16]}_{TARGET_ORDER}_{args.rounds}.json" for d in set(files.values())}
@@ -246,6 +257,9 @@ def main(argv: list[str] | None = None) -> int:
         }
     rounds = validation_rounds(args.rounds)
     refs = references(rounds, dict(args.reference) if args.reference else REFERENCES)
+    for name, path in lines.items():  # a policy played as it is, on the same rounds
+        rows = json.loads(cached[files[path]].read_text())
+        refs[name] = {"label": f"{name} as it is", "stop": None, **_summary(rows)}
     report = {
         "command": recorded_command(sys.argv[:1] + (sys.argv[1:] if argv is None else argv)),
         "rounds": {

@@ -51,6 +51,7 @@ def _run_name(config: Any) -> str:
 
 def _train(args: argparse.Namespace) -> int:
     from agents.rl import RLConfig, train
+    from agents.rl.config import CLUTTER_DESIGNS
 
     fields = {
         "algo": args.algo,
@@ -79,10 +80,11 @@ def _train(args: argparse.Namespace) -> int:
     summary.update(model=str(path), mean_reward_last_100=run.get("mean_reward_last_100"))
     print(json.dumps(summary, indent=1))
     reward = summary["mean_reward_last_100"]
+    unit = "steps" if config.design in CLUTTER_DESIGNS else "episodes"  # a round: many steps
     shown = "n/a" if reward is None else f"{reward:.3f}"
     print(
-        f"{_run_name(config)}: {summary['timesteps']} episodes, "
-        f"{summary['episodes_per_s']} episodes/s, mean reward (last 100) {shown}; wrote {path}"
+        f"{_run_name(config)}: {summary['timesteps']} {unit}, {summary['episodes_per_s']} "
+        f"{unit}/s, mean reward (last 100 episodes) {shown}; wrote {path}"
     )
     return 0
 
