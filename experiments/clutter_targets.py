@@ -29,6 +29,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 if str(ROOT / "benchmarks") not in sys.path:
     sys.path.insert(0, str(ROOT / "benchmarks"))
 from _machine import machine_info, recorded_command  # noqa: E402
+from clutter_learning_curves import validation_rounds  # noqa: E402
 
 POLICY = "ppo-object-centric"
 
@@ -40,7 +41,6 @@ def run_order(task: tuple) -> dict:
 
     import gymnasium as gym
     import torch
-    from clutter_learning_curves import validation_rounds
 
     import grasp_env  # noqa: F401  registers the envs
     from agents.clutter import run_rounds

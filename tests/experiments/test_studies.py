@@ -16,6 +16,7 @@ def test_every_study_script_is_here():
         "aim_agreement",
         "cem_ablation",
         "clutter_stop",
+        "clutter_targets",
         "design_ceiling",
         "plan_times",
         "planner_diagnostics",
@@ -32,6 +33,35 @@ def test_every_study_imports_its_helpers_and_prints_its_help(name, experiment, c
         module.main(["--help"])
     assert done.value.code == 0
     assert capsys.readouterr().out.startswith("usage: ")
+
+
+def test_clutter_targets_chooses_the_largest_gsr_plus_dr_ties_to_the_centre(
+    tmp_path, monkeypatch, capsys, experiment
+):
+    study = experiment("clutter_targets")
+
+    def row(successes, attempts, cleared):
+        record = "s" * successes + "c" * (attempts - successes)
+        return {
+            "scene": "pile", "split": "train", "num_objects": 5, "seed": 10_000, "placed": 5,
+            "cleared": cleared, "attempts": attempts, "successes": successes, "record": record,
+            "ended": "failures", "plan_ms": [1.0] * attempts, "scores": [float("nan")] * attempts,
+            "carried": [1] * successes + [0] * (attempts - successes),
+        }  # fmt: skip
+
+    played = {"centre": row(2, 4, 2), "highest": row(3, 4, 3), "largest": row(2, 4, 2)}
+    monkeypatch.setattr(
+        study,
+        "run_order",
+        lambda task: {"order": task[0], "seconds": 0.0, "rounds": [played[task[0]]]},
+    )
+    out = tmp_path / "targets.json"
+    record = study.main(["--rounds", "1", "--out", str(out)])
+    assert record["chosen"] == "highest" and json.loads(out.read_text())["chosen"] == "highest"
+    assert record["summaries"]["highest"]["gsr"] == 0.75
+    played["highest"] = row(2, 4, 2)  # all equal: the centre, the targeted planner's order
+    assert study.main(["--rounds", "1", "--out", str(out)])["chosen"] == "centre"
+    assert "chosen: centre" in capsys.readouterr().out
 
 
 def test_design_ceiling_bounds_the_random_policy(tmp_path, capsys, experiment):
