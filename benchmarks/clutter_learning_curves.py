@@ -50,11 +50,11 @@ REFERENCES = {
 LABELS = {"cem-clutter": "CEM clutter (its stop)", "vgn": "VGN (its threshold)"}
 
 
-def validation_rounds(rounds: int) -> list:
+def validation_rounds(rounds: int, pools: tuple[str, ...] = POOLS) -> list:
     """The rounds every model plays: ``rounds`` per (pool, scene), seeds from `SEED`."""
     from agents.clutter import round_set
 
-    return [r for pool in POOLS for r in round_set(SCENES, pool, rounds, seed=SEED)]
+    return [r for pool in pools for r in round_set(SCENES, pool, rounds, seed=SEED)]
 
 
 def _key(row: dict) -> tuple:
@@ -66,8 +66,8 @@ def _digest(path: pathlib.Path) -> str:
 
 
 def play(task: tuple) -> list[dict]:
-    """One model's rounds: (model file, rounds per cell) -> the rounds' records."""
-    path, rounds = task
+    """One model's rounds: (model file, rounds per cell, pools) -> the rounds' records."""
+    path, rounds, pools = task
     import gymnasium as gym
     import torch
 
@@ -80,7 +80,7 @@ def play(task: tuple) -> list[dict]:
     env = gym.make("VRGraspClutter-v0")
     try:
         planner = ClutterPolicyPlanner(load_policy(path))
-        results = run_rounds(env, planner, validation_rounds(rounds), progress=False)
+        results = run_rounds(env, planner, validation_rounds(rounds, pools), progress=False)
     finally:
         env.close()
     return [r.to_dict() for r in results]
@@ -201,9 +201,18 @@ def main(argv: list[str] | None = None) -> int:
         help="a shipped policy (or run folder) played as it is on the same rounds, as a line "
         "(repeatable)",
     )
+    parser.add_argument(
+        "--pools",
+        nargs="+",
+        default=list(POOLS),
+        choices=list(POOLS),
+        help="the rounds' object pools (default both; one is quicker where diverse-train's "
+        "objects are not built yet)",
+    )
     args = parser.parse_args(argv)
     if args.rounds < 1 or args.workers < 1 or args.every < 1:
         parser.error("--rounds, --workers and --every must be at least 1")
+    pools = tuple(args.pools)
     runs = [pathlib.Path(r) for r in args.runs]
     for run in runs:
         if not (run / "config.json").is_file():
@@ -218,10 +227,11 @@ def main(argv: list[str] | None = None) -> int:
     files.update({path: _digest(path) for path in lines.values()})
     from grasp_env.envs.clutter_designs import TARGET_ORDER
 
-    cached = {d: work / f"{d[:16]}_{TARGET_ORDER}_{args.rounds}.json" for d in set(files.values())}
+    tag = f"{TARGET_ORDER}_{args.rounds}" + ("" if pools == POOLS else "_" + "+".join(pools))
+    cached = {d: work / f"{d[:16]}_{tag}.json" for d in set(files.values())}
     todo = sorted({p for p, d in files.items() if not cached[d].is_file()}, key=str)
     todo = list({files[p]: p for p in todo}.values())  # one play per distinct file
-    tasks = [(str(p), args.rounds) for p in todo]
+    tasks = [(str(p), args.rounds, pools) for p in todo]
 
     def keep(path: pathlib.Path, rows: list[dict]) -> None:
         write_json_atomic(cached[files[path]], rows)
@@ -255,7 +265,7 @@ def main(argv: list[str] | None = None) -> int:
             "config": record["config"],
             "curve": points,
         }
-    rounds = validation_rounds(args.rounds)
+    rounds = validation_rounds(args.rounds, pools)
     refs = references(rounds, dict(args.reference) if args.reference else REFERENCES)
     for name, path in lines.items():  # a policy played as it is, on the same rounds
         rows = json.loads(cached[files[path]].read_text())
@@ -263,7 +273,7 @@ def main(argv: list[str] | None = None) -> int:
     report = {
         "command": recorded_command(sys.argv[:1] + (sys.argv[1:] if argv is None else argv)),
         "rounds": {
-            "pools": POOLS,
+            "pools": pools,
             "scenes": SCENES,
             "per_cell": args.rounds,
             "seed": SEED,

@@ -309,14 +309,13 @@ def _standing_records():
 
 def test_clutter_learning_curves_play_each_model_once_beside_the_reference_lines(tmp_path, capsys):
     pytest.importorskip("stable_baselines3")
-    from agents.clutter import run_rounds
     from agents.rl import RLConfig, train
 
     run = tmp_path / "run"
     config = RLConfig(
         design="clutter-object-centric",
         observation="heightmap",
-        split="training",
+        split="train",  # the tableware: diverse-train's objects are built on first use (minutes)
         init="ppo-object-centric",
         n_envs=1,
         vec="dummy",
@@ -326,37 +325,31 @@ def test_clutter_learning_curves_play_each_model_once_beside_the_reference_lines
     )
     train(config, run, progress=False)
     bench = _script("clutter_learning_curves")
-    rounds = bench.validation_rounds(1)
-    assert [(r.split, r.scene, r.seed) for r in rounds] == [
+    assert [(r.split, r.scene, r.seed) for r in bench.validation_rounds(1)] == [
         (pool, scene, 10_000) for pool in ("train", "diverse-train") for scene in ("packed", "pile")
     ]
-    # A reference line: a random planner's record of the same rounds, as a stop study keeps it.
-    import gymnasium as gym
-
-    from agents import planners
-    from agents.clutter import ScenePlanner
-
-    env = gym.make("VRGraspClutter-v0")
-    played = run_rounds(env, ScenePlanner(planners.build("random")), rounds, progress=False)
-    env.close()
-    cell = {"noise": "clean", "rounds": [r.to_dict() for r in played]}
-    record = tmp_path / "random.json"
-    record.write_text(json.dumps({"chosen": 0.0, "cells": [cell]}))
+    assert [s for s, _ in bench._models(run)] == [0, 8, 16]
     work, out = tmp_path / "work", tmp_path / "curves.json"
-    argv = ["--runs", str(run), "--rounds", "1", "--work", str(work), "--out", str(out)]
-    argv += ["--reference", "random", str(record), "--plot", str(tmp_path / "curves.png")]
-    assert bench.main(argv) == 0
+    argv = ["--runs", str(run), "--rounds", "1", "--every", "16", "--work", str(work)]
+    argv += ["--pools", "train", "--out", str(out), "--plot", str(tmp_path / "curves.png")]
+    # A reference line as a stop study records one: here, the start's own rounds.
+    record = tmp_path / "start.json"
+    record.write_text(json.dumps({"chosen": 0.0, "cells": []}))
+    with pytest.raises(SystemExit, match="holds 0 of the 2 validation rounds"):
+        bench.main([*argv, "--reference", "start", str(record)])
+    cached = sorted(work.iterdir())
+    assert len(cached) == 2  # the start and the last model, played before the lines are read
+    rows = json.loads(cached[0].read_text())
+    record.write_text(json.dumps({"chosen": 0.0, "cells": [{"noise": "clean", "rounds": rows}]}))
+    assert bench.main([*argv, "--reference", "start", str(record)]) == 0
+    assert sorted(work.iterdir()) == cached  # every model's rounds read back from the cache
     report = json.loads(out.read_text())
     curve = report["runs"]["run"]["curve"]
-    assert [p["steps"] for p in curve] == [0, 8, 16]  # the init policy, a checkpoint, the end
-    assert curve[0]["file"] == "model.zip" and report["rounds"]["total"] == 4
-    pooled = report["references"]["random"]
-    assert pooled["gsr"] == sum(r.successes for r in played) / sum(r.attempts for r in played)
-    cached = sorted(work.iterdir())
-    assert len(cached) == 3 and (tmp_path / "curves.png").stat().st_size > 0
-    assert bench.main(argv) == 0  # again: every model's rounds read back from the cache
-    assert sorted(work.iterdir()) == cached
-    assert json.loads(out.read_text())["runs"] == report["runs"]
+    assert [p["steps"] for p in curve] == [0, 16]  # the init policy and the end
+    assert report["rounds"]["total"] == 2 and (tmp_path / "curves.png").stat().st_size > 0
+    line = report["references"]["start"]
+    played = [p for p in curve if p["gsr"] == line["gsr"] and p["dr"] == line["dr"]]
+    assert played and line["stop"] == 0.0
     assert capsys.readouterr().out.strip().splitlines()[-1].startswith("clutter curves: 1 runs")
 
 

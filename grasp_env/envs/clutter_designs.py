@@ -23,7 +23,8 @@ object-centric design's: its world pose is clipped into the clutter env's action
 
 The design reads ``segmentation`` (the env's). `info` after `reset` and `step` adds ``target``
 (the scene id acted on next, 0 if none is visible) besides the design's ``visible_centroid``
-and ``visible_points``.
+and ``visible_points``; after `step` also ``acted_on``, the scene id that step's attempt was
+made around.
 
 Training mixes the scene types: with ``scenes`` (default both), each round whose reset options
 name no ``scene`` draws one uniformly from the wrapper's own generator, seeded by
