@@ -33,6 +33,7 @@ import numpy as np
 from agents.evaluation import RECORD_CODES, UNSEEN
 from agents.geometry import depth_points
 from agents.scoring import NoGraspFound
+from grasp_env.envs.clutter_designs import TARGET_MIN_PIXELS, target_observation
 from grasp_env.envs.clutter_rounds import CLUTTER_OUTCOMES, ratio
 from grasp_env.observation import ObjectNotInView
 from grasp_env.poses import validate_poses
@@ -61,8 +62,9 @@ __all__ = [
     "visible_objects",
 ]
 
-MIN_SEGMENT_PIXELS = 20
-"""A segment smaller than this many pixels is not planned on (a sliver behind a neighbour)."""
+MIN_SEGMENT_PIXELS = TARGET_MIN_PIXELS
+"""A segment smaller than this many pixels is not planned on (a sliver behind a neighbour): 20,
+the clutter RL design's (`grasp_env.envs.clutter_designs.TARGET_MIN_PIXELS`)."""
 NO_GRASP = "no grasp"
 """`RoundResult.ended` of a round its planner stopped (`agents.scoring.NoGraspFound`)."""
 CLUTTER_RECORD_CODES: dict[str, str] = {**RECORD_CODES, "multiple": "m"}
@@ -99,9 +101,8 @@ def object_observation(observation: Mapping, scene_id: int) -> dict[str, np.ndar
         A new dict with VRGrasp-v0's keys (rgb, depth, mask, matrices); the depth and colour
         image still show the whole scene.
     """
-    segmentation = np.asarray(observation["segmentation"])
-    out = {k: np.asarray(v) for k, v in observation.items() if k != "segmentation"}
-    out["mask"] = (segmentation == scene_id).astype(np.uint8).reshape(segmentation.shape)
+    out = target_observation(observation, scene_id)
+    del out["segmentation"]
     return out
 
 

@@ -68,6 +68,7 @@ PAIRS = (
     ("vgn", "antipodal"),
     ("ppo-clutter", "antipodal"),
     ("ppo-clutter", "vgn"),
+    ("ppo-clutter", "cem-clutter"),  # the other tail: where PPO clears more
     ("cem-generalist", "antipodal"),
     ("antipodal", "random"),
 )

@@ -115,7 +115,9 @@ def _summary(rows: list[dict]) -> dict:
     from agents.clutter import RoundResult, summarize_rounds
 
     pooled = summarize_rounds([RoundResult.from_dict(r) for r in rows])
-    return {k: pooled[k] for k in ("gsr", "dr", "gsr_ci95", "dr_ci95") if k in pooled}
+    out = {k: pooled[k] for k in ("gsr", "dr", "gsr_ci95", "dr_ci95")}
+    out["plan_ms_median"] = pooled["plan_ms"]["median"]
+    return out
 
 
 def references(rounds: list, paths: dict) -> dict:
@@ -229,8 +231,8 @@ def main(argv: list[str] | None = None) -> int:
 
     tag = f"{TARGET_ORDER}_{args.rounds}" + ("" if pools == POOLS else "_" + "+".join(pools))
     cached = {d: work / f"{d[:16]}_{tag}.json" for d in set(files.values())}
-    todo = sorted({p for p, d in files.items() if not cached[d].is_file()}, key=str)
-    todo = list({files[p]: p for p in todo}.values())  # one play per distinct file
+    # One play per distinct file not played yet.
+    todo = list({d: p for p, d in files.items() if not cached[d].is_file()}.values())
     tasks = [(str(p), args.rounds, pools) for p in todo]
 
     def keep(path: pathlib.Path, rows: list[dict]) -> None:

@@ -310,6 +310,7 @@ def _standing_records():
 def test_clutter_learning_curves_play_each_model_once_beside_the_reference_lines(tmp_path, capsys):
     pytest.importorskip("stable_baselines3")
     from agents.rl import RLConfig, train
+    from agents.rl.training import init_model_path
 
     run = tmp_path / "run"
     config = RLConfig(
@@ -339,7 +340,8 @@ def test_clutter_learning_curves_play_each_model_once_beside_the_reference_lines
         bench.main([*argv, "--reference", "start", str(record)])
     cached = sorted(work.iterdir())
     assert len(cached) == 2  # the start and the last model, played before the lines are read
-    rows = json.loads(cached[0].read_text())
+    start = bench._digest(init_model_path("ppo-object-centric"))[:16]
+    rows = json.loads(next(p for p in cached if p.name.startswith(start)).read_text())
     record.write_text(json.dumps({"chosen": 0.0, "cells": [{"noise": "clean", "rounds": rows}]}))
     assert bench.main([*argv, "--reference", "start", str(record)]) == 0
     assert sorted(work.iterdir()) == cached  # every model's rounds read back from the cache
@@ -347,9 +349,8 @@ def test_clutter_learning_curves_play_each_model_once_beside_the_reference_lines
     curve = report["runs"]["run"]["curve"]
     assert [p["steps"] for p in curve] == [0, 16]  # the init policy and the end
     assert report["rounds"]["total"] == 2 and (tmp_path / "curves.png").stat().st_size > 0
-    line = report["references"]["start"]
-    played = [p for p in curve if p["gsr"] == line["gsr"] and p["dr"] == line["dr"]]
-    assert played and line["stop"] == 0.0
+    line = report["references"]["start"]  # the start's rounds as a line: the curve's step 0
+    assert (line["gsr"], line["dr"], line["stop"]) == (curve[0]["gsr"], curve[0]["dr"], 0.0)
     assert capsys.readouterr().out.strip().splitlines()[-1].startswith("clutter curves: 1 runs")
 
 

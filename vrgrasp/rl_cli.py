@@ -194,29 +194,26 @@ def _eval_rounds(policy: Any, args: argparse.Namespace) -> int:
 
 def _ship(args: argparse.Namespace) -> int:
     from agents.rl import load_policy, ship
-    from agents.rl.shipped import POLICIES_DIR
+    from agents.rl.shipped import CARD_ROUND_SET, POLICIES_DIR
 
     policy = load_policy(args.model or args.run)
     if _in_clutter(policy):  # the card's rounds: agents.rl.shipped.CARD_ROUNDS
-        summary = _rounds_of(policy, "test", 20, 1000, args.quiet)
-        folder = ship(
-            args.run, args.name, summary, args.notes, args.out_dir or POLICIES_DIR, args.model
+        summary = _rounds_of(policy, *CARD_ROUND_SET, args.quiet)
+        shown = (
+            f"GSR {100 * summary['gsr']:.1f} %, DR {100 * summary['dr']:.1f} % over "
+            f"{summary['rounds']} novel clutter rounds"
         )
-        print(
-            f"shipped {args.name} in {folder}: GSR {100 * summary['gsr']:.1f} %, DR "
-            f"{100 * summary['dr']:.1f} % over {summary['rounds']} novel clutter rounds"
+    else:  # the card's episodes: the novel objects, seed 1 (runs are compared on seed 0's)
+        summary = _episodes_of(policy, "test", 252, 1, args.quiet)
+        low, high = summary["ci95"]
+        shown = (
+            f"{100 * summary['success']:.1f} % (95 % CI {100 * low:.1f}-{100 * high:.1f}) over "
+            f"{summary['episodes']} novel episodes"
         )
-        return 0
-    # The card's episodes: the novel objects, seed 1 (runs are compared on seed 0's).
-    summary = _episodes_of(policy, "test", 252, 1, args.quiet)
     folder = ship(
         args.run, args.name, summary, args.notes, args.out_dir or POLICIES_DIR, args.model
     )
-    low, high = summary["ci95"]
-    print(
-        f"shipped {args.name} in {folder}: {100 * summary['success']:.1f} % "
-        f"(95 % CI {100 * low:.1f}-{100 * high:.1f}) over {summary['episodes']} novel episodes"
-    )
+    print(f"shipped {args.name} in {folder}: {shown}")
     return 0
 
 

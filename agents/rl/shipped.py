@@ -35,6 +35,7 @@ __all__ = [
     "CARD_EPISODES",
     "CARD_FORMAT",
     "CARD_ROUNDS",
+    "CARD_ROUND_SET",
     "MAX_BYTES",
     "POLICIES_DIR",
     "SHIPPED",
@@ -57,7 +58,9 @@ MAX_BYTES = 5_000_000
 """A shipped policy's files may take at most 5 MB in all."""
 CARD_EPISODES = 'episode_set("test", 252, seed=1)'
 """The card's success is measured on these: the 21 novel objects, a seed no run was chosen on."""
-CARD_ROUNDS = 'round_set(("packed", "pile"), "test", 20, seed=1000)'
+CARD_ROUND_SET = ("test", 20, 1000)
+"""A clutter policy's card: (pool, rounds per scene type, first seed) of its rounds."""
+CARD_ROUNDS = 'round_set(("packed", "pile"), "{}", {}, seed={})'.format(*CARD_ROUND_SET)
 """A clutter policy's card (`agents.clutter.round_set`): 5-object rounds of the 21 novel
 objects, seeds that neither the clutter benchmark (0-99) nor validation (10,000 on) plays."""
 
@@ -152,10 +155,8 @@ def ship(
         "budget": {
             "episodes": steps,
             "model": "the run's final model" if finished else f"checkpoint {source.name}",
-            # A resumed run's record times its last call only; its Monitor clock, all of it.
-            "train_wall_s": record.get("wall_s")
-            if finished and not record.get("resumed_from")
-            else _seconds_at(run, steps),
+            # The Monitor clock: all of a resumed run (its record times the last call only).
+            "train_wall_s": _seconds_at(run, steps),
         },
         "versions": record.get("versions"),
         "evaluation": measured,

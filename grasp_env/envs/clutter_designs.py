@@ -85,15 +85,12 @@ def target_observation(observation: Mapping, target: int) -> dict[str, np.ndarra
         target: A scene id (0: no object, an empty mask).
 
     Returns:
-        A new dict; only ``mask`` differs ((H, W, 1) uint8, 1 on the target).
+        A new dict of the same arrays (not copied) but ``mask``: (H, W, 1) uint8, 1 on the
+        target.
     """
     segments = _segments(observation)
-    out = {k: np.array(v, copy=True) for k, v in observation.items()}
-    out["mask"] = (
-        (segments == target).astype(np.uint8)[:, :, None]
-        if target
-        else (np.zeros(segments.shape + (1,), dtype=np.uint8))
-    )
+    out = {k: np.asarray(v) for k, v in observation.items()}
+    out["mask"] = ((segments == target) & (target > 0)).astype(np.uint8)[:, :, None]
     return out
 
 
@@ -155,14 +152,13 @@ class TargetPicker:
     def choose(self, observation: Mapping) -> int:
         """The target of the next attempt on this frame (0 if none is visible); marks it tried."""
         ids = self.candidates(observation)
-        seen = frozenset(ids)
-        if seen != self._seen:
-            self._seen, self._tried = seen, set()
-        fresh = [sid for sid in ids if sid not in self._tried] or ids
-        if not fresh:
+        if not ids:
             return 0
-        if len(fresh) == len(ids):
-            self._tried = set()
+        if frozenset(ids) != self._seen:  # something left or came into view: start afresh
+            self._seen, self._tried = frozenset(ids), set()
+        fresh = [sid for sid in ids if sid not in self._tried]
+        if not fresh:  # every candidate tried on this scene: the order starts again
+            self._tried, fresh = set(), ids
         self._tried.add(fresh[0])
         return fresh[0]
 
