@@ -274,19 +274,19 @@ def init_model_path(init: str) -> pathlib.Path:
     Raises:
         FileNotFoundError: If there is no such policy or file.
     """
-    from agents.rl.policy import _locate  # policy imports this module: at call time
     from agents.rl.shipped import SHIPPED, shipped_path
 
     path = pathlib.Path(init)
     if init in SHIPPED and not path.exists():
         path = shipped_path(init)
-    try:
-        return _locate(path)[1]  # load_policy's: a run folder's model.zip, or the file itself
-    except FileNotFoundError as err:
+    if path.is_dir():
+        path = path / "model.zip"
+    if not path.is_file():
         raise FileNotFoundError(
             f"RLConfig.init {init!r} is neither a shipped policy ({', '.join(SHIPPED)}) nor a "
             "run folder or model file"
-        ) from err
+        )
+    return path
 
 
 def start_weights(model: BaseAlgorithm, init: str) -> None:
