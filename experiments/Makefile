@@ -30,7 +30,7 @@ GEN_MINE_SCENES ?= 2400
 
 .DEFAULT_GOAL := help
 .PHONY: help install critic-generalist-refined critic-generalist-cams critic-generalist-mined \
-	critic-generalist-union critic-generalist-crop critic-select critic-clutter
+	critic-generalist-union critic-generalist-crop critic-select critic-clutter critic-all
 
 help:
 	@echo "make -C experiments <target>; README.md in experiments/ says what each study found"
@@ -40,6 +40,7 @@ help:
 	@echo "  critic-generalist-union    both stages retrained with the mined rounds (lost)"
 	@echo "  critic-generalist-crop     stage 2 with a local crop twice as wide (lost)"
 	@echo "  critic-clutter             the generalist fine-tuned on the clutter data, judged in clutter (lost)"
+	@echo "  critic-all                 both stages from the start on every dataset, under DepthNoise()"
 	@echo "  critic-select CRITIC=<.pt or name> NAME=<name> [PAIRED=1] [CEM='{...}']"
 	@echo "                             the selection rule's three measurements and its verdict"
 
@@ -202,5 +203,32 @@ critic-clutter: install
 		--critic runs/critic-clutter/best.pt \
 		--paired-with experiments/records/clutter_stop_cem-clutter.json \
 		--out experiments/records/clutter_stop_cem-clutter_critic-clutter.json
+
+# The clutter critic by issue 28's recipe: both stages from the start on every dataset (the
+# single-object data/full and data/diverse and the scenes of data/clutter, as their union), the
+# generalist's steps and stage-1 seed, every input view of stage 1 and half of stage 2's under
+# DepthNoise() (the clutter rounds and the single-object benchmark score clean and noisy frames
+# alike; the earlier refinement that saw only noisy views lost clean validation episodes). Its
+# rules, fixed on 2026-12-22 at 15:15 UTC before its run: it replaces the recommended critic in
+# "cem-clutter" only by experiments/clutter_stop.py's paired DR rule (one-sided sign test over
+# the 160 stop-free validation rounds, p < 0.05), and becomes critic.RECOMMENDED only if it then
+# also passes `critic-select CRITIC=runs/critic-all/best.pt NAME=critic-all PAIRED=1`.
+# About 3 hours on 2 cores from a clean checkout (80 min of single-object data, 76 of clutter
+# data, 26 min stage 1, 52 stage 2, 4 of rounds); every step resumes where a killed run stopped.
+ALL_DATA = $(GEN_DATA) data/clutter
+ALL_NOISE_SHARE ?= 0.5
+critic-all: install
+	$(VRG) dataset generate --preset full --workers 2 --out data/full
+	$(VRG) dataset generate --preset diverse --workers 2 --out data/diverse
+	$(VRG) dataset generate --preset clutter --workers 2 --out data/clutter
+	$(VRG) critic train-shape --data $(ALL_DATA) --out runs/shape-all --depth-noise default \
+		--steps $(GEN_SHAPE_STEPS) --seed $(GEN_SHAPE_SEED)
+	$(VRG) critic train-outcome --model geometry-aware --shape runs/shape-all/checkpoint.pt \
+		--fine-tune --data $(ALL_DATA) --out runs/critic-all --steps $(GEN_GA_STEPS) \
+		--depth-noise default --depth-noise-share $(ALL_NOISE_SHARE)
+	OMP_NUM_THREADS=1 $(PY) experiments/clutter_stop.py --method cem-clutter \
+		--critic runs/critic-all/best.pt \
+		--paired-with experiments/records/clutter_stop_cem-clutter.json \
+		--out experiments/records/clutter_stop_cem-clutter_critic-all.json
 
 endif
