@@ -209,7 +209,7 @@ critic-clutter: install
 # generalist's steps and stage-1 seed, every input view of stage 1 and half of stage 2's under
 # DepthNoise() (the clutter rounds and the single-object benchmark score clean and noisy frames
 # alike; the earlier refinement that saw only noisy views lost clean validation episodes). Its
-# rules, fixed on 2026-12-22 at 15:15 UTC before its run: it replaces the recommended critic in
+# rules, fixed on 2026-12-22 at 15:01 UTC before its run: it replaces the recommended critic in
 # "cem-clutter" only by experiments/clutter_stop.py's paired DR rule (one-sided sign test over
 # the 160 stop-free validation rounds, p < 0.05), and becomes critic.RECOMMENDED only if it then
 # also passes `critic-select CRITIC=runs/critic-all/best.pt NAME=critic-all PAIRED=1`.
