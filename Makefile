@@ -8,7 +8,8 @@ STAMP   = $(VENV)/.installed
 
 .PHONY: install demo test test-all bench lint docs assets clean critic-weights critic-eval \
 	critic-frozen grasp-prior critic-refined critic-generalist critic-generalist-eval \
-	rl-baselines grasp-benchmark rl-throughput rl-policies vgn-weights rl-clutter
+	rl-baselines grasp-benchmark rl-throughput rl-policies vgn-weights rl-clutter \
+	rl-clutter-qtopt
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -256,17 +257,45 @@ rl-clutter: install
 		--policy-line qtopt-object-centric \
 		--out docs/benchmarks/clutter_learning_curves.json \
 		--plot docs/images/clutter_learning_curves.png
-	$(VRG) rl ship $$($(PY) -c "$$BEST_CLUTTER_RUN" docs/benchmarks/clutter_learning_curves.json) \
+	$(VRG) rl ship $$($(PY) -c "$$BEST_CLUTTER_RUN" docs/benchmarks/clutter_learning_curves.json \
+		ppo-clutter) \
 		--name ppo-clutter --notes "the seed with the best GSR + DR at its last validation point"
 	$(PY) benchmarks/clutter.py --methods ppo-clutter --from-report docs/benchmarks/clutter.json \
 		--workers 2
 	$(PY) benchmarks/clutter.py --collect --out docs --pictures
 
-# The run folder of the best last validation point (GSR + DR) in a clutter curves report.
+# QT-Opt in clutter rounds, as rl-clutter: three seeds fine-tuned from qtopt-object-centric
+# with agents.rl's QT-Opt settings unchanged (1,000 uniform warm-up attempts, lr 1e-3, a
+# 30,000-attempt buffer that keeps every attempt, CEM 64 x 3), RL_CLUTTER_STEPS attempts a seed
+# (PPO's budget), fixed on 2026-12-22 before the runs; the curves redrawn with PPO's runs (theirs
+# are cached); the QT-Opt seed with the best last point (GSR + DR) shipped as qtopt-clutter.
+RL_CLUTTER_QTOPT = $(VRG) rl train --algo qtopt --design clutter-object-centric \
+	--observation heightmap --init qtopt-object-centric --split training --n-envs 1 --vec dummy \
+	--checkpoint-every 1000 --resume --quiet
+QTOPT_CLUTTER_RUNS = runs/rl/qtopt-clutter-s0 runs/rl/qtopt-clutter-s1 runs/rl/qtopt-clutter-s2
+rl-clutter-qtopt: install
+	for seed in 0 1 2; do \
+		OMP_NUM_THREADS=1 $(RL_CLUTTER_QTOPT) --steps $(RL_CLUTTER_STEPS) --seed $$seed \
+			--out runs/rl/qtopt-clutter-s$$seed & \
+	done; wait
+	$(PY) benchmarks/clutter_learning_curves.py --runs $(RL_CLUTTER_RUNS) $(QTOPT_CLUTTER_RUNS) \
+		--workers 2 --every 4000 --policy-line qtopt-object-centric \
+		--out docs/benchmarks/clutter_learning_curves.json \
+		--plot docs/images/clutter_learning_curves.png
+	$(VRG) rl ship $$($(PY) -c "$$BEST_CLUTTER_RUN" docs/benchmarks/clutter_learning_curves.json \
+		qtopt-clutter) --name qtopt-clutter \
+		--notes "the seed with the best GSR + DR at its last validation point"
+	$(PY) benchmarks/clutter.py --methods qtopt-clutter --from-report docs/benchmarks/clutter.json \
+		--workers 2
+	$(PY) benchmarks/clutter.py --collect --out docs --pictures
+
+# The run folder of the best last validation point (GSR + DR) in a clutter curves report, of the
+# runs whose names start with argv[2] when given (the lowest seed of equals).
 define BEST_CLUTTER_RUN
 import json, sys
 runs = json.load(open(sys.argv[1]))['runs']
-name = max(runs, key=lambda n: runs[n]['curve'][-1]['gsr'] + runs[n]['curve'][-1]['dr'])
+runs = {n: r for n, r in runs.items() if n.startswith(sys.argv[2] if len(sys.argv) > 2 else '')}
+name = max(sorted(runs), key=lambda n: runs[n]['curve'][-1]['gsr'] + runs[n]['curve'][-1]['dr'])
 print('runs/rl/' + name)
 endef
 export BEST_CLUTTER_RUN

@@ -161,13 +161,13 @@ def _plot(curves: dict, refs: dict, path: pathlib.Path) -> None:
                 linestyle=("--", ":", "-.")[k % 3],
                 label=f"{ref['label']} {100 * ref[rate]:.1f} %",
             )
-        ax.set_xlabel("PPO training steps (grasp attempts)")
+        ax.set_xlabel("training steps (grasp attempts)")
         ax.set_title({"gsr": "grasp success rate", "dr": "declutter rate"}[rate])
         ax.set_ylim(0, 100)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="lower right")
     axes[0].set_ylabel("% on validation rounds (training objects, clean)")
-    fig.suptitle("PPO in clutter rounds (step 0: the policy each run starts from): one line a run")
+    fig.suptitle("RL in clutter rounds (step 0: the policy each run starts from): one line a run")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)

@@ -33,6 +33,7 @@ from stable_baselines3.common.noise import ActionNoise
 
 from agents.rl.buffers import OneStepReplayBuffer
 from agents.rl.qtopt import ACTION_SIZES, QTOpt
+from grasp_env.envs.clutter_designs import CLUTTER_DESIGN_IDS
 from grasp_env.validation import positive_int
 
 __all__ = [
@@ -366,7 +367,8 @@ register_algorithm(
     },
     _check_qtopt,
     features=False,
-    designs=tuple(ACTION_SIZES),
+    designs=(*ACTION_SIZES, *CLUTTER_DESIGN_IDS),
     observations=("heightmap",),
 )
-"""QT-Opt for one-step episodes (`agents.rl.qtopt`): a Q-network over the height map, CEM."""
+"""QT-Opt (`agents.rl.qtopt`): a Q-network over the height map, CEM; each attempt its own
+decision (gamma 0), in the single-object designs and in clutter rounds."""

@@ -1,4 +1,4 @@
-"""RL replay room: `OneStepReplayBuffer`, SAC's buffer for one-step episodes (numpy, SB3).
+"""RL replay room: `OneStepReplayBuffer`, a buffer without next observations (numpy, SB3).
 
 Off-policy algorithms get it through their settings (``replay_buffer_class``, see
 `agents.rl.algorithms`); it touches nothing else.
@@ -16,7 +16,7 @@ __all__ = ["OneStepReplayBuffer"]
 
 
 class OneStepReplayBuffer(DictReplayBuffer):
-    """SAC's replay buffer for one-step episodes: stores each observation once.
+    """A replay buffer for learners that never read the next observation: each stored once.
 
     Every VRGrasp-v0 transition ends its episode, so SB3's TD target ``r + (1 - done) * gamma *
     Q(s', a')`` is ``r`` whatever ``s'`` is, and ``s'`` (the terminal observation) equals ``s``
@@ -25,13 +25,24 @@ class OneStepReplayBuffer(DictReplayBuffer):
     65 536 B as float32, mask 16 384 B, matrices 128 B), 2.6 GB for 20 000 transitions against
     5.2 GB in SB3's `DictReplayBuffer`.
 
+    A learner whose target is the reward alone (`agents.rl.QTOpt`, gamma 0) reads neither
+    ``s'`` nor the episode ends, so for it the buffer may hold transitions of longer episodes
+    too (a clutter round's attempts): ``terminal_only=False``.
+
+    Args:
+        *args, **kwargs: As SB3's `DictReplayBuffer`.
+        terminal_only: Refuse a transition that does not end its episode (a learner that
+            bootstraps from ``s'``, as SAC does, would read a wrong one). Defaults to True.
+
     Raises:
-        ValueError: From `add`, for a transition that does not end its episode.
+        ValueError: From `add`, for a transition that does not end its episode while
+            ``terminal_only``.
     """
 
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
+    def __init__(self, *args: Any, terminal_only: bool = True, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.next_observations = {}  # dropped before any page of them was touched
+        self.terminal_only = bool(terminal_only)
 
     def add(  # noqa: D102 - as DictReplayBuffer.add
         self,
@@ -42,10 +53,11 @@ class OneStepReplayBuffer(DictReplayBuffer):
         done: np.ndarray,
         infos: list[dict[str, Any]],
     ) -> None:
-        if not np.all(done):
+        if self.terminal_only and not np.all(done):
             raise ValueError(
-                "OneStepReplayBuffer holds one-step episodes only; a transition did not end "
-                "its episode (use SB3's DictReplayBuffer for longer episodes)"
+                "OneStepReplayBuffer(terminal_only=True) holds one-step episodes only; a "
+                "transition did not end its episode (use SB3's DictReplayBuffer for longer "
+                "episodes, or terminal_only=False for a learner that never reads s')"
             )
         super().add(obs, next_obs, action, reward, done, infos)
 

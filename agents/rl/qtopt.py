@@ -8,7 +8,9 @@ collects its own data on SB3's off-policy loop (`QTOpt` is an SB3 `OffPolicyAlgo
 ``train``, checkpoints, resuming and `load_policy` treat it as SAC).
 
 It acts in an object-centric design (``"top-down"`` or ``"object-centric"``,
-`grasp_env.envs.designs`) on the ``"heightmap"`` observation: a top-down height map in the
+`grasp_env.envs.designs`, or the clutter rounds of ``"clutter-object-centric"``,
+`grasp_env.envs.clutter_designs`, which act as ``"object-centric"``) on the ``"heightmap"``
+observation: a top-down height map in the
 object frame and the action's scale in metres. The network (`GraspQNetwork`) reads the map
 with a small CNN once per observation (`GraspQNetwork.encode`), and scores each candidate action
 (`GraspQNetwork.score`) from the features *at the gripper*: the action is decoded to its pose
@@ -20,6 +22,11 @@ where an action puts the fingers is a place in the image, as in action-image rep
 
 Exploration: uniform random actions for ``learning_starts`` steps (SB3's warm-up), then CEM
 with probability ``1 - exploration`` and a uniform random action otherwise.
+
+In a clutter round each attempt is still learned as its own decision (``gamma = 0``: the target
+is the attempt's reward, not what the round holds after it), so the replay buffer keeps the
+round's attempts without their next observations (`OneStepReplayBuffer` with
+``terminal_only=False``, which `QTOpt` asks for).
 """
 
 from __future__ import annotations
@@ -37,6 +44,7 @@ from stable_baselines3.common.type_aliases import Schedule
 from torch import nn
 from torch.nn import functional as F
 
+from agents.rl.buffers import OneStepReplayBuffer
 from agents.rl.features import HEIGHT_SCALE_M
 from grasp_env.envs.heightmap import HEIGHTMAP_WINDOW_M
 
@@ -345,7 +353,7 @@ class QTOptPolicy(BasePolicy):
 
 
 class QTOpt(OffPolicyAlgorithm):
-    """QT-Opt for one-step episodes on SB3's off-policy loop (module docstring).
+    """QT-Opt with the reward as its target on SB3's off-policy loop (module docstring).
 
     Args:
         policy: ``"MultiInputPolicy"`` (`QTOptPolicy`) or the class.
@@ -358,7 +366,8 @@ class QTOpt(OffPolicyAlgorithm):
         train_freq: Update every ``train_freq`` vec-env steps. Defaults to 1.
         gradient_steps: Gradient steps per update. Defaults to 1.
         replay_buffer_class: Defaults to SB3's choice (`agents.rl.OneStepReplayBuffer` in the
-            registry's settings).
+            registry's settings, given ``terminal_only=False`` unless
+            ``replay_buffer_kwargs`` says: the target never reads ``s'``).
         policy_kwargs: `QTOptPolicy`'s arguments.
         Others: as SB3's `OffPolicyAlgorithm`.
 
@@ -395,6 +404,10 @@ class QTOpt(OffPolicyAlgorithm):
                 f"qtopt learns one-step episodes: gamma must be 0 (the target is the reward), "
                 f"got {gamma!r}"
             )
+        if isinstance(replay_buffer_class, type) and issubclass(
+            replay_buffer_class, OneStepReplayBuffer
+        ):
+            replay_buffer_kwargs = {"terminal_only": False, **(replay_buffer_kwargs or {})}
         super().__init__(
             policy,
             env,

@@ -65,6 +65,39 @@ def test_the_planner_plays_the_rounds_the_design_env_plays(shipped):
     assert planned == stepped and all(planned)
 
 
+def test_qtopt_fine_tunes_on_clutter_rounds_and_plays_them(tmp_path):
+    import csv
+    import json
+
+    from agents.rl import train
+
+    settings = {"learning_starts": 8, "batch_size": 8, "buffer_size": 64}
+    config = RLConfig(
+        **CLUTTER,
+        algo="qtopt",
+        n_envs=1,
+        vec="dummy",
+        steps=24,
+        checkpoint_every=24,
+        split="train",
+        init="qtopt-object-centric",
+        algo_kwargs=settings,
+    )
+    run = tmp_path / "run"
+    train(config, run, progress=False)
+    assert json.loads((run / "config.json").read_text())["timesteps"] == 24
+    (log,) = (run / "monitor").glob("*.monitor.csv")
+    lengths = [int(row["l"]) for row in csv.DictReader(log.read_text().splitlines()[1:])]
+    # Rounds of several attempts went through the replay buffer (it refuses none of them).
+    assert lengths and max(lengths) > 1
+    policy = load_policy(run)
+    rounds = round_set(("pile",), "kuka-test", 1, num_objects=3, seed=5)
+    env = gym.make("VRGraspClutter-v0")
+    (played,) = run_rounds(env, ClutterPolicyPlanner(policy), rounds, False)
+    env.close()
+    assert played.record and set(played.record) <= set(CLUTTER_RECORD_CODES.values())
+
+
 def test_the_planner_refuses_a_policy_of_another_design(shipped):
     class Other:
         config = RLConfig(design="top-down", observation="heightmap")

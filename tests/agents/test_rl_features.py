@@ -82,6 +82,12 @@ def test_one_step_buffer_stores_observations_once(env):
     assert torch.all(sample.dones == 1) and torch.all(sample.rewards == 1)
     with pytest.raises(ValueError, match="one-step"):
         buffer.add(batched, batched, action, np.array([0.0]), np.array([False]), [{}])
+    # A learner that never reads s' (QT-Opt) keeps the attempts of longer episodes too.
+    rounds = OneStepReplayBuffer(
+        8, obs_space, spaces.Box(-1, 1, (6,), np.float32), "cpu", terminal_only=False
+    )
+    rounds.add(batched, batched, action, np.array([0.0]), np.array([False]), [{}])
+    assert rounds.size() == 1 and torch.all(rounds.sample(2).dones == 0)
 
 
 def _batch(observations, transpose=()):
