@@ -29,8 +29,9 @@ class OneStepReplayBuffer(DictReplayBuffer):
     ``s'`` nor the episode ends, so for it the buffer may hold transitions of longer episodes
     too (a clutter round's attempts): ``terminal_only=False``.
 
+    Takes SB3's `DictReplayBuffer` arguments, and:
+
     Args:
-        *args, **kwargs: As SB3's `DictReplayBuffer`.
         terminal_only: Refuse a transition that does not end its episode (a learner that
             bootstraps from ``s'``, as SAC does, would read a wrong one). Defaults to True.
 
