@@ -213,8 +213,9 @@ critic-clutter: install
 # "cem-clutter" only by experiments/clutter_stop.py's paired DR rule (one-sided sign test over
 # the 160 stop-free validation rounds, p < 0.05), and becomes critic.RECOMMENDED only if it then
 # also passes `critic-select CRITIC=runs/critic-all/best.pt NAME=critic-all PAIRED=1`.
-# About 3 hours on 2 cores from a clean checkout (80 min of single-object data, 76 of clutter
-# data, 26 min stage 1, 52 stage 2, 4 of rounds); every step resumes where a killed run stopped.
+# About 4 hours on 2 cores from a clean checkout (single-object data 108 min on 2026-12-22: full
+# 59, diverse 49; clutter data 76; stage 1 about 25 min, stage 2 about 52; rounds 4); every step
+# resumes where a killed run stopped.
 ALL_DATA = $(GEN_DATA) data/clutter
 ALL_NOISE_SHARE ?= 0.5
 critic-all: install
