@@ -274,8 +274,8 @@ def _check_ppo(settings: Mapping[str, Any], n_envs: int) -> None:
 def _check_qtopt(settings: Mapping[str, Any], n_envs: int) -> None:
     if settings.get("gamma", 0.0) != 0.0:
         raise ValueError(
-            "qtopt setting gamma must be 0: it learns one-step episodes (the target is the "
-            f"reward), got {settings['gamma']!r}"
+            "qtopt setting gamma must be 0: it learns each attempt as its own decision (the "
+            f"target is the reward), got {settings['gamma']!r}"
         )
 
 

@@ -10,15 +10,15 @@ collects its own data on SB3's off-policy loop (`QTOpt` is an SB3 `OffPolicyAlgo
 It acts in an object-centric design (``"top-down"`` or ``"object-centric"``,
 `grasp_env.envs.designs`, or the clutter rounds of ``"clutter-object-centric"``,
 `grasp_env.envs.clutter_designs`, which act as ``"object-centric"``) on the ``"heightmap"``
-observation: a top-down height map in the
-object frame and the action's scale in metres. The network (`GraspQNetwork`) reads the map
-with a small CNN once per observation (`GraspQNetwork.encode`), and scores each candidate action
-(`GraspQNetwork.score`) from the features *at the gripper*: the action is decoded to its pose
-in the object frame (`gripper_points`, the design's own formulas, tested against
-`grasp_env.envs.designs`), 15 points on the fingers, between them and on the palm are looked up
-in the feature map, and each point's height over the surface under it is read from the map. So
-where an action puts the fingers is a place in the image, as in action-image representations
-(Khansari et al. 2020), and a CEM step costs a gather and an MLP, not a CNN pass per candidate.
+observation: a top-down height map in the object frame and the action's scale in metres. The
+network (`GraspQNetwork`) reads the map with a small CNN once per observation
+(`GraspQNetwork.encode`), and scores each candidate action (`GraspQNetwork.score`) from the
+features *at the gripper*: the action is decoded to its pose in the object frame
+(`gripper_points`, the design's own formulas, tested against `grasp_env.envs.designs`), 15
+points on the fingers, between them and on the palm are looked up in the feature map, and each
+point's height over the surface under it is read from the map. So where an action puts the
+fingers is a place in the image, as in action-image representations (Khansari et al. 2020),
+and a CEM step costs a gather and an MLP, not a CNN pass per candidate.
 
 Exploration: uniform random actions for ``learning_starts`` steps (SB3's warm-up), then CEM
 with probability ``1 - exploration`` and a uniform random action otherwise.
@@ -401,8 +401,8 @@ class QTOpt(OffPolicyAlgorithm):
     ) -> None:
         if gamma != 0.0:
             raise ValueError(
-                f"qtopt learns one-step episodes: gamma must be 0 (the target is the reward), "
-                f"got {gamma!r}"
+                "qtopt learns each attempt as its own decision: gamma must be 0 (the target is "
+                f"the reward), got {gamma!r}"
             )
         if isinstance(replay_buffer_class, type) and issubclass(
             replay_buffer_class, OneStepReplayBuffer
