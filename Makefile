@@ -253,16 +253,22 @@ rl-clutter: install
 		OMP_NUM_THREADS=1 $(RL_CLUTTER) --steps $(RL_CLUTTER_STEPS) --seed $$seed \
 			--out runs/rl/ppo-clutter-s$$seed & \
 	done; wait
-	$(PY) benchmarks/clutter_learning_curves.py --runs $(RL_CLUTTER_RUNS) --workers 2 --every 4000 \
-		--policy-line qtopt-object-centric \
-		--out docs/benchmarks/clutter_learning_curves.json \
-		--plot docs/images/clutter_learning_curves.png
+	$(CLUTTER_CURVES) --runs $(RL_CLUTTER_RUNS)
+	$(call ship_clutter_policy,ppo-clutter)
+
+# The clutter learning curves (the runs follow) and the shipping of a curves report's best run.
+CLUTTER_CURVES = $(PY) benchmarks/clutter_learning_curves.py --workers 2 --every 4000 \
+	--policy-line qtopt-object-centric --out docs/benchmarks/clutter_learning_curves.json \
+	--plot docs/images/clutter_learning_curves.png
+# $(call ship_clutter_policy,NAME): ships the best of the report's runs named NAME-* as NAME
+# (BEST_CLUTTER_RUN), then plays its clutter benchmark rows and redraws the results page.
+define ship_clutter_policy
 	$(VRG) rl ship $$($(PY) -c "$$BEST_CLUTTER_RUN" docs/benchmarks/clutter_learning_curves.json \
-		ppo-clutter) \
-		--name ppo-clutter --notes "the seed with the best GSR + DR at its last validation point"
-	$(PY) benchmarks/clutter.py --methods ppo-clutter --from-report docs/benchmarks/clutter.json \
+		$(1)) --name $(1) --notes "the seed with the best GSR + DR at its last validation point"
+	$(PY) benchmarks/clutter.py --methods $(1) --from-report docs/benchmarks/clutter.json \
 		--workers 2
 	$(PY) benchmarks/clutter.py --collect --out docs --pictures
+endef
 
 # QT-Opt in clutter rounds, as rl-clutter: three seeds fine-tuned from qtopt-object-centric
 # with agents.rl's QT-Opt settings unchanged (1,000 uniform warm-up attempts, lr 1e-3, a
@@ -278,16 +284,8 @@ rl-clutter-qtopt: install
 		OMP_NUM_THREADS=1 $(RL_CLUTTER_QTOPT) --steps $(RL_CLUTTER_STEPS) --seed $$seed \
 			--out runs/rl/qtopt-clutter-s$$seed & \
 	done; wait
-	$(PY) benchmarks/clutter_learning_curves.py --runs $(RL_CLUTTER_RUNS) $(QTOPT_CLUTTER_RUNS) \
-		--workers 2 --every 4000 --policy-line qtopt-object-centric \
-		--out docs/benchmarks/clutter_learning_curves.json \
-		--plot docs/images/clutter_learning_curves.png
-	$(VRG) rl ship $$($(PY) -c "$$BEST_CLUTTER_RUN" docs/benchmarks/clutter_learning_curves.json \
-		qtopt-clutter) --name qtopt-clutter \
-		--notes "the seed with the best GSR + DR at its last validation point"
-	$(PY) benchmarks/clutter.py --methods qtopt-clutter --from-report docs/benchmarks/clutter.json \
-		--workers 2
-	$(PY) benchmarks/clutter.py --collect --out docs --pictures
+	$(CLUTTER_CURVES) --runs $(RL_CLUTTER_RUNS) $(QTOPT_CLUTTER_RUNS)
+	$(call ship_clutter_policy,qtopt-clutter)
 
 # The run folder of the best last validation point (GSR + DR) in a clutter curves report, of the
 # runs whose names start with argv[2] when given (the lowest seed of equals).

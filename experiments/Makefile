@@ -199,10 +199,16 @@ critic-clutter: install
 	$(VRG) critic train-outcome --model geometry-aware --init generalist --fine-tune \
 		--data data/clutter --depth-noise default --out runs/critic-clutter --steps 1000 \
 		--lr 3e-4 --val-every 250 --checkpoint-every 50 --quiet
+	$(call judge_in_clutter,critic-clutter)
+
+# $(call judge_in_clutter,RUN): experiments/clutter_stop.py's paired DR rule on runs/RUN/best.pt
+# against the recommended critic's record of the validation rounds.
+define judge_in_clutter
 	OMP_NUM_THREADS=1 $(PY) experiments/clutter_stop.py --method cem-clutter \
-		--critic runs/critic-clutter/best.pt \
+		--critic runs/$(1)/best.pt \
 		--paired-with experiments/records/clutter_stop_cem-clutter.json \
-		--out experiments/records/clutter_stop_cem-clutter_critic-clutter.json
+		--out experiments/records/clutter_stop_cem-clutter_$(1).json
+endef
 
 # The clutter critic by issue 28's recipe: both stages from the start on every dataset (the
 # single-object data/full and data/diverse and the scenes of data/clutter, as their union), the
@@ -227,9 +233,6 @@ critic-all: install
 	$(VRG) critic train-outcome --model geometry-aware --shape runs/shape-all/checkpoint.pt \
 		--fine-tune --data $(ALL_DATA) --out runs/critic-all --steps $(GEN_GA_STEPS) \
 		--depth-noise default --depth-noise-share $(ALL_NOISE_SHARE)
-	OMP_NUM_THREADS=1 $(PY) experiments/clutter_stop.py --method cem-clutter \
-		--critic runs/critic-all/best.pt \
-		--paired-with experiments/records/clutter_stop_cem-clutter.json \
-		--out experiments/records/clutter_stop_cem-clutter_critic-all.json
+	$(call judge_in_clutter,critic-all)
 
 endif

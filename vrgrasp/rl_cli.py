@@ -194,7 +194,7 @@ def _eval_rounds(policy: Any, args: argparse.Namespace) -> int:
 
 def _ship(args: argparse.Namespace) -> int:
     from agents.rl import load_policy, ship
-    from agents.rl.shipped import CARD_ROUND_SET, POLICIES_DIR
+    from agents.rl.shipped import CARD_EPISODE_SET, CARD_ROUND_SET, POLICIES_DIR
 
     policy = load_policy(args.model or args.run)
     if _in_clutter(policy):  # the card's rounds: agents.rl.shipped.CARD_ROUNDS
@@ -204,7 +204,7 @@ def _ship(args: argparse.Namespace) -> int:
             f"{summary['rounds']} novel clutter rounds"
         )
     else:  # the card's episodes: the novel objects, seed 1 (runs are compared on seed 0's)
-        summary = _episodes_of(policy, "test", 252, 1, args.quiet)
+        summary = _episodes_of(policy, *CARD_EPISODE_SET, args.quiet)
         low, high = summary["ci95"]
         shown = (
             f"{100 * summary['success']:.1f} % (95 % CI {100 * low:.1f}-{100 * high:.1f}) over "

@@ -33,6 +33,7 @@ from grasp_env.files import write_json_atomic
 
 __all__ = [
     "CARD_EPISODES",
+    "CARD_EPISODE_SET",
     "CARD_FORMAT",
     "CARD_ROUNDS",
     "CARD_ROUND_SET",
@@ -56,7 +57,9 @@ SHIPPED: tuple[str, ...] = (
 CARD_FORMAT = "vrgrasp-rl-card"
 MAX_BYTES = 5_000_000
 """A shipped policy's files may take at most 5 MB in all."""
-CARD_EPISODES = 'episode_set("test", 252, seed=1)'
+CARD_EPISODE_SET = ("test", 252, 1)
+"""A single-object policy's card: (split, episodes, seed) of its episodes."""
+CARD_EPISODES = 'episode_set("{}", {}, seed={})'.format(*CARD_EPISODE_SET)
 """The card's success is measured on these: the 21 novel objects, a seed no run was chosen on."""
 CARD_ROUND_SET = ("test", 20, 1000)
 """A clutter policy's card: (pool, rounds per scene type, first seed) of its rounds."""
